@@ -1,0 +1,386 @@
+// link_accuracy_bench: how exactly amb-link meets its configured delay in realtime mode, and what it
+// costs in CPU at 12 kHz each way. Two processes on this host: this one (a rig-like sender that stamps
+// every SensorSample on CLOCK_MONOTONIC, a shore-like receiver that measures and echoes a command per
+// sample, and a drain for the link's events) and the real amb-link, started on a generated realtime
+// experiment with time_base = "source_stamp" and delay_s = the configured delay each way.
+//
+//   experienced (uplink)   = shore reception - SensorSample.stamp_ns   (rig stamp to shore, end to end)
+//   experienced (downlink) = rig reception - ActuatorCommand.stamp_ns  (shore stamp to rig)
+//   error                  = |experienced - configured|, reported as p50 / p99 / max per direction
+//
+//   link_accuracy_bench [--link BIN/amb-link] [--delays-ms 0.2,0.5,1] [--rate-hz 2000] [--seconds 5]
+//                       [--cpu-rate-hz 12000] [--cpu-seconds 5] [--bound-us 20] [--json FILE]
+//
+// Prints one row per case and "p99 <= bound: yes/no"; the last case (cpu) reports the link's CPU use
+// from /proc/PID/stat over the streaming period, as a percentage of one core. Exit status 0 whatever the
+// outcome (it is a measurement), 1 if a run could not be made.
+#include <fcntl.h>
+#include <spawn.h>
+#include <spdlog/spdlog.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "core/dds/app.hpp"
+#include "core/sim/experiment.hpp"
+#include "link_emulator/realtime_pacing.hpp"
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using amb::dds::monotonic_ns;
+
+struct Percentiles {
+  double p50_us = 0.0, p99_us = 0.0, max_us = 0.0, mean_signed_us = 0.0;
+  std::size_t n = 0;
+};
+
+Percentiles percentiles(const std::vector<std::int64_t>& signed_err_ns) {
+  Percentiles p;
+  p.n = signed_err_ns.size();
+  if (p.n == 0) return p;
+  std::vector<double> a;
+  a.reserve(p.n);
+  double sum = 0.0;
+  for (std::int64_t e : signed_err_ns) {
+    a.push_back(std::abs(static_cast<double>(e)) * 1e-3);
+    sum += static_cast<double>(e) * 1e-3;
+  }
+  std::sort(a.begin(), a.end());
+  auto at = [&](double q) {
+    return a[std::min(a.size() - 1, static_cast<std::size_t>(std::ceil(q * a.size())) - 1)];
+  };
+  p.p50_us = at(0.50);
+  p.p99_us = at(0.99);
+  p.max_us = a.back();
+  p.mean_signed_us = sum / static_cast<double>(p.n);
+  return p;
+}
+
+// utime + stime of a process in seconds (/proc/PID/stat fields 14 and 15).
+double process_cpu_s(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto close = text.rfind(')');
+  if (close == std::string::npos) return NAN;
+  std::istringstream fields(text.substr(close + 2));
+  std::string f;
+  double utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && fields >> f; ++i) {
+    if (i == 14) utime = std::stod(f);
+    if (i == 15) stime = std::stod(f);
+  }
+  return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+struct CaseResult {
+  std::string label;
+  double rate_hz = 0.0, delay_s = 0.0;
+  Percentiles up, down;
+  double link_cpu_percent = NAN;
+  double link_hop_up_us = NAN, link_hop_down_us = NAN;  // the link's own median of its ingress hops
+  std::string link_log_tail;
+};
+
+std::string write_experiment(const fs::path& dir, const std::string& label, double rate_hz, double delay_s,
+                             double seconds, const std::string& partition) {
+  const fs::path root = amb::sim::repo_root();
+  const fs::path rig = root / "configs" / "rigs" / (rate_hz == 2000.0 ? "beam.toml" : "beam_12khz.toml");
+  if (rate_hz != 2000.0 && rate_hz != 12000.0)
+    throw std::invalid_argument("rates: 2000 or 12000 Hz (the rig files)");
+  const fs::path file = dir / ("link_accuracy_" + label + ".toml");
+  std::ofstream out(file);
+  out << "name = \"link_accuracy_" << label << "\"\nrig = \"beam\"\nrig_file = \"" << rig.string()
+      << "\"\nmode = \"realtime\"\nduration_s = " << seconds << "\n\n[controller]\nkind = \"lqg\"\n\n"
+      << "[link.realtime]\ntime_base = \"source_stamp\"\n\n[link.uplink]\ndelay_s = " << delay_s
+      << "\n[link.downlink]\ndelay_s = " << delay_s << "\n\n[dds]\npartition = \"" << partition << "\"\n";
+  return file.string();
+}
+
+CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::string& label, double rate_hz,
+                    double delay_s, double seconds) {
+  CaseResult r;
+  r.label = label;
+  r.rate_hz = rate_hz;
+  r.delay_s = delay_s;
+  const std::string partition = "amb-bench-" + std::to_string(getpid()) + "-" + label;
+  const std::string exp_file = write_experiment(dir, label, rate_hz, delay_s, seconds, partition);
+  const amb::sim::Experiment e = amb::sim::load_experiment(exp_file);
+  const std::int64_t delay_ns = std::llround(delay_s * 1e9);
+
+  amb::dds::ParticipantOptions o;
+  o.qos_file = e.dds.qos_file;
+  o.partition = partition;
+  o.domain = e.dds.subsea_domain;
+  o.name = "bench-rig";
+  amb::dds::Participant subsea(o);
+  o.domain = e.dds.shore_domain;
+  o.name = "bench-shore";
+  amb::dds::Participant shore(o);
+  const std::string control = "control_realtime";
+  amb::dds::Writer<amb::msg::SensorSamplePubSubType> sensor_out(subsea, amb::dds::kSensorTopic, control);
+  amb::dds::Reader<amb::msg::ActuatorCommandPubSubType> command_in(subsea, amb::dds::kCommandTopic, control);
+  amb::dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in(shore, amb::dds::kSensorTopic, control);
+  amb::dds::Writer<amb::msg::ActuatorCommandPubSubType> command_out(shore, amb::dds::kCommandTopic, control);
+  amb::dds::Reader<amb::msg::LinkSampleEventPubSubType> events(shore, amb::dds::kLinkSampleTopic, "log");
+  amb::dds::Reader<amb::msg::ProcessStatePubSubType> states(shore, amb::dds::kProcessStateTopic, "state");
+  amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_w(shore, amb::dds::kExperimentControlTopic,
+                                                                    "state");
+
+  const fs::path log = dir / ("amb-link_" + label + ".log");
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  std::vector<std::string> args{link_bin.string(), "--config", exp_file, "--partition", partition};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  if (posix_spawn(&pid, link_bin.c_str(), &fa, nullptr, argv.data(), environ) != 0) {
+    throw std::runtime_error("cannot start " + link_bin.string());
+  }
+  posix_spawn_file_actions_destroy(&fa);
+
+  std::uint32_t link_state = amb::msg::kStateStarting;
+  auto read_state = [&] {
+    amb::msg::ProcessState s;
+    while (states.take(s)) {
+      if (s.process() == "link") link_state = s.state();
+    }
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  while (link_state < amb::msg::kStateReady &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+    read_state();
+    amb::msg::LinkSampleEvent ev;
+    while (events.take(ev)) {
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (link_state != amb::msg::kStateReady) {
+    kill(pid, SIGTERM);
+    waitpid(pid, nullptr, 0);
+    throw std::runtime_error("amb-link did not become ready; see " + log.string());
+  }
+  amb::msg::ExperimentControl start;
+  start.rig_id(e.rig_id);
+  start.command(amb::msg::kControlStart);
+  start.seq(1);
+  control_w.write(start);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the link's loop is running
+
+  const std::int64_t steps = std::llround(seconds * rate_hz);
+  const std::int64_t period_ns = std::llround(1e9 / rate_hz);
+  const std::int64_t warmup = std::llround(0.5 * rate_hz);  // the hop estimate settles; caches warm up
+  std::vector<std::int64_t> up_err, down_err;
+  up_err.reserve(static_cast<std::size_t>(steps));
+  down_err.reserve(static_cast<std::size_t>(steps));
+  std::atomic<bool> done{false};
+
+  std::thread shore_thread([&] {
+    amb::linkemu::raise_realtime_priority(30);
+    amb::msg::SensorSample s;
+    amb::msg::ActuatorCommand c;
+    c.rig_id(e.rig_id);
+    c.channel_count(1);
+    while (!done.load()) {
+      sensor_in.wait(std::chrono::milliseconds(20));
+      while (sensor_in.take(s)) {
+        const std::int64_t now = monotonic_ns();
+        if (static_cast<std::int64_t>(s.step()) >= warmup) up_err.push_back(now - s.stamp_ns() - delay_ns);
+        c.from_step(s.step());
+        c.stamp_ns(monotonic_ns());
+        command_out.write(c);
+      }
+    }
+  });
+  std::thread rig_rx_thread([&] {
+    amb::linkemu::raise_realtime_priority(30);
+    amb::msg::ActuatorCommand c;
+    while (!done.load()) {
+      command_in.wait(std::chrono::milliseconds(20));
+      while (command_in.take(c)) {
+        const std::int64_t now = monotonic_ns();
+        if (static_cast<std::int64_t>(c.from_step()) >= warmup)
+          down_err.push_back(now - c.stamp_ns() - delay_ns);
+      }
+    }
+  });
+  std::thread drain_thread([&] {
+    amb::msg::LinkSampleEvent ev;
+    while (!done.load()) {
+      events.wait(std::chrono::milliseconds(20));
+      while (events.take(ev)) {
+      }
+    }
+  });
+
+  amb::linkemu::raise_realtime_priority(30);
+  amb::msg::SensorSample s;
+  s.rig_id(e.rig_id);
+  s.channel_count(1);
+  double cpu0 = NAN;
+  std::int64_t t_cpu0 = 0;
+  const std::int64_t first = monotonic_ns() + 1000000;
+  for (std::int64_t k = 0; k < steps; ++k) {
+    amb::linkemu::sleep_until_ns(first + k * period_ns, 20000);
+    if (k == warmup) {
+      cpu0 = process_cpu_s(pid);
+      t_cpu0 = monotonic_ns();
+    }
+    s.step(static_cast<std::uint64_t>(k));
+    s.status_flags(k + 1 == steps ? amb::msg::kSensorFinal : 0);
+    s.stamp_ns(monotonic_ns());
+    sensor_out.write(s);
+  }
+  const double cpu1 = process_cpu_s(pid);
+  const std::int64_t t_cpu1 = monotonic_ns();
+  r.link_cpu_percent = 100.0 * (cpu1 - cpu0) / (1e-9 * static_cast<double>(t_cpu1 - t_cpu0));
+
+  // The link finishes once the line has been quiet for 0.2 s; then STOP.
+  const auto t_end = std::chrono::steady_clock::now();
+  while (link_state != amb::msg::kStateDone && link_state != amb::msg::kStateFailed &&
+         std::chrono::steady_clock::now() - t_end < std::chrono::seconds(20)) {
+    read_state();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  done.store(true);
+  shore_thread.join();
+  rig_rx_thread.join();
+  drain_thread.join();
+  amb::msg::ExperimentControl stop = start;
+  stop.command(amb::msg::kControlStop);
+  stop.seq(2);
+  control_w.write(stop);
+  int status = 0;
+  for (int i = 0; i < 500 && waitpid(pid, &status, WNOHANG) == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (waitpid(pid, &status, WNOHANG) == 0) {
+    kill(pid, SIGTERM);
+    waitpid(pid, &status, 0);
+  }
+  r.up = percentiles(up_err);
+  r.down = percentiles(down_err);
+  std::ifstream in(log);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.find("realtime loop") != std::string::npos || line.find("one-hop") != std::string::npos) {
+      r.link_log_tail += line + "\n";
+    }
+    if (const auto u = line.find("uplink "), d = line.find("downlink ");
+        line.find("one-hop") != std::string::npos && u != std::string::npos && d != std::string::npos) {
+      r.link_hop_up_us = 1e-3 * std::stod(line.substr(u + 7));
+      r.link_hop_down_us = 1e-3 * std::stod(line.substr(d + 9));
+    }
+  }
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "link_accuracy_bench: amb-link's realtime delay accuracy and CPU use (two processes, loopback)"};
+  std::string link_bin, json_file;
+  std::vector<double> delays_ms{0.2, 0.5, 1.0};
+  double rate_hz = 2000.0, seconds = 5.0, cpu_rate_hz = 12000.0, cpu_seconds = 5.0, bound_us = 20.0;
+  app.add_option("--link", link_bin, "the amb-link binary (default: beside this one)");
+  app.add_option("--delays-ms", delays_ms, "configured one-way delays in ms")->delimiter(',');
+  app.add_option("--rate-hz", rate_hz, "sample rate of the accuracy cases (2000 or 12000)");
+  app.add_option("--seconds", seconds, "streaming time per accuracy case");
+  app.add_option("--cpu-rate-hz", cpu_rate_hz, "rate each way of the CPU case (0 = skip it)");
+  app.add_option("--cpu-seconds", cpu_seconds, "streaming time of the CPU case");
+  app.add_option("--bound-us", bound_us, "the p99 bound on |experienced - configured|");
+  bool hop_case = true;
+  app.add_option("--json", json_file, "also write the results as JSON");
+  app.add_option("--hop-case", hop_case, "also run delay 0: the latency the emulator adds, in DDS hops");
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_pattern("[%H:%M:%S.%e] [link_accuracy_bench] [%l] %v");
+  if (link_bin.empty()) link_bin = (fs::canonical("/proc/self/exe").parent_path() / "amb-link").string();
+  const fs::path dir = fs::temp_directory_path() / ("amb_link_bench_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  std::vector<CaseResult> results;
+  try {
+    for (double d : delays_ms) {
+      std::ostringstream label;
+      label << d << "ms";
+      results.push_back(run_case(link_bin, dir, label.str(), rate_hz, d * 1e-3, seconds));
+    }
+    if (cpu_rate_hz > 0) results.push_back(run_case(link_bin, dir, "cpu", cpu_rate_hz, 0.5e-3, cpu_seconds));
+    if (hop_case) results.push_back(run_case(link_bin, dir, "hop", rate_hz, 0.0, seconds));
+  } catch (const std::exception& ex) {
+    spdlog::error("{}", ex.what());
+    return 1;
+  }
+  std::printf(
+      "\n|experienced - configured| per sample, end to end (sender stamp to receiver), realtime mode\n");
+  std::printf("%-8s %8s %9s | %-30s | %-30s | %9s | %s\n", "case", "rate_Hz", "delay_ms",
+              "uplink p50/p99/max us (n)", "downlink p50/p99/max us (n)", "link CPU%", "p99<=bound");
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& r : results) {
+    const bool ok = r.up.n > 0 && r.down.n > 0 && r.up.p99_us <= bound_us && r.down.p99_us <= bound_us;
+    char up[64], dn[64];
+    std::snprintf(up, sizeof up, "%.1f/%.1f/%.1f (%zu)", r.up.p50_us, r.up.p99_us, r.up.max_us, r.up.n);
+    std::snprintf(dn, sizeof dn, "%.1f/%.1f/%.1f (%zu)", r.down.p50_us, r.down.p99_us, r.down.max_us,
+                  r.down.n);
+    std::printf("%-8s %8.0f %9.3f | %-30s | %-30s | %9.1f | %s\n", r.label.c_str(), r.rate_hz,
+                r.delay_s * 1e3, up, dn, r.link_cpu_percent, ok ? "yes" : "NO");
+    j.push_back({{"case", r.label},
+                 {"rate_hz", r.rate_hz},
+                 {"delay_s", r.delay_s},
+                 {"uplink",
+                  {{"p50_us", r.up.p50_us},
+                   {"p99_us", r.up.p99_us},
+                   {"max_us", r.up.max_us},
+                   {"mean_signed_us", r.up.mean_signed_us},
+                   {"n", r.up.n}}},
+                 {"downlink",
+                  {{"p50_us", r.down.p50_us},
+                   {"p99_us", r.down.p99_us},
+                   {"max_us", r.down.max_us},
+                   {"mean_signed_us", r.down.mean_signed_us},
+                   {"n", r.down.n}}},
+                 {"link_cpu_percent", r.link_cpu_percent},
+                 {"p99_within_bound", ok}});
+  }
+  for (const auto& r : results) {
+    if (r.label != "hop") continue;
+    // Delay 0: what arrives end to end is the latency of the path through the link. A direct connection
+    // would take one hop (the link's median ingress hop, measured in the same run); the rest is added.
+    const double added_up = (r.up.p50_us - r.link_hop_up_us) / r.link_hop_up_us;
+    const double added_dn = (r.down.p50_us - r.link_hop_down_us) / r.link_hop_down_us;
+    std::printf(
+        "delay 0: end to end p50 uplink %.1f us, downlink %.1f us; one DDS hop (median) %.1f / %.1f us; "
+        "the emulator adds %.2f / %.2f hops (bound 1: %s)\n",
+        r.up.p50_us, r.down.p50_us, r.link_hop_up_us, r.link_hop_down_us, added_up, added_dn,
+        added_up <= 1.0 && added_dn <= 1.0 ? "yes" : "NO");
+    j.push_back({{"case", "hop_summary"},
+                 {"added_hops_up", added_up},
+                 {"added_hops_down", added_dn},
+                 {"hop_up_us", r.link_hop_up_us},
+                 {"hop_down_us", r.link_hop_down_us}});
+  }
+  std::printf("mean signed error (us, >0 = late):");
+  for (const auto& r : results)
+    std::printf(" %s up %+.1f down %+.1f;", r.label.c_str(), r.up.mean_signed_us, r.down.mean_signed_us);
+  std::printf(
+      "\nbound: p99 <= %.0f us; CPU%% = the link's utime+stime over the streaming time, %% of one core\n",
+      bound_us);
+  std::printf("amb-link said:\n%s", results.empty() ? "" : results.front().link_log_tail.c_str());
+  if (!json_file.empty()) std::ofstream(json_file) << j.dump(2) << "\n";
+  fs::remove_all(dir);
+  return 0;
+}

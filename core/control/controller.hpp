@@ -1,0 +1,59 @@
+#pragma once
+// The shore controller's interface, with the ros2_control lifecycle:
+//
+//   configure()  allocate, validate, may throw ConfigError      (not real-time)
+//   activate()   reset internal state; cheap, no allocation      (not real-time, but bounded)
+//   update()     one sampling period                             (REAL-TIME SAFE: no allocation,
+//                                                                 no blocking, no exceptions, no logging)
+//   deactivate() go to the safe state (zero command)             (real-time safe)
+//
+// amb-shore, amb-sim and the tests host a Controller the same way; a simulated plant and the hardware
+// are indistinguishable to it.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/util/channels.hpp"
+
+namespace amb::control {
+
+/// One sensor sample as the controller sees it.
+struct ControllerInput {
+  std::int64_t step = 0;
+  ChannelVector sensor_V;      // NaN entries mean "no value" (lost or rejected)
+  double speed_rad_s = 0.0;
+  double rotor_angle_rad = 0.0;
+};
+
+struct ControllerOutput {
+  ChannelVector command_V;
+  bool saturated = false;      // the output was clipped to the command range
+  bool input_rejected = false; // a non-finite or out-of-range input was replaced by the model's estimate
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  Controller() = default;
+  Controller(const Controller&) = delete;
+  Controller& operator=(const Controller&) = delete;
+  Controller(Controller&&) = delete;
+  Controller& operator=(Controller&&) = delete;
+
+  /// Short identifier used in logs and ControllerStatus ("beam_lqg", "tpf", "pid", "ss").
+  virtual std::string name() const = 0;
+  virtual void configure() = 0;
+  virtual void activate() = 0;
+  /// REAL-TIME SAFE. Computes the command from sample `in`; the command is applied loop_delay_steps()
+  /// samples after in.step (uplink + downlink + one computation sample).
+  virtual void update(const ControllerInput& in, ControllerOutput& out) noexcept = 0;
+  /// REAL-TIME SAFE. Leaves the controller in its safe state.
+  virtual void deactivate() noexcept = 0;
+  /// The loop delay, in samples, that the controller was designed for.
+  virtual int loop_delay_steps() const = 0;
+  /// Input and output channel counts.
+  virtual int input_size() const = 0;
+  virtual int output_size() const = 0;
+};
+
+}  // namespace amb::control

@@ -1,0 +1,319 @@
+// Vibration metrics (definitions in metrics.hpp).
+#include "core/monitor/metrics.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace amb::monitor {
+
+// ---- SyncSums -----------------------------------------------------------------------------------------
+
+void SyncSums::add(double x, double c, double s) noexcept {
+  if (n_ == 0) shift_ = x;
+  const double d = x - shift_;
+  ++n_;
+  s1_ += 1.0;
+  sc_ += c;
+  ss_ += s;
+  scc_ += c * c;
+  scs_ += c * s;
+  sss_ += s * s;
+  sx_ += d;
+  sxc_ += d * c;
+  sxs_ += d * s;
+}
+
+void SyncSums::merge(const SyncSums& o) noexcept {
+  if (o.n_ == 0) return;
+  if (n_ == 0) {
+    *this = o;
+    return;
+  }
+  // Re-express o's x sums with this shift: d' = d_o + (o.shift - shift).
+  const double delta = o.shift_ - shift_;
+  n_ += o.n_;
+  s1_ += o.s1_;
+  sc_ += o.sc_;
+  ss_ += o.ss_;
+  scc_ += o.scc_;
+  scs_ += o.scs_;
+  sss_ += o.sss_;
+  sx_ += o.sx_ + delta * o.s1_;
+  sxc_ += o.sxc_ + delta * o.sc_;
+  sxs_ += o.sxs_ + delta * o.ss_;
+}
+
+SyncComponent SyncSums::solve() const noexcept {
+  SyncComponent r;
+  r.samples = n_;
+  if (n_ < 3) return r;
+  Eigen::Matrix3d a;
+  a << s1_, sc_, ss_, sc_, scc_, scs_, ss_, scs_, sss_;
+  const Eigen::Vector3d b(sx_, sxc_, sxs_);
+  // The normal matrix is singular when every sample has the same angle (rotor at rest): check its
+  // conditioning relative to the number of samples before trusting the fit.
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(a, Eigen::EigenvaluesOnly);
+  const double lmin = eig.eigenvalues()(0);
+  const double lmax = eig.eigenvalues()(2);
+  if (!(lmin > 1e-8 * lmax)) return r;
+  const Eigen::Vector3d p = a.ldlt().solve(b);
+  r.valid = std::isfinite(p(0)) && std::isfinite(p(1)) && std::isfinite(p(2));
+  r.offset = p(0) + shift_;
+  r.cos_coef = p(1);
+  r.sin_coef = p(2);
+  r.amplitude = std::hypot(p(1), p(2));
+  r.phase_rad = std::atan2(p(2), p(1));
+  return r;
+}
+
+// ---- RevolutionCounter ------------------------------------------------------------------------------------
+
+bool RevolutionCounter::update(double angle_rad) noexcept {
+  if (!started_) {
+    started_ = true;
+    last_ = angle_rad;
+    unwrapped_ = angle_rad;
+    start_ = angle_rad;
+    return false;
+  }
+  double d = angle_rad - last_;
+  // Unwrap: the keyphasor turns less than half a revolution per sample.
+  d -= kTwoPi * std::round(d / kTwoPi);
+  last_ = angle_rad;
+  unwrapped_ += d;
+  // Small tolerance so that a sample landing on the boundary up to rounding counts as the new revolution.
+  const double turned = (unwrapped_ - start_) / kTwoPi + 1e-9;
+  if (turned >= static_cast<double>(whole_ + 1)) {
+    whole_ = static_cast<std::int64_t>(std::floor(turned));
+    return true;
+  }
+  return false;
+}
+
+// ---- ChannelAccumulator
+// -------------------------------------------------------------------------------------
+
+void ChannelAccumulator::add(double x) noexcept {
+  if (!std::isfinite(x)) {
+    nan_ = true;
+    return;
+  }
+  if (n_ == 0) shift_ = x;
+  ++n_;
+  min_ = std::min(min_, x);
+  max_ = std::max(max_, x);
+  max_abs_ = std::max(max_abs_, std::abs(x));
+  sum_ += x - shift_;
+}
+
+void ChannelAccumulator::add(double x, double cos_theta, double sin_theta) noexcept {
+  add(x);
+  if (std::isfinite(x)) pending_.add(x, cos_theta, sin_theta);
+}
+
+void ChannelAccumulator::commit_revolution() noexcept {
+  committed_.merge(pending_);
+  pending_.reset();
+}
+
+SyncComponent ChannelAccumulator::sync_all_samples() const noexcept {
+  SyncSums all = committed_;
+  all.merge(pending_);
+  return all.solve();
+}
+
+// ---- orbits
+// -------------------------------------------------------------------------------------------------
+
+void PlaneAccumulator::add(double x, double y) noexcept {
+  if (!std::isfinite(x) || !std::isfinite(y)) return;
+  if (n_ == 0) {
+    x0_ = x;
+    y0_ = y;
+  }
+  ++n_;
+  const double dx = x - x0_;
+  const double dy = y - y0_;
+  sx_ += dx;
+  sy_ += dy;
+  sxx_ += dx * dx;
+  sxy_ += dx * dy;
+  syy_ += dy * dy;
+  max_r_ = std::max(max_r_, std::hypot(x, y));
+}
+
+namespace {
+/// Semi-axes and direction of the major axis from a symmetric 2 x 2 matrix [p q; q r], scaled so that
+/// the axes are sqrt(scale * eigenvalue).
+void ellipse_axes(double p, double q, double r, double scale, OrbitMetrics& out) {
+  const double mean = 0.5 * (p + r);
+  const double diff = 0.5 * (p - r);
+  const double rad = std::hypot(diff, q);
+  const double l1 = std::max(mean + rad, 0.0);
+  const double l2 = std::max(mean - rad, 0.0);
+  out.major_m = std::sqrt(scale * l1);
+  out.minor_m = std::sqrt(scale * l2);
+  out.major_angle_rad = (rad > 0.0) ? 0.5 * std::atan2(2.0 * q, p - r) : 0.0;
+}
+}  // namespace
+
+OrbitMetrics PlaneAccumulator::result() const noexcept {
+  OrbitMetrics o;
+  o.samples = n_;
+  if (n_ == 0) return o;
+  const double n = static_cast<double>(n_);
+  const double mx = sx_ / n;
+  const double my = sy_ / n;
+  o.centre_x_m = x0_ + mx;
+  o.centre_y_m = y0_ + my;
+  const double cxx = sxx_ / n - mx * mx;
+  const double cxy = sxy_ / n - mx * my;
+  const double cyy = syy_ / n - my * my;
+  // For x = a cos(t), y = b sin(t) traced uniformly the covariance is diag(a^2, b^2) / 2.
+  ellipse_axes(cxx, cxy, cyy, 2.0, o);
+  o.max_radius_m = max_r_;
+  return o;
+}
+
+OrbitMetrics sync_orbit(const SyncComponent& x, const SyncComponent& y) {
+  OrbitMetrics o;
+  if (!x.valid || !y.valid) return o;
+  // M = [ax bx; ay by]; the ellipse's semi-axes are the singular values of M, i.e. sqrt of the
+  // eigenvalues of M M^T.
+  const double p = x.cos_coef * x.cos_coef + x.sin_coef * x.sin_coef;
+  const double q = x.cos_coef * y.cos_coef + x.sin_coef * y.sin_coef;
+  const double r = y.cos_coef * y.cos_coef + y.sin_coef * y.sin_coef;
+  ellipse_axes(p, q, r, 1.0, o);
+  o.centre_x_m = x.offset;
+  o.centre_y_m = y.offset;
+  o.max_radius_m = o.major_m;
+  o.samples = std::min(x.samples, y.samples);
+  return o;
+}
+
+std::vector<BearingPlane> bearing_planes(const std::vector<std::string>& names) {
+  std::vector<BearingPlane> planes;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const std::string& a = names[i];
+    if (i + 1 < names.size() && a.size() >= 2 && a.back() == 'X') {
+      const std::string& b = names[i + 1];
+      if (b.size() == a.size() && b.back() == 'Y' && a.compare(0, a.size() - 1, b, 0, b.size() - 1) == 0) {
+        planes.push_back({a.substr(0, a.size() - 1), static_cast<int>(i), static_cast<int>(i + 1)});
+        ++i;
+        continue;
+      }
+    }
+    planes.push_back({a, static_cast<int>(i), -1});
+  }
+  return planes;
+}
+
+// ---- batch functions
+// ---------------------------------------------------------------------------------------
+
+double zero_to_peak(const Eigen::Ref<const Eigen::VectorXd>& x) {
+  return x.size() ? x.cwiseAbs().maxCoeff() : 0.0;
+}
+
+double peak_to_peak(const Eigen::Ref<const Eigen::VectorXd>& x) {
+  return x.size() ? x.maxCoeff() - x.minCoeff() : 0.0;
+}
+
+SyncComponent synchronous_component(const Eigen::Ref<const Eigen::VectorXd>& x,
+                                    const Eigen::Ref<const Eigen::VectorXd>& angle_rad) {
+  if (x.size() != angle_rad.size()) {
+    throw std::invalid_argument("synchronous_component: x has " + std::to_string(x.size()) +
+                                " samples but angle_rad has " + std::to_string(angle_rad.size()));
+  }
+  ChannelAccumulator acc;
+  RevolutionCounter rev;
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    if (rev.update(angle_rad(i))) acc.commit_revolution();
+    acc.add(x(i), std::cos(angle_rad(i)), std::sin(angle_rad(i)));
+  }
+  return acc.sync();
+}
+
+OrbitMetrics orbit(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<const Eigen::VectorXd>& y) {
+  if (x.size() != y.size()) {
+    throw std::invalid_argument("orbit: x has " + std::to_string(x.size()) + " samples but y has " +
+                                std::to_string(y.size()));
+  }
+  PlaneAccumulator acc;
+  for (Eigen::Index i = 0; i < x.size(); ++i) acc.add(x(i), y(i));
+  return acc.result();
+}
+
+// ---- order tracking
+// ------------------------------------------------------------------------------------------
+
+OrderTracker::OrderTracker(std::size_t channels, double bin_rpm, double min_revolutions)
+    : channels_(channels), bin_rpm_(bin_rpm), min_revolutions_(min_revolutions) {
+  if (!(bin_rpm > 0.0)) throw std::invalid_argument("OrderTracker: bin_rpm must be > 0");
+}
+
+void OrderTracker::add(const double* values, double angle_rad, double speed_rad_s) {
+  double turned = 0.0;
+  if (started_) {
+    turned = angle_rad - last_angle_;
+    turned -= kTwoPi * std::round(turned / kTwoPi);
+  }
+  started_ = true;
+  last_angle_ = angle_rad;
+  if (!std::isfinite(speed_rad_s)) return;
+  const double rpm = std::abs(speed_rad_s) * kRadPerSecondToRpm;
+  const auto index = static_cast<std::int64_t>(std::floor(rpm / bin_rpm_));
+  auto it = std::lower_bound(bins_.begin(), bins_.end(), index,
+                             [](const auto& b, std::int64_t k) { return b.first < k; });
+  if (it == bins_.end() || it->first != index) {
+    Bin bin;
+    bin.sums.resize(channels_);
+    it = bins_.insert(it, {index, std::move(bin)});
+  }
+  Bin& b = it->second;
+  b.revolutions += std::abs(turned) / kTwoPi;
+  b.speed_sum_rpm += rpm;
+  ++b.samples;
+  const double c = std::cos(angle_rad);
+  const double s = std::sin(angle_rad);
+  for (std::size_t k = 0; k < channels_; ++k) {
+    if (std::isfinite(values[k])) b.sums[k].add(values[k], c, s);
+  }
+}
+
+std::vector<OrderBin> OrderTracker::result() const {
+  std::vector<OrderBin> out;
+  for (const auto& [index, b] : bins_) {
+    if (b.revolutions < min_revolutions_ || b.samples == 0) continue;
+    OrderBin ob;
+    ob.speed_lo_rpm = static_cast<double>(index) * bin_rpm_;
+    ob.speed_hi_rpm = ob.speed_lo_rpm + bin_rpm_;
+    ob.mean_speed_rpm = b.speed_sum_rpm / static_cast<double>(b.samples);
+    ob.revolutions = b.revolutions;
+    for (const auto& s : b.sums) ob.channels.push_back(s.solve());
+    out.push_back(std::move(ob));
+  }
+  return out;
+}
+
+std::vector<OrderBin> order_track(const Eigen::Ref<const Eigen::MatrixXd>& values,
+                                  const Eigen::Ref<const Eigen::VectorXd>& angle_rad,
+                                  const Eigen::Ref<const Eigen::VectorXd>& speed_rad_s, double bin_rpm,
+                                  double min_revolutions) {
+  if (values.rows() != angle_rad.size() || values.rows() != speed_rad_s.size()) {
+    throw std::invalid_argument("order_track: values has " + std::to_string(values.rows()) +
+                                " rows, angle_rad " + std::to_string(angle_rad.size()) + ", speed_rad_s " +
+                                std::to_string(speed_rad_s.size()));
+  }
+  OrderTracker t(static_cast<std::size_t>(values.cols()), bin_rpm, min_revolutions);
+  std::vector<double> row(static_cast<std::size_t>(values.cols()));
+  for (Eigen::Index i = 0; i < values.rows(); ++i) {
+    for (Eigen::Index k = 0; k < values.cols(); ++k) row[static_cast<std::size_t>(k)] = values(i, k);
+    t.add(row.data(), angle_rad(i), speed_rad_s(i));
+  }
+  return t.result();
+}
+
+}  // namespace amb::monitor

@@ -1,0 +1,42 @@
+#pragma once
+// A plant as an ODE  dx/dt = f(t, x, u)  with the input u held constant between samples, plus
+// optional root functions g(t, x) whose sign changes mark discontinuities (a contact opening or
+// closing) where the integrator must stop and reinitialise.
+//
+// A ContinuousModel is const and holds no changing data (Drake's model/state split): the same object
+// can be integrated by the rig, by amb-sim and by a test, and linearised for design.
+#include <Eigen/Dense>
+
+namespace amb::plant {
+
+class ContinuousModel {
+ public:
+  virtual ~ContinuousModel() = default;
+
+  virtual int state_size() const = 0;
+  virtual int input_size() const = 0;
+
+  /// Initial state at t = 0.
+  virtual void initial_state(Eigen::Ref<Eigen::VectorXd> x0) const = 0;
+
+  /// dx/dt = f(t, x, u). Real-time safe: must not allocate or throw. Returns false if the state is
+  /// outside the model's domain (the integrator then reports a recoverable failure to CVODE).
+  virtual bool derivatives(double t, const double* x, const double* u, double* xdot) const noexcept = 0;
+
+  /// Number of root functions (0: none).
+  virtual int root_count() const { return 0; }
+  /// g_i(t, x); the integrator stops where one changes sign and reinitialises there. Real-time safe.
+  virtual void roots(double /*t*/, const double* /*x*/, double* /*g*/) const noexcept {}
+
+  /// Optional analytic Jacobian df/dx at (t, x, u), written column-major into J (n x n). Returns false
+  /// if the model has none (CVODE then uses difference quotients). Real-time safe.
+  virtual bool jacobian(double /*t*/, const double* /*x*/, const double* /*u*/, double* /*J*/) const noexcept {
+    return false;
+  }
+  virtual bool has_jacobian() const { return false; }
+
+  /// True if the model is linear time-invariant in (x, u) (then exact discretisation is possible).
+  virtual bool is_linear() const { return false; }
+};
+
+}  // namespace amb::plant

@@ -1,0 +1,93 @@
+#pragma once
+// SUNDIALS CVODE (BDF, Newton with dense direct linear solver) integrating a ContinuousModel across
+// samples under zero-order hold of the input.
+//
+// The integrator keeps its history across samples: advance() calls CVode in CV_NORMAL mode with a
+// stop time at the next sample, so the step size and order carry over; it reinitialises (CVodeReInit)
+// only at real discontinuities flagged by the model's root functions (contact) or when the caller
+// asks for it. A change of the held input is not treated as a discontinuity by default (the BDF error
+// control copes with the kink); set `reinit_on_input_change` to restart at every new command instead.
+//
+// All SUNDIALS handles are owned here (RAII); special members are deleted.
+#include <sundials/sundials_context.h>
+#include <sundials/sundials_linearsolver.h>
+#include <sundials/sundials_matrix.h>
+#include <sundials/sundials_nvector.h>
+
+#include <Eigen/Dense>
+#include <string>
+
+#include "core/plant/continuous_model.hpp"
+
+namespace amb::plant {
+
+struct CvodeOptions {
+  double rel_tol = 1e-8;
+  double abs_tol = 1e-10;           // scalar absolute tolerance, or see abs_tol_vector
+  Eigen::VectorXd abs_tol_vector;   // per-state absolute tolerances (empty: use abs_tol)
+  double max_step_s = 0.0;          // 0: no limit
+  long max_steps_per_sample = 50000;
+  bool reinit_on_input_change = false;
+  int max_error_test_failures = 30;  // CVODE's default of 7 is too few across a large change of input
+  // Linear-solver setup policy; 0 keeps CVODE's default. A model that is nearly linear (its Jacobian
+  // hardly changes) runs several times faster when the Newton matrix I - gamma J is refactored rarely:
+  // CVodeSetDeltaGammaMaxLSetup (default 0.3), CVodeSetLSetupFrequency (default every 20 steps),
+  // CVodeSetJacEvalFrequency (default every 51 steps). CVODE still refactors on convergence trouble.
+  double delta_gamma_max_lsetup = 0.0;
+  long lsetup_frequency = 0;
+  long jac_eval_frequency = 0;
+};
+
+class CvodeIntegrator {
+ public:
+  /// Allocates CVODE memory for `model`, which must outlive the integrator. Throws std::runtime_error
+  /// naming the failed SUNDIALS call.
+  CvodeIntegrator(const ContinuousModel& model, const CvodeOptions& options);
+  ~CvodeIntegrator();
+  CvodeIntegrator(const CvodeIntegrator&) = delete;
+  CvodeIntegrator& operator=(const CvodeIntegrator&) = delete;
+  CvodeIntegrator(CvodeIntegrator&&) = delete;
+  CvodeIntegrator& operator=(CvodeIntegrator&&) = delete;
+
+  /// Restarts at (t0, x0). Not real-time safe only in the sense that it touches all solver memory; it
+  /// does not allocate.
+  void reset(double t0, const Eigen::Ref<const Eigen::VectorXd>& x0);
+
+  /// Integrates from the current time to `t_next` with input `u` held. Real-time safe: no allocation,
+  /// no throw. Returns false on a solver failure (last_error() says which call and flag).
+  bool advance(double t_next, const double* u) noexcept;
+
+  double time() const noexcept { return t_; }
+  const double* state() const noexcept;
+  /// The state as an Eigen map (no copy).
+  Eigen::Map<const Eigen::VectorXd> state_vector() const noexcept;
+  /// Overwrite the state at the current time (for example after an impact law) and reinitialise.
+  void set_state(const Eigen::Ref<const Eigen::VectorXd>& x) noexcept;
+
+  long reinit_count() const noexcept { return reinit_count_; }
+  long root_events() const noexcept { return root_events_; }
+  long total_steps() const noexcept;
+  const char* last_error() const noexcept { return last_error_; }
+
+  // Used by the extern "C" trampolines.
+  const ContinuousModel& model() const noexcept { return model_; }
+  const double* held_input() const noexcept { return u_.data(); }
+
+ private:
+  const ContinuousModel& model_;
+  CvodeOptions options_;
+  SUNContext ctx_ = nullptr;
+  N_Vector y_ = nullptr;
+  N_Vector abstol_ = nullptr;
+  SUNMatrix jac_ = nullptr;
+  SUNLinearSolver solver_ = nullptr;
+  void* mem_ = nullptr;
+  Eigen::VectorXd u_;
+  Eigen::VectorXi root_info_;
+  double t_ = 0.0;
+  long reinit_count_ = 0;
+  long root_events_ = 0;
+  char last_error_[160] = {0};
+};
+
+}  // namespace amb::plant

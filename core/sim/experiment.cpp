@@ -1,0 +1,264 @@
+#include "core/sim/experiment.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "core/control/beam_design.hpp"
+#include "core/control/observer_feedback.hpp"
+#include "core/control/state_space_controller.hpp"
+#include "core/link/lockstep_channel.hpp"
+#include "core/numerics/mat_file.hpp"
+#include "core/plant/beam_backend.hpp"
+#include "core/rotor/rotor_config.hpp"
+#include "core/rotor/rotor_plant.hpp"
+
+namespace amb::sim {
+
+using config::TableReader;
+
+std::filesystem::path repo_root() {
+  // The binaries live in <build>/bin; the build folder is normally <repo>/build. Look upwards from
+  // the executable and from the working directory for the folder that holds configs/dds/qos.xml.
+  std::vector<std::filesystem::path> starts;
+  char buf[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+  if (n > 0) starts.emplace_back(std::filesystem::path(std::string(buf, static_cast<std::size_t>(n))).parent_path());
+  starts.push_back(std::filesystem::current_path());
+  if (const char* env = std::getenv("AMB_ROOT")) starts.insert(starts.begin(), env);
+  for (auto p : starts) {
+    for (int i = 0; i < 6 && !p.empty(); ++i) {
+      if (std::filesystem::exists(p / "configs" / "dds" / "qos.xml")) return p;
+      // A build folder outside the repository: CMake records the source folder in CMakeCache.txt.
+      if (std::filesystem::exists(p / "CMakeCache.txt")) {
+        std::ifstream cache(p / "CMakeCache.txt");
+        std::string line;
+        while (std::getline(cache, line)) {
+          const std::string key = "amb_remote_SOURCE_DIR:STATIC=";
+          if (line.rfind(key, 0) == 0) return line.substr(key.size());
+        }
+      }
+      p = p.parent_path();
+    }
+  }
+  return std::filesystem::current_path();
+}
+
+namespace {
+
+std::filesystem::path resolve_path(const std::filesystem::path& base, const std::string& p) {
+  std::filesystem::path q(p);
+  if (q.is_relative()) q = base / q;
+  return q.lexically_normal();
+}
+
+bool deterministic(const link::DirectionConfig& d) {
+  return d.jitter.distribution == link::JitterDistribution::kNone && d.profile.kind == link::ProfileKind::kConstant;
+}
+
+}  // namespace
+
+Experiment load_experiment(const std::filesystem::path& file) {
+  Experiment e;
+  e.file = file;
+  e.base_dir = std::filesystem::absolute(file).parent_path();
+  const toml::table root_table = config::parse_file(file.string());
+  TableReader root(&root_table, "");
+  e.name = root.string("name", std::nullopt);
+  if (e.name.empty() || e.name.find('/') != std::string::npos) root.fail("name", '"' + e.name + '"', "must be a non-empty name without '/'");
+  e.rig = root.string("rig", std::nullopt, {"beam", "rotor"});
+  e.rig_file = resolve_path(e.base_dir, root.string("rig_file", "../rigs/" + e.rig + ".toml"));
+  root.put_table("rig_file_resolved", toml::table{});  // placeholder, replaced below
+  e.mode = root.string("mode", "lockstep", {"lockstep", "realtime"});
+  e.duration_s = root.number("duration_s", std::nullopt, config::positive());
+  e.rig_id = static_cast<std::uint32_t>(root.integer("rig_id", 1, config::in_range(0, 4294967295.0)));
+
+  if (!std::filesystem::exists(e.rig_file)) {
+    root.fail("rig_file", '"' + e.rig_file.string() + '"', "file not found");
+  }
+  e.rig_table = config::parse_file(e.rig_file.string());
+
+  // The plant: parse fully now so that errors surface before anything starts.
+  if (const toml::table* p = root.table("plant")) e.plant_table = *p;
+  if (e.rig == "beam") {
+    const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
+    e.sample_time_s = 1.0 / params.sample_rate_hz;
+    TableReader pr(&e.plant_table, "plant");
+    (void)plant::parse_beam_scenario(pr, e.base_dir.string());
+    pr.finish();
+    toml::table resolved_plant = pr.resolved();
+    root.put_table("plant", std::move(resolved_plant));
+  } else {
+    const auto rig = rotor::parse_rotor_rig(e.rig_table);
+    e.sample_time_s = 1.0 / rig.sample_rate_hz;
+    (void)rotor::parse_rotor_scenario(&e.plant_table, e.base_dir.string());
+    // The rotor scenario reader checks every key; the table is recorded as given.
+    root.put_table("plant", e.plant_table);
+  }
+  e.steps = static_cast<std::int64_t>(std::llround(e.duration_s / e.sample_time_s));
+  if (e.steps < 1) root.fail("duration_s", config::format_number(e.duration_s), "shorter than one sample");
+
+  {
+    TableReader c(root.table("controller"), "controller");
+    e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace"});
+    e.controller.design_loop_delay_steps =
+        static_cast<int>(c.integer("design_loop_delay_steps", 0, config::in_range(0, 1000)));
+    if (e.controller.kind == "statespace") {
+      e.controller.file = resolve_path(e.base_dir, c.string("file", std::nullopt)).string();
+      if (!std::filesystem::exists(e.controller.file)) c.fail("file", '"' + e.controller.file + '"', "file not found");
+    }
+    c.finish();
+    root.put_table("controller", c.resolved());
+  }
+
+  e.link = link::parse_link_config(root.table("link"), e.sample_time_s, e.base_dir);
+  root.put_table("link", link::link_config_to_toml(e.link));
+  {
+    const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
+    e.uplink_steps = static_cast<int>(link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s).steps);
+    e.downlink_steps = static_cast<int>(link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s).steps);
+  }
+  e.loop_steps = e.uplink_steps + e.downlink_steps + 1;
+  e.min_loop_steps = (deterministic(e.link.uplink) && deterministic(e.link.downlink)) ? e.loop_steps : 1;
+
+  {
+    TableReader d(root.table("dds"), "dds");
+    e.dds.shore_domain = static_cast<int>(d.integer("shore_domain", 10, config::in_range(0, 232)));
+    e.dds.subsea_domain = static_cast<int>(d.integer("subsea_domain", 11, config::in_range(0, 232)));
+    if (e.dds.shore_domain == e.dds.subsea_domain) {
+      d.fail("subsea_domain", std::to_string(e.dds.subsea_domain), "must differ from dds.shore_domain");
+    }
+    const std::string qos = d.string("qos_file", "");
+    e.dds.qos_file = qos.empty() ? (repo_root() / "configs" / "dds" / "qos.xml").string()
+                                 : resolve_path(e.base_dir, qos).string();
+    if (!std::filesystem::exists(e.dds.qos_file)) d.fail("qos_file", '"' + e.dds.qos_file + '"', "file not found");
+    e.dds.partition = d.string("partition", "");
+    e.dds.initial_peers = d.string_array("initial_peers", std::vector<std::string>{});
+    e.dds.discovery_server = d.string("discovery_server", "");
+    if (const std::string& ds = e.dds.discovery_server; !ds.empty()) {
+      const auto colon = ds.rfind(':');
+      if (colon == std::string::npos || colon == 0 || colon + 1 == ds.size() ||
+          ds.size() - colon - 1 > 5 || ds.find_first_not_of("0123456789", colon + 1) != std::string::npos ||
+          ds.find_first_not_of("0123456789.", 0) < colon || std::stoul(ds.substr(colon + 1)) > 65535) {
+        d.fail("discovery_server", '"' + ds + '"', "must be \"IPv4:port\" of a Fast DDS discovery server");
+      }
+    }
+    d.finish();
+    toml::table dds_resolved = d.resolved();
+    // The absolute path: config.resolved.toml is read again from the run folder.
+    dds_resolved.insert_or_assign("qos_file", e.dds.qos_file);
+    root.put_table("dds", std::move(dds_resolved));
+  }
+  for (const toml::table* w : root.table_array("windows")) {
+    TableReader wr(w, "windows");
+    monitor::PhaseWindow pw;
+    pw.label = wr.string("label", std::nullopt);
+    pw.t0_s = wr.number("t0_s", std::nullopt, config::non_negative());
+    pw.t1_s = wr.number("t1_s", std::nullopt, config::positive());
+    if (pw.t1_s <= pw.t0_s) wr.fail("t1_s", config::format_number(pw.t1_s), "must be > t0_s");
+    if (pw.t1_s > e.duration_s + 1e-12) {
+      wr.fail("t1_s", config::format_number(pw.t1_s), "beyond duration_s = " + config::format_number(e.duration_s));
+    }
+    wr.finish();
+    e.windows.push_back(pw);
+  }
+  if (e.windows.empty()) e.windows.push_back({"run", 0.0, e.duration_s});
+  {
+    toml::array wa;
+    for (const auto& w : e.windows) wa.push_back(toml::table{{"label", w.label}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}});
+    root.put_table("__windows", {});
+    e.resolved.insert_or_assign("windows", std::move(wa));
+  }
+  {
+    TableReader m(root.table("monitor"), "monitor");
+    e.status_period_s = m.number("status_period_s", 1.0, config::positive());
+    m.finish();
+    root.put_table("monitor", m.resolved());
+  }
+  root.finish();
+  toml::table resolved = root.resolved();
+  resolved.erase("rig_file_resolved");
+  resolved.erase("__windows");
+  resolved.insert_or_assign("rig_file", e.rig_file.string());
+  resolved.insert_or_assign("windows", *e.resolved.get_as<toml::array>("windows"));
+  e.resolved = std::move(resolved);
+  return e;
+}
+
+std::string resolved_toml(const Experiment& e) {
+  std::ostringstream s;
+  s << "# Resolved experiment: every default filled in. Rig file: " << e.rig_file.string() << "\n";
+  s << "# loop delay: " << e.uplink_steps << " + " << e.downlink_steps << " + 1 = " << e.loop_steps << " samples\n";
+  s << e.resolved << "\n";
+  return s.str();
+}
+
+std::unique_ptr<plant::PlantBackend> make_plant(const Experiment& e) {
+  std::unique_ptr<plant::PlantBackend> p;
+  if (e.rig == "beam") {
+    auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
+    TableReader pr(&e.plant_table, "plant");
+    auto scenario = plant::parse_beam_scenario(pr, e.base_dir.string());
+    pr.finish();
+    p = std::make_unique<plant::BeamBackend>(params, std::move(scenario));
+  } else {
+    const auto rig = rotor::parse_rotor_rig(e.rig_table);
+    p = rotor::make_rotor_backend(rig, rotor::parse_rotor_scenario(&e.plant_table, e.base_dir.string()));
+  }
+  p->configure();
+  return p;
+}
+
+std::unique_ptr<control::Controller> make_controller(const Experiment& e, const plant::PlantInfo& info) {
+  const int design_delay = e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
+  std::unique_ptr<control::Controller> c;
+  if (e.controller.kind == "statespace") {
+    auto model = numerics::load_state_space(e.controller.file);
+    if (std::abs(model.Ts - e.sample_time_s) > 1e-9 * e.sample_time_s) {
+      throw ConfigError(e.controller.file + ": Ts = " + config::format_number(model.Ts) +
+                        " does not match the rig's sample time " + config::format_number(e.sample_time_s));
+    }
+    control::StateSpaceControllerOptions o;
+    o.name = "statespace";
+    o.loop_delay_steps = design_delay;
+    o.command_limit_V = info.command_limit_V;
+    c = std::make_unique<control::StateSpaceController>(std::move(model), o);
+  } else if (e.rig == "beam") {
+    const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
+    auto design = control::design_beam_lqg(params, design_delay, control::default_beam_weights());
+    c = std::make_unique<control::ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V, 10.0);
+  } else {
+    throw ConfigError("controller.kind = \"" + e.controller.kind + "\": not available for rig " + e.rig);
+  }
+  if (c->input_size() != static_cast<int>(info.sensor_channels.size()) ||
+      c->output_size() != static_cast<int>(info.command_channels.size())) {
+    throw ConfigError("controller: has " + std::to_string(c->input_size()) + " inputs and " +
+                      std::to_string(c->output_size()) + " outputs; the " + e.rig + " rig has " +
+                      std::to_string(info.sensor_channels.size()) + " sensors and " +
+                      std::to_string(info.command_channels.size()) + " commands");
+  }
+  c->configure();
+  return c;
+}
+
+monitor::LogMetadata log_metadata(const Experiment& e, const plant::PlantInfo& info) {
+  monitor::LogMetadata m;
+  m.name = e.name;
+  m.rig = e.rig;
+  m.mode = e.mode;
+  m.sample_rate_hz = 1.0 / e.sample_time_s;
+  m.duration_s = e.duration_s;
+  m.configured_delay_s = e.loop_steps * e.sample_time_s;
+  m.loop_steps = e.loop_steps;
+  m.expected_steps = static_cast<std::uint64_t>(e.steps);
+  m.channel_names = info.sensor_channels;
+  m.clearance_m = info.clearance_m;
+  m.displacement_unit = info.displacement_unit;
+  m.windows = e.windows;
+  m.config_toml = resolved_toml(e);
+  return m;
+}
+
+}  // namespace amb::sim

@@ -1,0 +1,91 @@
+#pragma once
+// One experiment file (configs/experiments/*.toml), read strictly and resolved: every default filled in,
+// every sub-table checked by the component that owns it, so that a bad value fails before any process
+// starts. Every process of a distributed run reads the same resolved file.
+//
+//   name = "demo"                      # run folder runs/<name> by default
+//   rig = "beam"                       # "beam" | "rotor"
+//   rig_file = "../rigs/beam.toml"     # relative to this file
+//   mode = "lockstep"                  # "lockstep" | "realtime"
+//   duration_s = 4.0
+//   rig_id = 1
+//   [plant]       backend scenario: initial state, speed profile ([plant.speed]), noise
+//   [controller]  kind = "lqg" | "statespace"; design_loop_delay_steps; file (statespace)
+//   [link]        the cable (core/link/link_config.hpp)
+//   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
+//   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
+//   [monitor]     status_period_s
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/control/controller.hpp"
+#include "core/link/link_config.hpp"
+#include "core/monitor/sample_log.hpp"
+#include "core/plant/plant.hpp"
+
+namespace amb::sim {
+
+struct DdsSettings {
+  int shore_domain = 10;
+  int subsea_domain = 11;
+  std::string qos_file;          // resolved absolute path ("" = built-in defaults)
+  std::string partition;         // isolates concurrent runs; amb-run sets a unique one
+  std::vector<std::string> initial_peers;  // multi-host: unicast locators "IP" or "IP:port"
+  std::string discovery_server;  // multi-host option: "IP:port" of a Fast DDS discovery server
+};
+
+struct ControllerSettings {
+  std::string kind = "lqg";      // "lqg" | "statespace"
+  int design_loop_delay_steps = 0;  // 0: the experiment's loop delay
+  std::string file;              // statespace: .mat with A, B, C, D, Ts
+};
+
+struct Experiment {
+  std::filesystem::path file;    // the experiment file as given
+  std::filesystem::path base_dir;
+  std::string name;
+  std::string rig;               // "beam" | "rotor"
+  std::filesystem::path rig_file;
+  std::string mode;              // "lockstep" | "realtime"
+  double duration_s = 0.0;
+  std::uint32_t rig_id = 1;
+  double sample_time_s = 0.0;    // from the rig file
+  std::int64_t steps = 0;        // round(duration / Ts)
+  toml::table rig_table;         // the parsed rig file
+  toml::table plant_table;       // [plant] as given
+  ControllerSettings controller;
+  link::LinkConfig link;
+  DdsSettings dds;
+  std::vector<monitor::PhaseWindow> windows;
+  double status_period_s = 1.0;
+
+  int uplink_steps = 0;          // nominal whole-sample delays
+  int downlink_steps = 0;
+  int loop_steps = 0;            // uplink + downlink + 1 computation sample
+  int min_loop_steps = 1;        // the smallest loop delay any command can see (lockstep pipelining)
+
+  toml::table resolved;          // every default filled in (written as config.resolved.toml)
+};
+
+/// Loads and validates. Throws ConfigError naming the key and the value.
+Experiment load_experiment(const std::filesystem::path& file);
+
+/// The resolved experiment as TOML text.
+std::string resolved_toml(const Experiment& e);
+
+/// The plant backend for the experiment's rig, configured and reset.
+std::unique_ptr<plant::PlantBackend> make_plant(const Experiment& e);
+
+/// The controller, configured (not yet activated).
+std::unique_ptr<control::Controller> make_controller(const Experiment& e, const plant::PlantInfo& info);
+
+/// The monitor log's metadata for this experiment.
+monitor::LogMetadata log_metadata(const Experiment& e, const plant::PlantInfo& info);
+
+/// The repository's top folder (found from the executable's location or the working directory), for
+/// default file locations such as configs/dds/qos.xml.
+std::filesystem::path repo_root();
+
+}  // namespace amb::sim

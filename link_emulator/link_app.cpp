@@ -1,0 +1,295 @@
+#include "link_emulator/link_app.hpp"
+
+#include <spdlog/spdlog.h>
+#include <time.h>
+
+#include <cmath>
+#include <thread>
+
+#include "core/sim/msg_convert.hpp"
+#include "link_emulator/realtime_pacing.hpp"
+
+namespace amb::linkemu {
+
+using eprosima::fastdds::dds::ConditionSeq;
+using eprosima::fastdds::dds::WaitSet;
+
+// Realtime loop timing: wake from the WaitSet this long before a release, sleep to kSpin_ns before it,
+// spin the rest. SCHED_FIFO priority if the process may have it (it falls back quietly).
+constexpr std::int64_t kWake_ns = 200000;
+constexpr std::int64_t kSpin_ns = 15000;
+constexpr int kRealtimePriority = 40;
+
+LinkApp::LinkApp(const sim::Experiment& e, const std::string& partition) : e_(e) {
+  const std::string part = partition.empty() ? e_.dds.partition : partition;
+  dds::ParticipantOptions o;
+  o.qos_file = e_.dds.qos_file;
+  o.partition = part;
+  o.initial_peers = e_.dds.initial_peers;
+  o.discovery_server = e_.dds.discovery_server;
+  o.domain = e_.dds.subsea_domain;
+  o.name = "amb-link-subsea";
+  subsea_ = std::make_unique<dds::Participant>(o);
+  o.domain = e_.dds.shore_domain;
+  o.name = "amb-link-shore";
+  shore_ = std::make_unique<dds::Participant>(o);
+  const std::string control = dds::control_profile(e_.mode);
+  sensor_in_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*subsea_, dds::kSensorTopic,
+                                                                               control, false);
+  command_out_ = std::make_unique<dds::Writer<amb::msg::ActuatorCommandPubSubType>>(
+      *subsea_, dds::kCommandTopic, control);
+  sensor_out_ =
+      std::make_unique<dds::Writer<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic, control);
+  command_in_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
+      *shore_, dds::kCommandTopic, control, false);
+  events_ = std::make_unique<dds::Writer<amb::msg::LinkSampleEventPubSubType>>(*shore_, dds::kLinkSampleTopic,
+                                                                               "log");
+  stats_ = std::make_unique<dds::Writer<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic, "log");
+  announcer_ = std::make_unique<dds::ProcessAnnouncer>("link", e_.rig_id, *subsea_, shore_.get());
+  control_ = std::make_unique<dds::ControlListener>(*shore_, e_.rig_id);
+  event_msg_.rig_id(e_.rig_id);
+  const std::size_t channels = e_.rig == "beam" ? 1 : 4;
+  if (e_.mode == "lockstep") {
+    lockstep_ = std::make_unique<sim::LockstepLink>(e_.link, e_.sample_time_s, e_.min_loop_steps, channels);
+  } else {
+    rt_up_ = std::make_unique<link::RealtimeChannel<amb::msg::SensorSample>>(
+        link::make_realtime_channel<amb::msg::SensorSample>(e_.link, link::Direction::kUplink));
+    rt_dn_ = std::make_unique<link::RealtimeChannel<amb::msg::ActuatorCommand>>(
+        link::make_realtime_channel<amb::msg::ActuatorCommand>(e_.link, link::Direction::kDownlink));
+  }
+}
+
+void LinkApp::publish_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped,
+                            bool duplicated) {
+  event_msg_.direction(direction);
+  event_msg_.step(step);
+  event_msg_.delay_ns(delay_ns);
+  event_msg_.dropped(dropped);
+  event_msg_.duplicated(duplicated);
+  events_->write(event_msg_);
+}
+
+void LinkApp::publish_stats(bool final) {
+  for (std::uint32_t d = 0; d < 2; ++d) {
+    link::DirectionStats* st = nullptr;
+    double configured = 0.0;
+    if (lockstep_) {
+      st = d == 0 ? &lockstep_->uplink().stats() : &lockstep_->downlink().stats();
+      configured = (d == 0 ? e_.uplink_steps : e_.downlink_steps) * e_.sample_time_s;
+    } else {
+      st = d == 0 ? &rt_up_->stats() : &rt_dn_->stats();
+      configured = d == 0 ? rt_up_->direction().nominal_delay_s() : rt_dn_->direction().nominal_delay_s();
+    }
+    const link::StatsSnapshot s = st->snapshot(true);
+    amb::msg::LinkStats m;
+    m.rig_id(e_.rig_id);
+    m.direction(d);
+    m.received(s.received);
+    m.forwarded(s.forwarded);
+    m.dropped(s.dropped);
+    m.duplicated(s.duplicated);
+    m.delay_p50_s(final ? s.run_p50_s : s.window_p50_s);
+    m.delay_p99_s(final ? s.run_p99_s : s.window_p99_s);
+    m.delay_max_s(final ? s.run_max_s : s.window_max_s);
+    m.configured_delay_s(configured);
+    stats_->write(m);
+  }
+}
+
+int LinkApp::run() {
+  announcer_->announce(amb::msg::kStateStarting);
+  const auto timeout = std::chrono::seconds(30);
+  const bool matched = sensor_in_->wait_matched(1, timeout) && command_out_->wait_matched(1, timeout) &&
+                       sensor_out_->wait_matched(1, timeout) && command_in_->wait_matched(1, timeout) &&
+                       events_->wait_matched(1, timeout);
+  if (!matched) {
+    spdlog::error(
+        "amb-link: discovery timed out (rig sensor writers {}, rig command readers {}, shore sensor readers "
+        "{}, "
+        "shore command writers {}, monitor event readers {})",
+        sensor_in_->matched(), command_out_->matched(), sensor_out_->matched(), command_in_->matched(),
+        events_->matched());
+    announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
+    return 1;
+  }
+  announcer_->announce(amb::msg::kStateReady);
+  spdlog::info(
+      "amb-link: uplink {:.6g} s ({} samples), downlink {:.6g} s ({} samples), loop {} samples, mode {}",
+      e_.uplink_steps * e_.sample_time_s, e_.uplink_steps, e_.downlink_steps * e_.sample_time_s,
+      e_.downlink_steps, e_.loop_steps, e_.mode);
+  if (!control_->wait_start(std::chrono::seconds(60))) {
+    announcer_->announce(amb::msg::kStateFailed, 0, "no start");
+    return 1;
+  }
+  announcer_->announce(amb::msg::kStateRunning);
+  const int rc = lockstep_ ? run_lockstep() : run_realtime();
+  publish_stats(true);
+  events_->wait_acknowledged(std::chrono::seconds(10));
+  stats_->wait_acknowledged(std::chrono::seconds(5));
+  announcer_->announce(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed);
+  while (!dds::stop_requested().load()) {
+    control_->poll();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return rc;
+}
+
+int LinkApp::run_lockstep() {
+  WaitSet ws;
+  ws.attach_condition(sensor_in_->condition());
+  ws.attach_condition(command_in_->condition());
+  ConditionSeq active;
+  amb::msg::SensorSample sm;
+  amb::msg::ActuatorCommand cm, out;
+  sim::RigCommand rc;
+  const std::int64_t stats_every = std::max<std::int64_t>(1, std::llround(0.1 / e_.sample_time_s));
+  std::int64_t resolved = 0;
+  // Steps that need no shore command at all (j < min_loop_steps) are resolved at once.
+  auto flush_resolved = [&] {
+    while (lockstep_->next_rig_command(rc)) {
+      sim::to_msg(rc, e_.rig_id, std::llround(static_cast<double>(rc.apply_step) * e_.sample_time_s * 1e9),
+                  out);
+      if (rc.held) out.status_flags(out.status_flags() | amb::msg::kCommandLinkDropped);
+      command_out_->write(out);
+      ++resolved;
+      if (resolved % stats_every == 0) publish_stats(false);
+    }
+  };
+  flush_resolved();
+  while (!dds::stop_requested().load() && resolved < e_.steps) {
+    ws.wait(active, eprosima::fastrtps::Duration_t(0.1));
+    control_->poll();
+    while (sensor_in_->take(sm)) {
+      const auto f = static_cast<std::int64_t>(sm.step());
+      const sim::HopFate h = lockstep_->on_sensor(f);
+      publish_event(0, sm.step(), h.delay_ns, !h.delivered, h.duplicated);
+      if (h.delivered) {
+        sm.link_delay_ns(h.delay_ns);
+        sensor_out_->write(sm);
+      }
+    }
+    while (command_in_->take(cm)) {
+      sim::RigCommand in;
+      sim::to_rig_command(cm, in);
+      const sim::HopFate h =
+          lockstep_->on_command(static_cast<std::int64_t>(cm.from_step()), in.command_V, cm.status_flags());
+      publish_event(1, cm.from_step(), h.delay_ns, !h.delivered, h.duplicated);
+    }
+    flush_resolved();
+  }
+  ws.detach_condition(sensor_in_->condition());
+  ws.detach_condition(command_in_->condition());
+  return resolved >= e_.steps ? 0 : 1;
+}
+
+namespace {
+
+// CLOCK_REALTIME minus CLOCK_MONOTONIC in ns: Fast DDS stamps receptions on the system clock.
+std::int64_t realtime_minus_monotonic_ns() noexcept {
+  timespec r{}, m{};
+  clock_gettime(CLOCK_MONOTONIC, &m);
+  clock_gettime(CLOCK_REALTIME, &r);
+  return (static_cast<std::int64_t>(r.tv_sec) - m.tv_sec) * 1000000000LL + (r.tv_nsec - m.tv_nsec);
+}
+
+// Takes the next valid sample and when Fast DDS received it, on CLOCK_MONOTONIC: the reception stamp, not
+// the moment this loop got round to taking it (it may have been sleeping towards a release). Falls back to
+// `now_ns` when the stamp is missing or implausible. REAL-TIME SAFE.
+template <typename Sample>
+bool take_received(eprosima::fastdds::dds::DataReader* reader, Sample& out, std::int64_t offset_ns,
+                   std::int64_t now_ns, std::int64_t& arrival_ns) noexcept {
+  eprosima::fastdds::dds::SampleInfo info;
+  while (reader->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    const std::int64_t received = info.reception_timestamp.to_ns() - offset_ns;
+    arrival_ns = (received <= now_ns && now_ns - received < 100000000LL) ? received : now_ns;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+int LinkApp::run_realtime() {
+  spdlog::info("amb-link: realtime loop: {}", raise_realtime_priority(kRealtimePriority));
+  WaitSet ws;
+  ws.attach_condition(sensor_in_->condition());
+  ws.attach_condition(command_in_->condition());
+  ConditionSeq active;
+  amb::msg::SensorSample sm;
+  amb::msg::ActuatorCommand cm;
+  link::Released<amb::msg::SensorSample> rs;
+  link::Released<amb::msg::ActuatorCommand> rcmd;
+  const std::int64_t epoch = dds::monotonic_ns();
+  rt_up_->start(epoch);
+  rt_dn_->start(epoch);
+  std::int64_t next_stats = epoch + 100000000LL;
+  bool final_sensor_released = false;
+  std::int64_t quiet_since = 0;
+  // With time_base = "source_stamp" (sender on this host's clock) a sample is released early by the
+  // median latency of one DDS hop, measured on its way in: the hop out to the receiver takes about as
+  // long, so the delay from the sender's stamp to the receiver is the configured one (DESIGN.md 3).
+  const bool compensate = e_.link.realtime.time_base == link::TimeBase::kSourceStamp;
+  HopLatencyEstimator hop_up, hop_dn;
+  while (!dds::stop_requested().load()) {
+    const std::int64_t now0 = dds::monotonic_ns();
+    const std::int64_t due0 = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
+    const std::int64_t wait_ns = std::min(due0, next_stats) - now0 - kWake_ns;
+    if (wait_ns > 0) {
+      ws.wait(active, eprosima::fastrtps::Duration_t(
+                          1e-9 * static_cast<double>(std::min<std::int64_t>(wait_ns, 100000000))));
+    }
+    const std::int64_t offset = realtime_minus_monotonic_ns();
+    std::int64_t now = dds::monotonic_ns();
+    std::int64_t arrival = 0;
+    while (take_received(sensor_in_->get(), sm, offset, now, arrival)) {
+      const std::int64_t stamp = sm.stamp_ns();
+      hop_up.add(arrival - stamp);
+      rt_up_->schedule(sm, arrival, compensate ? stamp - hop_up.estimate_ns() : stamp);
+    }
+    while (take_received(command_in_->get(), cm, offset, now, arrival)) {
+      const std::int64_t stamp = cm.stamp_ns();
+      hop_dn.add(arrival - stamp);
+      rt_dn_->schedule(cm, arrival, compensate ? stamp - hop_dn.estimate_ns() : stamp);
+    }
+    // Sleep, then spin, to the exact release time if it is close; else go back to waiting for data.
+    now = dds::monotonic_ns();
+    const std::int64_t due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
+    if (due > now && due - now <= kWake_ns) now = sleep_until_ns(due, kSpin_ns);
+    while (rt_up_->pop_due(now, rs)) {
+      rs.message.link_delay_ns(rs.delay_ns);
+      rs.message.link_release_ns(now);
+      sensor_out_->write(rs.message);
+      publish_event(0, rs.message.step(), rs.delay_ns, false, rs.duplicate);
+      if ((rs.message.status_flags() & amb::msg::kSensorFinal) != 0) final_sensor_released = true;
+    }
+    while (rt_dn_->pop_due(now, rcmd)) {
+      rcmd.message.link_delay_ns(rcmd.delay_ns);
+      rcmd.message.link_release_ns(now);
+      if (rcmd.duplicate)
+        rcmd.message.status_flags(rcmd.message.status_flags() | amb::msg::kCommandDuplicate);
+      command_out_->write(rcmd.message);
+      publish_event(1, rcmd.message.from_step(), rcmd.delay_ns, false, rcmd.duplicate);
+    }
+    if (now >= next_stats) {
+      publish_stats(false);
+      next_stats += 100000000LL;
+    }
+    // Done when the last sample has gone through and the line has been empty for a while.
+    if (final_sensor_released && rt_up_->in_flight() == 0 && rt_dn_->in_flight() == 0) {
+      if (quiet_since == 0) quiet_since = now;
+      if (now - quiet_since > 200000000LL) break;
+    } else {
+      quiet_since = 0;
+    }
+    control_->poll();
+  }
+  spdlog::info("amb-link: one-hop transport latency (median of the last {}): uplink {} ns, downlink {} ns{}",
+               HopLatencyEstimator::kWindow, hop_up.estimate_ns(), hop_dn.estimate_ns(),
+               compensate ? " (released that much early)" : " (time_base = arrival: not compensated)");
+  ws.detach_condition(sensor_in_->condition());
+  ws.detach_condition(command_in_->condition());
+  return 0;
+}
+
+}  // namespace amb::linkemu

@@ -1,0 +1,44 @@
+#pragma once
+// amb-link: the cable. The only participant in both domains: it reads sensor samples in the subsea
+// domain and releases them in the shore domain after the uplink delay, and carries commands back the
+// other way. What each sample experienced goes to the monitor (LinkSampleEvent), with LinkStats at 10 Hz.
+//
+// lockstep:  sim::LockstepLink (the same code as amb-sim): whole-sample delays, one command per rig step.
+// realtime:  link::RealtimeChannel per direction: release at absolute deadlines on CLOCK_MONOTONIC.
+#include <memory>
+
+#include "core/dds/app.hpp"
+#include "core/link/link.hpp"
+#include "core/sim/experiment.hpp"
+#include "core/sim/lockstep_link.hpp"
+
+namespace amb::linkemu {
+
+class LinkApp {
+ public:
+  LinkApp(const sim::Experiment& e, const std::string& partition);
+  int run();
+
+ private:
+  int run_lockstep();
+  int run_realtime();
+  void publish_stats(bool final);
+  void publish_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped, bool duplicated);
+
+  const sim::Experiment& e_;
+  std::unique_ptr<dds::Participant> subsea_, shore_;
+  std::unique_ptr<dds::Reader<amb::msg::SensorSamplePubSubType>> sensor_in_;
+  std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_out_;
+  std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_in_;
+  std::unique_ptr<dds::Writer<amb::msg::ActuatorCommandPubSubType>> command_out_;
+  std::unique_ptr<dds::Writer<amb::msg::LinkSampleEventPubSubType>> events_;
+  std::unique_ptr<dds::Writer<amb::msg::LinkStatsPubSubType>> stats_;
+  std::unique_ptr<dds::ProcessAnnouncer> announcer_;
+  std::unique_ptr<dds::ControlListener> control_;
+  std::unique_ptr<sim::LockstepLink> lockstep_;
+  std::unique_ptr<link::RealtimeChannel<amb::msg::SensorSample>> rt_up_;
+  std::unique_ptr<link::RealtimeChannel<amb::msg::ActuatorCommand>> rt_dn_;
+  amb::msg::LinkSampleEvent event_msg_;
+};
+
+}  // namespace amb::linkemu

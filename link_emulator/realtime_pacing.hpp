@@ -1,0 +1,55 @@
+#pragma once
+// Timing helpers of the link's realtime loop (DESIGN.md section 3, realtime mode): waking at absolute
+// deadlines on CLOCK_MONOTONIC, and estimating the DDS transport latency of one hop so that the link can
+// release a sample that much early and the delay it experiences end to end (rig stamp to shore reception)
+// is the configured one.
+//
+//   raise_realtime_priority(40);               // configure: SCHED_FIFO if permitted, else stays as it is
+//   HopLatencyEstimator hop;                   // one per direction
+//   hop.add(arrival_ns - sample.stamp_ns);     // on every arrival whose stamp is on this clock
+//   channel.schedule(sample, arrival_ns, sample.stamp_ns - hop.estimate_ns());
+//   sleep_until_ns(channel.next_release_ns(), kSpin_ns);
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace amb::linkemu {
+
+/// Asks for SCHED_FIFO at `priority` for the calling thread and a 1 ns timer slack (finer sleeps). Without
+/// the privilege (no CAP_SYS_NICE, no RLIMIT_RTPRIO) the policy stays as it was; the result says which.
+/// Configure step: not real-time safe (it builds a string). Never throws.
+std::string raise_realtime_priority(int priority) noexcept;
+
+/// Sleeps until `deadline_ns` on CLOCK_MONOTONIC: clock_nanosleep(TIMER_ABSTIME) to deadline_ns - spin_ns,
+/// then spins on the clock for the rest (a sleep wakes a few microseconds late; a spin does not).
+/// Returns the time it returned at (>= deadline_ns). REAL-TIME SAFE.
+std::int64_t sleep_until_ns(std::int64_t deadline_ns, std::int64_t spin_ns) noexcept;
+
+/// The median of the last kWindow one-hop transport latencies (reception minus the sender's stamp, both on
+/// the same CLOCK_MONOTONIC). The link's egress hop is the same kind of hop as its ingress hop (same host,
+/// same type, same transport), so this median also estimates the egress latency it compensates for.
+/// Values outside [0, kMaxHop_ns] (stamps from another clock) are ignored. Allocates nothing.
+class HopLatencyEstimator {
+ public:
+  static constexpr std::size_t kWindow = 255;
+  static constexpr std::int64_t kMaxHop_ns = 10'000'000;
+
+  /// REAL-TIME SAFE (a median of 255 values every 32 calls).
+  void add(std::int64_t hop_ns) noexcept;
+  /// 0 until 8 latencies were seen. REAL-TIME SAFE.
+  std::int64_t estimate_ns() const noexcept { return estimate_ns_; }
+  std::size_t count() const noexcept { return count_; }
+
+ private:
+  void update() noexcept;
+
+  std::array<std::int64_t, kWindow> ring_{};
+  std::array<std::int64_t, kWindow> scratch_{};
+  std::size_t count_ = 0;
+  std::size_t next_ = 0;
+  std::size_t since_update_ = 0;
+  std::int64_t estimate_ns_ = 0;
+};
+
+}  // namespace amb::linkemu

@@ -1,0 +1,213 @@
+#include "monitor/monitor_app.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "core/monitor/run_folder.hpp"
+#include "core/sim/msg_convert.hpp"
+#include "tools/run_table.hpp"
+
+namespace amb::monitorapp {
+
+using eprosima::fastdds::dds::ConditionSeq;
+using eprosima::fastdds::dds::WaitSet;
+
+MonitorApp::MonitorApp(const sim::Experiment& e, const std::string& partition, const std::string& out_dir)
+    : e_(e), out_dir_(out_dir) {
+  const std::string part = partition.empty() ? e_.dds.partition : partition;
+  dds::ParticipantOptions o;
+  o.qos_file = e_.dds.qos_file;
+  o.partition = part;
+  o.initial_peers = e_.dds.initial_peers;
+  o.discovery_server = e_.dds.discovery_server;
+  o.domain = e_.dds.subsea_domain;
+  o.name = "amb-monitor-subsea";
+  subsea_ = std::make_unique<dds::Participant>(o);
+  o.domain = e_.dds.shore_domain;
+  o.name = "amb-monitor-shore";
+  shore_ = std::make_unique<dds::Participant>(o);
+  const std::string control = dds::control_profile(e_.mode);
+  sensor_subsea_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*subsea_, dds::kSensorTopic, control, false);
+  command_subsea_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*subsea_, dds::kCommandTopic, control, false);
+  truth_ = std::make_unique<dds::Reader<amb::msg::RigTruthPubSubType>>(*subsea_, dds::kTruthTopic, "log", false);
+  rig_status_ = std::make_unique<dds::Reader<amb::msg::RigStatusPubSubType>>(*subsea_, dds::kRigStatusTopic, "log", false);
+  sensor_shore_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic, control, false);
+  command_shore_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*shore_, dds::kCommandTopic, control, false);
+  controller_status_ = std::make_unique<dds::Reader<amb::msg::ControllerStatusPubSubType>>(
+      *shore_, dds::kControllerStatusTopic, "log", false);
+  link_stats_ = std::make_unique<dds::Reader<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic, "log", false);
+  link_sample_ = std::make_unique<dds::Reader<amb::msg::LinkSampleEventPubSubType>>(*shore_, dds::kLinkSampleTopic, "log", false);
+  announcer_ = std::make_unique<dds::ProcessAnnouncer>("monitor", e_.rig_id, *subsea_, shore_.get());
+  control_ = std::make_unique<dds::ControlListener>(*shore_, e_.rig_id);
+
+  // The log's metadata needs the rig's channel layout.
+  auto plant = sim::make_plant(e_);
+  std::filesystem::create_directories(out_dir_);
+  log_ = std::make_unique<monitor::SampleLogWriter>((std::filesystem::path(out_dir_) / "log.h5").string(),
+                                                    sim::log_metadata(e_, plant->info()));
+  live_ = std::make_unique<monitor::LiveMetrics>(plant->info().sensor_channels, plant->info().clearance_m);
+  channel_names_ = plant->info().sensor_channels;
+  displacement_unit_ = plant->info().displacement_unit;
+}
+
+bool MonitorApp::drain() {
+  bool any = false;
+  {
+    amb::msg::RigTruth m;
+    monitor::TruthRecord r;
+    while (truth_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(r);
+      live_->add(r.time_s, r.displacement_bearing_m.data(), r.speed_rad_s, last_link_delay_s_);
+      ++truth_count_;
+      any = true;
+    }
+  }
+  {
+    amb::msg::SensorSample m;
+    monitor::SensorRecord r;
+    while (sensor_subsea_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(monitor::Stream::kSensorSubsea, r);
+      ++sensor_subsea_count_;
+      any = true;
+    }
+    while (sensor_shore_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(monitor::Stream::kSensorShore, r);
+      any = true;
+    }
+  }
+  {
+    amb::msg::ActuatorCommand m;
+    monitor::CommandRecord r;
+    while (command_shore_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(monitor::Stream::kCommandShore, r);
+      any = true;
+    }
+    while (command_subsea_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(monitor::Stream::kCommandSubsea, r);
+      ++command_subsea_count_;
+      any = true;
+    }
+  }
+  {
+    amb::msg::RigStatus m;
+    monitor::RigStatusRecord r;
+    while (rig_status_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(r);
+      any = true;
+    }
+  }
+  {
+    amb::msg::ControllerStatus m;
+    monitor::ControllerStatusRecord r;
+    while (controller_status_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(r);
+      any = true;
+    }
+  }
+  {
+    amb::msg::LinkStats m;
+    monitor::LinkStatsRecord r;
+    while (link_stats_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(r);
+      any = true;
+    }
+  }
+  {
+    amb::msg::LinkSampleEvent m;
+    monitor::LinkSampleRecord r;
+    while (link_sample_->take(m)) {
+      sim::to_record(m, r);
+      log_->append(r);
+      if (r.direction == 0) {
+        ++uplink_events_;
+        last_link_delay_s_ = 1e-9 * static_cast<double>(r.delay_ns);
+      }
+      any = true;
+    }
+  }
+  return any;
+}
+
+int MonitorApp::run() {
+  announcer_->announce(amb::msg::kStateStarting);
+  const auto timeout = std::chrono::seconds(30);
+  const bool matched = truth_->wait_matched(1, timeout) && sensor_subsea_->wait_matched(1, timeout) &&
+                       sensor_shore_->wait_matched(1, timeout) && command_shore_->wait_matched(1, timeout) &&
+                       command_subsea_->wait_matched(1, timeout) && link_sample_->wait_matched(1, timeout);
+  if (!matched) {
+    spdlog::error("amb-monitor: discovery timed out");
+    announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
+    return 1;
+  }
+  announcer_->announce(amb::msg::kStateReady);
+  WaitSet ws;
+  for (eprosima::fastdds::dds::Condition* c :
+       {&truth_->condition(), &sensor_subsea_->condition(), &sensor_shore_->condition(), &command_shore_->condition(),
+        &command_subsea_->condition(), &rig_status_->condition(), &controller_status_->condition(),
+        &link_stats_->condition(), &link_sample_->condition()}) {
+    ws.attach_condition(*c);
+  }
+  ConditionSeq active;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto last_status = t0;
+  auto last_flush = t0;
+  std::uint64_t last_truth = 0;
+  const auto expected = static_cast<std::uint64_t>(e_.steps);
+  std::chrono::steady_clock::time_point complete_at{};
+  bool interrupted = false;
+  while (true) {
+    ws.wait(active, eprosima::fastrtps::Duration_t(0.05));
+    control_->poll();
+    drain();
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_status >= std::chrono::duration<double>(e_.status_period_s)) {
+      const double dt = std::chrono::duration<double>(now - last_status).count();
+      spdlog::info("{} | {:.0f}% of {} samples",
+                   monitor::format_status_line(live_->snapshot(dt), channel_names_, displacement_unit_),
+                   100.0 * static_cast<double>(truth_count_) / static_cast<double>(expected), expected);
+      live_->reset_interval();
+      last_status = now;
+      last_truth = truth_count_;
+    }
+    if (now - last_flush > std::chrono::seconds(1)) {
+      log_->flush();
+      last_flush = now;
+    }
+    if (dds::stop_requested().load()) {
+      interrupted = truth_count_ < expected;
+      break;
+    }
+    // Complete: every truth sample; then a short grace period for the other streams to settle.
+    if (truth_count_ >= expected) {
+      if (complete_at == std::chrono::steady_clock::time_point{}) complete_at = now;
+      const bool all = sensor_subsea_count_ >= expected && (e_.mode != "lockstep" || command_subsea_count_ >= expected);
+      if ((all && now - complete_at > std::chrono::milliseconds(300)) || now - complete_at > std::chrono::seconds(5)) break;
+    }
+  }
+  (void)last_truth;
+  drain();
+  log_->close();
+  spdlog::info("amb-monitor: log closed with {} truth samples; writing the run folder", truth_count_);
+  monitor::RunExtras extras;
+  extras.summary_extra["producer"] = "amb-run";
+  if (interrupted) extras.summary_extra["interrupted"] = true;
+  const auto summary = monitor::write_run_folder((std::filesystem::path(out_dir_) / "log.h5").string(), out_dir_, extras);
+  announcer_->announce(amb::msg::kStateDone, truth_count_, summary.value("ok", false) ? "ok" : "not ok");
+  while (!dds::stop_requested().load()) {
+    control_->poll();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return interrupted ? 1 : 0;
+}
+
+}  // namespace amb::monitorapp

@@ -1,0 +1,44 @@
+#pragma once
+// amb-monitor: joins both domains, logs every stream to HDF5 (monitor::SampleLogWriter: chunked,
+// bounded memory, flushed every second and on SIGINT/SIGTERM), prints a status line every second, and
+// at the end writes the run folder (summary.json, plots, report.md) from the log it wrote — the same
+// code path as `amb-monitor --replay LOG.h5`.
+#include <memory>
+
+#include "core/dds/app.hpp"
+#include "core/monitor/live_status.hpp"
+#include "core/monitor/sample_log.hpp"
+#include "core/sim/experiment.hpp"
+
+namespace amb::monitorapp {
+
+class MonitorApp {
+ public:
+  MonitorApp(const sim::Experiment& e, const std::string& partition, const std::string& out_dir);
+  int run();
+
+ private:
+  bool drain();  // takes everything available; true if anything was taken
+
+  const sim::Experiment& e_;
+  std::string out_dir_;
+  std::unique_ptr<dds::Participant> subsea_, shore_;
+  std::unique_ptr<dds::Reader<amb::msg::SensorSamplePubSubType>> sensor_subsea_, sensor_shore_;
+  std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_subsea_, command_shore_;
+  std::unique_ptr<dds::Reader<amb::msg::RigTruthPubSubType>> truth_;
+  std::unique_ptr<dds::Reader<amb::msg::RigStatusPubSubType>> rig_status_;
+  std::unique_ptr<dds::Reader<amb::msg::ControllerStatusPubSubType>> controller_status_;
+  std::unique_ptr<dds::Reader<amb::msg::LinkStatsPubSubType>> link_stats_;
+  std::unique_ptr<dds::Reader<amb::msg::LinkSampleEventPubSubType>> link_sample_;
+  std::unique_ptr<dds::ProcessAnnouncer> announcer_;
+  std::unique_ptr<dds::ControlListener> control_;
+  std::unique_ptr<monitor::SampleLogWriter> log_;
+  std::unique_ptr<monitor::LiveMetrics> live_;
+  std::uint64_t truth_count_ = 0;
+  std::uint64_t sensor_subsea_count_ = 0, command_subsea_count_ = 0, uplink_events_ = 0;
+  double last_link_delay_s_ = 0.0;
+  std::vector<std::string> channel_names_;
+  std::string displacement_unit_;
+};
+
+}  // namespace amb::monitorapp

@@ -1,0 +1,11 @@
+// amb-shore: the shore-side controller.
+#include "core/dds/process_main.hpp"
+#include "shore_controller/shore_app.hpp"
+
+int main(int argc, char** argv) {
+  return amb::dds::process_main(argc, argv, "amb-shore: the shore controller", [](const amb::dds::ProcessArgs& a) {
+    const auto e = amb::sim::load_experiment(a.config);
+    amb::shore::ShoreApp app(e, a.partition);
+    return app.run();
+  });
+}

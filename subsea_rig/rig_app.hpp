@@ -1,0 +1,41 @@
+#pragma once
+// amb-rig: owns the plant (simulated or hardware, behind plant::PlantBackend), publishes one
+// SensorSample per sampling instant, applies commands under zero-order hold, and publishes the truth
+// and its status for the monitor.
+//
+// lockstep:  step k waits for the command the link stamped with apply_step = k (the link emits exactly
+//            one per step), so the run is independent of machine load.
+// realtime:  steps are paced on CLOCK_MONOTONIC with absolute deadlines; the newest command received
+//            before a step is applied (zero-order hold) and late or missing commands are counted.
+#include <memory>
+
+#include "core/dds/app.hpp"
+#include "core/sim/experiment.hpp"
+
+namespace amb::rig {
+
+class RigApp {
+ public:
+  RigApp(const sim::Experiment& e, const std::string& partition);
+  /// Runs the experiment; returns the exit status.
+  int run();
+
+ private:
+  int run_lockstep();
+  int run_realtime();
+  void publish_status(std::uint32_t state);
+
+  const sim::Experiment& e_;
+  std::unique_ptr<plant::PlantBackend> plant_;
+  std::unique_ptr<dds::Participant> dp_;
+  std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_;
+  std::unique_ptr<dds::Writer<amb::msg::RigTruthPubSubType>> truth_;
+  std::unique_ptr<dds::Writer<amb::msg::RigStatusPubSubType>> status_;
+  std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_;
+  std::unique_ptr<dds::ProcessAnnouncer> announcer_;
+  std::unique_ptr<dds::ControlListener> control_;
+  amb::msg::RigStatus status_msg_;
+  double max_step_s_ = 0.0;
+};
+
+}  // namespace amb::rig

@@ -1,0 +1,17 @@
+# Test support: the allocation counter (operator new replacement) and shared helpers.
+add_library(amb_test_support STATIC support/alloc_counter.cpp)
+target_include_directories(amb_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(amb_test_support PUBLIC GTest::gtest)
+
+amb_add_tests(util LIBS amb_util)
+amb_add_tests(numerics LIBS amb_numerics)
+amb_add_tests(config LIBS amb_config)
+amb_add_tests(plant LIBS amb_plant)
+amb_add_tests(rotor LIBS amb_rotor)
+amb_add_tests(control LIBS amb_control)
+amb_add_tests(tpf LIBS amb_tpf)
+amb_add_tests(link LIBS amb_link)
+amb_add_tests(monitor LIBS amb_monitor)
+amb_add_tests(dds LIBS amb_dds)
+amb_add_tests(sim LIBS amb_sim)
+add_subdirectory(integration)

@@ -1,0 +1,10 @@
+# Integration tests: the real binaries as separate OS processes over DDS on this machine.
+set(_bin ${CMAKE_BINARY_DIR}/bin)
+foreach(_t run_lockstep run_realtime bad_input process_death)
+  add_test(NAME integration_${_t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${_t}_test.sh ${_bin})
+  set_tests_properties(integration_${_t} PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
+endforeach()
+
+# Rig, link and shore in three network namespaces joined by veth pairs (skips without the privilege).
+add_test(NAME netns_three_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300)

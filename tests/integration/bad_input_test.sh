@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Bad input: each mistake gets exit status 2 and a message that names the key and the value.
+source "$(dirname "$0")/lib.sh"
+BIN=$1
+T=$(mktemp -d /tmp/amb_it_bad.XXXXXX)
+trap 'rm -rf "$T"' EXIT
+BASE=$CFG/beam_short_lockstep.toml
+check() {  # name, expected substring, file
+  local name=$1 want=$2 file=$3
+  for tool in amb-run amb-sim; do
+    set +e
+    "$BIN/$tool" "$file" --out "$T/out_$name" > "$T/$name.$tool.log" 2>&1
+    local rc=$?
+    set -e
+    [ $rc -eq 2 ] || { cat "$T/$name.$tool.log"; fail "$tool $name: exit $rc, expected 2"; }
+    grep -qF -- "$want" "$T/$name.$tool.log" || { cat "$T/$name.$tool.log"; fail "$tool $name: message lacks '$want'"; }
+  done
+  echo "ok: $name -> $(grep -F -- "$want" "$T/$name.amb-sim.log" | head -1 | sed 's/.*\] //')"
+}
+mk() { sed "$1" "$BASE" | sed "s|rig_file = \"../../../configs/rigs/beam.toml\"|rig_file = \"$ROOT/configs/rigs/beam.toml\"|" > "$T/$2.toml"; }
+mk 's/^duration_s = 1.0/duration_s = 1.0\nspeling_mistake = 3/' unknown_key;      check unknown_key "speling_mistake: unknown key" "$T/unknown_key.toml"
+mk 's/^duration_s = 1.0/duration_s = "long"/' wrong_type;                          check wrong_type 'duration_s = "long": must be a number' "$T/wrong_type.toml"
+mk 's/^duration_s = 1.0/duration_s = -1.0/' neg_duration;                          check neg_duration "duration_s = -1: must be > 0" "$T/neg_duration.toml"
+mk 's/^duration_s = 1.0/duration_s = 0/' zero_duration;                            check zero_duration "duration_s = 0: must be > 0" "$T/zero_duration.toml"
+mk 's/^cable_length_km = 100.0/cable_length_km = 100.0\nvelocity_factor = 1.4/' vf; check vf "link.uplink.velocity_factor = 1.4" "$T/vf.toml"
+mk 's/^cable_length_km = 200.0/delay_s = -0.001/' neg_delay;                       check neg_delay "link.downlink.delay_s = -0.001" "$T/neg_delay.toml"
+mk 's|^rig_file = .*|rig_file = "/nonexistent/beam.toml"|' missing_rig;             check missing_rig '/nonexistent/beam.toml' "$T/missing_rig.toml"
+# A rig file with a zero sample rate.
+sed 's/^sample_rate_hz = 2000.0/sample_rate_hz = 0.0/' "$ROOT/configs/rigs/beam.toml" > "$T/beam_bad.toml"
+sed "s|^rig_file = .*|rig_file = \"$T/beam_bad.toml\"|" "$BASE" > "$T/bad_rate.toml";  check bad_rate "sampling.sample_rate_hz = 0: must be > 0" "$T/bad_rate.toml"
+# A missing experiment file.
+set +e; "$BIN/amb-run" "$T/nope.toml" > "$T/nope.log" 2>&1; rc=$?; set -e
+[ $rc -eq 2 ] && grep -q "nope.toml" "$T/nope.log" || { cat "$T/nope.log"; fail "missing experiment file: exit $rc"; }
+echo "ok: missing file -> $(grep nope.toml "$T/nope.log" | head -1 | sed 's/.*\] //')"
+echo "all bad inputs rejected with exit status 2"

@@ -1,0 +1,22 @@
+# Golden values for tests/numerics/*_test.cpp, computed independently of SLICOT with SciPy 1.10.1 / NumPy 1.24.2.
+# Run: /usr/bin/python3 tests/numerics/golden/scipy_golden.py
+import numpy as np, scipy.linalg as sl, scipy.signal as ss
+np.set_printoptions(precision=17)
+def p(name, M): print(name, repr(np.asarray(M)).replace('\n',' '))
+A=np.array([[1.,2,0],[0,-1,1],[1,0,-2]]); B=np.array([[1.,0],[0,1],[1,1]]); Q=np.diag([1.,2,3]); R=np.array([[2,.5],[.5,1]])
+p("care_X", sl.solve_continuous_are(A,B,Q,R))
+Ad=np.array([[1,0.1],[0,1.]]); Bd=np.array([[0.005],[0.1]]); Qd=np.diag([1,0.1]); Rd=np.array([[0.01]])
+p("dare_X", sl.solve_discrete_are(Ad,Bd,Qd,Rd))
+Ak=np.array([[0.9,0.2],[-0.1,0.8]]); G=np.array([[1.],[0.5]]); Ck=np.array([[1.,0]]); Qn=np.array([[0.3]]); Rn=np.array([[0.2]])
+P=sl.solve_discrete_are(Ak.T,Ck.T,G@Qn@G.T,Rn); p("kal_P",P); p("kal_L", Ak@P@Ck.T@np.linalg.inv(Ck@P@Ck.T+Rn))
+Al=np.array([[-1.,2,0],[0,-3,1],[0.5,0,-2]]); Ql=np.array([[2.,1,0],[1,3,0.5],[0,0.5,1]])
+p("clyap_X", sl.solve_continuous_lyapunov(Al,-Ql))
+Adl=np.array([[0.5,0.2,0],[0,-0.4,0.1],[0.3,0,0.6]])
+p("dlyap_X", sl.solve_discrete_lyapunov(Adl,Ql))
+As=np.array([[1.,2],[3,4]]); Bs=np.array([[5.,0,1],[1,6,0],[0,1,7]]); Cs=np.array([[1.,2,3],[4,5,6]])
+p("sylv_X", sl.solve_sylvester(As,Bs,Cs))
+Ae=np.array([[0.,1],[-2,-3]]); p("expm", sl.expm(Ae))
+d=ss.cont2discrete((np.array([[0.,1],[-4,-0.4]]),np.array([[0.],[1]]),np.eye(2),np.zeros((2,1))),0.05,method='zoh'); p("c2d_Ad",d[0]); p("c2d_Bd",d[1])
+Ah=np.array([[-1.,0,0,0],[0,-2,0,0],[0,0,-50,0],[0,0,0,-80]]); Bh=np.array([[1.],[1],[1],[1]]); Chh=np.array([[1.,2,0.05,0.02]])
+Wc=sl.solve_continuous_lyapunov(Ah,-Bh@Bh.T); Wo=sl.solve_continuous_lyapunov(Ah.T,-Chh.T@Chh)
+p("hsv", np.sort(np.sqrt(np.linalg.eigvals(Wc@Wo).real))[::-1])

@@ -1,0 +1,15 @@
+add_library(amb_tools_common STATIC run_table.cpp)
+target_include_directories(amb_tools_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(amb_tools_common PUBLIC nlohmann_json::nlohmann_json amb_warnings)
+
+add_executable(amb-sim amb_sim_main.cpp)
+target_link_libraries(amb-sim PRIVATE amb_sim amb_tools_common CLI11::CLI11 spdlog::spdlog)
+
+add_executable(amb-run amb_run_main.cpp)
+target_link_libraries(amb-run PRIVATE amb_sim amb_dds amb_tools_common CLI11::CLI11 spdlog::spdlog)
+
+add_executable(amb-discovery-server amb_discovery_server_main.cpp)
+target_link_libraries(amb-discovery-server PRIVATE amb_dds CLI11::CLI11 spdlog::spdlog amb_warnings)
+
+add_executable(amb-design amb_design_main.cpp design_model.cpp design_tpf.cpp)
+target_link_libraries(amb-design PRIVATE amb_rotor amb_tpf amb_tools_common CLI11::CLI11 spdlog::spdlog)

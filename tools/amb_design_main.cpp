@@ -1,0 +1,45 @@
+// amb-design: offline design tools.
+//   amb-design model --rig RIG.toml --out DIR             build and export the rotor models (.mat) and report
+//   amb-design tpf --model design.mat --out tpf.mat       TPF by LMI path-following (dissertation 5.1.1)
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+
+#include "core/util/error.hpp"
+#include "tools/design_model.hpp"
+#include "tools/design_tpf.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"amb-design: build models and synthesize controllers offline"};
+  app.require_subcommand(1);
+  std::string rig, out_dir, model, out_mat;
+  amb::tpf::TpfOptions tpf;
+  auto* model_cmd = app.add_subcommand("model", "export full, gain-delay, design, amplifier, sensor and FE models as .mat");
+  model_cmd->add_option("--rig", rig, "rig description (configs/rigs/rotor.toml)")->required();
+  model_cmd->add_option("--out", out_dir, "output folder")->required();
+  auto* tpf_cmd = app.add_subcommand("tpf", "truncated predictor feedback by LMI path-following");
+  tpf_cmd->add_option("--model", model, "design model .mat (A, B)")->required();
+  tpf_cmd->add_option("--out", out_mat, "output .mat (W, K, alpha, omega, Dbar, A, B, path)")->required();
+  tpf_cmd->add_option("--alpha0", tpf.alpha0, "initial alpha")->capture_default_str();
+  tpf_cmd->add_option("--omega0", tpf.omega0, "initial omega, rad/s")->capture_default_str();
+  tpf_cmd->add_option("--delay0-s", tpf.delay0_s, "initial delay bound D0, s")->capture_default_str();
+  tpf_cmd->add_option("--h-step", tpf.h_step0, "initial step bound h_step")->capture_default_str();
+  tpf_cmd->add_option("--max-iterations", tpf.max_iterations, "iteration limit")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : amb::kExitBadInput;
+  }
+  try {
+    if (*model_cmd) return amb::tools::design_model(rig, out_dir);
+    if (*tpf_cmd) return amb::tools::design_tpf(model, out_mat, tpf);
+  } catch (const amb::ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return amb::kExitBadInput;
+  } catch (const std::exception& e) {
+    spdlog::error("amb-design: {}", e.what());
+    return amb::kExitRunFailed;
+  }
+  return amb::kExitBadInput;
+}

@@ -1,0 +1,307 @@
+// amb-run: starts the four processes of one experiment as separate OS processes, waits for discovery,
+// starts the experiment, supervises, stops everything cleanly and collects the run folder.
+//
+//   amb-run EXPERIMENT.toml [--out DIR] [--only rig,link,shore,monitor]
+//
+// Exit status: 0 when the run completed and summary.json says ok; 1 when a process failed or the
+// outcome cannot be determined (the message names the process); 2 for bad input.
+#include <signal.h>
+#include <spawn.h>
+#include <spdlog/spdlog.h>
+#include <fcntl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "core/dds/app.hpp"
+#include "core/sim/experiment.hpp"
+#include "core/util/error.hpp"
+#include "tools/run_table.hpp"
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Child {
+  std::string name;     // "rig", "link", "shore", "monitor"
+  std::string binary;   // "amb-rig", ...
+  pid_t pid = -1;
+  bool exited = false;
+  int status = 0;
+  std::uint32_t state = amb::msg::kStateStarting;
+  std::string message;
+};
+
+std::string describe_exit(int status) {
+  if (WIFEXITED(status)) return "exit status " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) return std::string("killed by signal ") + strsignal(WTERMSIG(status));
+  return "unknown status";
+}
+
+bool exited_ok(const Child& c) { return c.exited && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0; }
+
+pid_t spawn(const fs::path& binary, const std::vector<std::string>& args, const fs::path& log_file) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  std::vector<std::string> all{binary.string()};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, binary.c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw std::runtime_error("cannot start " + binary.string() + ": " + std::strerror(rc));
+  return pid;
+}
+
+void reap(std::vector<Child>& children) {
+  for (auto& c : children) {
+    if (c.exited || c.pid <= 0) continue;
+    int st = 0;
+    if (waitpid(c.pid, &st, WNOHANG) == c.pid) {
+      c.exited = true;
+      c.status = st;
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"amb-run: run one experiment as four processes over Fast DDS"};
+  std::string experiment_file, out_dir, only = "rig,link,shore,monitor";
+  double timeout_s = 0.0;
+  app.add_option("experiment", experiment_file, "experiment TOML file")->required();
+  app.add_option("--out", out_dir, "run folder (default runs/<experiment name>)");
+  app.add_option("--only", only, "the processes to start here (multi-host: each host starts its share)");
+  app.add_option("--timeout-s", timeout_s, "give up after this many wall seconds (default: from the duration)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : amb::kExitBadInput;
+  }
+  spdlog::set_pattern("[%H:%M:%S.%e] [amb-run] [%l] %v");
+  amb::sim::Experiment exp;
+  try {
+    exp = amb::sim::load_experiment(experiment_file);
+  } catch (const amb::ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return amb::kExitBadInput;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return amb::kExitBadInput;
+  }
+  std::vector<Child> children;
+  {
+    const std::map<std::string, std::string> binaries{
+        {"rig", "amb-rig"}, {"link", "amb-link"}, {"shore", "amb-shore"}, {"monitor", "amb-monitor"}};
+    std::stringstream ss(only);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      if (!binaries.count(item)) {
+        spdlog::error("--only: \"{}\" is not one of rig, link, shore, monitor", item);
+        return amb::kExitBadInput;
+      }
+      Child c;
+      c.name = item;
+      c.binary = binaries.at(item);
+      children.push_back(c);
+    }
+  }
+  amb::dds::install_stop_signals();
+  const fs::path out = out_dir.empty() ? fs::path("runs") / exp.name : fs::path(out_dir);
+  fs::create_directories(out);
+  const fs::path resolved = fs::absolute(out / "config.resolved.toml");
+  std::ofstream(resolved) << amb::sim::resolved_toml(exp);
+  std::remove((out / "summary.json").c_str());
+  const std::string partition =
+      exp.dds.partition.empty() ? "amb-" + std::to_string(getpid()) + "-" + std::to_string(amb::dds::monotonic_ns() % 1000000007)
+                                : exp.dds.partition;
+  const fs::path bin_dir = fs::canonical("/proc/self/exe").parent_path();
+
+  int result = 0;
+  std::string failure;
+  try {
+    amb::dds::ParticipantOptions o;
+    o.qos_file = exp.dds.qos_file;
+    o.partition = partition;
+    o.initial_peers = exp.dds.initial_peers;
+    o.discovery_server = exp.dds.discovery_server;
+    o.domain = exp.dds.subsea_domain;
+    o.name = "amb-run-subsea";
+    amb::dds::Participant subsea(o);
+    o.domain = exp.dds.shore_domain;
+    o.name = "amb-run-shore";
+    amb::dds::Participant shore(o);
+    amb::dds::Reader<amb::msg::ProcessStatePubSubType> state_subsea(subsea, amb::dds::kProcessStateTopic, "state");
+    amb::dds::Reader<amb::msg::ProcessStatePubSubType> state_shore(shore, amb::dds::kProcessStateTopic, "state");
+    amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_subsea(subsea, amb::dds::kExperimentControlTopic, "state");
+    amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_shore(shore, amb::dds::kExperimentControlTopic, "state");
+
+    for (auto& c : children) {
+      std::vector<std::string> args{"--config", resolved.string(), "--partition", partition};
+      if (c.name == "monitor") args.insert(args.end(), {"--out", fs::absolute(out).string()});
+      c.pid = spawn(bin_dir / c.binary, args, out / (c.binary + ".log"));
+      spdlog::info("started {} (pid {}), log {}", c.binary, c.pid, (out / (c.binary + ".log")).string());
+    }
+    auto read_states = [&] {
+      amb::msg::ProcessState s;
+      for (auto* r : {&state_subsea, &state_shore}) {
+        while (r->take(s)) {
+          for (auto& c : children) {
+            if (c.name == s.process() && s.rig_id() == exp.rig_id) {
+              c.state = s.state();
+              c.message = s.message();
+            }
+          }
+        }
+      }
+    };
+    auto send = [&](std::uint32_t command) {
+      static std::uint64_t seq = 0;
+      amb::msg::ExperimentControl m;
+      m.rig_id(exp.rig_id);
+      m.command(command);
+      m.seq(++seq);
+      control_subsea.write(m);
+      control_shore.write(m);
+    };
+    auto first_failure = [&]() -> std::string {
+      for (auto& c : children) {
+        if (c.exited && !exited_ok(c)) return c.binary + " failed (" + describe_exit(c.status) + "); see " + (out / (c.binary + ".log")).string();
+        if (c.state == amb::msg::kStateFailed) return c.binary + " reported failure: " + c.message;
+        if (c.exited && c.state != amb::msg::kStateDone) return c.binary + " exited before finishing (" + describe_exit(c.status) + ")";
+      }
+      return "";
+    };
+
+    // 1. Discovery: every local process ready.
+    const auto t_start = std::chrono::steady_clock::now();
+    bool all_ready = false;
+    while (!all_ready && failure.empty()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      reap(children);
+      read_states();
+      failure = first_failure();
+      all_ready = std::all_of(children.begin(), children.end(), [](const Child& c) { return c.state >= amb::msg::kStateReady; });
+      if (std::chrono::steady_clock::now() - t_start > std::chrono::seconds(60)) {
+        std::string waiting;
+        for (auto& c : children) {
+          if (c.state < amb::msg::kStateReady) waiting += " " + c.binary;
+        }
+        failure = "discovery did not complete within 60 s; not ready:" + waiting;
+      }
+      if (amb::dds::stop_requested().load()) failure = "interrupted";
+    }
+    // 2. Run.
+    if (failure.empty()) {
+      spdlog::info("all processes ready after {:.2f} s; starting {} ({} mode, {} s, loop delay {} samples)",
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count(), exp.name, exp.mode,
+                   exp.duration_s, exp.loop_steps);
+      send(amb::msg::kControlStart);
+      const double limit_s = timeout_s > 0 ? timeout_s : (exp.mode == "lockstep" ? 120.0 + 60.0 * exp.duration_s : 60.0 + 2.0 * exp.duration_s);
+      const auto t_run = std::chrono::steady_clock::now();
+      const bool have_monitor = std::any_of(children.begin(), children.end(), [](const Child& c) { return c.name == "monitor"; });
+      while (failure.empty()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        reap(children);
+        read_states();
+        failure = first_failure();
+        const bool done = have_monitor ? std::any_of(children.begin(), children.end(), [](const Child& c) {
+          return c.name == "monitor" && c.state == amb::msg::kStateDone;
+        })
+                                       : std::all_of(children.begin(), children.end(), [](const Child& c) {
+                                           return c.state == amb::msg::kStateDone;
+                                         });
+        if (done) break;
+        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count() > limit_s) {
+          failure = "the run did not finish within " + std::to_string(static_cast<int>(limit_s)) + " s";
+        }
+        if (amb::dds::stop_requested().load()) failure = "interrupted";
+      }
+    }
+    // 3. Stop: STOP to everybody (the monitor then flushes its log and writes what it has). A host without
+    // the monitor (multi-host, --only) leaves that to the monitor's host unless something failed here: its
+    // processes keep serving until the monitor has every sample, and they exit on that host's STOP.
+    const bool monitor_here = std::any_of(children.begin(), children.end(), [](const Child& c) { return c.name == "monitor"; });
+    const bool stop_here = monitor_here || !failure.empty();
+    if (stop_here) send(amb::msg::kControlStop);
+    const auto t_stop = std::chrono::steady_clock::now();
+    const auto stop_wait = std::chrono::seconds(stop_here ? 20 : 120);
+    while (std::chrono::steady_clock::now() - t_stop < stop_wait) {
+      if (!stop_here && amb::dds::stop_requested().load()) break;
+      reap(children);
+      if (std::all_of(children.begin(), children.end(), [](const Child& c) { return c.exited; })) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    for (auto& c : children) {
+      if (!c.exited) {
+        spdlog::warn("{} did not stop; sending SIGTERM", c.binary);
+        kill(c.pid, SIGTERM);
+      }
+    }
+    const auto t_term = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - t_term < std::chrono::seconds(10)) {
+      reap(children);
+      if (std::all_of(children.begin(), children.end(), [](const Child& c) { return c.exited; })) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    for (auto& c : children) {
+      if (!c.exited) {
+        kill(c.pid, SIGKILL);
+        waitpid(c.pid, &c.status, 0);
+        c.exited = true;
+        if (failure.empty()) failure = c.binary + " had to be killed";
+      }
+    }
+    if (failure.empty()) failure = first_failure();
+  } catch (const std::exception& e) {
+    failure = std::string("amb-run: ") + e.what();
+    for (auto& c : children) {
+      if (c.pid > 0 && !c.exited) kill(c.pid, SIGTERM);
+    }
+    for (auto& c : children) {
+      if (c.pid > 0 && !c.exited) waitpid(c.pid, &c.status, 0);
+    }
+  }
+  for (auto& c : children) spdlog::info("{}: {}", c.binary, c.exited ? describe_exit(c.status) : "not started");
+
+  const fs::path summary_file = out / "summary.json";
+  if (!fs::exists(summary_file)) {
+    if (std::any_of(children.begin(), children.end(), [](const Child& c) { return c.name == "monitor"; })) {
+      spdlog::error("{}", failure.empty() ? "no summary.json was written: the outcome cannot be determined" : failure);
+      return amb::kExitRunFailed;
+    }
+  } else {
+    std::ifstream in(summary_file);
+    nlohmann::json summary;
+    try {
+      in >> summary;
+      amb::tools::print_result_table(summary);
+      if (!summary.value("ok", false)) result = amb::kExitRunFailed;
+    } catch (const std::exception& e) {
+      spdlog::error("cannot read {}: {}", summary_file.string(), e.what());
+      result = amb::kExitRunFailed;
+    }
+  }
+  if (!failure.empty()) {
+    spdlog::error("{}", failure);
+    return amb::kExitRunFailed;
+  }
+  spdlog::info("run folder: {}", out.string());
+  return result;
+}
