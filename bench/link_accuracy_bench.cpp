@@ -117,6 +117,7 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   const std::string partition = "amb-bench-" + std::to_string(getpid()) + "-" + label;
   const std::string exp_file = write_experiment(dir, label, rate_hz, delay_s, seconds, partition);
   const amb::sim::Experiment e = amb::sim::load_experiment(exp_file);
+
   const std::int64_t delay_ns = std::llround(delay_s * 1e9);
 
   amb::dds::ParticipantOptions o;
@@ -277,7 +278,7 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   std::ifstream in(log);
   std::string line;
   while (std::getline(in, line)) {
-    if (line.find("realtime loop") != std::string::npos || line.find("one-hop") != std::string::npos) {
+    if (line.find("scheduling") != std::string::npos || line.find("one-hop") != std::string::npos) {
       r.link_log_tail += line + "\n";
     }
     if (const auto u = line.find("uplink "), d = line.find("downlink ");

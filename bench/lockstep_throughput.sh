@@ -87,7 +87,7 @@ for ((i = 1; i <= RUNS; ++i)); do
   t1=$(now_s)
   if [[ $status -ne 0 ]]; then
     echo "  amb-run  run $i: exit status $status (the figures below are still from its logs):"
-    grep -m2 '\[error\]' "$out.log" | sed 's/^/    /' || true
+    grep -m2 -E '\[error\]|ok=false' "$out.log" | sed 's/^/    /' || true
   fi
   start=$(stamp_of "$out.log" 'all processes ready after')
   end=$(stamp_of "$out/amb-monitor.log" 'log closed with')

@@ -125,7 +125,9 @@ if [[ -x "$BIN/dds_hop_bench" ]]; then
       while IFS= read -r line; do SUMMARY+=("$line"); done < <("$PY" - "$OUT/dds_hop_bench.json" << 'EOF'
 import json, sys
 d = json.load(open(sys.argv[1]))
-for name, c in d["cases"].items():
+order = ["udp_socket", "dds_realtime_builtin", "dds_lockstep_builtin", "dds_realtime_udp", "dds_lockstep_udp"]
+for name in sorted(d["cases"], key=lambda n: order.index(n) if n in order else len(order)):
+    c = d["cases"][name]
     print(f"  {name:<22} median {c['one_way_median_us']:8.2f} us  p99 {c['one_way_p99_us']:8.2f} us"
           f"  x{c['ratio_median_vs_udp']:.2f} median, x{c['ratio_p99_vs_udp']:.2f} p99 vs udp_socket"
           + (f"  ({c['lost']} lost)" if c["lost"] else ""))

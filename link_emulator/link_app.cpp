@@ -99,8 +99,8 @@ void LinkApp::publish_stats(bool final) {
 int LinkApp::run() {
   announcer_->announce(amb::msg::kStateStarting);
   const auto timeout = std::chrono::seconds(30);
-  const bool matched = sensor_in_->wait_matched(1, timeout) && command_out_->wait_matched(1, timeout) &&
-                       sensor_out_->wait_matched(1, timeout) && command_in_->wait_matched(1, timeout) &&
+  const bool matched = sensor_in_->wait_matched(1, timeout) && command_out_->wait_matched(2, timeout) &&
+                       sensor_out_->wait_matched(2, timeout) && command_in_->wait_matched(1, timeout) &&
                        events_->wait_matched(1, timeout);
   if (!matched) {
     spdlog::error(
@@ -146,26 +146,32 @@ int LinkApp::run_lockstep() {
   std::int64_t resolved = 0;
   // Steps that need no shore command at all (j < min_loop_steps) are resolved at once.
   auto flush_resolved = [&] {
-    while (lockstep_->next_rig_command(rc)) {
+    // Resolve only the rig steps of the experiment (the pipeline could resolve a few beyond its end).
+    while (resolved < e_.steps && lockstep_->next_rig_command(rc)) {
       sim::to_msg(rc, e_.rig_id, std::llround(static_cast<double>(rc.apply_step) * e_.sample_time_s * 1e9),
                   out);
-      if (rc.held) out.status_flags(out.status_flags() | amb::msg::kCommandLinkDropped);
       command_out_->write(out);
       ++resolved;
       if (resolved % stats_every == 0) publish_stats(false);
     }
   };
   flush_resolved();
-  while (!dds::stop_requested().load() && resolved < e_.steps) {
+  // Run until every rig step is resolved and every command the shore computed has been accounted for
+  // (the last few are due after the end of the run and are never applied, but the monitor logs their hop).
+  std::int64_t last_forwarded = -1, last_command = -1;
+  bool final_seen = false;
+  while (!dds::stop_requested().load() && (resolved < e_.steps || !final_seen || last_command < last_forwarded)) {
     ws.wait(active, eprosima::fastrtps::Duration_t(0.1));
     control_->poll();
     while (sensor_in_->take(sm)) {
       const auto f = static_cast<std::int64_t>(sm.step());
+      if (f + 1 >= e_.steps) final_seen = true;
       const sim::HopFate h = lockstep_->on_sensor(f);
       publish_event(0, sm.step(), h.delay_ns, !h.delivered, h.duplicated);
       if (h.delivered) {
         sm.link_delay_ns(h.delay_ns);
         sensor_out_->write(sm);
+        last_forwarded = f;
       }
     }
     while (command_in_->take(cm)) {
@@ -174,6 +180,7 @@ int LinkApp::run_lockstep() {
       const sim::HopFate h =
           lockstep_->on_command(static_cast<std::int64_t>(cm.from_step()), in.command_V, cm.status_flags());
       publish_event(1, cm.from_step(), h.delay_ns, !h.delivered, h.duplicated);
+      last_command = static_cast<std::int64_t>(cm.from_step());
     }
     flush_resolved();
   }
@@ -211,7 +218,9 @@ bool take_received(eprosima::fastdds::dds::DataReader* reader, Sample& out, std:
 }  // namespace
 
 int LinkApp::run_realtime() {
-  spdlog::info("amb-link: realtime loop: {}", raise_realtime_priority(kRealtimePriority));
+  // SCHED_FIFO for this loop only. Measured on a loaded 2-core host, giving it to the whole process (so
+  // that Fast DDS's threads inherit it) made the tail worse: its threads then compete with the loop.
+  spdlog::info("amb-link: scheduling {}", raise_realtime_priority(kRealtimePriority));
   WaitSet ws;
   ws.attach_condition(sensor_in_->condition());
   ws.attach_condition(command_in_->condition());

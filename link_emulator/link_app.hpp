@@ -23,7 +23,8 @@ class LinkApp {
   int run_lockstep();
   int run_realtime();
   void publish_stats(bool final);
-  void publish_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped, bool duplicated);
+  void publish_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped,
+                     bool duplicated);
 
   const sim::Experiment& e_;
   std::unique_ptr<dds::Participant> subsea_, shore_;

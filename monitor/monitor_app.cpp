@@ -77,6 +77,7 @@ bool MonitorApp::drain() {
     while (sensor_shore_->take(m)) {
       sim::to_record(m, r);
       log_->append(monitor::Stream::kSensorShore, r);
+      ++sensor_shore_count_;
       any = true;
     }
   }
@@ -86,6 +87,7 @@ bool MonitorApp::drain() {
     while (command_shore_->take(m)) {
       sim::to_record(m, r);
       log_->append(monitor::Stream::kCommandShore, r);
+      ++command_shore_count_;
       any = true;
     }
     while (command_subsea_->take(m)) {
@@ -130,7 +132,10 @@ bool MonitorApp::drain() {
       log_->append(r);
       if (r.direction == 0) {
         ++uplink_events_;
+        if (r.dropped != 0) ++uplink_dropped_;
         last_link_delay_s_ = 1e-9 * static_cast<double>(r.delay_ns);
+      } else {
+        ++downlink_events_;
       }
       any = true;
     }
@@ -187,11 +192,22 @@ int MonitorApp::run() {
       interrupted = truth_count_ < expected;
       break;
     }
-    // Complete: every truth sample; then a short grace period for the other streams to settle.
+    // Complete: every truth sample, and (lockstep, where nothing may be lost) every sample of every
+    // stream accounted for: the shore got each sample the uplink delivered and answered each one, the
+    // rig got one command per step, the link reported both hops. Realtime: a short grace period.
     if (truth_count_ >= expected) {
       if (complete_at == std::chrono::steady_clock::time_point{}) complete_at = now;
-      const bool all = sensor_subsea_count_ >= expected && (e_.mode != "lockstep" || command_subsea_count_ >= expected);
-      if ((all && now - complete_at > std::chrono::milliseconds(300)) || now - complete_at > std::chrono::seconds(5)) break;
+      bool all = sensor_subsea_count_ >= expected;
+      if (e_.mode == "lockstep") {
+        all = all && command_subsea_count_ >= expected && uplink_events_ >= expected &&
+              sensor_shore_count_ + uplink_dropped_ >= expected && command_shore_count_ >= sensor_shore_count_ &&
+              downlink_events_ >= command_shore_count_;
+      }
+      const auto grace = e_.mode == "lockstep" ? std::chrono::milliseconds(50) : std::chrono::milliseconds(500);
+      if ((all && now - complete_at > grace) || now - complete_at > std::chrono::seconds(20)) {
+        if (!all) spdlog::warn("amb-monitor: streams still incomplete 20 s after the last truth sample");
+        break;
+      }
     }
   }
   (void)last_truth;

@@ -36,6 +36,7 @@ class MonitorApp {
   std::unique_ptr<monitor::LiveMetrics> live_;
   std::uint64_t truth_count_ = 0;
   std::uint64_t sensor_subsea_count_ = 0, command_subsea_count_ = 0, uplink_events_ = 0;
+  std::uint64_t sensor_shore_count_ = 0, command_shore_count_ = 0, uplink_dropped_ = 0, downlink_events_ = 0;
   double last_link_delay_s_ = 0.0;
   std::vector<std::string> channel_names_;
   std::string displacement_unit_;

@@ -45,14 +45,11 @@ void ShoreApp::publish_status() {
   status_->write(status_msg_);
   // Check the predictor horizon against what the cable really does.
   amb::msg::LinkStats ls;
-  double loop_s = 0.0;
-  int seen = 0;
   while (link_stats_->take(ls)) {
-    loop_s += ls.configured_delay_s();
-    ++seen;
+    if (ls.direction() < 2) link_delay_s_[ls.direction()] = ls.configured_delay_s();
   }
-  if (seen >= 2 && !delay_warned_) {
-    const double link_steps = loop_s / e_.sample_time_s + 1.0;
+  if (link_delay_s_[0] >= 0.0 && link_delay_s_[1] >= 0.0 && !delay_warned_) {
+    const double link_steps = (link_delay_s_[0] + link_delay_s_[1]) / e_.sample_time_s + 1.0;
     if (std::abs(link_steps - controller_->loop_delay_steps()) > 0.5) {
       spdlog::warn("amb-shore: the controller was designed for a loop delay of {} samples; the link reports {:.2f}",
                    controller_->loop_delay_steps(), link_steps);
@@ -64,7 +61,7 @@ void ShoreApp::publish_status() {
 int ShoreApp::run() {
   announcer_->announce(amb::msg::kStateStarting);
   const auto timeout = std::chrono::seconds(30);
-  if (!sensor_->wait_matched(1, timeout) || !command_->wait_matched(1, timeout)) {
+  if (!sensor_->wait_matched(1, timeout) || !command_->wait_matched(2, timeout)) {
     spdlog::error("amb-shore: discovery timed out (sensor writers {}, command readers {})", sensor_->matched(),
                   command_->matched());
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");

@@ -34,6 +34,7 @@ class ShoreApp {
   std::array<double, 1024> scratch_{};
   std::size_t recent_count_ = 0;
   bool delay_warned_ = false;
+  double link_delay_s_[2] = {-1.0, -1.0};  // latest configured uplink / downlink delay from LinkStats
 };
 
 }  // namespace amb::shore

@@ -43,8 +43,9 @@ void RigApp::publish_status(std::uint32_t state) {
 
 int RigApp::run() {
   announcer_->announce(amb::msg::kStateStarting);
-  // Ready once the link reads our samples and sends commands, and the monitor reads the truth.
-  const bool matched = sensor_->wait_matched(1, kDiscoveryTimeout) && command_->wait_matched(1, kDiscoveryTimeout) &&
+  // Ready once both readers of our samples (link and monitor) are matched, the link sends commands and
+  // the monitor reads the truth: a sample written before a reader matched would be lost to it.
+  const bool matched = sensor_->wait_matched(2, kDiscoveryTimeout) && command_->wait_matched(1, kDiscoveryTimeout) &&
                        truth_->wait_matched(1, kDiscoveryTimeout);
   if (!matched) {
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
@@ -121,7 +122,6 @@ int RigApp::run_lockstep() {
       }
       command_->wait(std::chrono::milliseconds(100));
     }
-    if (rc.held && k > 0) ++held;
     if ((rc.flags & amb::msg::kCommandLinkDropped) != 0) ++held;
     plant_->truth(truth);
     sim::to_msg(sim::to_truth_record(truth, m, rc, e_.rig_id, k), tm);

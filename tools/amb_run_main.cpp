@@ -244,6 +244,7 @@ int main(int argc, char** argv) {
     const auto stop_wait = std::chrono::seconds(stop_here ? 20 : 120);
     while (std::chrono::steady_clock::now() - t_stop < stop_wait) {
       if (!stop_here && amb::dds::stop_requested().load()) break;
+      read_states();  // a process that reports done just before it stops has finished
       reap(children);
       if (std::all_of(children.begin(), children.end(), [](const Child& c) { return c.exited; })) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));

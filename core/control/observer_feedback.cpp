@@ -15,7 +15,9 @@ ObserverFeedbackDesign design_delay_lqg(const numerics::StateSpace& plant, doubl
   if (!(Ts > 0)) throw std::invalid_argument("design_delay_lqg: Ts must be > 0");
   const int n = plant.states(), m = plant.inputs(), p = plant.outputs();
   const int nq = static_cast<int>(w.integral.size());
-  if (w.state.size() != n || w.input.size() != m || (nq != 0 && nq != p)) {
+  const bool full_q = w.state_matrix.size() > 0;
+  if ((full_q ? (w.state_matrix.rows() != n || w.state_matrix.cols() != n) : w.state.size() != n) ||
+      w.input.size() != m || (nq != 0 && nq != p)) {
     throw std::invalid_argument("design_delay_lqg: weight sizes do not match the plant");
   }
   const auto dz = numerics::c2d_zoh(plant.A, plant.B, Ts);
@@ -39,9 +41,14 @@ ObserverFeedbackDesign design_delay_lqg(const numerics::StateSpace& plant, doubl
     Az.block(n + nb, 0, nq, n) = Ts * d.C;
     Az.block(n + nb, n + nb, nq, nq).setIdentity();
   }
-  Eigen::VectorXd qdiag(nz);
-  qdiag << w.state, Eigen::VectorXd::Constant(nb, w.buffer), w.integral;
-  const Eigen::MatrixXd Qz = qdiag.asDiagonal();
+  Eigen::MatrixXd Qz = Eigen::MatrixXd::Zero(nz, nz);
+  if (full_q) {
+    Qz.topLeftCorner(n, n) = w.state_matrix;
+  } else {
+    Qz.topLeftCorner(n, n) = w.state.asDiagonal();
+  }
+  Qz.block(n, n, nb, nb).diagonal().setConstant(w.buffer);
+  if (nq > 0) Qz.bottomRightCorner(nq, nq) = w.integral.asDiagonal();
   const Eigen::MatrixXd Rz = w.input.asDiagonal();
   const auto lq = numerics::dlqr(Az, Bz, Qz, Rz);
   d.Kx = lq.K.leftCols(n);

@@ -33,6 +33,7 @@ struct ObserverFeedbackDesign {
 
 struct LqgWeights {
   Eigen::VectorXd state;          // diagonal of Q for x (n)
+  Eigen::MatrixXd state_matrix;   // full Q for x (n x n); used instead of `state` when not empty
   double buffer = 0.0;            // weight of the buffered commands (usually 0)
   Eigen::VectorXd integral;       // diagonal of Q for q (p); empty: no integrators
   Eigen::VectorXd input;          // diagonal of R (m)

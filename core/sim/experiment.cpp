@@ -8,6 +8,8 @@
 
 #include "core/control/beam_design.hpp"
 #include "core/control/observer_feedback.hpp"
+#include "core/control/pid_controller.hpp"
+#include "core/control/rotor_design.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/link/lockstep_channel.hpp"
 #include "core/numerics/mat_file.hpp"
@@ -102,12 +104,21 @@ Experiment load_experiment(const std::filesystem::path& file) {
 
   {
     TableReader c(root.table("controller"), "controller");
-    e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace"});
+    e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace", "pid"});
     e.controller.design_loop_delay_steps =
         static_cast<int>(c.integer("design_loop_delay_steps", 0, config::in_range(0, 1000)));
     if (e.controller.kind == "statespace") {
       e.controller.file = resolve_path(e.base_dir, c.string("file", std::nullopt)).string();
       if (!std::filesystem::exists(e.controller.file)) c.fail("file", '"' + e.controller.file + '"', "file not found");
+    }
+    if (e.controller.kind == "pid") {
+      const control::PidGains g = control::default_rotor_pid_gains();
+      e.controller.kp = c.number("kp", g.kp, config::positive());
+      e.controller.ki = c.number("ki", g.ki, config::non_negative());
+      e.controller.kd = c.number("kd", g.kd, config::non_negative());
+      e.controller.derivative_filter_s = c.number("derivative_filter_s", g.derivative_filter_s, config::positive());
+      e.controller.lowpass_hz =
+          c.number("lowpass_hz", g.lowpass_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
     }
     c.finish();
     root.put_table("controller", c.resolved());
@@ -225,12 +236,27 @@ std::unique_ptr<control::Controller> make_controller(const Experiment& e, const 
     o.loop_delay_steps = design_delay;
     o.command_limit_V = info.command_limit_V;
     c = std::make_unique<control::StateSpaceController>(std::move(model), o);
+  } else if (e.controller.kind == "pid") {
+    control::PidGains g;
+    g.kp = e.controller.kp;
+    g.ki = e.controller.ki;
+    g.kd = e.controller.kd;
+    g.derivative_filter_s = e.controller.derivative_filter_s;
+    g.lowpass_hz = e.controller.lowpass_hz;
+    control::PidControllerOptions o;
+    o.channels = static_cast<int>(info.sensor_channels.size());
+    o.sample_time_s = e.sample_time_s;
+    o.loop_delay_steps = design_delay;
+    o.command_limit_V = info.command_limit_V;
+    c = std::make_unique<control::PidController>(g, o);
   } else if (e.rig == "beam") {
     const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
     auto design = control::design_beam_lqg(params, design_delay, control::default_beam_weights());
     c = std::make_unique<control::ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V, 10.0);
   } else {
-    throw ConfigError("controller.kind = \"" + e.controller.kind + "\": not available for rig " + e.rig);
+    const auto rig = rotor::parse_rotor_rig(e.rig_table);
+    auto design = control::design_rotor_lqg(rig, design_delay);
+    c = std::make_unique<control::ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V, 10.0);
   }
   if (c->input_size() != static_cast<int>(info.sensor_channels.size()) ||
       c->output_size() != static_cast<int>(info.command_channels.size())) {

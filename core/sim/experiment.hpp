@@ -10,7 +10,8 @@
 //   duration_s = 4.0
 //   rig_id = 1
 //   [plant]       backend scenario: initial state, speed profile ([plant.speed]), noise
-//   [controller]  kind = "lqg" | "statespace"; design_loop_delay_steps; file (statespace)
+//   [controller]  kind = "lqg" | "statespace" | "pid"; design_loop_delay_steps; file (statespace);
+//                 kp, ki, kd, derivative_filter_s, lowpass_hz (pid)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
@@ -37,9 +38,16 @@ struct DdsSettings {
 };
 
 struct ControllerSettings {
-  std::string kind = "lqg";      // "lqg" | "statespace"
+  std::string kind = "lqg";      // "lqg" | "statespace" | "pid"
   int design_loop_delay_steps = 0;  // 0: the experiment's loop delay
   std::string file;              // statespace: .mat with A, B, C, D, Ts
+  // pid: decentralized PID on every sensor voltage (core/control/pid_controller.hpp); defaults are the
+  // rotor's tuned gains.
+  double kp = 0.0;                   // V/V
+  double ki = 0.0;                   // 1/s
+  double kd = 0.0;                   // s
+  double derivative_filter_s = 0.0;  // tau_d of the derivative filter
+  double lowpass_hz = 0.0;           // 0: no output low-pass
 };
 
 struct Experiment {

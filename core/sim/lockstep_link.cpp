@@ -7,7 +7,8 @@
 namespace amb::sim {
 
 namespace {
-constexpr std::uint32_t kCommandDuplicate = 2;  // amb::msg::kCommandDuplicate
+constexpr std::uint32_t kCommandLinkDropped = 1;  // amb::msg::kCommandLinkDropped
+constexpr std::uint32_t kCommandDuplicate = 2;    // amb::msg::kCommandDuplicate
 }
 
 LockstepLink::LockstepLink(const link::LinkConfig& config, double sample_time_s, int min_loop_steps,
@@ -98,6 +99,8 @@ bool LockstepLink::next_rig_command(RigCommand& out) noexcept {
   current_.apply_step = j;
   current_.held = !fresh;
   out = current_;
+  // A held step carries the "link dropped" flag, so the rig (and the log) can count holds.
+  if (out.held) out.flags |= kCommandLinkDropped;
   ++next_step_;
   return true;
 }

@@ -7,4 +7,7 @@ endforeach()
 
 # Rig, link and shore in three network namespaces joined by veth pairs (skips without the privilege).
 add_test(NAME netns_three_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300)
+set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
+add_test(NAME netns_three_hosts_discovery_server
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin discovery_server)
+set_tests_properties(netns_three_hosts_discovery_server PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)

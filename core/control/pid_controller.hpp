@@ -1,0 +1,90 @@
+#pragma once
+// Decentralized PID: one independent loop per sensor/command channel pair, the industrial baseline of
+// dissertation sec. 5.1.4. Each channel regulates its sensor voltage y to zero:
+//
+//   u = -( kp y + ki \int y dt + kd s/(tau_d s + 1) y ),   optionally followed by a 2nd-order low-pass,
+//
+// discretised per sample Ts with backward Euler (integral and derivative filter):
+//
+//   I[k] = I[k-1] + ki Ts y[k]                           (skipped while saturated in the same direction)
+//   D[k] = tau_d/(tau_d+Ts) D[k-1] + (y[k]-y[k-1])/(tau_d+Ts)
+//   v[k] = -( kp y[k] + I[k] + kd D[k] )
+//
+// The low-pass (if lowpass_hz > 0) is a Butterworth biquad by the bilinear transform with prewarping.
+// The output is clipped to +-command_limit_V. Anti-windup is conditional integration: when the clipped
+// output is at a limit and this sample's integral increment would push further into it, the integral
+// keeps its previous value.
+//
+// Untrusted input: a non-finite sample, or one beyond +-sensor_limit_V, is rejected (the last good value
+// of that channel is held) and flagged as input_rejected.
+//
+// update() is real-time safe: all state lives in fixed-size arrays (kMaxChannels); nothing allocates.
+#include <array>
+#include <string>
+
+#include "core/control/controller.hpp"
+#include "core/numerics/state_space.hpp"
+
+namespace amb::control {
+
+struct PidGains {
+  double kp = 0.8;                     // V/V
+  double ki = 20.0;                    // 1/s (V per V s)
+  double kd = 0.6e-3;                  // s   (V per V/s)
+  double derivative_filter_s = 50e-6;  // tau_d of the derivative's first-order filter
+  double lowpass_hz = 0.0;             // 0: no output low-pass
+};
+
+/// Gains tuned for the flexible rotor rig (configs/rigs/rotor.toml) at 12 kHz.
+PidGains default_rotor_pid_gains();
+
+struct PidControllerOptions {
+  std::string name = "pid";
+  int channels = 4;
+  double sample_time_s = 1.0 / 12000.0;
+  int loop_delay_steps = 1;
+  double command_limit_V = 10.0;
+  double sensor_limit_V = 10.0;
+};
+
+class PidController final : public Controller {
+ public:
+  PidController(PidGains gains, PidControllerOptions options);
+
+  std::string name() const override { return options_.name; }
+  /// Validates the gains (ConfigError naming the field and value). Not real-time.
+  void configure() override;
+  /// Clears integrators, filters and the held inputs. Bounded, no allocation.
+  void activate() override;
+  /// REAL-TIME SAFE.
+  void update(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  /// REAL-TIME SAFE. Zero command, state cleared.
+  void deactivate() noexcept override;
+  int loop_delay_steps() const override { return options_.loop_delay_steps; }
+  int input_size() const override { return options_.channels; }
+  int output_size() const override { return options_.channels; }
+
+  const PidGains& gains() const { return gains_; }
+
+  /// The unclipped controller as a discrete state-space model (block diagonal over the channels; per
+  /// channel the states are I, D, y[k-1] and, with a low-pass, its two states). Not real-time.
+  numerics::StateSpace to_state_space() const;
+
+ private:
+  struct Channel {
+    double integral = 0.0;
+    double derivative = 0.0;
+    double previous_y = 0.0;
+    double last_good_y = 0.0;
+    double lp_z1 = 0.0;  // biquad, transposed direct form II
+    double lp_z2 = 0.0;
+  };
+  PidGains gains_;
+  PidControllerOptions options_;
+  std::array<Channel, kMaxChannels> ch_{};
+  // Low-pass biquad coefficients (a0 normalised to 1).
+  double b0_ = 1.0, b1_ = 0.0, b2_ = 0.0, a1_ = 0.0, a2_ = 0.0;
+  bool active_ = false;
+};
+
+}  // namespace amb::control
