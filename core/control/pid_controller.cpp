@@ -10,13 +10,29 @@
 namespace amb::control {
 
 PidGains default_rotor_pid_gains() {
+  // Tuned on the 92-state linear model of the rotor loop (amb-design full.mat: FE rotor, AMBs, Copley
+  // amplifiers, Kaman probes with their anti-aliasing filter) closed through one sample of loop delay:
+  // kd, tau_d and the low-pass minimise the spectral radius of the discrete closed loop (ki fixed at
+  // 15 1/s); kp was then raised from 0.49 to 0.7 for a stiffer pull-in on the nonlinear plant. Spectral
+  // radius 0.99928 at L = 1 (slowest mode 252 Hz), unstable (1.0009) at L = 2: these gains hold one
+  // sample of delay only. The notch at the second bending mode is essential (without it no PID gains
+  // stabilise the loop: that mode's node lies between the outboard sensors and the AMBs).
   PidGains g;
-  g.kp = 0.8;
-  g.ki = 20.0;
-  g.kd = 0.6e-3;
-  g.derivative_filter_s = 50e-6;
-  g.lowpass_hz = 0.0;
+  g.kp = 0.7;
+  g.ki = 15.0;
+  g.kd = 1.9e-3;
+  g.derivative_filter_s = 16e-6;
+  g.lowpass_hz = 1200.0;
+  g.notch_hz = 546.0;
+  g.notch_quality = 3.0;
   return g;
+}
+
+double PidController::advance(const Biquad& f, BiquadState& z, double v) noexcept {
+  const double y = f.b0 * v + z.z1;
+  z.z1 = f.b1 * v - f.a1 * y + z.z2;
+  z.z2 = f.b2 * v - f.a2 * y;
+  return y;
 }
 
 PidController::PidController(PidGains gains, PidControllerOptions options)
@@ -44,19 +60,36 @@ void PidController::configure() {
   }
   if (!(options_.command_limit_V > 0.0)) bad("command_limit_V", options_.command_limit_V, "must be > 0");
   if (!(options_.sensor_limit_V > 0.0)) bad("sensor_limit_V", options_.sensor_limit_V, "must be > 0");
+  if (!(std::isfinite(gains_.notch_hz) && gains_.notch_hz >= 0.0 && gains_.notch_hz < nyquist_hz)) {
+    bad("notch_hz", gains_.notch_hz, "must be in [0, Nyquist = " + config::format_number(nyquist_hz) + ")");
+  }
+  if (!(std::isfinite(gains_.notch_quality) && gains_.notch_quality > 0.0)) {
+    bad("notch_quality", gains_.notch_quality, "must be > 0");
+  }
+  const double ts = options_.sample_time_s;
+  lowpass_ = Biquad{};
   if (gains_.lowpass_hz > 0.0) {
-    // Butterworth biquad (Q = 1/sqrt 2) by the bilinear transform, prewarped to the corner frequency.
-    const double k = std::tan(std::numbers::pi * gains_.lowpass_hz * options_.sample_time_s);
+    // Butterworth (Q = 1/sqrt 2): H(s) = w^2 / (s^2 + w/Q s + w^2).
+    const double k = std::tan(std::numbers::pi * gains_.lowpass_hz * ts);
     const double q = 1.0 / std::numbers::sqrt2;
     const double norm = 1.0 / (1.0 + k / q + k * k);
-    b0_ = k * k * norm;
-    b1_ = 2.0 * b0_;
-    b2_ = b0_;
-    a1_ = 2.0 * (k * k - 1.0) * norm;
-    a2_ = (1.0 - k / q + k * k) * norm;
-  } else {
-    b0_ = 1.0;
-    b1_ = b2_ = a1_ = a2_ = 0.0;
+    lowpass_.b0 = k * k * norm;
+    lowpass_.b1 = 2.0 * lowpass_.b0;
+    lowpass_.b2 = lowpass_.b0;
+    lowpass_.a1 = 2.0 * (k * k - 1.0) * norm;
+    lowpass_.a2 = (1.0 - k / q + k * k) * norm;
+  }
+  notch_ = Biquad{};
+  if (gains_.notch_hz > 0.0) {
+    // H(s) = (s^2 + w^2) / (s^2 + w/Q s + w^2).
+    const double k = std::tan(std::numbers::pi * gains_.notch_hz * ts);
+    const double q = gains_.notch_quality;
+    const double norm = 1.0 / (1.0 + k / q + k * k);
+    notch_.b0 = (1.0 + k * k) * norm;
+    notch_.b1 = 2.0 * (k * k - 1.0) * norm;
+    notch_.b2 = notch_.b0;
+    notch_.a1 = notch_.b1;
+    notch_.a2 = (1.0 - k / q + k * k) * norm;
   }
 }
 
@@ -90,17 +123,17 @@ void PidController::update(const ControllerInput& in, ControllerOutput& out) noe
     c.previous_y = y;
     const double pd = gains_.kp * y + gains_.kd * c.derivative;
     const double increment = gains_.ki * ts * y;
+    // The output the filters would give for v, without advancing them.
+    auto peek = [&](double v) { return lowpass_.b0 * (notch_.b0 * v + c.notch.z1) + c.lowpass.z1; };
     double v = -(pd + c.integral + increment);
-    double filtered = b0_ * v + c.lp_z1;
+    double filtered = peek(v);
     // Conditional integration: do not integrate further into a limit the output already sits at.
     if ((filtered > lim && -increment > 0.0) || (filtered < -lim && -increment < 0.0)) {
       v = -(pd + c.integral);
-      filtered = b0_ * v + c.lp_z1;
     } else {
       c.integral += increment;
     }
-    c.lp_z1 = b1_ * v - a1_ * filtered + c.lp_z2;
-    c.lp_z2 = b2_ * v - a2_ * filtered;
+    filtered = advance(lowpass_, c.lowpass, advance(notch_, c.notch, v));
     if (!std::isfinite(filtered)) {
       filtered = 0.0;
       out.saturated = true;
@@ -119,13 +152,41 @@ void PidController::deactivate() noexcept {
 }
 
 numerics::StateSpace PidController::to_state_space() const {
-  // Per channel, states (I[k-1], D[k-1], y[k-1]); see the header for the recursion.
+  // Per channel: states (I[k-1], D[k-1], y[k-1]) of the recursion in the header, then each active
+  // biquad in series, as states (z1, z2):  out = z1 + b0 v;  z1' = -a1 z1 + z2 + (b1 - a1 b0) v;
+  // z2' = -a2 z1 + (b2 - a2 b0) v.
   const double ts = options_.sample_time_s;
   const double tau = gains_.derivative_filter_s;
   const double a = tau / (tau + ts);
   const double c = 1.0 / (tau + ts);
-  const bool lp = gains_.lowpass_hz > 0.0;
-  const int per = lp ? 5 : 3;
+  Eigen::MatrixXd Ac{{1.0, 0.0, 0.0}, {0.0, a, -c}, {0.0, 0.0, 0.0}};
+  Eigen::MatrixXd Bc{{gains_.ki * ts}, {c}, {1.0}};
+  Eigen::MatrixXd Cc{{-1.0, -gains_.kd * a, gains_.kd * c}};
+  Eigen::MatrixXd Dc{{-(gains_.kp + gains_.ki * ts + gains_.kd * c)}};
+  auto append = [&](const Biquad& f) {
+    const Eigen::Index n = Ac.rows();
+    const double g1 = f.b1 - f.a1 * f.b0, g2 = f.b2 - f.a2 * f.b0;
+    Eigen::MatrixXd A2 = Eigen::MatrixXd::Zero(n + 2, n + 2), B2(n + 2, 1), C2(1, n + 2);
+    A2.topLeftCorner(n, n) = Ac;
+    A2.block(n, 0, 1, n) = g1 * Cc;
+    A2.block(n + 1, 0, 1, n) = g2 * Cc;
+    A2(n, n) = -f.a1;
+    A2(n, n + 1) = 1.0;
+    A2(n + 1, n) = -f.a2;
+    B2.topRows(n) = Bc;
+    B2(n, 0) = g1 * Dc(0, 0);
+    B2(n + 1, 0) = g2 * Dc(0, 0);
+    C2.leftCols(n) = f.b0 * Cc;
+    C2(0, n) = 1.0;
+    C2(0, n + 1) = 0.0;
+    Ac = A2;
+    Bc = B2;
+    Cc = C2;
+    Dc *= f.b0;
+  };
+  if (gains_.notch_hz > 0.0) append(notch_);
+  if (gains_.lowpass_hz > 0.0) append(lowpass_);
+  const auto per = Ac.rows();
   const int m = options_.channels;
   numerics::StateSpace s;
   s.Ts = ts;
@@ -134,35 +195,10 @@ numerics::StateSpace PidController::to_state_space() const {
   s.C = Eigen::MatrixXd::Zero(m, per * m);
   s.D = Eigen::MatrixXd::Zero(m, m);
   for (int i = 0; i < m; ++i) {
-    const int o = per * i;
-    s.A(o, o) = 1.0;
-    s.A(o + 1, o + 1) = a;
-    s.A(o + 1, o + 2) = -c;
-    s.B(o, i) = gains_.ki * ts;
-    s.B(o + 1, i) = c;
-    s.B(o + 2, i) = 1.0;
-    // v = Cv x + Dv y  (before the low-pass)
-    const Eigen::RowVector3d cv(-1.0, -gains_.kd * a, gains_.kd * c);
-    const double dv = -(gains_.kp + gains_.ki * ts + gains_.kd * c);
-    if (!lp) {
-      s.C.block(i, o, 1, 3) = cv;
-      s.D(i, i) = dv;
-      continue;
-    }
-    // Low-pass states (z1, z2): out = z1 + b0 v; z1' = -a1 z1 + z2 + (b1 - a1 b0) v; z2' = -a2 z1 + (b2 - a2
-    // b0) v.
-    const int l = o + 3;
-    const double g1 = b1_ - a1_ * b0_, g2 = b2_ - a2_ * b0_;
-    s.A(l, l) = -a1_;
-    s.A(l, l + 1) = 1.0;
-    s.A(l + 1, l) = -a2_;
-    s.A.block(l, o, 1, 3) += g1 * cv;
-    s.A.block(l + 1, o, 1, 3) += g2 * cv;
-    s.B(l, i) = g1 * dv;
-    s.B(l + 1, i) = g2 * dv;
-    s.C(i, l) = 1.0;
-    s.C.block(i, o, 1, 3) = b0_ * cv;
-    s.D(i, i) = b0_ * dv;
+    s.A.block(per * i, per * i, per, per) = Ac;
+    s.B.block(per * i, i, per, 1) = Bc;
+    s.C.block(i, per * i, 1, per) = Cc;
+    s.D(i, i) = Dc(0, 0);
   }
   return s;
 }

@@ -10,7 +10,11 @@
 //   D[k] = tau_d/(tau_d+Ts) D[k-1] + (y[k]-y[k-1])/(tau_d+Ts)
 //   v[k] = -( kp y[k] + I[k] + kd D[k] )
 //
-// The low-pass (if lowpass_hz > 0) is a Butterworth biquad by the bilinear transform with prewarping.
+// Two optional biquads follow on the output, both by the bilinear transform prewarped to their centre:
+// a notch (notch_hz > 0, quality notch_quality) and a Butterworth low-pass (lowpass_hz > 0). The notch is
+// what lets a decentralized PID levitate the flexible rotor: its sensors sit outboard of the AMBs, and the
+// second bending mode (about 550 Hz) has its node between sensor and actuator, so that any phase-lead
+// controller feeds it energy; the notch removes the loop gain there (gain stabilisation).
 // The output is clipped to +-command_limit_V. Anti-windup is conditional integration: when the clipped
 // output is at a limit and this sample's integral increment would push further into it, the integral
 // keeps its previous value.
@@ -33,6 +37,8 @@ struct PidGains {
   double kd = 0.6e-3;                  // s   (V per V/s)
   double derivative_filter_s = 50e-6;  // tau_d of the derivative's first-order filter
   double lowpass_hz = 0.0;             // 0: no output low-pass
+  double notch_hz = 0.0;               // 0: no notch; else the centre of a notch on the output
+  double notch_quality = 2.0;          // Q = centre / -3 dB bandwidth
 };
 
 /// Gains tuned for the flexible rotor rig (configs/rigs/rotor.toml) at 12 kHz.
@@ -71,19 +77,26 @@ class PidController final : public Controller {
   numerics::StateSpace to_state_space() const;
 
  private:
+  /// y[k] = b0 v[k] + z1;  z1 <- b1 v - a1 y + z2;  z2 <- b2 v - a2 y  (transposed direct form II, a0 = 1).
+  struct Biquad {
+    double b0 = 1.0, b1 = 0.0, b2 = 0.0, a1 = 0.0, a2 = 0.0;
+  };
+  struct BiquadState {
+    double z1 = 0.0, z2 = 0.0;
+  };
   struct Channel {
     double integral = 0.0;
     double derivative = 0.0;
     double previous_y = 0.0;
     double last_good_y = 0.0;
-    double lp_z1 = 0.0;  // biquad, transposed direct form II
-    double lp_z2 = 0.0;
+    BiquadState notch, lowpass;
   };
+  static double advance(const Biquad& f, BiquadState& z, double v) noexcept;
+
   PidGains gains_;
   PidControllerOptions options_;
   std::array<Channel, kMaxChannels> ch_{};
-  // Low-pass biquad coefficients (a0 normalised to 1).
-  double b0_ = 1.0, b1_ = 0.0, b2_ = 0.0, a1_ = 0.0, a2_ = 0.0;
+  Biquad notch_, lowpass_;  // identity when off
   bool active_ = false;
 };
 

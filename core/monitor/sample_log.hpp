@@ -3,8 +3,8 @@
 //
 // Use (amb-monitor; amb-sim the same without DDS):
 //   amb::monitor::SampleLogWriter log(run_dir + "/log.h5", meta);      // meta: LogMetadata of the run
-//   // in each DDS listener, under one mutex shared by all listeners:
-//   log.append(Stream::kSensorShore, to_sensor_record(sample));       // core/monitor/from_dds.hpp
+//   // for each DDS sample taken (one thread, or one mutex shared by all listeners):
+//   sim::to_record(sample, record); log.append(Stream::kSensorShore, record);  // core/sim/msg_convert.hpp
 //   // once per second: log.flush();
 //   log.close();
 //   amb::monitor::write_run_folder(run_dir + "/log.h5", run_dir, extras);   // core/monitor/run_folder.hpp

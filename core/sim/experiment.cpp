@@ -119,6 +119,9 @@ Experiment load_experiment(const std::filesystem::path& file) {
       e.controller.derivative_filter_s = c.number("derivative_filter_s", g.derivative_filter_s, config::positive());
       e.controller.lowpass_hz =
           c.number("lowpass_hz", g.lowpass_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
+      e.controller.notch_hz =
+          c.number("notch_hz", g.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
+      e.controller.notch_quality = c.number("notch_quality", g.notch_quality, config::positive());
     }
     c.finish();
     root.put_table("controller", c.resolved());
@@ -202,6 +205,15 @@ std::string resolved_toml(const Experiment& e) {
   std::ostringstream s;
   s << "# Resolved experiment: every default filled in. Rig file: " << e.rig_file.string() << "\n";
   s << "# loop delay: " << e.uplink_steps << " + " << e.downlink_steps << " + 1 = " << e.loop_steps << " samples\n";
+  {
+    const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
+    const auto u = link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s);
+    const auto d = link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s);
+    s << "# lockstep rounding: uplink " << config::format_number(up.nominal_delay_s()) << " s -> " << u.steps
+      << " samples (remainder " << config::format_number(u.remainder_s) << " s), downlink "
+      << config::format_number(dn.nominal_delay_s()) << " s -> " << d.steps << " samples (remainder "
+      << config::format_number(d.remainder_s) << " s)\n";
+  }
   s << e.resolved << "\n";
   return s.str();
 }
@@ -243,6 +255,8 @@ std::unique_ptr<control::Controller> make_controller(const Experiment& e, const 
     g.kd = e.controller.kd;
     g.derivative_filter_s = e.controller.derivative_filter_s;
     g.lowpass_hz = e.controller.lowpass_hz;
+    g.notch_hz = e.controller.notch_hz;
+    g.notch_quality = e.controller.notch_quality;
     control::PidControllerOptions o;
     o.channels = static_cast<int>(info.sensor_channels.size());
     o.sample_time_s = e.sample_time_s;

@@ -11,7 +11,7 @@
 //   rig_id = 1
 //   [plant]       backend scenario: initial state, speed profile ([plant.speed]), noise
 //   [controller]  kind = "lqg" | "statespace" | "pid"; design_loop_delay_steps; file (statespace);
-//                 kp, ki, kd, derivative_filter_s, lowpass_hz (pid)
+//                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
@@ -48,6 +48,8 @@ struct ControllerSettings {
   double kd = 0.0;                   // s
   double derivative_filter_s = 0.0;  // tau_d of the derivative filter
   double lowpass_hz = 0.0;           // 0: no output low-pass
+  double notch_hz = 0.0;             // 0: no notch
+  double notch_quality = 0.0;
 };
 
 struct Experiment {

@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "core/util/error.hpp"
 #include "tests/support/alloc_counter.hpp"
@@ -19,14 +20,14 @@ namespace {
 
 constexpr double kTs = 1e-3;
 
-PidController make(PidGains g, int channels = 1, double limit = 10.0) {
+std::unique_ptr<PidController> make(PidGains g, int channels = 1, double limit = 10.0) {
   PidControllerOptions o;
   o.channels = channels;
   o.sample_time_s = kTs;
   o.command_limit_V = limit;
-  PidController c(g, o);
-  c.configure();
-  c.activate();
+  auto c = std::make_unique<PidController>(g, o);
+  c->configure();
+  c->activate();
   return c;
 }
 
@@ -45,7 +46,8 @@ TEST(PidController, StepResponseMatchesHandComputation) {
   g.ki = 100.0;
   g.kd = 0.01;
   g.derivative_filter_s = 4e-3;  // a = tau/(tau+Ts) = 0.8, c = 1/(tau+Ts) = 200
-  PidController c = make(g);
+  auto owned = make(g);
+  PidController& c = *owned;
   // By hand, y = 1 from k = 0 (y[-1] = 0):
   //   k=0: I = 0.1, D = 200,        u = -(2 + 0.1 + 0.01*200) = -4.1
   //   k=1: I = 0.2, D = 0.8*200,    u = -(2 + 0.2 + 1.6)      = -3.8
@@ -56,29 +58,33 @@ TEST(PidController, StepResponseMatchesHandComputation) {
 
 TEST(PidController, StateSpaceExportReproducesUpdate) {
   for (double lp_hz : {0.0, 50.0}) {
-    PidGains g;
-    g.kp = 1.3;
-    g.ki = 40.0;
-    g.kd = 2e-3;
-    g.derivative_filter_s = 2e-3;
-    g.lowpass_hz = lp_hz;
-    PidController c = make(g, 2, 1e9);
-    const numerics::StateSpace s = c.to_state_space();
-    ASSERT_EQ(s.inputs(), 2);
-    ASSERT_EQ(s.states(), lp_hz > 0 ? 10 : 6);
-    Eigen::VectorXd x = Eigen::VectorXd::Zero(s.states());
-    for (int k = 0; k < 50; ++k) {
-      const Eigen::Vector2d y(std::sin(0.3 * k), std::cos(0.17 * k));
-      ControllerInput in;
-      in.sensor_V.size = 2;
-      in.sensor_V[0] = y[0];
-      in.sensor_V[1] = y[1];
-      ControllerOutput out;
-      c.update(in, out);
-      const Eigen::VectorXd u = s.C * x + s.D * y;
-      x = s.A * x + s.B * y;
-      EXPECT_NEAR(out.command_V[0], u[0], 1e-9) << "k = " << k << " lowpass " << lp_hz;
-      EXPECT_NEAR(out.command_V[1], u[1], 1e-9) << "k = " << k << " lowpass " << lp_hz;
+    for (double notch_hz : {0.0, 120.0}) {
+      PidGains g;
+      g.kp = 1.3;
+      g.ki = 40.0;
+      g.kd = 2e-3;
+      g.derivative_filter_s = 2e-3;
+      g.lowpass_hz = lp_hz;
+      g.notch_hz = notch_hz;
+      auto owned = make(g, 2, 1e9);
+      PidController& c = *owned;
+      const numerics::StateSpace s = c.to_state_space();
+      ASSERT_EQ(s.inputs(), 2);
+      ASSERT_EQ(s.states(), 2 * (3 + (lp_hz > 0 ? 2 : 0) + (notch_hz > 0 ? 2 : 0)));
+      Eigen::VectorXd x = Eigen::VectorXd::Zero(s.states());
+      for (int k = 0; k < 50; ++k) {
+        const Eigen::Vector2d y(std::sin(0.3 * k), std::cos(0.17 * k));
+        ControllerInput in;
+        in.sensor_V.size = 2;
+        in.sensor_V[0] = y[0];
+        in.sensor_V[1] = y[1];
+        ControllerOutput out;
+        c.update(in, out);
+        const Eigen::VectorXd u = s.C * x + s.D * y;
+        x = s.A * x + s.B * y;
+        EXPECT_NEAR(out.command_V[0], u[0], 1e-9) << "k = " << k << " lowpass " << lp_hz;
+        EXPECT_NEAR(out.command_V[1], u[1], 1e-9) << "k = " << k << " lowpass " << lp_hz;
+      }
     }
   }
 }
@@ -88,7 +94,8 @@ TEST(PidController, ConditionalIntegrationStopsWindup) {
   g.kp = 1.0;
   g.ki = 100.0;
   g.kd = 0.0;
-  PidController clipped = make(g, 1, 2.0);
+  auto owned = make(g, 1, 2.0);
+  PidController& clipped = *owned;
   // y = 5 saturates the output at -2 V from the first sample; without anti-windup the integral would
   // reach 100 * 1e-3 * 5 * 200 = 100 V. With it, the integral stays 0, so when y returns to 0.5 the
   // output is -(0.5 + 0.05) at once instead of sitting on the limit.
@@ -107,7 +114,8 @@ TEST(PidController, RejectsNanAndOutOfRangeHoldingLastGood) {
   g.kp = 1.0;
   g.ki = 0.0;
   g.kd = 0.0;
-  PidController c = make(g);
+  auto owned = make(g);
+  PidController& c = *owned;
   EXPECT_FALSE(step(c, 0.3).input_rejected);
   for (double bad :
        {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 11.0}) {
@@ -137,6 +145,7 @@ TEST(PidController, BadGainsThrowNamingTheField) {
 TEST(PidController, InactiveGivesZeroAndUpdateDoesNotAllocate) {
   PidGains g = default_rotor_pid_gains();
   g.lowpass_hz = 1000.0;
+  g.notch_hz = 550.0;
   PidControllerOptions o;
   o.channels = 4;
   PidController c(g, o);

@@ -33,3 +33,4 @@ set +e; "$BIN/amb-run" "$T/nope.toml" > "$T/nope.log" 2>&1; rc=$?; set -e
 [ $rc -eq 2 ] && grep -q "nope.toml" "$T/nope.log" || { cat "$T/nope.log"; fail "missing experiment file: exit $rc"; }
 echo "ok: missing file -> $(grep nope.toml "$T/nope.log" | head -1 | sed 's/.*\] //')"
 echo "all bad inputs rejected with exit status 2"
+exit 0

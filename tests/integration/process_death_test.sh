@@ -4,7 +4,7 @@
 source "$(dirname "$0")/lib.sh"
 BIN=$1
 OUT=$(mktemp -d /tmp/amb_it_death.XXXXXX)
-trap 'kill $RUN 2>/dev/null; rm -rf "$OUT"' EXIT
+trap 'kill $RUN 2>/dev/null || true; rm -rf "$OUT"' EXIT
 "$BIN/amb-run" "$CFG/beam_kill.toml" --out "$OUT/kill" > "$OUT/run.log" 2>&1 &
 RUN=$!
 # Wait until the run has started and the monitor has flushed a second of samples.
@@ -28,3 +28,4 @@ print("truth records readable after the crash:", n)
 assert n > 1000, n
 PYEOF
 echo "process death reported and log readable"
+exit 0

@@ -34,3 +34,4 @@ if len(a["sensor_subsea"]) != 2000:
     sys.exit("expected 2000 sensor samples")
 PYEOF
 echo "lockstep run ok and bit-identical to amb-sim"
+exit 0

@@ -19,3 +19,4 @@ assert d["measured_p50_s"] > 0.5 * d["configured_s"], d
 assert d["measured_p50_s"] < d["configured_s"] + 2e-3, d
 PYEOF
 echo "realtime run ok"
+exit 0

@@ -103,7 +103,11 @@ void write_synthetic_log(const std::string& path, const SyntheticRun& run) {
     c.channel_count = 4;
     c.command_V = tr.applied_command_V;
     w.append(Stream::kCommandShore, c);
+    // As a lockstep rig receives them: one command per rig step k (apply_step = k), computed from
+    // sample k - 8, and none yet for the first 8 steps (from_step UINT64_MAX).
     c.link_delay_ns = 3 * ts_ns;
+    c.apply_step = k;
+    c.from_step = k >= 8 ? k - 8 : UINT64_MAX;
     w.append(Stream::kCommandSubsea, c);
     w.append(LinkSampleRecord{0, 0, k, 4 * ts_ns, 0, 0});
     w.append(LinkSampleRecord{0, 1, k, 3 * ts_ns, 0, 0});
