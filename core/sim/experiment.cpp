@@ -105,6 +105,12 @@ Experiment load_experiment(const std::filesystem::path& file) {
   {
     TableReader c(root.table("controller"), "controller");
     e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace", "pid"});
+    // The LQG on the 36-state rotor design model is numerically ill-conditioned and does not stabilise
+    // yet (spectral radius 1.008 on the design model itself): refuse it rather than levitate badly.
+    if (e.rig == "rotor" && e.controller.kind == "lqg" && !e.controller.allow_experimental) {
+      c.fail("kind", "\"lqg\"", "not yet available for the rotor (the design-model LQG does not stabilise); use "
+             "kind = \"pid\" or a \"statespace\" controller");
+    }
     e.controller.design_loop_delay_steps =
         static_cast<int>(c.integer("design_loop_delay_steps", 0, config::in_range(0, 1000)));
     if (e.controller.kind == "statespace") {

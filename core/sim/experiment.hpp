@@ -41,6 +41,7 @@ struct ControllerSettings {
   std::string kind = "lqg";      // "lqg" | "statespace" | "pid"
   int design_loop_delay_steps = 0;  // 0: the experiment's loop delay
   std::string file;              // statespace: .mat with A, B, C, D, Ts
+  bool allow_experimental = false;  // rotor "lqg": still under development (not a config key)
   // pid: decentralized PID on every sensor voltage (core/control/pid_controller.hpp); defaults are the
   // rotor's tuned gains.
   double kp = 0.0;                   // V/V
