@@ -9,6 +9,8 @@
 //
 // amb-shore, amb-sim and the tests host a Controller the same way; a simulated plant and the hardware
 // are indistinguishable to it.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -30,6 +32,32 @@ struct ControllerOutput {
   bool saturated = false;      // the output was clipped to the command range
   bool input_rejected = false; // a non-finite or out-of-range input was replaced by the model's estimate
 };
+
+/// The one rule for untrusted sensor numbers, shared by every controller: a finite value within
+/// +-limit is taken (and remembered); anything else (NaN, Inf, out of range) is replaced by the last good
+/// value and flagged. REAL-TIME SAFE.
+inline double accept_sensor_value(double v, double limit, double& last_good, bool& rejected) noexcept {
+  if (std::isfinite(v) && std::abs(v) <= limit) {
+    last_good = v;
+    return v;
+  }
+  rejected = true;
+  return last_good;
+}
+
+/// The one rule for what may reach an actuator: non-finite becomes 0, the rest is clipped to +-limit;
+/// either sets `saturated`. REAL-TIME SAFE.
+inline double bounded_command(double v, double limit, bool& saturated) noexcept {
+  if (!std::isfinite(v)) {
+    saturated = true;
+    return 0.0;
+  }
+  if (v > limit || v < -limit) {
+    saturated = true;
+    return std::clamp(v, -limit, limit);
+  }
+  return v;
+}
 
 class Controller {
  public:

@@ -132,13 +132,7 @@ void ObserverFeedbackController::update(const ControllerInput& in, ControllerOut
   }
   for (int i = 0; i < p; ++i) {
     const double v = static_cast<std::size_t>(i) < in.sensor_V.size ? in.sensor_V[static_cast<std::size_t>(i)] : kNoValue;
-    if (std::isfinite(v) && std::abs(v) <= sensor_limit_V_) {
-      y_[i] = v;
-      last_good_y_[i] = v;
-    } else {
-      y_[i] = last_good_y_[i];
-      out.input_rejected = true;
-    }
+    y_[i] = accept_sensor_value(v, sensor_limit_V_, last_good_y_[i], out.input_rejected);
   }
   e_.noalias() = y_ - d_.C * xp_;
   xf_ = xp_;
@@ -148,14 +142,7 @@ void ObserverFeedbackController::update(const ControllerInput& in, ControllerOut
   if (q_.size() > 0) u_.noalias() -= d_.Kq * q_;
   bool saturated = false;
   for (int i = 0; i < m; ++i) {
-    double v = u_[i];
-    if (!std::isfinite(v)) {
-      v = 0.0;
-      saturated = true;
-    } else if (v > command_limit_V_ || v < -command_limit_V_) {
-      v = std::clamp(v, -command_limit_V_, command_limit_V_);
-      saturated = true;
-    }
+    const double v = bounded_command(u_[i], command_limit_V_, saturated);
     u_[i] = v;
     out.command_V[static_cast<std::size_t>(i)] = v;
   }

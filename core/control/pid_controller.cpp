@@ -113,12 +113,7 @@ void PidController::update(const ControllerInput& in, ControllerOutput& out) noe
   for (std::size_t i = 0; i < n; ++i) {
     Channel& c = ch_[i];
     double y = i < in.sensor_V.size ? in.sensor_V[i] : kNoValue;
-    if (std::isfinite(y) && std::abs(y) <= options_.sensor_limit_V) {
-      c.last_good_y = y;
-    } else {
-      y = c.last_good_y;
-      out.input_rejected = true;
-    }
+    y = accept_sensor_value(y, options_.sensor_limit_V, c.last_good_y, out.input_rejected);
     c.derivative = (tau * c.derivative + (y - c.previous_y)) / (tau + ts);
     c.previous_y = y;
     const double pd = gains_.kp * y + gains_.kd * c.derivative;
@@ -134,15 +129,7 @@ void PidController::update(const ControllerInput& in, ControllerOutput& out) noe
       c.integral += increment;
     }
     filtered = advance(lowpass_, c.lowpass, advance(notch_, c.notch, v));
-    if (!std::isfinite(filtered)) {
-      filtered = 0.0;
-      out.saturated = true;
-    }
-    if (filtered > lim || filtered < -lim) {
-      filtered = std::clamp(filtered, -lim, lim);
-      out.saturated = true;
-    }
-    out.command_V[i] = filtered;
+    out.command_V[i] = bounded_command(filtered, lim, out.saturated);
   }
 }
 

@@ -44,13 +44,7 @@ void StateSpaceController::update(const ControllerInput& in, ControllerOutput& o
   const int p = model_.inputs();
   for (int i = 0; i < p; ++i) {
     const double v = static_cast<std::size_t>(i) < in.sensor_V.size ? in.sensor_V[i] : kNoValue;
-    if (std::isfinite(v) && std::abs(v) <= options_.sensor_limit_V) {
-      y_[i] = v;
-      last_good_y_[i] = v;
-    } else {
-      y_[i] = last_good_y_[i];
-      out.input_rejected = true;
-    }
+    y_[i] = accept_sensor_value(v, options_.sensor_limit_V, last_good_y_[i], out.input_rejected);
   }
   u_.noalias() = model_.C * xi_;
   u_.noalias() += model_.D * y_;
@@ -59,16 +53,7 @@ void StateSpaceController::update(const ControllerInput& in, ControllerOutput& o
   xi_.swap(xi_next_);
   const double lim = options_.command_limit_V;
   for (int i = 0; i < model_.outputs(); ++i) {
-    double v = u_[i] + options_.output_offset_V;
-    if (!std::isfinite(v)) {
-      v = 0.0;
-      out.saturated = true;
-    }
-    if (v > lim || v < -lim) {
-      v = std::clamp(v, -lim, lim);
-      out.saturated = true;
-    }
-    out.command_V[static_cast<std::size_t>(i)] = v;
+    out.command_V[static_cast<std::size_t>(i)] = bounded_command(u_[i] + options_.output_offset_V, lim, out.saturated);
   }
 }
 
