@@ -12,9 +12,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "core/numerics/state_space.hpp"
 #include "core/util/channels.hpp"
 
 namespace amb::control {
@@ -22,15 +24,15 @@ namespace amb::control {
 /// One sensor sample as the controller sees it.
 struct ControllerInput {
   std::int64_t step = 0;
-  ChannelVector sensor_V;      // NaN entries mean "no value" (lost or rejected)
+  ChannelVector sensor_V;  // NaN entries mean "no value" (lost or rejected)
   double speed_rad_s = 0.0;
   double rotor_angle_rad = 0.0;
 };
 
 struct ControllerOutput {
   ChannelVector command_V;
-  bool saturated = false;      // the output was clipped to the command range
-  bool input_rejected = false; // a non-finite or out-of-range input was replaced by the model's estimate
+  bool saturated = false;       // the output was clipped to the command range
+  bool input_rejected = false;  // a non-finite or out-of-range input was replaced by the model's estimate
 };
 
 /// The one rule for untrusted sensor numbers, shared by every controller: a finite value within
@@ -82,6 +84,10 @@ class Controller {
   /// Input and output channel counts.
   virtual int input_size() const = 0;
   virtual int output_size() const = 0;
+  /// The controller as a discrete LTI system, sensor volts -> command volts at the sample time, without
+  /// input screening or saturation: what amb-design margin closes around the plant. std::nullopt for a
+  /// controller that has no such model. Not real-time.
+  virtual std::optional<numerics::StateSpace> linear_model() const { return std::nullopt; }
 };
 
 }  // namespace amb::control

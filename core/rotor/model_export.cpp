@@ -179,6 +179,7 @@ std::string export_design_models(const std::string& rig_toml, const std::string&
     w.put_strings("disturbance_names", m.exciter_names);
   }
   numerics::save_state_space(path("design.mat"), design);
+  numerics::save_state_space(path("axis_design.mat"), axis_design_model(m));  // single axis, sec. 5.1.2
   numerics::save_state_space(path("gain_delay.mat"), gd);
   numerics::save_state_space(path("amplifier.mat"),
                              named(replicate_diagonal(m.amplifier, 4), "amp_", ch,
@@ -250,7 +251,8 @@ std::string export_design_models(const std::string& rig_toml, const std::string&
     w.put("design_phase_deg", dp);
     w.put_strings("columns", {"NDEX->NDEX", "DEX->NDEX"});
   }
-  r << "\nWrote full.mat, design.mat, gain_delay.mat, amplifier.mat, sensor.mat, rotor_fe.mat, bode.mat to "
+  r << "\nWrote full.mat, design.mat, axis_design.mat, gain_delay.mat, amplifier.mat, sensor.mat, "
+       "rotor_fe.mat, bode.mat to "
     << out_dir << "\n";
   return r.str();
 }

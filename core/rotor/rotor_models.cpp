@@ -1,5 +1,6 @@
 #include "core/rotor/rotor_models.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -206,6 +207,43 @@ StateSpace design_model(const RotorModels& r, double W) {
   StateSpace s = numerics::series(rotv, gain_delay_model(r));
   s.input_names = channel_names();
   s.output_names = channel_names();
+  return s;
+}
+
+StateSpace axis_design_model(const RotorModels& r) {
+  const StateSpace full = design_model(r, 0.0);
+  const int m = r.modes_kept, g = r.gain_delay_channel.states();
+  std::vector<int> keep = range(0, 2 * m);  // eta_x, eta_x'
+  for (int c : kAxisChannels[0]) {
+    const std::vector<int> d = range(4 * m + g * c, g);
+    keep.insert(keep.end(), d.begin(), d.end());
+  }
+  const std::vector<int> io(kAxisChannels[0].begin(), kAxisChannels[0].end());
+  const int n = static_cast<int>(keep.size());
+  StateSpace s;
+  s.A.resize(n, n);
+  s.B.resize(n, 2);
+  s.C.resize(2, n);
+  s.D = Eigen::MatrixXd::Zero(2, 2);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) s.A(i, j) = full.A(keep[i], keep[j]);
+    for (int j = 0; j < 2; ++j) {
+      s.B(i, j) = full.B(keep[i], io[j]);
+      s.C(j, i) = full.C(io[j], keep[i]);
+    }
+    s.state_names.push_back(full.state_names.empty() ? "x" + std::to_string(i) : full.state_names[keep[i]]);
+  }
+  // The x plane must not see the y plane at standstill; if it did, the axis model would be wrong.
+  double coupling = 0.0;
+  for (int i : keep) {
+    for (int j = 0; j < full.states(); ++j) {
+      if (std::find(keep.begin(), keep.end(), j) == keep.end())
+        coupling = std::max(coupling, std::abs(full.A(i, j)));
+    }
+  }
+  if (coupling != 0.0) throw std::runtime_error("axis_design_model: the x plane is coupled to the y plane");
+  s.input_names = {"NDEX", "DEX"};
+  s.output_names = {"NDEX", "DEX"};
   return s;
 }
 

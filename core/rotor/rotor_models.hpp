@@ -71,6 +71,13 @@ numerics::StateSpace gain_delay_model(const RotorModels& m);
 /// Design model (3.12) at speed Omega (0 for the TPF design): 36 states, input control V, output V.
 numerics::StateSpace design_model(const RotorModels& m, double speed_rad_s = 0.0);
 
+/// One lateral axis of the design model at standstill (dissertation 5.1.2: without gyroscopic coupling the x
+/// and y planes decouple): the x-plane states of design_model(m, 0), 18 states [eta_x (5), eta_x' (5),
+/// delay NDEX (4), delay DEX (4)], inputs and outputs NDEX, DEX. The y plane is identical.
+numerics::StateSpace axis_design_model(const RotorModels& m);
+/// The channels of each axis in the 4-channel order NDEX, NDEY, DEX, DEY: x = {0, 2}, y = {1, 3}.
+inline constexpr std::array<std::array<int, 2>, 2> kAxisChannels = {{{0, 2}, {1, 3}}};
+
 /// SISO model of all the electronics of one channel with DC gain 1 (amplifier / dc gain, sensor / gain,
 /// sampling filters, computational delay): what the gain + delay model replaces.
 numerics::StateSpace electronics_chain(const RotorModels& m);
