@@ -31,3 +31,10 @@ target_link_libraries(dds_hop_bench PRIVATE amb_idl fastrtps fastcdr CLI11::CLI1
 add_executable(link_accuracy_bench link_accuracy_bench.cpp)
 target_link_libraries(link_accuracy_bench PRIVATE amb_link_pacing amb_sim amb_dds CLI11::CLI11 nlohmann_json::nlohmann_json
                       spdlog::spdlog amb_warnings)
+
+# Monitor end to end: the real amb-monitor process receiving every stream over DDS at 12 kHz from a feeder
+# process, with its CPU and VmRSS sampled from /proc, against a take-and-discard DDS subscriber in the same
+# run (a plain command; see the file's header).
+add_executable(monitor_feed_bench monitor_feed_bench.cpp)
+target_link_libraries(monitor_feed_bench PRIVATE amb_sim amb_dds amb_monitor CLI11::CLI11 nlohmann_json::nlohmann_json
+                      spdlog::spdlog amb_warnings)

@@ -249,9 +249,31 @@ OrbitMetrics orbit(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<
 // ---- order tracking
 // ------------------------------------------------------------------------------------------
 
+namespace {
+// Head and tail of a bin's run hold at most this many segments, even when they turn fewer than
+// min_revolutions (a rotor at rest): the rest is merged.
+constexpr std::size_t kMaxFineSegments = 64;
+// A segment closes after this many samples even if it has not turned its share of a revolution.
+constexpr std::size_t kMaxSegmentSamples = 4096;
+}  // namespace
+
+void OrderTracker::Segment::merge(const Segment& o) noexcept {
+  revolutions += o.revolutions;
+  speed_sum_rpm += o.speed_sum_rpm;
+  speed_min_rpm = std::min(speed_min_rpm, o.speed_min_rpm);
+  speed_max_rpm = std::max(speed_max_rpm, o.speed_max_rpm);
+  samples += o.samples;
+}
+
 OrderTracker::OrderTracker(std::size_t channels, double bin_rpm, double min_revolutions)
-    : channels_(channels), bin_rpm_(bin_rpm), min_revolutions_(min_revolutions) {
+    : channels_(channels),
+      bin_rpm_(bin_rpm),
+      min_revolutions_(min_revolutions),
+      segment_revolutions_(std::min(0.25, min_revolutions / 16.0)),
+      open_sums_(channels) {
   if (!(bin_rpm > 0.0)) throw std::invalid_argument("OrderTracker: bin_rpm must be > 0");
+  if (!(min_revolutions >= 0.0)) throw std::invalid_argument("OrderTracker: min_revolutions must be >= 0");
+  if (segment_revolutions_ <= 0.0) segment_revolutions_ = 0.25;
 }
 
 void OrderTracker::add(const double* values, double angle_rad, double speed_rad_s) {
@@ -265,34 +287,149 @@ void OrderTracker::add(const double* values, double angle_rad, double speed_rad_
   if (!std::isfinite(speed_rad_s)) return;
   const double rpm = std::abs(speed_rad_s) * kRadPerSecondToRpm;
   const auto index = static_cast<std::int64_t>(std::floor(rpm / bin_rpm_));
-  auto it = std::lower_bound(bins_.begin(), bins_.end(), index,
-                             [](const auto& b, std::int64_t k) { return b.first < k; });
-  if (it == bins_.end() || it->first != index) {
-    Bin bin;
-    bin.sums.resize(channels_);
-    it = bins_.insert(it, {index, std::move(bin)});
-  }
-  Bin& b = it->second;
-  b.revolutions += std::abs(turned) / kTwoPi;
-  b.speed_sum_rpm += rpm;
-  ++b.samples;
+  if (open_.samples > 0 && open_.bin != index) close_segment();
+  open_.bin = index;
+  open_.revolutions += std::abs(turned) / kTwoPi;
+  open_.speed_sum_rpm += rpm;
+  open_.speed_min_rpm = std::min(open_.speed_min_rpm, rpm);
+  open_.speed_max_rpm = std::max(open_.speed_max_rpm, rpm);
+  ++open_.samples;
   const double c = std::cos(angle_rad);
   const double s = std::sin(angle_rad);
   for (std::size_t k = 0; k < channels_; ++k) {
-    if (std::isfinite(values[k])) b.sums[k].add(values[k], c, s);
+    if (std::isfinite(values[k])) open_sums_[k].add(values[k], c, s);
+  }
+  if (open_.revolutions >= segment_revolutions_ || open_.samples >= kMaxSegmentSamples) close_segment();
+}
+
+void OrderTracker::close_segment() {
+  if (open_.samples == 0) return;
+  segs_.push_back(open_);
+  sums_.insert(sums_.end(), open_sums_.begin(), open_sums_.end());
+  open_ = Segment{};
+  for (auto& x : open_sums_) x.reset();
+  const std::size_t last = segs_.size() - 1;
+  if (last == 0 || segs_[last - 1].bin != segs_[last].bin) {  // a new run
+    run_first_ = last;
+    head_end_ = last;
+    head_revolutions_ = 0.0;
+    head_full_ = false;
+    has_middle_ = false;
+  }
+  if (!head_full_) {
+    head_revolutions_ += segs_[last].revolutions;
+    head_end_ = last + 1;
+    head_full_ = head_revolutions_ >= min_revolutions_ || head_end_ - run_first_ >= kMaxFineSegments;
+    return;
+  }
+  // The tail keeps the newest segments that another bin's window may need (min_revolutions of them, at
+  // most kMaxFineSegments); older ones join the middle.
+  while (true) {
+    const std::size_t tail_first = head_end_ + (has_middle_ ? 1 : 0);
+    const std::size_t tail_count = segs_.size() - tail_first;
+    if (tail_count <= 1) break;
+    double tail_revolutions = 0.0;
+    for (std::size_t i = tail_first; i < segs_.size(); ++i) tail_revolutions += segs_[i].revolutions;
+    if (tail_revolutions - segs_[tail_first].revolutions < min_revolutions_ && tail_count <= kMaxFineSegments) break;
+    if (!has_middle_) {
+      has_middle_ = true;  // the oldest tail segment becomes the middle, in place
+      continue;
+    }
+    const std::size_t m = head_end_;
+    segs_[m].merge(segs_[tail_first]);
+    for (std::size_t k = 0; k < channels_; ++k) sums_[m * channels_ + k].merge(sums_[tail_first * channels_ + k]);
+    segs_.erase(segs_.begin() + static_cast<std::ptrdiff_t>(tail_first));
+    sums_.erase(sums_.begin() + static_cast<std::ptrdiff_t>(tail_first * channels_),
+                sums_.begin() + static_cast<std::ptrdiff_t>((tail_first + 1) * channels_));
   }
 }
 
 std::vector<OrderBin> OrderTracker::result() const {
+  // Every segment, the open one last.
+  std::vector<Segment> segs = segs_;
+  std::vector<SyncSums> sums = sums_;
+  if (open_.samples > 0) {
+    segs.push_back(open_);
+    sums.insert(sums.end(), open_sums_.begin(), open_sums_.end());
+  }
+  std::vector<std::pair<std::int64_t, std::vector<std::size_t>>> bins;  // bin -> its segments, in time order
+  for (std::size_t i = 0; i < segs.size(); ++i) {
+    auto it = std::lower_bound(bins.begin(), bins.end(), segs[i].bin,
+                               [](const auto& b, std::int64_t k) { return b.first < k; });
+    if (it == bins.end() || it->first != segs[i].bin) it = bins.insert(it, {segs[i].bin, {}});
+    it->second.push_back(i);
+  }
+  auto mean_rpm = [&](std::size_t i) { return segs[i].speed_sum_rpm / static_cast<double>(segs[i].samples); };
+
   std::vector<OrderBin> out;
-  for (const auto& [index, b] : bins_) {
-    if (b.revolutions < min_revolutions_ || b.samples == 0) continue;
+  for (const auto& [index, own] : bins) {
+    Segment bin;  // the bin's own samples
+    for (std::size_t i : own) bin.merge(segs[i]);
+    if (bin.samples == 0) continue;
+    const double centre_rpm = bin.speed_sum_rpm / static_cast<double>(bin.samples);
+    Segment window = bin;
+    std::vector<SyncSums> fit(channels_);
+    auto take = [&](std::size_t i) {
+      for (std::size_t k = 0; k < channels_; ++k) fit[k].merge(sums[i * channels_ + k]);
+    };
+    // Runs of consecutive segments in the window, [first, last], sorted and never adjacent.
+    std::vector<std::pair<std::size_t, std::size_t>> runs;
+    for (std::size_t i : own) {
+      take(i);
+      if (!runs.empty() && runs.back().second + 1 == i) {
+        runs.back().second = i;
+      } else {
+        runs.push_back({i, i});
+      }
+    }
+    // Widen: the segment next to the window nearest the bin's mean speed, until min_revolutions.
+    while (window.revolutions < min_revolutions_) {
+      std::size_t best = segs.size();
+      std::size_t best_run = 0;
+      double best_distance = std::numeric_limits<double>::infinity();
+      for (std::size_t r = 0; r < runs.size(); ++r) {
+        const std::size_t before = runs[r].first;
+        const std::size_t after = runs[r].second + 1;
+        if (before > 0 && std::abs(mean_rpm(before - 1) - centre_rpm) < best_distance) {
+          best = before - 1;
+          best_run = r;
+          best_distance = std::abs(mean_rpm(before - 1) - centre_rpm);
+        }
+        if (after < segs.size() && std::abs(mean_rpm(after) - centre_rpm) < best_distance) {
+          best = after;
+          best_run = r;
+          best_distance = std::abs(mean_rpm(after) - centre_rpm);
+        }
+      }
+      if (best == segs.size()) break;  // the whole record
+      window.merge(segs[best]);
+      take(best);
+      auto& run = runs[best_run];
+      if (best < run.first) {
+        run.first = best;
+        if (best_run > 0 && runs[best_run - 1].second + 1 == best) {
+          runs[best_run - 1].second = run.second;
+          runs.erase(runs.begin() + static_cast<std::ptrdiff_t>(best_run));
+        }
+      } else {
+        run.second = best;
+        if (best_run + 1 < runs.size() && runs[best_run + 1].first == best + 1) {
+          run.second = runs[best_run + 1].second;
+          runs.erase(runs.begin() + static_cast<std::ptrdiff_t>(best_run + 1));
+        }
+      }
+    }
+    if (window.revolutions < min_revolutions_) continue;
     OrderBin ob;
     ob.speed_lo_rpm = static_cast<double>(index) * bin_rpm_;
     ob.speed_hi_rpm = ob.speed_lo_rpm + bin_rpm_;
-    ob.mean_speed_rpm = b.speed_sum_rpm / static_cast<double>(b.samples);
-    ob.revolutions = b.revolutions;
-    for (const auto& s : b.sums) ob.channels.push_back(s.solve());
+    ob.mean_speed_rpm = centre_rpm;
+    ob.revolutions = window.revolutions;
+    ob.bin_revolutions = bin.revolutions;
+    ob.window_speed_lo_rpm = window.speed_min_rpm;
+    ob.window_speed_hi_rpm = window.speed_max_rpm;
+    ob.window_mean_speed_rpm = window.speed_sum_rpm / static_cast<double>(window.samples);
+    for (const auto& f : fit) ob.channels.push_back(f.solve());
     out.push_back(std::move(ob));
   }
   return out;

@@ -11,10 +11,12 @@
 #include "core/control/pid_controller.hpp"
 #include "core/control/rotor_design.hpp"
 #include "core/control/state_space_controller.hpp"
+#include "core/control/tpf_controller.hpp"
 #include "core/link/lockstep_channel.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/plant/beam_backend.hpp"
 #include "core/rotor/rotor_config.hpp"
+#include "core/rotor/rotor_models.hpp"
 #include "core/rotor/rotor_plant.hpp"
 
 namespace amb::sim {
@@ -27,7 +29,8 @@ std::filesystem::path repo_root() {
   std::vector<std::filesystem::path> starts;
   char buf[4096];
   const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
-  if (n > 0) starts.emplace_back(std::filesystem::path(std::string(buf, static_cast<std::size_t>(n))).parent_path());
+  if (n > 0)
+    starts.emplace_back(std::filesystem::path(std::string(buf, static_cast<std::size_t>(n))).parent_path());
   starts.push_back(std::filesystem::current_path());
   if (const char* env = std::getenv("AMB_ROOT")) starts.insert(starts.begin(), env);
   for (auto p : starts) {
@@ -57,7 +60,8 @@ std::filesystem::path resolve_path(const std::filesystem::path& base, const std:
 }
 
 bool deterministic(const link::DirectionConfig& d) {
-  return d.jitter.distribution == link::JitterDistribution::kNone && d.profile.kind == link::ProfileKind::kConstant;
+  return d.jitter.distribution == link::JitterDistribution::kNone &&
+         d.profile.kind == link::ProfileKind::kConstant;
 }
 
 }  // namespace
@@ -69,7 +73,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
   const toml::table root_table = config::parse_file(file.string());
   TableReader root(&root_table, "");
   e.name = root.string("name", std::nullopt);
-  if (e.name.empty() || e.name.find('/') != std::string::npos) root.fail("name", '"' + e.name + '"', "must be a non-empty name without '/'");
+  if (e.name.empty() || e.name.find('/') != std::string::npos)
+    root.fail("name", '"' + e.name + '"', "must be a non-empty name without '/'");
   e.rig = root.string("rig", std::nullopt, {"beam", "rotor"});
   e.rig_file = resolve_path(e.base_dir, root.string("rig_file", "../rigs/" + e.rig + ".toml"));
   root.put_table("rig_file_resolved", toml::table{});  // placeholder, replaced below
@@ -104,30 +109,51 @@ Experiment load_experiment(const std::filesystem::path& file) {
 
   {
     TableReader c(root.table("controller"), "controller");
-    e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace", "pid"});
+    e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace", "pid", "tpf"});
     // The LQG on the 36-state rotor design model is numerically ill-conditioned and does not stabilise
     // yet (spectral radius 1.008 on the design model itself): refuse it rather than levitate badly.
     if (e.rig == "rotor" && e.controller.kind == "lqg" && !e.controller.allow_experimental) {
-      c.fail("kind", "\"lqg\"", "not yet available for the rotor (the design-model LQG does not stabilise); use "
+      c.fail("kind", "\"lqg\"",
+             "not yet available for the rotor (the design-model LQG does not stabilise); use "
              "kind = \"pid\" or a \"statespace\" controller");
     }
     e.controller.design_loop_delay_steps =
         static_cast<int>(c.integer("design_loop_delay_steps", 0, config::in_range(0, 1000)));
     if (e.controller.kind == "statespace") {
       e.controller.file = resolve_path(e.base_dir, c.string("file", std::nullopt)).string();
-      if (!std::filesystem::exists(e.controller.file)) c.fail("file", '"' + e.controller.file + '"', "file not found");
+      if (!std::filesystem::exists(e.controller.file))
+        c.fail("file", '"' + e.controller.file + '"', "file not found");
     }
     if (e.controller.kind == "pid") {
       const control::PidGains g = control::default_rotor_pid_gains();
       e.controller.kp = c.number("kp", g.kp, config::positive());
       e.controller.ki = c.number("ki", g.ki, config::non_negative());
       e.controller.kd = c.number("kd", g.kd, config::non_negative());
-      e.controller.derivative_filter_s = c.number("derivative_filter_s", g.derivative_filter_s, config::positive());
+      e.controller.derivative_filter_s =
+          c.number("derivative_filter_s", g.derivative_filter_s, config::positive());
       e.controller.lowpass_hz =
           c.number("lowpass_hz", g.lowpass_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
       e.controller.notch_hz =
           c.number("notch_hz", g.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
       e.controller.notch_quality = c.number("notch_quality", g.notch_quality, config::positive());
+    }
+    if (e.controller.kind == "tpf") {
+      if (e.rig != "rotor") c.fail("kind", "\"tpf\"", "available for rig = \"rotor\" only");
+      e.controller.tpf_file =
+          resolve_path(
+              e.base_dir,
+              c.string("tpf_file", (repo_root() / "configs/controllers/rotor_tpf_axis.mat").string()))
+              .string();
+      if (!std::filesystem::exists(e.controller.tpf_file)) {
+        c.fail("tpf_file", '"' + e.controller.tpf_file + '"', "file not found");
+      }
+      const control::TpfOptions t;
+      e.controller.process_noise = c.number("process_noise", t.process_noise, config::positive());
+      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, config::positive());
+      e.controller.integral_gain = c.number("integral_gain", t.integral_gain, config::non_negative());
+      e.controller.notch_hz =
+          c.number("notch_hz", t.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
+      e.controller.notch_quality = c.number("notch_quality", t.notch_quality, config::positive());
     }
     c.finish();
     root.put_table("controller", c.resolved());
@@ -153,14 +179,15 @@ Experiment load_experiment(const std::filesystem::path& file) {
     const std::string qos = d.string("qos_file", "");
     e.dds.qos_file = qos.empty() ? (repo_root() / "configs" / "dds" / "qos.xml").string()
                                  : resolve_path(e.base_dir, qos).string();
-    if (!std::filesystem::exists(e.dds.qos_file)) d.fail("qos_file", '"' + e.dds.qos_file + '"', "file not found");
+    if (!std::filesystem::exists(e.dds.qos_file))
+      d.fail("qos_file", '"' + e.dds.qos_file + '"', "file not found");
     e.dds.partition = d.string("partition", "");
     e.dds.initial_peers = d.string_array("initial_peers", std::vector<std::string>{});
     e.dds.discovery_server = d.string("discovery_server", "");
     if (const std::string& ds = e.dds.discovery_server; !ds.empty()) {
       const auto colon = ds.rfind(':');
-      if (colon == std::string::npos || colon == 0 || colon + 1 == ds.size() ||
-          ds.size() - colon - 1 > 5 || ds.find_first_not_of("0123456789", colon + 1) != std::string::npos ||
+      if (colon == std::string::npos || colon == 0 || colon + 1 == ds.size() || ds.size() - colon - 1 > 5 ||
+          ds.find_first_not_of("0123456789", colon + 1) != std::string::npos ||
           ds.find_first_not_of("0123456789.", 0) < colon || std::stoul(ds.substr(colon + 1)) > 65535) {
         d.fail("discovery_server", '"' + ds + '"', "must be \"IPv4:port\" of a Fast DDS discovery server");
       }
@@ -179,7 +206,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
     pw.t1_s = wr.number("t1_s", std::nullopt, config::positive());
     if (pw.t1_s <= pw.t0_s) wr.fail("t1_s", config::format_number(pw.t1_s), "must be > t0_s");
     if (pw.t1_s > e.duration_s + 1e-12) {
-      wr.fail("t1_s", config::format_number(pw.t1_s), "beyond duration_s = " + config::format_number(e.duration_s));
+      wr.fail("t1_s", config::format_number(pw.t1_s),
+              "beyond duration_s = " + config::format_number(e.duration_s));
     }
     wr.finish();
     e.windows.push_back(pw);
@@ -187,7 +215,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
   if (e.windows.empty()) e.windows.push_back({"run", 0.0, e.duration_s});
   {
     toml::array wa;
-    for (const auto& w : e.windows) wa.push_back(toml::table{{"label", w.label}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}});
+    for (const auto& w : e.windows)
+      wa.push_back(toml::table{{"label", w.label}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}});
     root.put_table("__windows", {});
     e.resolved.insert_or_assign("windows", std::move(wa));
   }
@@ -210,7 +239,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
 std::string resolved_toml(const Experiment& e) {
   std::ostringstream s;
   s << "# Resolved experiment: every default filled in. Rig file: " << e.rig_file.string() << "\n";
-  s << "# loop delay: " << e.uplink_steps << " + " << e.downlink_steps << " + 1 = " << e.loop_steps << " samples\n";
+  s << "# loop delay: " << e.uplink_steps << " + " << e.downlink_steps << " + 1 = " << e.loop_steps
+    << " samples\n";
   {
     const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
     const auto u = link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s);
@@ -241,7 +271,8 @@ std::unique_ptr<plant::PlantBackend> make_plant(const Experiment& e) {
 }
 
 std::unique_ptr<control::Controller> make_controller(const Experiment& e, const plant::PlantInfo& info) {
-  const int design_delay = e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
+  const int design_delay =
+      e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
   std::unique_ptr<control::Controller> c;
   if (e.controller.kind == "statespace") {
     auto model = numerics::load_state_space(e.controller.file);
@@ -269,14 +300,41 @@ std::unique_ptr<control::Controller> make_controller(const Experiment& e, const 
     o.loop_delay_steps = design_delay;
     o.command_limit_V = info.command_limit_V;
     c = std::make_unique<control::PidController>(g, o);
+  } else if (e.controller.kind == "tpf") {
+    const auto rig = rotor::parse_rotor_rig(e.rig_table);
+    const auto models = rotor::build_rotor_models(rig);
+    const numerics::StateSpace axis = rotor::axis_design_model(models);
+    const control::TpfGain gain = control::load_tpf_gain(e.controller.tpf_file);
+    // The gain belongs to a model; a rig file changed since the design would make it meaningless.
+    if (gain.A.rows() != axis.A.rows() || gain.B.cols() != axis.B.cols() ||
+        (gain.A - axis.A).norm() > 1e-6 * axis.A.norm() || (gain.B - axis.B).norm() > 1e-6 * axis.B.norm()) {
+      throw ConfigError("controller.tpf_file = \"" + e.controller.tpf_file +
+                        "\": designed for another model than this rig's axis design model; rerun `amb-design "
+                        "model` and `amb-design tpf --model axis_design.mat`");
+    }
+    control::TpfOptions o;
+    o.loop_delay_steps = design_delay;
+    o.sample_time_s = e.sample_time_s;
+    o.process_noise = e.controller.process_noise;
+    o.sensor_noise = e.controller.sensor_noise;
+    o.integral_gain = e.controller.integral_gain;
+    o.notch_hz = e.controller.notch_hz;
+    o.notch_quality = e.controller.notch_quality;
+    std::vector<std::vector<int>> axes;
+    for (const auto& a : rotor::kAxisChannels) axes.push_back({a[0], a[1]});
+    c = std::make_unique<control::TpfController>(control::design_tpf_axis(axis, gain.K, o), std::move(axes),
+                                                 static_cast<int>(info.sensor_channels.size()),
+                                                 info.command_limit_V, 10.0);
   } else if (e.rig == "beam") {
     const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
     auto design = control::design_beam_lqg(params, design_delay, control::default_beam_weights());
-    c = std::make_unique<control::ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V, 10.0);
+    c = std::make_unique<control::ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V,
+                                                              10.0);
   } else {
     const auto rig = rotor::parse_rotor_rig(e.rig_table);
     auto design = control::design_rotor_lqg(rig, design_delay);
-    c = std::make_unique<control::ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V, 10.0);
+    c = std::make_unique<control::ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V,
+                                                              10.0);
   }
   if (c->input_size() != static_cast<int>(info.sensor_channels.size()) ||
       c->output_size() != static_cast<int>(info.command_channels.size())) {

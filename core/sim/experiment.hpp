@@ -10,8 +10,9 @@
 //   duration_s = 4.0
 //   rig_id = 1
 //   [plant]       backend scenario: initial state, speed profile ([plant.speed]), noise
-//   [controller]  kind = "lqg" | "statespace" | "pid"; design_loop_delay_steps; file (statespace);
-//                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid)
+//   [controller]  kind = "lqg" | "statespace" | "pid" | "tpf"; design_loop_delay_steps; file (statespace);
+//                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
+//                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality (tpf)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
@@ -31,16 +32,16 @@ namespace amb::sim {
 struct DdsSettings {
   int shore_domain = 10;
   int subsea_domain = 11;
-  std::string qos_file;          // resolved absolute path ("" = built-in defaults)
-  std::string partition;         // isolates concurrent runs; amb-run sets a unique one
+  std::string qos_file;                    // resolved absolute path ("" = built-in defaults)
+  std::string partition;                   // isolates concurrent runs; amb-run sets a unique one
   std::vector<std::string> initial_peers;  // multi-host: unicast locators "IP" or "IP:port"
-  std::string discovery_server;  // multi-host option: "IP:port" of a Fast DDS discovery server
+  std::string discovery_server;            // multi-host option: "IP:port" of a Fast DDS discovery server
 };
 
 struct ControllerSettings {
-  std::string kind = "lqg";      // "lqg" | "statespace" | "pid"
+  std::string kind = "lqg";         // "lqg" | "statespace" | "pid" | "tpf"
   int design_loop_delay_steps = 0;  // 0: the experiment's loop delay
-  std::string file;              // statespace: .mat with A, B, C, D, Ts
+  std::string file;                 // statespace: .mat with A, B, C, D, Ts
   bool allow_experimental = false;  // rotor "lqg": still under development (not a config key)
   // pid: decentralized PID on every sensor voltage (core/control/pid_controller.hpp); defaults are the
   // rotor's tuned gains.
@@ -51,33 +52,38 @@ struct ControllerSettings {
   double lowpass_hz = 0.0;           // 0: no output low-pass
   double notch_hz = 0.0;             // 0: no notch
   double notch_quality = 0.0;
+  // tpf: output-feedback truncated predictor feedback (core/control/tpf_controller.hpp), rotor only.
+  std::string tpf_file;         // TPF design .mat from `amb-design tpf` on axis_design.mat
+  double process_noise = 5e-2;  // Kalman input noise covariance (V^2)
+  double sensor_noise = 1e-5;   // Kalman output noise covariance (V^2)
+  double integral_gain = 50.0;  // V per V s
 };
 
 struct Experiment {
-  std::filesystem::path file;    // the experiment file as given
+  std::filesystem::path file;  // the experiment file as given
   std::filesystem::path base_dir;
   std::string name;
-  std::string rig;               // "beam" | "rotor"
+  std::string rig;  // "beam" | "rotor"
   std::filesystem::path rig_file;
-  std::string mode;              // "lockstep" | "realtime"
+  std::string mode;  // "lockstep" | "realtime"
   double duration_s = 0.0;
   std::uint32_t rig_id = 1;
-  double sample_time_s = 0.0;    // from the rig file
-  std::int64_t steps = 0;        // round(duration / Ts)
-  toml::table rig_table;         // the parsed rig file
-  toml::table plant_table;       // [plant] as given
+  double sample_time_s = 0.0;  // from the rig file
+  std::int64_t steps = 0;      // round(duration / Ts)
+  toml::table rig_table;       // the parsed rig file
+  toml::table plant_table;     // [plant] as given
   ControllerSettings controller;
   link::LinkConfig link;
   DdsSettings dds;
   std::vector<monitor::PhaseWindow> windows;
   double status_period_s = 1.0;
 
-  int uplink_steps = 0;          // nominal whole-sample delays
+  int uplink_steps = 0;  // nominal whole-sample delays
   int downlink_steps = 0;
-  int loop_steps = 0;            // uplink + downlink + 1 computation sample
-  int min_loop_steps = 1;        // the smallest loop delay any command can see (lockstep pipelining)
+  int loop_steps = 0;      // uplink + downlink + 1 computation sample
+  int min_loop_steps = 1;  // the smallest loop delay any command can see (lockstep pipelining)
 
-  toml::table resolved;          // every default filled in (written as config.resolved.toml)
+  toml::table resolved;  // every default filled in (written as config.resolved.toml)
 };
 
 /// Loads and validates. Throws ConfigError naming the key and the value.

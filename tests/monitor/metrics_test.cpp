@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 #include "tests/monitor/synthetic.hpp"
@@ -143,14 +144,95 @@ TEST(OrderTracking, OneXAgainstSpeedFollowsASpeedDependentAmplitude) {
   for (const auto& b : bins) {
     ASSERT_TRUE(b.channels[0].valid);
     EXPECT_GE(b.revolutions, 4.0);
-    EXPECT_NEAR(b.channels[0].amplitude, 10e-6 * b.mean_speed_rpm / 7000.0,
-                0.01 * 10e-6 * b.mean_speed_rpm / 7000.0)
+    // The fit's samples have mean speed window_mean_speed_rpm (= the bin's mean when the bin turned 4
+    // revolutions by itself; the first bin's window can only reach up, into faster bins).
+    EXPECT_NEAR(b.channels[0].amplitude, 10e-6 * b.window_mean_speed_rpm / 7000.0,
+                0.01 * 10e-6 * b.window_mean_speed_rpm / 7000.0)
         << "bin " << b.speed_lo_rpm;
     EXPECT_LT(phase_error(b.channels[0].phase_rad, 1.0), 0.02);
   }
-  // 100 rpm takes 1/6 s: below 1440 rpm that is fewer than 4 revolutions, so those bins are dropped.
-  EXPECT_GE(bins.front().speed_lo_rpm, 1400.0);
-  EXPECT_LE(bins.front().speed_lo_rpm, 1500.0);
+  // 100 rpm takes 1/6 s: below 1440 rpm that is fewer than 4 revolutions, so those bins fit over a window
+  // that reaches into the neighbouring bins; every bin of the run-up is reported.
+  EXPECT_EQ(bins.size(), 60u);
+  EXPECT_DOUBLE_EQ(bins.front().speed_lo_rpm, 1000.0);
+}
+
+// A fast run-up from standstill (0 -> 6000 rpm in 4 s, as configs/experiments/rotor_runup_pid.toml): a
+// 100 rpm bin lasts 1/15 s, fewer than 4 revolutions below 3600 rpm. Every bin from 100 rpm up must still
+// be reported, evenly spaced, each fitted over at least 4 revolutions centred on the bin.
+TEST(OrderTracking, LowSpeedBinsOfAFastRunUpAreNotEmpty) {
+  const Eigen::Index n = 48000;
+  const Eigen::VectorXd theta = test::keyphasor_angles(n, kFs, 0.0, 6000.0);
+  const Eigen::VectorXd w = test::speeds(n, kFs, 0.0, 6000.0);
+  // Two channels: a constant 1X, and one that grows linearly with speed (the window is centred on the bin,
+  // so a linear trend still gives the value at the bin's mean speed).
+  Eigen::MatrixXd x(n, 2);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double rpm = w(i) * 60.0 / (2.0 * kPi);
+    x(i, 0) = 5e-6 + 20e-6 * std::cos(theta(i) - 0.4);
+    x(i, 1) = 10e-6 * rpm / 6000.0 * std::cos(theta(i) + 2.0);
+  }
+  const auto bins = order_track(x, theta, w, 100.0, 4.0);
+  // 0-100 rpm reaches 4 revolutions only by taking in samples up to ~850 rpm: 1X is still defined there,
+  // so the bin is reported (its window says how far it reaches).
+  ASSERT_EQ(bins.size(), 60u);
+  for (std::size_t i = 0; i < bins.size(); ++i) {
+    const OrderBin& b = bins[i];
+    EXPECT_DOUBLE_EQ(b.speed_lo_rpm, 100.0 * static_cast<double>(i));
+    EXPECT_GE(b.mean_speed_rpm, b.speed_lo_rpm);
+    EXPECT_LE(b.mean_speed_rpm, b.speed_hi_rpm);
+    EXPECT_GE(b.revolutions, 4.0) << "bin " << b.speed_lo_rpm;
+    EXPECT_LE(b.window_speed_lo_rpm, b.speed_lo_rpm + 1.0);
+    EXPECT_GE(b.window_speed_hi_rpm, b.speed_hi_rpm - 1.0);
+    // Only as far as needed: a bin with 4 revolutions of its own is not widened (10 % slack for the
+    // granularity of the window: quarter revolutions).
+    if (b.bin_revolutions >= 4.0) {
+      EXPECT_DOUBLE_EQ(b.revolutions, b.bin_revolutions);
+    } else {
+      EXPECT_LE(b.revolutions, 4.4) << "bin " << b.speed_lo_rpm;
+    }
+    ASSERT_TRUE(b.channels[0].valid);
+    ASSERT_TRUE(b.channels[1].valid);
+    EXPECT_NEAR(b.channels[0].amplitude, 20e-6, 0.002 * 20e-6) << "bin " << b.speed_lo_rpm;
+    EXPECT_LT(phase_error(b.channels[0].phase_rad, 0.4), 0.002);
+    EXPECT_NEAR(b.channels[0].offset, 5e-6, 0.01e-6);
+    // A linear trend in speed gives the 1X at the mean speed of the fit's samples; for a window centred on
+    // the bin (all but the lowest bins, whose windows stop at standstill) that is the bin's mean speed.
+    const double expected = 10e-6 * b.window_mean_speed_rpm / 6000.0;
+    EXPECT_NEAR(b.channels[1].amplitude, expected, 0.03 * expected) << "bin " << b.speed_lo_rpm;
+    EXPECT_LT(phase_error(b.channels[1].phase_rad, -2.0), 0.02);
+    if (b.window_speed_lo_rpm > 1.0) {
+      EXPECT_NEAR(b.window_mean_speed_rpm, b.mean_speed_rpm, 15.0) << "bin " << b.speed_lo_rpm;
+    }
+  }
+  // The 1000-1100 rpm bin turns 1.17 revolutions by itself (mean speed 1050 rpm over 1/15 s): its window
+  // spans about 4 / 1.17 bins, centred on it.
+  const OrderBin& b10 = bins[10];
+  EXPECT_NEAR(b10.bin_revolutions, 1050.0 / 60.0 / 15.0, 0.02);
+  EXPECT_NEAR(0.5 * (b10.window_speed_lo_rpm + b10.window_speed_hi_rpm), 1050.0, 20.0);
+  EXPECT_NEAR(b10.window_speed_hi_rpm - b10.window_speed_lo_rpm, 100.0 * 4.0 / b10.bin_revolutions, 40.0);
+}
+
+// A long run at one speed keeps the tracker's memory bounded (the samples in the middle of a bin's stay,
+// far from any other bin, are merged).
+TEST(OrderTracking, MemoryStaysBoundedAtConstantSpeed) {
+  OrderTracker t(4, 100.0, 4.0);
+  std::array<double, 4> v{};
+  const double w = 6050.0 * 2.0 * kPi / 60.0;
+  std::size_t after_1s = 0;
+  for (int i = 0; i < 60 * 12000; ++i) {
+    const double th = std::fmod(w * i / kFs, 2.0 * kPi);
+    for (std::size_t k = 0; k < 4; ++k) v[k] = 1e-5 * std::cos(th - 0.3 * static_cast<double>(k));
+    t.add(v.data(), th, w);
+    if (i == 12000) after_1s = t.segments();
+  }
+  EXPECT_LE(t.segments(), after_1s + 2);
+  EXPECT_LE(t.segments(), 40u);
+  const auto bins = t.result();
+  ASSERT_EQ(bins.size(), 1u);
+  EXPECT_NEAR(bins[0].revolutions, 6050.0, 1.0);
+  EXPECT_NEAR(bins[0].channels[3].amplitude, 1e-5, 1e-9);
+  EXPECT_LT(phase_error(bins[0].channels[3].phase_rad, 0.9), 1e-6);
 }
 
 TEST(Accumulators, AddDoesNotAllocate) {

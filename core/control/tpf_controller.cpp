@@ -1,0 +1,278 @@
+#include "core/control/tpf_controller.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include "core/config/toml_reader.hpp"
+#include "core/numerics/discretize.hpp"
+#include "core/numerics/mat_file.hpp"
+#include "core/numerics/riccati.hpp"
+#include "core/util/error.hpp"
+
+namespace amb::control {
+namespace {
+
+[[noreturn]] void bad_option(const std::string& field, double value, const std::string& why) {
+  throw ConfigError("controller." + field + " = " + config::format_number(value) + ": " + why);
+}
+
+/// Notch by the bilinear transform prewarped to its centre: H(s) = (s^2 + w0^2) / (s^2 + s w0 / Q + w0^2).
+std::array<double, 5> notch_biquad(double hz, double quality, double Ts) {
+  const double k = std::tan(std::numbers::pi * hz * Ts);
+  const double norm = 1.0 / (1.0 + k / quality + k * k);
+  const double b0 = (1.0 + k * k) * norm, b1 = 2.0 * (k * k - 1.0) * norm;
+  return {b0, b1, b0, b1, (1.0 - k / quality + k * k) * norm};
+}
+
+}  // namespace
+
+TpfGain load_tpf_gain(const std::string& path) {
+  const numerics::MatReader r(path);
+  TpfGain g;
+  g.file = path;
+  g.A = r.matrix("A");
+  g.B = r.matrix("B");
+  g.K = r.matrix("K");
+  g.delay_bound_s = r.scalar("Dbar");
+  g.alpha = r.scalar("alpha");
+  g.omega = r.scalar("omega");
+  const auto n = g.A.rows(), m = g.B.cols();
+  if (g.A.cols() != n || g.B.rows() != n || g.K.rows() != m || g.K.cols() != n) {
+    throw ConfigError(path + ": A is " + std::to_string(g.A.rows()) + "x" + std::to_string(g.A.cols()) +
+                      ", B " + std::to_string(g.B.rows()) + "x" + std::to_string(g.B.cols()) + ", K " +
+                      std::to_string(g.K.rows()) + "x" + std::to_string(g.K.cols()) +
+                      ": expected A n x n, B n x m, K m x n");
+  }
+  return g;
+}
+
+TpfAxisDesign design_tpf_axis(const numerics::StateSpace& plant, const Eigen::MatrixXd& K,
+                              const TpfOptions& o) {
+  plant.validate();
+  const int n = plant.states(), m = plant.inputs(), p = plant.outputs();
+  if (K.rows() != m || K.cols() != n) {
+    throw ConfigError("TPF gain K is " + std::to_string(K.rows()) + "x" + std::to_string(K.cols()) +
+                      ", the design model needs " + std::to_string(m) + "x" + std::to_string(n));
+  }
+  if (o.loop_delay_steps < 1 || o.loop_delay_steps > 1000) {
+    bad_option("design_loop_delay_steps", o.loop_delay_steps, "must be in [1, 1000]");
+  }
+  if (!(o.sample_time_s > 0.0) || !std::isfinite(o.sample_time_s))
+    bad_option("sample_time_s", o.sample_time_s, "must be > 0");
+  if (!(o.process_noise > 0.0) || !std::isfinite(o.process_noise))
+    bad_option("process_noise", o.process_noise, "must be > 0");
+  if (!(o.sensor_noise > 0.0) || !std::isfinite(o.sensor_noise))
+    bad_option("sensor_noise", o.sensor_noise, "must be > 0");
+  const double nyquist_hz = 0.5 / o.sample_time_s;
+  if (!(o.notch_hz >= 0.0 && o.notch_hz < nyquist_hz)) {
+    bad_option("notch_hz", o.notch_hz, "must be in [0, Nyquist = " + config::format_number(nyquist_hz) + ")");
+  }
+  if (!(o.notch_quality > 0.0) || !std::isfinite(o.notch_quality))
+    bad_option("notch_quality", o.notch_quality, "must be > 0");
+  if (!(o.integral_gain >= 0.0) || !std::isfinite(o.integral_gain))
+    bad_option("integral_gain", o.integral_gain, "must be >= 0");
+
+  TpfAxisDesign d;
+  d.Ts = o.sample_time_s;
+  d.L = o.loop_delay_steps;
+  d.ki = o.integral_gain;
+  const auto dz = numerics::c2d_zoh(plant.A, plant.B, d.Ts);
+  d.Phi = dz.Ad;
+  d.Gamma = dz.Bd;
+  d.C = plant.C;
+  // The predictor e^{A D} with D = L Ts (5.5b).
+  d.Kp = K * numerics::expm(plant.A * (d.L * d.Ts));
+  const Eigen::MatrixXd Qn = Eigen::MatrixXd::Identity(m, m) * o.process_noise;
+  const Eigen::MatrixXd Rn = Eigen::MatrixXd::Identity(p, p) * o.sensor_noise;
+  d.M = numerics::dkalman(d.Phi, d.Gamma, d.C, Qn, Rn).M;
+  if (o.notch_hz > 0.0) d.notch = notch_biquad(o.notch_hz, o.notch_quality, d.Ts);
+  return d;
+}
+
+numerics::StateSpace to_state_space(const TpfAxisDesign& d) {
+  const int n = static_cast<int>(d.Phi.rows()), m = static_cast<int>(d.Gamma.cols()),
+            p = static_cast<int>(d.C.rows());
+  const int L = d.L, nb = L * m, nq = d.ki > 0.0 ? p : 0;
+  const bool notch = !(d.notch[0] == 1.0 && d.notch[1] == 0.0 && d.notch[2] == 0.0);
+  const int nn = notch ? 2 * p : 0;
+  const int ib = n, iq = n + nb, in = n + nb + nq, N = n + nb + nq + nn;
+  // Notch per channel (transposed direct form II): y_n = b0 y + z1; z1' = b1 y - a1 y_n + z2;
+  // z2' = b2 y - a2 y_n. Written as y_n = Cn z + Dn y over the notch states z.
+  Eigen::MatrixXd An = Eigen::MatrixXd::Zero(nn, nn), Bn = Eigen::MatrixXd::Zero(nn, p);
+  Eigen::MatrixXd Cn = Eigen::MatrixXd::Zero(p, nn), Dn = Eigen::MatrixXd::Identity(p, p);
+  if (notch) {
+    const auto& [b0, b1, b2, a1, a2] = d.notch;
+    for (int c = 0; c < p; ++c) {
+      const int z1 = 2 * c, z2 = 2 * c + 1;
+      Cn(c, z1) = 1.0;
+      Dn(c, c) = b0;
+      An(z1, z1) = -a1;
+      An(z1, z2) = 1.0;
+      Bn(z1, c) = b1 - a1 * b0;
+      An(z2, z1) = -a2;
+      Bn(z2, c) = b2 - a2 * b0;
+    }
+  }
+  // y_n as a function of the controller state s and the input y: y_n = Yn_s s + Dn y.
+  Eigen::MatrixXd Yn_s = Eigen::MatrixXd::Zero(p, N);
+  if (notch) Yn_s.middleCols(in, nn) = Cn;
+  // xf = xp + M (y_n - C xp)
+  Eigen::MatrixXd Xf_s = Eigen::MatrixXd::Zero(n, N);
+  Xf_s.leftCols(n) = Eigen::MatrixXd::Identity(n, n) - d.M * d.C;
+  Xf_s += d.M * Yn_s;
+  const Eigen::MatrixXd Xf_y = d.M * Dn;
+  // u = Kp xf - ki q
+  Eigen::MatrixXd U_s = d.Kp * Xf_s;
+  if (nq > 0) U_s.middleCols(iq, nq) -= d.ki * Eigen::MatrixXd::Identity(m, p);
+  const Eigen::MatrixXd U_y = d.Kp * Xf_y;
+
+  numerics::StateSpace s;
+  s.Ts = d.Ts;
+  s.A = Eigen::MatrixXd::Zero(N, N);
+  s.B = Eigen::MatrixXd::Zero(N, p);
+  // xp' = Phi xf + Gamma b_oldest
+  s.A.topRows(n) = d.Phi * Xf_s;
+  s.A.block(0, ib, n, m) += d.Gamma;
+  s.B.topRows(n) = d.Phi * Xf_y;
+  // commands in flight, oldest first: b_i' = b_{i+1}, newest' = u
+  for (int i = 0; i + 1 < L; ++i) s.A.block(ib + i * m, ib + (i + 1) * m, m, m).setIdentity();
+  s.A.middleRows(ib + (L - 1) * m, m) = U_s;
+  s.B.middleRows(ib + (L - 1) * m, m) = U_y;
+  // q' = q + Ts y_n
+  if (nq > 0) {
+    s.A.block(iq, iq, nq, nq).setIdentity();
+    s.A.middleRows(iq, nq) += d.Ts * Yn_s;
+    s.B.middleRows(iq, nq) = d.Ts * Dn;
+  }
+  if (notch) {
+    s.A.block(in, in, nn, nn) = An;
+    s.B.middleRows(in, nn) = Bn;
+  }
+  s.C = U_s;
+  s.D = U_y;
+  return s;
+}
+
+TpfController::TpfController(TpfAxisDesign design, std::vector<std::vector<int>> axes, int channels,
+                             double command_limit_V, double sensor_limit_V)
+    : d_(std::move(design)),
+      axes_(std::move(axes)),
+      channels_(channels),
+      command_limit_V_(command_limit_V),
+      sensor_limit_V_(sensor_limit_V) {}
+
+void TpfController::configure() {
+  const int n = static_cast<int>(d_.Phi.rows()), m = static_cast<int>(d_.Gamma.cols()),
+            p = static_cast<int>(d_.C.rows());
+  if (m != p)
+    throw std::invalid_argument("TpfController: the axis model must have as many inputs as outputs");
+  if (channels_ < 1 || channels_ > static_cast<int>(kMaxChannels)) {
+    throw std::invalid_argument("TpfController: 1 to 8 channels");
+  }
+  std::vector<bool> used(static_cast<std::size_t>(channels_), false);
+  for (const auto& a : axes_) {
+    if (static_cast<int>(a.size()) != p)
+      throw std::invalid_argument("TpfController: an axis lists the wrong number of channels");
+    for (int c : a) {
+      if (c < 0 || c >= channels_ || used[static_cast<std::size_t>(c)]) {
+        throw std::invalid_argument("TpfController: axis channel " + std::to_string(c) +
+                                    " out of range or repeated");
+      }
+      used[static_cast<std::size_t>(c)] = true;
+    }
+  }
+  state_.assign(axes_.size(), Axis{});
+  for (auto& s : state_) {
+    s.xp = Eigen::VectorXd::Zero(n);
+    s.xf = Eigen::VectorXd::Zero(n);
+    s.e = Eigen::VectorXd::Zero(p);
+    s.u = Eigen::VectorXd::Zero(m);
+    s.q = Eigen::VectorXd::Zero(p);
+    s.y = Eigen::VectorXd::Zero(p);
+    s.buffer = Eigen::MatrixXd::Zero(m, d_.L);
+    s.notch_z.assign(static_cast<std::size_t>(p), {0.0, 0.0});
+  }
+}
+
+void TpfController::activate() {
+  for (auto& s : state_) {
+    s.xp.setZero();
+    s.q.setZero();
+    s.buffer.setZero();
+    for (auto& z : s.notch_z) z = {0.0, 0.0};
+    s.head = 0;
+  }
+  last_good_y_ = ChannelVector{};
+  active_ = true;
+}
+
+void TpfController::update(const ControllerInput& in, ControllerOutput& out) noexcept {
+  out.command_V.size = static_cast<std::size_t>(channels_);
+  out.saturated = false;
+  out.input_rejected = false;
+  for (int c = 0; c < channels_; ++c) out.command_V[static_cast<std::size_t>(c)] = 0.0;
+  if (!active_) return;
+  const auto& [b0, b1, b2, a1, a2] = d_.notch;
+  for (std::size_t a = 0; a < axes_.size(); ++a) {
+    Axis& s = state_[a];
+    const auto& ch = axes_[a];
+    const int p = static_cast<int>(ch.size());
+    for (int i = 0; i < p; ++i) {
+      const auto c = static_cast<std::size_t>(ch[static_cast<std::size_t>(i)]);
+      const double raw = c < in.sensor_V.size ? in.sensor_V[c] : kNoValue;
+      const double y = accept_sensor_value(raw, sensor_limit_V_, last_good_y_[c], out.input_rejected);
+      auto& z = s.notch_z[static_cast<std::size_t>(i)];
+      const double yn = b0 * y + z[0];
+      z[0] = b1 * y - a1 * yn + z[1];
+      z[1] = b2 * y - a2 * yn;
+      s.y[i] = yn;
+    }
+    s.e.noalias() = s.y - d_.C * s.xp;
+    s.xf = s.xp;
+    s.xf.noalias() += d_.M * s.e;
+    s.u.noalias() = d_.Kp * s.xf;
+    if (d_.ki > 0.0) s.u.noalias() -= d_.ki * s.q;
+    bool saturated = false;
+    for (int i = 0; i < p; ++i) {
+      const double v = bounded_command(s.u[i], command_limit_V_, saturated);
+      s.u[i] = v;
+      out.command_V[static_cast<std::size_t>(ch[static_cast<std::size_t>(i)])] = v;
+    }
+    out.saturated = out.saturated || saturated;
+    // Conditional integration against windup: hold the integral while the command is clipped.
+    if (d_.ki > 0.0 && !saturated) s.q.noalias() += d_.Ts * s.y;
+    // The plant gets u[k-L] over this sample; then that slot takes u[k].
+    s.xp.noalias() = d_.Phi * s.xf;
+    s.xp.noalias() += d_.Gamma * s.buffer.col(s.head);
+    s.buffer.col(s.head) = s.u;
+    s.head = (s.head + 1) % d_.L;
+  }
+}
+
+void TpfController::deactivate() noexcept { active_ = false; }
+
+std::optional<numerics::StateSpace> TpfController::linear_model() const {
+  const numerics::StateSpace axis = to_state_space(d_);
+  const int na = axis.states(), p = axis.inputs();
+  const int A = static_cast<int>(axes_.size());
+  numerics::StateSpace s;
+  s.Ts = axis.Ts;
+  s.A = Eigen::MatrixXd::Zero(A * na, A * na);
+  s.B = Eigen::MatrixXd::Zero(A * na, channels_);
+  s.C = Eigen::MatrixXd::Zero(channels_, A * na);
+  s.D = Eigen::MatrixXd::Zero(channels_, channels_);
+  for (int a = 0; a < A; ++a) {
+    s.A.block(a * na, a * na, na, na) = axis.A;
+    const auto& ch = axes_[static_cast<std::size_t>(a)];
+    for (int i = 0; i < p; ++i) {
+      const int ci = ch[static_cast<std::size_t>(i)];
+      s.B.block(a * na, ci, na, 1) = axis.B.col(i);
+      s.C.block(ci, a * na, 1, na) = axis.C.row(i);
+      for (int j = 0; j < p; ++j) s.D(ci, ch[static_cast<std::size_t>(j)]) = axis.D(i, j);
+    }
+  }
+  return s;
+}
+
+}  // namespace amb::control

@@ -1,0 +1,112 @@
+#pragma once
+// Output-feedback truncated predictor feedback (TPF), dissertation (5.5), sampled for the shore computer.
+//
+// The state-feedback gain K = -B' W^-1 comes from the LMI path-following (core/tpf/path_following.hpp,
+// `amb-design tpf`) on a continuous design model (A, B, C) of one lateral axis (5.1.2: without gyroscopic
+// coupling the x and y planes are the same plant, so one design serves both). Per axis and per sample k,
+// with L the loop delay in samples (uplink + downlink + one computation sample):
+//
+//   y_n   = notch(y[k])                              notch at 1005 Hz on every output (5.1.2)
+//   xf    = xp + M (y_n - C xp)                      Kalman filter update, M from the DARE of (Phi, Gamma, C)
+//                                                    with input / output noise covariances 5e-2 / 1e-5
+//   u[k]  = K e^{A L Ts} xf  -  ki q                 the truncated predictor (5.5b) and a light integrator
+//   q    += Ts y_n                                   against the gravity offset (5.1.4)
+//   xp    = Phi xf + Gamma u[k-L]                    prediction with the command the plant really gets now
+//   buffer: u[k-L] <- sat(u[k])                      the L commands in flight (what was really sent)
+//
+// The observer (5.5a) is driven by the delayed input u(phi(t)) = u[k-L], which the controller knows
+// exactly because it sent it; the predictor e^{AD} uses D = L Ts. The integral term of the full
+// predictor (the commands in flight) is what TPF truncates: only e^{AD} x is fed back, which is why the
+// low-gain K of the LMI design is needed (section 4.1).
+//
+// update() is REAL-TIME SAFE: every vector is sized in configure(), products use noalias() on
+// preallocated storage, the command buffer is a ring.
+#include <Eigen/Dense>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "core/control/controller.hpp"
+#include "core/numerics/state_space.hpp"
+
+namespace amb::control {
+
+/// The state-feedback part as written by `amb-design tpf` (K, and the model it was designed on).
+struct TpfGain {
+  Eigen::MatrixXd A, B, K;                               ///< n x n, n x m, m x n
+  double delay_bound_s = 0.0, alpha = 0.0, omega = 0.0;  ///< Dbar and the scalars of (4.9)
+  std::string file;
+};
+
+/// Reads W-free essentials (A, B, K, Dbar, alpha, omega) from a TPF design .mat. Throws amb::ConfigError
+/// naming the file and the variable.
+TpfGain load_tpf_gain(const std::string& path);
+
+struct TpfOptions {
+  int loop_delay_steps = 1;  ///< L: predictor horizon L Ts and command buffer length
+  double sample_time_s = 1.0 / 12000.0;
+  double process_noise = 5e-2;  ///< Kalman: covariance of the noise entering with each input (V^2)
+  double sensor_noise = 1e-5;   ///< Kalman: covariance of each output's noise (V^2)
+  double notch_hz = 1005.0;     ///< 0: no notch
+  double notch_quality = 3.0;   ///< centre / -3 dB bandwidth
+  double integral_gain = 50.0;  ///< ki, V per (V s); 0: no integrator
+};
+
+/// One axis, ready to run.
+struct TpfAxisDesign {
+  Eigen::MatrixXd Phi, Gamma, C;  ///< discrete design model (ZOH at Ts)
+  Eigen::MatrixXd M;              ///< Kalman filter gain, n x p
+  Eigen::MatrixXd Kp;             ///< K e^{A L Ts}, m x n
+  double ki = 0.0;
+  double Ts = 0.0;
+  int L = 1;
+  /// Notch biquad (transposed direct form II, a0 = 1): b0, b1, b2, a1, a2; identity when off.
+  std::array<double, 5> notch = {1.0, 0.0, 0.0, 0.0, 0.0};
+};
+
+/// Designs one axis from the continuous model (A, B, C) and the TPF gain K (m x n). Throws
+/// amb::ConfigError for bad options (naming the field and value) and std::runtime_error if the Kalman
+/// DARE fails.
+TpfAxisDesign design_tpf_axis(const numerics::StateSpace& axis_model, const Eigen::MatrixXd& K,
+                              const TpfOptions& options);
+
+/// The axis controller as one discrete LTI system y -> u (no saturation). States: [xp (n); commands in
+/// flight, oldest first (L m); q (p, if ki > 0); notch states (2 p, if on)].
+numerics::StateSpace to_state_space(const TpfAxisDesign& d);
+
+class TpfController final : public Controller {
+ public:
+  /// axes[i] lists the channels (sensor index = command index) of axis i, in the order of the design
+  /// model's inputs and outputs; every axis runs the same design. channels: the total count.
+  TpfController(TpfAxisDesign design, std::vector<std::vector<int>> axes, int channels,
+                double command_limit_V, double sensor_limit_V);
+
+  std::string name() const override { return "tpf"; }
+  void configure() override;
+  void activate() override;
+  void update(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  void deactivate() noexcept override;
+  int loop_delay_steps() const override { return d_.L; }
+  int input_size() const override { return channels_; }
+  int output_size() const override { return channels_; }
+  std::optional<numerics::StateSpace> linear_model() const override;
+  const TpfAxisDesign& design() const { return d_; }
+
+ private:
+  struct Axis {
+    Eigen::VectorXd xp, xf, e, u, q;
+    Eigen::MatrixXd buffer;  ///< m x L ring: column `head` holds u[k-L]
+    Eigen::VectorXd y;
+    std::vector<std::array<double, 2>> notch_z;
+    int head = 0;
+  };
+  TpfAxisDesign d_;
+  std::vector<std::vector<int>> axes_;
+  int channels_;
+  double command_limit_V_, sensor_limit_V_;
+  std::vector<Axis> state_;
+  ChannelVector last_good_y_{};
+  bool active_ = false;
+};
+
+}  // namespace amb::control
