@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # Runs every benchmark binary that exists in BUILD_DIR/bin (builds nothing: beam_bench, link_bench,
-# rotor_bench, monitor_bench, dds_hop_bench, link_accuracy_bench and any other *_bench), then
-# bench/lockstep_throughput.sh, and prints their figures and a summary block of medians and ratios.
-# Called by `./amb bench`.
+# rotor_bench, monitor_bench, monitor_feed_bench, dds_hop_bench, link_accuracy_bench and any other
+# *_bench), then bench/lockstep_throughput.sh, and prints their figures and a summary block of medians and
+# ratios. Called by `./amb bench`.
 #
-#   bench/run_benchmarks.sh BUILD_DIR [--min-time S] [--monitor-minutes M] [--lockstep-runs N] [--out DIR]
+#   bench/run_benchmarks.sh BUILD_DIR [--min-time S] [--monitor-minutes M] [--feed-seconds S]
+#                           [--lockstep-runs N] [--out DIR]
 #
 #   --min-time S          Google Benchmark --benchmark_min_time per benchmark (default 0.1)
 #   --monitor-minutes M   simulated minutes of 12 kHz samples for monitor_bench (default 0.2)
+#   --feed-seconds S      wall seconds of 12 kHz streams into the real amb-monitor (default 20; the
+#                         10-minute figure of the README: --feed-seconds 600)
 #   --lockstep-runs N     runs of amb-sim and of amb-run each in lockstep_throughput.sh (default 3)
 #   --out DIR             keep the JSON figures of every benchmark in DIR (default: a temporary folder)
 #
@@ -15,7 +18,7 @@
 # ran failed, else 0. On the 2-core reference machine the whole set takes about 2-3 minutes.
 set -uo pipefail
 
-usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
 if [[ $# -lt 1 || "$1" == -h || "$1" == --help ]]; then
   usage
   [[ $# -lt 1 ]] && exit 2 || exit 0
@@ -24,12 +27,14 @@ BUILD=$(cd "$1" && pwd) || { echo "run_benchmarks.sh: $1: no such build folder" 
 shift
 MIN_TIME=0.1
 MONITOR_MINUTES=0.2
+FEED_SECONDS=20
 LOCKSTEP_RUNS=3
 OUT=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --min-time) MIN_TIME=$2; shift 2 ;;
     --monitor-minutes) MONITOR_MINUTES=$2; shift 2 ;;
+    --feed-seconds) FEED_SECONDS=$2; shift 2 ;;
     --lockstep-runs) LOCKSTEP_RUNS=$2; shift 2 ;;
     --out) OUT=$2; shift 2 ;;
     *) echo "run_benchmarks.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
@@ -90,7 +95,7 @@ EOF
 }
 
 # --- Google Benchmark binaries -------------------------------------------------------------------------
-KNOWN=(beam_bench link_bench rotor_bench monitor_bench dds_hop_bench link_accuracy_bench)
+KNOWN=(beam_bench link_bench rotor_bench monitor_bench monitor_feed_bench dds_hop_bench link_accuracy_bench)
 for name in beam_bench link_bench rotor_bench; do
   if [[ ! -x "$BIN/$name" ]]; then
     SKIPPED+=("$name (not built: $BIN/$name)")
@@ -115,6 +120,30 @@ if [[ -x "$BIN/monitor_bench" ]]; then
 else
   SKIPPED+=("monitor_bench (not built: $BIN/monitor_bench)")
   banner "monitor_bench: skipped, $BIN/monitor_bench not found"
+fi
+
+# --- monitor_feed_bench (a plain command: the real amb-monitor fed every stream over DDS at 12 kHz) ---------
+if [[ -x "$BIN/monitor_feed_bench" && -x "$BIN/amb-monitor" ]]; then
+  # CPU and VmRSS sampled every 10 s (every 5 s for runs under a minute, so that there are windows to take
+  # a median of). `timeout 600` of run() would cut a 10-minute run: give it the time it needs.
+  feed_sample=10
+  [[ ${FEED_SECONDS%.*} -lt 60 ]] && feed_sample=5
+  banner "monitor_feed_bench: $BIN/monitor_feed_bench --seconds $FEED_SECONDS --sample-s $feed_sample"
+  t0=$(date +%s)
+  timeout $((${FEED_SECONDS%.*} * 2 + 300)) "$BIN/monitor_feed_bench" --monitor "$BIN/amb-monitor" \
+    --seconds "$FEED_SECONDS" --sample-s "$feed_sample" --json "$OUT/monitor_feed_bench.json" 2>&1 |
+    tee "$OUT/monitor_feed_bench.txt"
+  rc=${PIPESTATUS[0]}
+  echo "(monitor_feed_bench: exit status $rc, $(($(date +%s) - t0)) s)"
+  if [[ $rc -eq 0 ]]; then
+    SUMMARY+=("monitor_feed_bench (amb-monitor over DDS, every stream at 12 kHz, $FEED_SECONDS s):")
+    while IFS= read -r line; do SUMMARY+=("  $line"); done < <(grep -E '^(monitor CPU|baseline CPU|monitor VmRSS MiB:  start|records)' "$OUT/monitor_feed_bench.txt")
+  else
+    FAILED+=("monitor_feed_bench (exit status $rc)")
+  fi
+else
+  SKIPPED+=("monitor_feed_bench (not built: $BIN/monitor_feed_bench and $BIN/amb-monitor)")
+  banner "monitor_feed_bench: skipped, $BIN/monitor_feed_bench or $BIN/amb-monitor not found"
 fi
 
 # --- dds_hop_bench ----------------------------------------------------------------------------------------

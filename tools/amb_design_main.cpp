@@ -1,11 +1,13 @@
 // amb-design: offline design tools.
 //   amb-design model --rig RIG.toml --out DIR             build and export the rotor models (.mat) and report
 //   amb-design tpf --model design.mat --out tpf.mat       TPF by LMI path-following (dissertation 5.1.1)
+//   amb-design margin --experiment X.toml | --tpf tpf.mat  exact delay margins (tools/design_margin.hpp)
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 
 #include "core/util/error.hpp"
+#include "tools/design_margin.hpp"
 #include "tools/design_model.hpp"
 #include "tools/design_tpf.hpp"
 
@@ -25,6 +27,18 @@ int main(int argc, char** argv) {
   tpf_cmd->add_option("--delay0-s", tpf.delay0_s, "initial delay bound D0, s")->capture_default_str();
   tpf_cmd->add_option("--h-step", tpf.h_step0, "initial step bound h_step")->capture_default_str();
   tpf_cmd->add_option("--max-iterations", tpf.max_iterations, "iteration limit")->capture_default_str();
+  amb::tools::MarginOptions margin;
+  auto* margin_cmd = app.add_subcommand("margin", "exact loop-delay margin of a controller, or DDE roots of a TPF design");
+  margin_cmd->add_option("--experiment", margin.experiment, "experiment file: its controller on the rig's linear plant");
+  margin_cmd->add_option("--tpf", margin.tpf_mat, "TPF design .mat (A, B, K, Dbar): roots of x' = Ax + BKe^{AD}x(t-D)");
+  margin_cmd->add_option("--max-delay", margin.max_delay_steps, "largest loop delay scanned, samples")->capture_default_str();
+  margin_cmd->add_option("--mode", margin.mode, "fixed | matched | both")->capture_default_str();
+  margin_cmd->add_option("--velocity-factor", margin.velocity_factor, "cable velocity factor (fibre 0.67)")->capture_default_str();
+  margin_cmd->add_option("--speed-rpm", margin.speed_rpm, "rotor speed of the full model")->capture_default_str();
+  margin_cmd->add_option("--json", margin.json, "write the results as JSON");
+  margin_cmd->add_option("--delays-s", margin.delays_s, "TPF delays: start:step:stop or d1,d2,...")->capture_default_str();
+  margin_cmd->add_option("--nodes", margin.nodes, "TPF: Chebyshev collocation nodes")->capture_default_str();
+  margin_cmd->add_option("--sample-rate-hz", margin.sample_rate_hz, "TPF: sample rate for the cable length (0: none)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -34,6 +48,7 @@ int main(int argc, char** argv) {
   try {
     if (*model_cmd) return amb::tools::design_model(rig, out_dir);
     if (*tpf_cmd) return amb::tools::design_tpf(model, out_mat, tpf);
+    if (*margin_cmd) return amb::tools::design_margin(margin);
   } catch (const amb::ConfigError& e) {
     spdlog::error("{}", e.what());
     return amb::kExitBadInput;

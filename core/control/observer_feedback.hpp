@@ -64,6 +64,8 @@ class ObserverFeedbackController final : public Controller {
   int input_size() const override { return static_cast<int>(d_.C.rows()); }
   int output_size() const override { return static_cast<int>(d_.Gamma.cols()); }
   const ObserverFeedbackDesign& design() const { return d_; }
+  /// to_state_space(design()). Not real-time.
+  std::optional<numerics::StateSpace> linear_model() const override { return to_state_space(d_); }
 
  private:
   ObserverFeedbackDesign d_;

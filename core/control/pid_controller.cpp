@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 #include "core/config/toml_reader.hpp"
 #include "core/util/error.hpp"
@@ -91,6 +92,7 @@ void PidController::configure() {
     notch_.a1 = notch_.b1;
     notch_.a2 = (1.0 - k / q + k * k) * norm;
   }
+  configured_ = true;
 }
 
 void PidController::activate() {
@@ -188,6 +190,11 @@ numerics::StateSpace PidController::to_state_space() const {
     s.D(i, i) = Dc(0, 0);
   }
   return s;
+}
+
+std::optional<numerics::StateSpace> PidController::linear_model() const {
+  if (!configured_) throw std::logic_error("PidController::linear_model: configure() first");
+  return to_state_space();
 }
 
 }  // namespace amb::control

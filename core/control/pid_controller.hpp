@@ -75,6 +75,9 @@ class PidController final : public Controller {
   /// The unclipped controller as a discrete state-space model (block diagonal over the channels; per
   /// channel the states are I, D, y[k-1] and, with a low-pass, its two states). Not real-time.
   numerics::StateSpace to_state_space() const;
+  /// to_state_space(); after configure() (the filter coefficients are computed there), else
+  /// std::logic_error. Not real-time.
+  std::optional<numerics::StateSpace> linear_model() const override;
 
  private:
   /// y[k] = b0 v[k] + z1;  z1 <- b1 v - a1 y + z2;  z2 <- b2 v - a2 y  (transposed direct form II, a0 = 1).
@@ -98,6 +101,7 @@ class PidController final : public Controller {
   std::array<Channel, kMaxChannels> ch_{};
   Biquad notch_, lowpass_;  // identity when off
   bool active_ = false;
+  bool configured_ = false;
 };
 
 }  // namespace amb::control

@@ -1,23 +1,52 @@
 #include "core/control/rotor_design.hpp"
 
-#include "core/rotor/rotor_models.hpp"
+#include <stdexcept>
+#include <string>
+
+#include "core/control/axis_controller.hpp"
 
 namespace amb::control {
+namespace {
 
-ObserverFeedbackDesign design_rotor_lqg(const rotor::RotorRigConfig& rig, int loop_delay_steps,
-                                        const RotorLqgTuning& t) {
-  const rotor::RotorModels models = rotor::build_rotor_models(rig);
-  const numerics::StateSpace plant = rotor::design_model(models, 0.0);
+void require_positive(const char* field, double v) {
+  if (!(v > 0.0)) {
+    throw std::invalid_argument(std::string("design_axis_lqg: ") + field + " = " + std::to_string(v) +
+                                ": must be > 0");
+  }
+}
+
+}  // namespace
+
+ObserverFeedbackDesign design_axis_lqg(const rotor::RotorModels& models, int loop_delay_steps,
+                                       const RotorLqgTuning& t) {
+  require_positive("output_weight", t.output_weight);
+  require_positive("input_weight", t.input_weight);
+  require_positive("process_noise", t.process_noise);
+  require_positive("sensor_noise", t.sensor_noise);
+  if (!(t.integral_weight >= 0.0)) {
+    throw std::invalid_argument("design_axis_lqg: integral_weight = " + std::to_string(t.integral_weight) +
+                                ": must be >= 0");
+  }
+  const numerics::StateSpace plant = rotor::axis_design_model(models);
   const int p = plant.outputs(), m = plant.inputs();
   LqgWeights w;
-  const Eigen::MatrixXd Wy = Eigen::MatrixXd::Identity(p, p) / (t.output_scale_V * t.output_scale_V);
-  w.state_matrix = plant.C.transpose() * Wy * plant.C;
+  w.state_matrix = t.output_weight * plant.C.transpose() * plant.C;
   w.buffer = 0.0;
-  w.integral = Eigen::VectorXd::Constant(p, 1.0 / (t.integral_scale_V_s * t.integral_scale_V_s));
-  w.input = Eigen::VectorXd::Constant(m, 1.0 / (t.input_scale_V * t.input_scale_V));
+  if (t.integral_weight > 0.0) w.integral = Eigen::VectorXd::Constant(p, t.integral_weight);
+  w.input = Eigen::VectorXd::Constant(m, t.input_weight);
   w.process_noise = Eigen::MatrixXd::Identity(m, m) * t.process_noise;
   w.sensor_noise = Eigen::MatrixXd::Identity(p, p) * t.sensor_noise;
-  return design_delay_lqg(plant, 1.0 / rig.sample_rate_hz, loop_delay_steps, w);
+  return design_delay_lqg(plant, 1.0 / models.rig.sample_rate_hz, loop_delay_steps, w);
+}
+
+ObserverFeedbackDesign design_rotor_lqg(const rotor::RotorRigConfig& rig, int loop_delay_steps,
+                                        const RotorLqgTuning& tuning) {
+  return replicate_axes(design_axis_lqg(rotor::build_rotor_models(rig), loop_delay_steps, tuning));
+}
+
+numerics::StateSpace rotor_lqg_controller(const rotor::RotorModels& models, int loop_delay_steps,
+                                          const RotorLqgTuning& tuning) {
+  return replicate_axes(to_state_space(design_axis_lqg(models, loop_delay_steps, tuning)));
 }
 
 }  // namespace amb::control

@@ -1,25 +1,54 @@
 #pragma once
-// A model-based controller for the flexible rotor: delay-aware LQG (observer_feedback.hpp) on the
-// 36-state design model (3.12), sampled at 12 kHz. With design_loop_delay_steps = 1 it is the
-// delay-unaware model-based baseline; with the experiment's loop delay it predicts across the cable.
+// The model-based LQG baseline for the flexible rotor: delay-aware LQG (observer_feedback.hpp) on one
+// lateral axis of the design model (rotor::axis_design_model, 18 states, NDE/DE volts), sampled at the
+// rig rate and replicated to both axes (dissertation 5.1.2: at standstill the x and y planes decouple and
+// are identical). With loop_delay_steps = 1 (the computation sample only) it is the delay-unaware
+// baseline the TPF controller is compared with (sec. 5.1.4); with a longer loop delay it predicts across
+// the cable.
 //
-// Weights: outputs (sensor volts) weighted as Q = C' Wy C with 1/(0.04 V)^2 (5 um at 8 mV/um), inputs
-// 1/(1 V)^2, light integrators on the sensor voltages against gravity; the Kalman filter uses the
-// dissertation's input and output noise covariances 5e-2 and 1e-5 (section 5.1.3).
+// (A design on the coupled 36-state model (3.12) with the same weights leads to an ill-conditioned DARE
+// and a loop that does not stabilise the full model; on the axis model the same problem is well posed.)
+//
+// Weights (LqgWeights of observer_feedback.hpp):
+//   Q = output_weight C' C (on the sensor volts),   R = input_weight I (on the command volts),
+//   integrators on the sensor volts with weight integral_weight (none if 0),
+//   Kalman filter: process noise with the input E[ww'] = process_noise I, sensor noise sensor_noise I.
+//
+// Tuned defaults (tests/control/rotor_baselines_test.cpp checks them on the 92-state full model, ZOH at
+// 12 kHz, loop delay 1): the requirement |S|max < 3 (ISO 14839-3 zone A) and an output-sensitivity
+// bandwidth >= 50 Hz, and among the designs that meet it the largest delay margin. The dissertation's
+// Kalman covariances 5e-2 / 1e-5 give a faster estimator than the loop needs; a larger input noise
+// (a slower, smoother estimator relative to the sensor) buys delay margin at the same bandwidth.
 #include "core/control/observer_feedback.hpp"
+#include "core/numerics/state_space.hpp"
 #include "core/rotor/rotor_config.hpp"
+#include "core/rotor/rotor_models.hpp"
 
 namespace amb::control {
 
 struct RotorLqgTuning {
-  double output_scale_V = 0.04;
-  double input_scale_V = 1.0;
-  double integral_scale_V_s = 2e-4;
-  double process_noise = 5e-2;
-  double sensor_noise = 1e-5;
+  double output_weight = 10.0;   ///< 1/V^2
+  double input_weight = 1.0;     ///< 1/V^2
+  double integral_weight = 0.0;  ///< 1/(V s)^2; 0: no integrators
+  double process_noise = 20.0;      ///< V^2, entering with the command
+  double sensor_noise = 1e-5;       ///< V^2
 };
 
+/// The LQG of one axis on rotor::axis_design_model(models) (2 inputs, 2 outputs, 18 plant states).
+/// Throws std::invalid_argument for loop_delay_steps < 1 or a non-positive scale or noise,
+/// std::runtime_error if a Riccati equation fails.
+ObserverFeedbackDesign design_axis_lqg(const rotor::RotorModels& models, int loop_delay_steps,
+                                       const RotorLqgTuning& tuning = {});
+
+/// The axis design on both axes as one 4-channel design (NDEX, NDEY, DEX, DEY) for
+/// ObserverFeedbackController: plant states [x axis (18); y axis (18)], buffer and integrators in the
+/// channel order. Same throws as design_axis_lqg, plus amb::ConfigError for a bad rig.
 ObserverFeedbackDesign design_rotor_lqg(const rotor::RotorRigConfig& rig, int loop_delay_steps,
                                         const RotorLqgTuning& tuning = {});
+
+/// The same controller as a discrete 4x4 state-space system for StateSpaceController:
+/// replicate_axes(to_state_space(design_axis_lqg(...))) (axis_controller.hpp).
+numerics::StateSpace rotor_lqg_controller(const rotor::RotorModels& models, int loop_delay_steps,
+                                          const RotorLqgTuning& tuning = {});
 
 }  // namespace amb::control

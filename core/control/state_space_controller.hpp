@@ -39,6 +39,8 @@ class StateSpaceController final : public Controller {
   int output_size() const override { return static_cast<int>(model_.C.rows()); }
 
   const numerics::StateSpace& model() const { return model_; }
+  /// The model as given (the output offset, an affine term, is not part of it). Not real-time.
+  std::optional<numerics::StateSpace> linear_model() const override { return model_; }
 
  private:
   numerics::StateSpace model_;

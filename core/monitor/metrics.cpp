@@ -250,11 +250,12 @@ OrbitMetrics orbit(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<
 // ------------------------------------------------------------------------------------------
 
 namespace {
-// Head and tail of a bin's run hold at most this many segments, even when they turn fewer than
-// min_revolutions (a rotor at rest): the rest is merged.
-constexpr std::size_t kMaxFineSegments = 64;
 // A segment closes after this many samples even if it has not turned its share of a revolution.
 constexpr std::size_t kMaxSegmentSamples = 4096;
+// compact() runs when the list reaches this size at the least.
+constexpr std::size_t kMinCompactSize = 256;
+// The newest segments kept by compact() (min_revolutions of them) are at most this many.
+constexpr std::size_t kMaxTailSegments = 4096;
 }  // namespace
 
 void OrderTracker::Segment::merge(const Segment& o) noexcept {
@@ -269,11 +270,11 @@ OrderTracker::OrderTracker(std::size_t channels, double bin_rpm, double min_revo
     : channels_(channels),
       bin_rpm_(bin_rpm),
       min_revolutions_(min_revolutions),
-      segment_revolutions_(std::min(0.25, min_revolutions / 16.0)),
-      open_sums_(channels) {
+      segment_revolutions_(0.25),
+      open_sums_(channels),
+      compact_at_(kMinCompactSize) {
   if (!(bin_rpm > 0.0)) throw std::invalid_argument("OrderTracker: bin_rpm must be > 0");
   if (!(min_revolutions >= 0.0)) throw std::invalid_argument("OrderTracker: min_revolutions must be >= 0");
-  if (segment_revolutions_ <= 0.0) segment_revolutions_ = 0.25;
 }
 
 void OrderTracker::add(const double* values, double angle_rad, double speed_rad_s) {
@@ -304,44 +305,87 @@ void OrderTracker::add(const double* values, double angle_rad, double speed_rad_
 
 void OrderTracker::close_segment() {
   if (open_.samples == 0) return;
+  open_.seq = next_seq_++;
   segs_.push_back(open_);
   sums_.insert(sums_.end(), open_sums_.begin(), open_sums_.end());
   open_ = Segment{};
   for (auto& x : open_sums_) x.reset();
-  const std::size_t last = segs_.size() - 1;
-  if (last == 0 || segs_[last - 1].bin != segs_[last].bin) {  // a new run
-    run_first_ = last;
-    head_end_ = last;
-    head_revolutions_ = 0.0;
-    head_full_ = false;
-    has_middle_ = false;
+  if (segs_.size() >= compact_at_) {
+    compact();
+    compact_at_ = std::max(kMinCompactSize, 2 * segs_.size());
   }
-  if (!head_full_) {
-    head_revolutions_ += segs_[last].revolutions;
-    head_end_ = last + 1;
-    head_full_ = head_revolutions_ >= min_revolutions_ || head_end_ - run_first_ >= kMaxFineSegments;
-    return;
+}
+
+void OrderTracker::compact() {
+  const std::size_t n = segs_.size();
+  // Revolutions per bin so far (held and folded): a bin below min_revolutions is "short" and may widen.
+  std::vector<std::pair<std::int64_t, double>> totals;
+  auto add_total = [&](std::int64_t bin, double revolutions) {
+    auto it = std::lower_bound(totals.begin(), totals.end(), bin,
+                               [](const auto& t, std::int64_t k) { return t.first < k; });
+    if (it == totals.end() || it->first != bin) it = totals.insert(it, {bin, 0.0});
+    it->second += revolutions;
+  };
+  for (const Segment& s : segs_) add_total(s.bin, s.revolutions);
+  for (const Segment& s : folded_) add_total(s.bin, s.revolutions);
+  auto is_short = [&](std::int64_t bin) {
+    auto it = std::lower_bound(totals.begin(), totals.end(), bin,
+                               [](const auto& t, std::int64_t k) { return t.first < k; });
+    return it->second < min_revolutions_;
+  };
+  std::vector<bool> keep(n, false);
+  // The newest min_revolutions: a bin that opens later may widen into them.
+  double newest = 0.0;
+  for (std::size_t i = n; i-- > 0;) {
+    keep[i] = true;
+    newest += segs_[i].revolutions;
+    if (newest >= min_revolutions_ || n - i >= kMaxTailSegments) break;
   }
-  // The tail keeps the newest segments that another bin's window may need (min_revolutions of them, at
-  // most kMaxFineSegments); older ones join the middle.
-  while (true) {
-    const std::size_t tail_first = head_end_ + (has_middle_ ? 1 : 0);
-    const std::size_t tail_count = segs_.size() - tail_first;
-    if (tail_count <= 1) break;
-    double tail_revolutions = 0.0;
-    for (std::size_t i = tail_first; i < segs_.size(); ++i) tail_revolutions += segs_[i].revolutions;
-    if (tail_revolutions - segs_[tail_first].revolutions < min_revolutions_ && tail_count <= kMaxFineSegments) break;
-    if (!has_middle_) {
-      has_middle_ = true;  // the oldest tail segment becomes the middle, in place
+  // Within min_revolutions of a short bin's segment, on either side, without crossing a gap left by an
+  // earlier fold (a window cannot widen across one).
+  auto sweep = [&](std::size_t i, std::size_t prev, double& since) {
+    const bool gap =
+        prev >= n || (i > prev ? segs_[i].seq != segs_[prev].seq + 1 : segs_[prev].seq != segs_[i].seq + 1);
+    if (gap) since = std::numeric_limits<double>::infinity();
+    if (is_short(segs_[i].bin)) {
+      keep[i] = true;
+      since = 0.0;
+      return;
+    }
+    if (since < min_revolutions_) keep[i] = true;
+    since += segs_[i].revolutions;
+  };
+  double since = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n; ++i) sweep(i, i == 0 ? n : i - 1, since);
+  since = std::numeric_limits<double>::infinity();
+  for (std::size_t i = n; i-- > 0;) sweep(i, i + 1 == n ? n : i + 1, since);
+  // Fold the others into their bin's total; keep the rest in order.
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!keep[i]) {
+      auto it = std::lower_bound(folded_.begin(), folded_.end(), segs_[i].bin,
+                                 [](const Segment& f, std::int64_t k) { return f.bin < k; });
+      const auto at = static_cast<std::size_t>(it - folded_.begin());
+      if (it == folded_.end() || it->bin != segs_[i].bin) {
+        Segment f;
+        f.bin = segs_[i].bin;
+        folded_.insert(it, f);
+        folded_sums_.insert(folded_sums_.begin() + static_cast<std::ptrdiff_t>(at * channels_), channels_,
+                            SyncSums{});
+      }
+      folded_[at].merge(segs_[i]);
+      for (std::size_t k = 0; k < channels_; ++k)
+        folded_sums_[at * channels_ + k].merge(sums_[i * channels_ + k]);
       continue;
     }
-    const std::size_t m = head_end_;
-    segs_[m].merge(segs_[tail_first]);
-    for (std::size_t k = 0; k < channels_; ++k) sums_[m * channels_ + k].merge(sums_[tail_first * channels_ + k]);
-    segs_.erase(segs_.begin() + static_cast<std::ptrdiff_t>(tail_first));
-    sums_.erase(sums_.begin() + static_cast<std::ptrdiff_t>(tail_first * channels_),
-                sums_.begin() + static_cast<std::ptrdiff_t>((tail_first + 1) * channels_));
+    if (w != i) {
+      segs_[w] = segs_[i];
+      for (std::size_t k = 0; k < channels_; ++k) sums_[w * channels_ + k] = sums_[i * channels_ + k];
+    }
+    ++w;
   }
+  segs_.resize(w);
+  sums_.resize(w * channels_);
 }
 
 std::vector<OrderBin> OrderTracker::result() const {
@@ -350,25 +394,37 @@ std::vector<OrderBin> OrderTracker::result() const {
   std::vector<SyncSums> sums = sums_;
   if (open_.samples > 0) {
     segs.push_back(open_);
+    segs.back().seq = next_seq_;
     sums.insert(sums.end(), open_sums_.begin(), open_sums_.end());
   }
   std::vector<std::pair<std::int64_t, std::vector<std::size_t>>> bins;  // bin -> its segments, in time order
-  for (std::size_t i = 0; i < segs.size(); ++i) {
-    auto it = std::lower_bound(bins.begin(), bins.end(), segs[i].bin,
+  auto bin_of = [&](std::int64_t bin) {
+    auto it = std::lower_bound(bins.begin(), bins.end(), bin,
                                [](const auto& b, std::int64_t k) { return b.first < k; });
-    if (it == bins.end() || it->first != segs[i].bin) it = bins.insert(it, {segs[i].bin, {}});
-    it->second.push_back(i);
-  }
+    if (it == bins.end() || it->first != bin) it = bins.insert(it, {bin, {}});
+    return it;
+  };
+  for (std::size_t i = 0; i < segs.size(); ++i) bin_of(segs[i].bin)->second.push_back(i);
+  for (const Segment& f : folded_) bin_of(f.bin);
   auto mean_rpm = [&](std::size_t i) { return segs[i].speed_sum_rpm / static_cast<double>(segs[i].samples); };
+  // Segments i and i + 1 are adjacent in time unless compact() folded what lay between them.
+  auto adjacent = [&](std::size_t i) { return i + 1 < segs.size() && segs[i + 1].seq == segs[i].seq + 1; };
 
   std::vector<OrderBin> out;
   for (const auto& [index, own] : bins) {
     Segment bin;  // the bin's own samples
+    std::vector<SyncSums> fit(channels_);
+    auto f = std::lower_bound(folded_.begin(), folded_.end(), index,
+                              [](const Segment& s, std::int64_t k) { return s.bin < k; });
+    if (f != folded_.end() && f->bin == index) {
+      bin.merge(*f);
+      const auto at = static_cast<std::size_t>(f - folded_.begin());
+      for (std::size_t k = 0; k < channels_; ++k) fit[k].merge(folded_sums_[at * channels_ + k]);
+    }
     for (std::size_t i : own) bin.merge(segs[i]);
     if (bin.samples == 0) continue;
     const double centre_rpm = bin.speed_sum_rpm / static_cast<double>(bin.samples);
     Segment window = bin;
-    std::vector<SyncSums> fit(channels_);
     auto take = [&](std::size_t i) {
       for (std::size_t k = 0; k < channels_; ++k) fit[k].merge(sums[i * channels_ + k]);
     };
@@ -376,7 +432,7 @@ std::vector<OrderBin> OrderTracker::result() const {
     std::vector<std::pair<std::size_t, std::size_t>> runs;
     for (std::size_t i : own) {
       take(i);
-      if (!runs.empty() && runs.back().second + 1 == i) {
+      if (!runs.empty() && runs.back().second + 1 == i && adjacent(runs.back().second)) {
         runs.back().second = i;
       } else {
         runs.push_back({i, i});
@@ -389,16 +445,17 @@ std::vector<OrderBin> OrderTracker::result() const {
       double best_distance = std::numeric_limits<double>::infinity();
       for (std::size_t r = 0; r < runs.size(); ++r) {
         const std::size_t before = runs[r].first;
-        const std::size_t after = runs[r].second + 1;
-        if (before > 0 && std::abs(mean_rpm(before - 1) - centre_rpm) < best_distance) {
+        const std::size_t last = runs[r].second;
+        if (before > 0 && adjacent(before - 1) &&
+            std::abs(mean_rpm(before - 1) - centre_rpm) < best_distance) {
           best = before - 1;
           best_run = r;
           best_distance = std::abs(mean_rpm(before - 1) - centre_rpm);
         }
-        if (after < segs.size() && std::abs(mean_rpm(after) - centre_rpm) < best_distance) {
-          best = after;
+        if (adjacent(last) && std::abs(mean_rpm(last + 1) - centre_rpm) < best_distance) {
+          best = last + 1;
           best_run = r;
-          best_distance = std::abs(mean_rpm(after) - centre_rpm);
+          best_distance = std::abs(mean_rpm(last + 1) - centre_rpm);
         }
       }
       if (best == segs.size()) break;  // the whole record
@@ -407,13 +464,13 @@ std::vector<OrderBin> OrderTracker::result() const {
       auto& run = runs[best_run];
       if (best < run.first) {
         run.first = best;
-        if (best_run > 0 && runs[best_run - 1].second + 1 == best) {
+        if (best_run > 0 && runs[best_run - 1].second + 1 == best && adjacent(best - 1)) {
           runs[best_run - 1].second = run.second;
           runs.erase(runs.begin() + static_cast<std::ptrdiff_t>(best_run));
         }
       } else {
         run.second = best;
-        if (best_run + 1 < runs.size() && runs[best_run + 1].first == best + 1) {
+        if (best_run + 1 < runs.size() && runs[best_run + 1].first == best + 1 && adjacent(best)) {
           run.second = runs[best_run + 1].second;
           runs.erase(runs.begin() + static_cast<std::ptrdiff_t>(best_run + 1));
         }

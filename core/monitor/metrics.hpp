@@ -20,8 +20,8 @@
 //                 the bearing centre. The 1X orbit ellipse (from the 1X fits of x and y) is given as well.
 //   - Order tracking (run-ups): 1X per speed bin of constant width (bin_rpm), fitted over a window of at
 //                 least min_revolutions revolutions centred on the bin: the samples whose speed lies in the
-//                 bin, and, when they turn fewer than min_revolutions revolutions (a fast run-up: a 100 rpm bin
-//                 of a 1500 rpm/s run-up lasts 1/15 s, under 4 revolutions below 3600 rpm), the adjacent
+//                 bin, and, when they turn fewer than min_revolutions revolutions (a fast run-up: a 100 rpm
+//                 bin of a 1500 rpm/s run-up lasts 1/15 s, under 4 revolutions below 3600 rpm), the adjacent
 //                 samples in time, taken from whichever side is nearer the bin's mean speed, in steps of a
 //                 quarter revolution at most, until the window holds min_revolutions. A bin is dropped only
 //                 when the whole record cannot give it min_revolutions (the rotor never turned that much).
@@ -183,11 +183,11 @@ OrbitMetrics orbit(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<
 
 /// One speed bin of order tracking.
 struct OrderBin {
-  double speed_lo_rpm = 0.0;    // the bin: [speed_lo_rpm, speed_hi_rpm)
+  double speed_lo_rpm = 0.0;  // the bin: [speed_lo_rpm, speed_hi_rpm)
   double speed_hi_rpm = 0.0;
-  double mean_speed_rpm = 0.0;  // mean speed of the bin's own samples
-  double revolutions = 0.0;     // revolutions of the fit window (>= min_revolutions)
-  double bin_revolutions = 0.0;  // revolutions of the bin's own samples
+  double mean_speed_rpm = 0.0;       // mean speed of the bin's own samples
+  double revolutions = 0.0;          // revolutions of the fit window (>= min_revolutions)
+  double bin_revolutions = 0.0;      // revolutions of the bin's own samples
   double window_speed_lo_rpm = 0.0;  // speed range of the fit window's samples
   double window_speed_hi_rpm = 0.0;
   double window_mean_speed_rpm = 0.0;  // mean speed of the fit window's samples
@@ -197,10 +197,12 @@ struct OrderBin {
 /// Streaming order tracking: 1X per speed bin (definition above).
 ///
 /// The samples are kept as a time-ordered list of segments (1X sums, revolutions, speed range), each in
-/// one bin and at most a quarter of min_revolutions long (or 4096 samples with the rotor at rest); the
-/// windows are assembled from them in result(). A long stay in one bin keeps only its first and last
-/// min_revolutions as segments and merges the rest into one, so memory stays bounded however long the
-/// run. add() allocates only when a segment closes (amortized growth of the list).
+/// one bin and at most a quarter revolution long (or 4096 samples with the rotor at rest); result()
+/// assembles the windows from them. To bound memory, whenever the list has doubled, the segments no window
+/// can need individually are folded into a per-bin total: those of bins that already turned
+/// min_revolutions, unless they lie within min_revolutions of a bin that has not (its window may reach
+/// them) or of the newest sample (a bin still to come may). A long run at one speed thus holds a few
+/// hundred segments at most. add() allocates only when a segment closes (amortized).
 class OrderTracker {
  public:
   OrderTracker(std::size_t channels, double bin_rpm = 100.0, double min_revolutions = 4.0);
@@ -208,12 +210,15 @@ class OrderTracker {
   void add(const double* values, double angle_rad, double speed_rad_s);
   /// Bins whose window reaches min_revolutions, by increasing speed.
   std::vector<OrderBin> result() const;
-  /// Segments held (closed ones plus the open one).
-  std::size_t segments() const noexcept { return segs_.size() + (open_.samples > 0 ? 1 : 0); }
+  /// Segments held (closed, open and per-bin totals).
+  std::size_t segments() const noexcept {
+    return segs_.size() + folded_.size() + (open_.samples > 0 ? 1 : 0);
+  }
 
  private:
   struct Segment {
     std::int64_t bin = 0;
+    std::uint64_t seq = 0;  // position in time (consecutive segments have consecutive seq)
     double revolutions = 0.0;
     double speed_sum_rpm = 0.0;
     double speed_min_rpm = std::numeric_limits<double>::infinity();
@@ -222,22 +227,20 @@ class OrderTracker {
     void merge(const Segment& o) noexcept;
   };
   void close_segment();
+  void compact();
 
   std::size_t channels_;
   double bin_rpm_;
   double min_revolutions_;
   double segment_revolutions_;
-  std::vector<Segment> segs_;   // closed segments, in time order
-  std::vector<SyncSums> sums_;  // channels_ per closed segment, same order
+  std::vector<Segment> segs_;    // closed segments, in time order
+  std::vector<SyncSums> sums_;   // channels_ per closed segment, same order
+  std::vector<Segment> folded_;  // per-bin totals of folded segments, sorted by bin
+  std::vector<SyncSums> folded_sums_;
   Segment open_;
   std::vector<SyncSums> open_sums_;
-  // The run of consecutive segments in the bin of the last closed one: [run_first_, head_end_) is its
-  // head (kept), then, if has_middle_, one merged segment, then its tail (kept).
-  std::size_t run_first_ = 0;
-  std::size_t head_end_ = 0;
-  double head_revolutions_ = 0.0;
-  bool head_full_ = false;
-  bool has_middle_ = false;
+  std::uint64_t next_seq_ = 0;
+  std::size_t compact_at_ = 0;
   bool started_ = false;
   double last_angle_ = 0.0;
 };

@@ -710,6 +710,10 @@ json write_run_folder(const std::string& log_h5, const std::string& out_dir, con
                       {"speed_hi_rpm", b.speed_hi_rpm},
                       {"speed_mean_rpm", b.mean_speed_rpm},
                       {"revolutions", b.revolutions},
+                      {"bin_revolutions", b.bin_revolutions},
+                      {"window_speed_lo_rpm", b.window_speed_lo_rpm},
+                      {"window_speed_hi_rpm", b.window_speed_hi_rpm},
+                      {"window_speed_mean_rpm", b.window_mean_speed_rpm},
                       {"channels", c}});
   }
 

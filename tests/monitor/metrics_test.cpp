@@ -213,26 +213,54 @@ TEST(OrderTracking, LowSpeedBinsOfAFastRunUpAreNotEmpty) {
   EXPECT_NEAR(b10.window_speed_hi_rpm - b10.window_speed_lo_rpm, 100.0 * 4.0 / b10.bin_revolutions, 40.0);
 }
 
-// A long run at one speed keeps the tracker's memory bounded (the samples in the middle of a bin's stay,
-// far from any other bin, are merged).
+// A long run at one speed keeps the tracker's memory bounded: segments of a bin that turned enough are
+// folded into its total, far from any bin that may still need them.
 TEST(OrderTracking, MemoryStaysBoundedAtConstantSpeed) {
   OrderTracker t(4, 100.0, 4.0);
   std::array<double, 4> v{};
   const double w = 6050.0 * 2.0 * kPi / 60.0;
-  std::size_t after_1s = 0;
+  std::size_t most = 0;
   for (int i = 0; i < 60 * 12000; ++i) {
     const double th = std::fmod(w * i / kFs, 2.0 * kPi);
     for (std::size_t k = 0; k < 4; ++k) v[k] = 1e-5 * std::cos(th - 0.3 * static_cast<double>(k));
     t.add(v.data(), th, w);
-    if (i == 12000) after_1s = t.segments();
+    most = std::max(most, t.segments());
   }
-  EXPECT_LE(t.segments(), after_1s + 2);
-  EXPECT_LE(t.segments(), 40u);
+  // 6050 revolutions in quarter-revolution segments would be 24200.
+  EXPECT_LE(most, 300u);
   const auto bins = t.result();
   ASSERT_EQ(bins.size(), 1u);
   EXPECT_NEAR(bins[0].revolutions, 6050.0, 1.0);
+  EXPECT_DOUBLE_EQ(bins[0].revolutions, bins[0].bin_revolutions);
   EXPECT_NEAR(bins[0].channels[3].amplitude, 1e-5, 1e-9);
   EXPECT_LT(phase_error(bins[0].channels[3].phase_rad, 0.9), 1e-6);
+}
+
+// Folding keeps what a later short bin needs: a long stay at 3050 rpm, a quick pass through 3100-3200
+// rpm (fewer than 4 revolutions), and a long stay at 3250 rpm. The short bin still widens into its
+// neighbours and gets the 1X that both sides share.
+TEST(OrderTracking, ShortBinBetweenLongStaysStillWidens) {
+  OrderTracker t(1, 100.0, 4.0);
+  double theta = 0.0;
+  auto run = [&](double rpm0, double rpm1, int samples) {
+    for (int i = 0; i < samples; ++i) {
+      const double rpm = rpm0 + (rpm1 - rpm0) * i / samples;
+      const double w = rpm * 2.0 * kPi / 60.0;
+      theta = std::fmod(theta + w / kFs, 2.0 * kPi);
+      const double x = 7e-6 * std::cos(theta - 1.2);
+      t.add(&x, theta, w);
+    }
+  };
+  run(3050.0, 3050.0, 20 * 12000);
+  run(3050.0, 3250.0, 960);  // 80 ms: about 1.5 revolutions in 3100-3200 rpm
+  run(3250.0, 3250.0, 20 * 12000);
+  EXPECT_LE(t.segments(), 600u);
+  const auto bins = t.result();
+  ASSERT_EQ(bins.size(), 3u);
+  EXPECT_LT(bins[1].bin_revolutions, 4.0);
+  EXPECT_GE(bins[1].revolutions, 4.0);
+  EXPECT_NEAR(bins[1].channels[0].amplitude, 7e-6, 1e-10);
+  EXPECT_LT(phase_error(bins[1].channels[0].phase_rad, 1.2), 1e-5);
 }
 
 TEST(Accumulators, AddDoesNotAllocate) {

@@ -320,14 +320,22 @@ TEST(RunFolder, RunUpGivesOrderTrackingAndItsPlot) {
   write_synthetic_log((dir / "log.h5").string(), run);
   const json s = write_run_folder((dir / "log.h5").string(), (dir / "run").string());
   const json& bins = s["order_tracking"];
-  ASSERT_GE(bins.size(), 20u);
+  // Every 100 rpm bin of 1000-6000 rpm: those below 2400 rpm turn fewer than 4 revolutions by themselves
+  // and fit over a wider window.
+  ASSERT_EQ(bins.size(), 50u);
+  EXPECT_EQ(bins[0]["speed_lo_rpm"].get<double>(), 1000.0);
   for (const json& b : bins) {
     EXPECT_GE(b["revolutions"].get<double>(), 4.0);
     const double mid = b["speed_mean_rpm"].get<double>();
     EXPECT_GE(mid, b["speed_lo_rpm"].get<double>());
     EXPECT_LE(mid, b["speed_hi_rpm"].get<double>());
-    // The synthetic 1X is 20 um until t = 1 s (below 2000 rpm), 8 um after.
-    const double expected = mid < 1990.0 ? 20e-6 : (mid > 2010.0 ? 8e-6 : -1.0);
+    // The synthetic 1X is 20 um until t = 1 s (below 2000 rpm), 8 um after: windows that reach across
+    // 2000 rpm see both.
+    const double lo = b["window_speed_lo_rpm"].get<double>();
+    const double hi = b["window_speed_hi_rpm"].get<double>();
+    EXPECT_LE(lo, b["speed_lo_rpm"].get<double>() + 1.0);
+    EXPECT_GE(hi, b["speed_hi_rpm"].get<double>() - 1.0);
+    const double expected = hi < 1999.0 ? 20e-6 : (lo > 2001.0 ? 8e-6 : -1.0);
     if (expected > 0.0) {
       EXPECT_NEAR(b["channels"]["NDEX"]["vib_1x_m"].get<double>(), expected, 0.02 * expected) << mid;
     }

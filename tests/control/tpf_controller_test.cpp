@@ -1,0 +1,202 @@
+// The output-feedback TPF controller (5.5) on the flexible rotor: its linear model against its update(),
+// the closed loop on the full 92-state plant against an independent SciPy computation, the committed
+// design against (4.9), real-time safety and untrusted input.
+#include "core/control/tpf_controller.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "core/control/closed_loop.hpp"
+#include "core/numerics/discretize.hpp"
+#include "core/numerics/mat_file.hpp"
+#include "core/rotor/rotor_config.hpp"
+#include "core/rotor/rotor_models.hpp"
+#include "core/tpf/tpf_conditions.hpp"
+#include "core/util/error.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+namespace amb::control {
+namespace {
+
+constexpr const char* kDesign = "configs/controllers/rotor_tpf_axis.mat";
+constexpr double kTs = 1.0 / 12000.0;
+
+class TpfControllerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    models_ =
+        new rotor::RotorModels(rotor::build_rotor_models(rotor::load_rotor_rig("configs/rigs/rotor.toml")));
+    axis_ = new numerics::StateSpace(rotor::axis_design_model(*models_));
+    full_ = new numerics::StateSpace(numerics::c2d_zoh(rotor::full_model(*models_, 0.0), kTs));
+    gain_ = new TpfGain(load_tpf_gain(kDesign));
+  }
+  static void TearDownTestSuite() {
+    delete models_;
+    delete axis_;
+    delete full_;
+    delete gain_;
+  }
+  static TpfController make(const TpfOptions& o) {
+    return TpfController(design_tpf_axis(*axis_, gain_->K, o), {{0, 2}, {1, 3}}, 4, 10.0, 10.0);
+  }
+  static double rho(const TpfOptions& o) {
+    TpfController c = make(o);
+    c.configure();
+    return closed_loop_spectral_radius(*full_, *c.linear_model(), o.loop_delay_steps);
+  }
+  static TpfOptions plain(int L) {
+    TpfOptions o;
+    o.loop_delay_steps = L;
+    o.notch_hz = 0.0;
+    o.integral_gain = 0.0;
+    return o;
+  }
+  static rotor::RotorModels* models_;
+  static numerics::StateSpace* axis_;
+  static numerics::StateSpace* full_;
+  static TpfGain* gain_;
+};
+rotor::RotorModels* TpfControllerTest::models_ = nullptr;
+numerics::StateSpace* TpfControllerTest::axis_ = nullptr;
+numerics::StateSpace* TpfControllerTest::full_ = nullptr;
+TpfGain* TpfControllerTest::gain_ = nullptr;
+
+TEST_F(TpfControllerTest, CommittedDesignSatisfiesTheDelayConditionsAndMatchesTheRig) {
+  const numerics::MatReader r(kDesign);
+  double margin = 0.0;
+  EXPECT_TRUE(tpf::verify_tpf_conditions(gain_->A, gain_->B, r.matrix("W"), gain_->alpha, gain_->omega,
+                                         gain_->delay_bound_s, &margin));
+  EXPECT_GT(margin, 0.0);
+  // The design belongs to the rig's current single-axis model; a changed rig file must be redesigned.
+  EXPECT_LT((gain_->A - axis_->A).norm(), 1e-9 * axis_->A.norm());
+  EXPECT_LT((gain_->B - axis_->B).norm(), 1e-9 * axis_->B.norm());
+  // K = -B' W^-1 (4.8).
+  EXPECT_LT((gain_->K + gain_->B.transpose() * r.matrix("W").inverse()).norm(), 1e-6 * gain_->K.norm());
+  // The path-following reached beyond the dissertation's 2.02e-4 s on this model.
+  EXPECT_GT(gain_->delay_bound_s, 2.02e-4);
+}
+
+TEST_F(TpfControllerTest, PredictorIsTheStateTransitionOverTheLoopDelay) {
+  const TpfAxisDesign d = design_tpf_axis(*axis_, gain_->K, plain(8));
+  const Eigen::MatrixXd expected = gain_->K * numerics::expm(axis_->A * (8 * kTs));
+  EXPECT_LT((d.Kp - expected).norm(), 1e-12 * expected.norm());
+}
+
+TEST_F(TpfControllerTest, LinearModelReproducesUpdate) {
+  TpfOptions o;  // notch and integrator on
+  o.loop_delay_steps = 5;
+  TpfController c = make(o);
+  c.configure();
+  c.activate();
+  const numerics::StateSpace s = *c.linear_model();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(s.states());
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  double worst = 0.0, scale = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    ControllerInput in;
+    in.step = k;
+    in.sensor_V.size = 4;
+    Eigen::VectorXd y(4);
+    for (int i = 0; i < 4; ++i) in.sensor_V[static_cast<std::size_t>(i)] = y[i] = noise(rng);
+    ControllerOutput out;
+    c.update(in, out);
+    ASSERT_FALSE(out.saturated);
+    const Eigen::VectorXd u = s.C * x + s.D * y;
+    x = s.A * x + s.B * y;
+    for (int i = 0; i < 4; ++i) {
+      worst = std::max(worst, std::abs(u[i] - out.command_V[static_cast<std::size_t>(i)]));
+      scale = std::max(scale, std::abs(u[i]));
+    }
+  }
+  EXPECT_GT(scale, 1e-4);
+  EXPECT_LT(worst, 1e-10 * scale);
+}
+
+TEST_F(TpfControllerTest, ClosedLoopOnTheFullPlantMatchesScipy) {
+  // tests/control/golden/tpf_rotor_rho.py (the command is in its docstring): an independent construction
+  // of the same loop (no notch, no integrator) from the exported .mat files. The slowest pole at small
+  // L is a nearly repeated pair of the plant, sensitive to rounding at the 1e-7 level.
+  EXPECT_NEAR(rho(plain(3)), 0.9973066968, 1e-6);
+  EXPECT_NEAR(rho(plain(8)), 0.9973091044, 1e-6);
+  EXPECT_NEAR(rho(plain(15)), 0.9985047472, 1e-8);
+  EXPECT_NEAR(rho(plain(16)), 1.0028080843, 1e-8);
+}
+
+TEST_F(TpfControllerTest, ConfiguredControllerHoldsFifteenSamplesOnTheFullPlant) {
+  // The controller as the experiments run it (notch at 1005 Hz, integrator), horizon = loop delay.
+  for (int L : {1, 3, 8, 10, 15}) {
+    TpfOptions o;
+    o.loop_delay_steps = L;
+    EXPECT_LT(rho(o), 1.0) << "L = " << L;
+  }
+  TpfOptions o;
+  o.loop_delay_steps = 16;
+  EXPECT_GT(rho(o), 1.0);
+}
+
+TEST_F(TpfControllerTest, UpdateDoesNotAllocate) {
+  TpfOptions o;
+  o.loop_delay_steps = 8;
+  TpfController c = make(o);
+  c.configure();
+  c.activate();
+  ControllerInput in;
+  in.sensor_V.size = 4;
+  ControllerOutput out;
+  test::AllocationCounter counter;
+  for (int k = 0; k < 1000; ++k) {
+    in.step = k;
+    for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = 0.01 * std::sin(0.01 * k + static_cast<double>(i));
+    c.update(in, out);
+  }
+  c.deactivate();
+  EXPECT_EQ(counter.count(), 0u);
+}
+
+TEST_F(TpfControllerTest, UntrustedSamplesNeverReachTheActuator) {
+  TpfOptions o;
+  o.loop_delay_steps = 8;
+  TpfController c = make(o);
+  c.configure();
+  c.activate();
+  ControllerInput in;
+  in.sensor_V.size = 4;
+  ControllerOutput out;
+  const double bad[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                        1e9};
+  for (int k = 0; k < 300; ++k) {
+    for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = k % 3 == 0 ? bad[(k / 3) % 3] : 0.05;
+    c.update(in, out);
+    EXPECT_EQ(out.input_rejected, k % 3 == 0);
+    for (std::size_t i = 0; i < 4; ++i) {
+      ASSERT_TRUE(std::isfinite(out.command_V[i]));
+      ASSERT_LE(std::abs(out.command_V[i]), 10.0);
+    }
+  }
+}
+
+TEST_F(TpfControllerTest, BadOptionsNameTheField) {
+  TpfOptions o;
+  o.notch_hz = 7000.0;
+  try {
+    (void)design_tpf_axis(*axis_, gain_->K, o);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("controller.notch_hz = 7000"), std::string::npos) << e.what();
+  }
+  o = TpfOptions{};
+  o.process_noise = -1.0;
+  EXPECT_THROW((void)design_tpf_axis(*axis_, gain_->K, o), ConfigError);
+  o = TpfOptions{};
+  o.loop_delay_steps = 0;
+  EXPECT_THROW((void)design_tpf_axis(*axis_, gain_->K, o), ConfigError);
+  EXPECT_THROW((void)design_tpf_axis(*axis_, Eigen::MatrixXd::Zero(2, 3), TpfOptions{}), ConfigError);
+  EXPECT_THROW((void)load_tpf_gain("configs/rigs/no_such.mat"), ConfigError);
+}
+
+}  // namespace
+}  // namespace amb::control
