@@ -25,9 +25,12 @@ ShoreApp::ShoreApp(const sim::Experiment& e, const std::string& partition) : e_(
   dp_ = std::make_unique<dds::Participant>(o);
   const std::string control = dds::control_profile(e_.mode);
   sensor_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, control);
-  command_ = std::make_unique<dds::Writer<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
-  status_ = std::make_unique<dds::Writer<amb::msg::ControllerStatusPubSubType>>(*dp_, dds::kControllerStatusTopic, "log");
-  link_stats_ = std::make_unique<dds::Reader<amb::msg::LinkStatsPubSubType>>(*dp_, dds::kLinkStatsTopic, "log");
+  command_ =
+      std::make_unique<dds::Writer<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
+  status_ = std::make_unique<dds::Writer<amb::msg::ControllerStatusPubSubType>>(
+      *dp_, dds::kControllerStatusTopic, "log");
+  link_stats_ =
+      std::make_unique<dds::Reader<amb::msg::LinkStatsPubSubType>>(*dp_, dds::kLinkStatsTopic, "log");
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("shore", e_.rig_id, *dp_);
   control_ = std::make_unique<dds::ControlListener>(*dp_, e_.rig_id);
   status_msg_.rig_id(e_.rig_id);
@@ -37,7 +40,8 @@ ShoreApp::ShoreApp(const sim::Experiment& e, const std::string& partition) : e_(
 void ShoreApp::publish_status() {
   const std::size_t n = std::min(recent_count_, recent_update_s_.size());
   if (n > 0) {
-    std::copy(recent_update_s_.begin(), recent_update_s_.begin() + static_cast<std::ptrdiff_t>(n), scratch_.begin());
+    std::copy(recent_update_s_.begin(), recent_update_s_.begin() + static_cast<std::ptrdiff_t>(n),
+              scratch_.begin());
     std::nth_element(scratch_.begin(), scratch_.begin() + static_cast<std::ptrdiff_t>(n / 2),
                      scratch_.begin() + static_cast<std::ptrdiff_t>(n));
     status_msg_.median_update_s(scratch_[n / 2]);
@@ -51,8 +55,9 @@ void ShoreApp::publish_status() {
   if (link_delay_s_[0] >= 0.0 && link_delay_s_[1] >= 0.0 && !delay_warned_) {
     const double link_steps = (link_delay_s_[0] + link_delay_s_[1]) / e_.sample_time_s + 1.0;
     if (std::abs(link_steps - controller_->loop_delay_steps()) > 0.5) {
-      spdlog::warn("amb-shore: the controller was designed for a loop delay of {} samples; the link reports {:.2f}",
-                   controller_->loop_delay_steps(), link_steps);
+      spdlog::warn(
+          "amb-shore: the controller was designed for a loop delay of {} samples; the link reports {:.2f}",
+          controller_->loop_delay_steps(), link_steps);
       delay_warned_ = true;
     }
   }
@@ -62,15 +67,16 @@ int ShoreApp::run() {
   announcer_->announce(amb::msg::kStateStarting);
   const auto timeout = std::chrono::seconds(30);
   if (!sensor_->wait_matched(1, timeout) || !command_->wait_matched(2, timeout)) {
-    spdlog::error("amb-shore: discovery timed out (sensor writers {}, command readers {})", sensor_->matched(),
-                  command_->matched());
+    spdlog::error("amb-shore: discovery timed out (sensor writers {}, command readers {})",
+                  sensor_->matched(), command_->matched());
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
     return 1;
   }
   controller_->activate();
   announcer_->announce(amb::msg::kStateReady);
-  spdlog::info("amb-shore: controller {} designed for a loop delay of {} samples ({:.4g} ms)", controller_->name(),
-               controller_->loop_delay_steps(), 1e3 * controller_->loop_delay_steps() * e_.sample_time_s);
+  spdlog::info("amb-shore: controller {} designed for a loop delay of {} samples ({:.4g} ms)",
+               controller_->name(), controller_->loop_delay_steps(),
+               1e3 * controller_->loop_delay_steps() * e_.sample_time_s);
   if (!control_->wait_start(std::chrono::seconds(60))) {
     announcer_->announce(amb::msg::kStateFailed, 0, "no start");
     return 1;
@@ -93,7 +99,9 @@ int ShoreApp::run() {
       in.step = static_cast<std::int64_t>(sm.step());
       const std::size_t n = std::min<std::size_t>(sm.channel_count(), kMaxChannels);
       in.sensor_V.size = static_cast<std::size_t>(controller_->input_size());
-      for (std::size_t i = 0; i < in.sensor_V.size; ++i) in.sensor_V[i] = i < n ? sm.sensor_V()[i] : kNoValue;
+      const double r = sim::reference_V(e_, info_source_->info(), in.step);
+      for (std::size_t i = 0; i < in.sensor_V.size; ++i)
+        in.sensor_V[i] = i < n ? sm.sensor_V()[i] - r : kNoValue;
       in.speed_rad_s = sm.speed_rad_s();
       in.rotor_angle_rad = sm.rotor_angle_rad();
       const std::int64_t t0 = dds::monotonic_ns();
@@ -109,7 +117,8 @@ int ShoreApp::run() {
       cm.apply_step(0);
       cm.stamp_ns(lockstep ? sm.stamp_ns() : dds::monotonic_ns());
       cm.channel_count(static_cast<std::uint32_t>(out.command_V.size));
-      for (std::size_t i = 0; i < kMaxChannels; ++i) cm.command_V()[i] = i < out.command_V.size ? out.command_V[i] : 0.0;
+      for (std::size_t i = 0; i < kMaxChannels; ++i)
+        cm.command_V()[i] = i < out.command_V.size ? out.command_V[i] : 0.0;
       cm.controller_mode(0);
       cm.status_flags(out.saturated ? amb::msg::kCommandSaturated : 0u);
       cm.link_delay_ns(0);
@@ -134,8 +143,8 @@ int ShoreApp::run() {
   command_->wait_acknowledged(std::chrono::seconds(10));
   status_->wait_acknowledged(std::chrono::seconds(5));
   controller_->deactivate();
-  spdlog::info("amb-shore: {} updates, {} rejected samples, {} saturated, worst update {:.3g} us", updates, rejected,
-               saturated, 1e6 * max_update_s);
+  spdlog::info("amb-shore: {} updates, {} rejected samples, {} saturated, worst update {:.3g} us", updates,
+               rejected, saturated, 1e6 * max_update_s);
   announcer_->announce(amb::msg::kStateDone, status_msg_.step());
   while (!dds::stop_requested().load()) {
     control_->poll();

@@ -623,6 +623,7 @@ json write_run_folder(const std::string& log_h5, const std::string& out_dir, con
   bool api_ok = true;
   bool vib_ok = true;
   double last_window_radius = 0.0;
+  bool last_window_empty = false;  // a run that ended early (the plant failed) has not shown stability
   std::vector<json> per_window;
   for (std::size_t i = 0; i < ws.size(); ++i) {
     WindowState& w = ws[i];
@@ -690,11 +691,14 @@ json write_run_folder(const std::string& log_h5, const std::string& out_dir, con
     worst = std::max(worst, z);
     api_ok = api_ok && w_api_ok;
     vib_ok = vib_ok && w_vib_ok;
-    if (i + 1 == ws.size()) last_window_radius = max_radius;
+    if (i + 1 == ws.size()) {
+      last_window_radius = max_radius;
+      last_window_empty = w.samples == 0;
+    }
     jwindows.push_back(jw);
   }
-  const bool stable =
-      frames.total() > 0 && !any_nan && (meta.clearance_m <= 0.0 || last_window_radius < meta.clearance_m);
+  const bool stable = frames.total() > 0 && !any_nan && !last_window_empty &&
+                      (meta.clearance_m <= 0.0 || last_window_radius < meta.clearance_m);
 
   // ---- order tracking ----
   const std::vector<OrderBin> bins = order.result();

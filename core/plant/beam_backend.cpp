@@ -43,6 +43,7 @@ void BeamBackend::configure() {
   info_.command_limit_V = p.command_limit_V;
   info_.clearance_m = p.rail_angle_rad;
   info_.displacement_unit = "rad";
+  info_.sensor_gain_V_per_unit = p.sensor_gain_V_per_rad;
   if (options_.abs_tol_vector.size() == 0) {
     options_.abs_tol_vector.resize(4);
     options_.abs_tol_vector << 1e-10, 1e-8, 1e-8, 1e-8;

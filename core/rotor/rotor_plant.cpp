@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numbers>
 
@@ -209,7 +210,10 @@ bool RotorContinuousModel::derivatives(double t, const double* x, const double* 
   forces(t, x, u, f);
   if (scenario_.force_law == ForceLaw::kNonlinear) {
     for (int c = 0; c < 4; ++c) {
-      if (!(std::abs(f.bearing_displacement_m[c]) < 0.98 * gap_[c])) return false;  // outside the air gap
+      if (!(std::abs(f.bearing_displacement_m[c]) < 0.98 * gap_[c])) {  // outside the air gap
+        gap_violation_ = {c, f.bearing_displacement_m[c], gap_[c]};
+        return false;
+      }
     }
   }
   const Eigen::Vector4d F = f.amb_force_N + f.contact_force_N;
@@ -383,10 +387,27 @@ class RotorBackend final : public plant::PlantBackend {
     info_.command_limit_V = rig_.amplifier.command_limit_V;
     info_.clearance_m = rig_.touchdown.clearance_m;
     info_.displacement_unit = "m";
+    info_.sensor_gain_V_per_unit = rig_.sensor.gain_V_m;
     reset();
   }
 
   const plant::PlantInfo& info() const override { return info_; }
+
+  /// REAL-TIME SAFE (formats into a member buffer).
+  const char* last_error() const noexcept override {
+    const auto g = model_->last_gap_violation();
+    const char* solver = cvode_ ? cvode_->last_error() : "";
+    if (g.channel >= 0) {
+      std::snprintf(
+          error_, sizeof(error_),
+          "%s%sthe %s bearing displacement reached %.3f mm, the air gap is %.3f mm (the rotor hit the "
+          "stator: the touchdown bearings did not hold it; the controller lost it)",
+          solver, *solver ? "; " : "", kRotorChannels[static_cast<std::size_t>(g.channel)].c_str(),
+          1e3 * g.displacement_m, 1e3 * g.gap_m);
+      return error_;
+    }
+    return solver;
+  }
 
   void reset() override {
     model_->initial_state(x_);
@@ -481,6 +502,7 @@ class RotorBackend final : public plant::PlantBackend {
   std::int64_t current_step() const noexcept override { return k_; }
 
  private:
+  mutable char error_[320] = {0};
   const double* state() const noexcept { return cvode_ ? cvode_->state() : x_.data(); }
 
   /// Forces at the current sampling instant (the currents there are C_a x_a, whatever the command).

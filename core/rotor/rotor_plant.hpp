@@ -62,8 +62,8 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   /// AMB and contact forces at (t, x) with the held input u (kInputSize). Real-time safe.
   void forces(double t, const double* x, const double* u, RotorForces& out) const noexcept;
   /// The held input for a sample starting at t_k with command u (4) and amplifier states x_a (16):
-  /// a_ck = (C V)_k (V^-1 (x_a,c - x_ss u_c))_k, so that i_c(t) = (C x_ss) u_c + Re sum_k a_ck e^(l_k (t - t_k)).
-  /// Real-time safe.
+  /// a_ck = (C V)_k (V^-1 (x_a,c - x_ss u_c))_k, so that i_c(t) = (C x_ss) u_c + Re sum_k a_ck e^(l_k (t -
+  /// t_k)). Real-time safe.
   void make_held_input(const double* u, const double* x_a, double t_k, double* hold) const noexcept;
   /// Coil perturbation currents at time t from the held input (exact amplifier response). Real-time safe.
   void currents(double t, const double* u, double* i_A) const noexcept;
@@ -106,6 +106,18 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   Eigen::VectorXd g_modal_;  ///< nm
   double kappa_[4] = {}, gap_[4] = {}, bias_[4] = {};
   double current_limit_A_ = 10.0;
+
+ public:
+  /// The last time derivatives() refused a state because a bearing displacement reached the air gap
+  /// (the nonlinear force law is singular there): the channel (-1: never) and the displacement.
+  struct GapViolation {
+    int channel = -1;
+    double displacement_m = 0.0, gap_m = 0.0;
+  };
+  GapViolation last_gap_violation() const noexcept { return gap_violation_; }
+
+ private:
+  mutable GapViolation gap_violation_;
 };
 
 /// A PlantBackend for the rotor rig. configure() builds the models (may throw amb::ConfigError: for

@@ -137,6 +137,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
           c.number("notch_hz", g.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
       e.controller.notch_quality = c.number("notch_quality", g.notch_quality, config::positive());
     }
+    e.controller.reference_step = c.number("reference_step", 0.0, config::in_range(-1.0, 1.0));
+    e.controller.reference_step_time_s = c.number("reference_step_time_s", 0.0, config::non_negative());
     if (e.controller.kind == "tpf") {
       if (e.rig != "rotor") c.fail("kind", "\"tpf\"", "available for rig = \"rotor\" only");
       e.controller.tpf_file =

@@ -57,6 +57,10 @@ struct ControllerSettings {
   double process_noise = 5e-2;  // Kalman input noise covariance (V^2)
   double sensor_noise = 1e-5;   // Kalman output noise covariance (V^2)
   double integral_gain = 50.0;  // V per V s
+  // Every controller: a step of the position reference on every channel (the controller regulates
+  // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.
+  double reference_step = 0.0;
+  double reference_step_time_s = 0.0;
 };
 
 struct Experiment {
@@ -97,6 +101,13 @@ std::unique_ptr<plant::PlantBackend> make_plant(const Experiment& e);
 
 /// The controller, configured (not yet activated).
 std::unique_ptr<control::Controller> make_controller(const Experiment& e, const plant::PlantInfo& info);
+
+/// The position reference in sensor volts at `step` (the same on every channel). REAL-TIME SAFE.
+inline double reference_V(const Experiment& e, const plant::PlantInfo& info, std::int64_t step) noexcept {
+  return static_cast<double>(step) * e.sample_time_s >= e.controller.reference_step_time_s
+             ? e.controller.reference_step * info.sensor_gain_V_per_unit
+             : 0.0;
+}
 
 /// The monitor log's metadata for this experiment.
 monitor::LogMetadata log_metadata(const Experiment& e, const plant::PlantInfo& info);

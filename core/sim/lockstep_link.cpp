@@ -9,11 +9,12 @@ namespace amb::sim {
 namespace {
 constexpr std::uint32_t kCommandLinkDropped = 1;  // amb::msg::kCommandLinkDropped
 constexpr std::uint32_t kCommandDuplicate = 2;    // amb::msg::kCommandDuplicate
-}
+}  // namespace
 
 LockstepLink::LockstepLink(const link::LinkConfig& config, double sample_time_s, int min_loop_steps,
                            std::size_t channels, std::size_t capacity)
-    : up_(link::LinkDirection(config.uplink, "link.uplink"), config.seed, link::Direction::kUplink, sample_time_s),
+    : up_(link::LinkDirection(config.uplink, "link.uplink"), config.seed, link::Direction::kUplink,
+          sample_time_s),
       dn_(link::LinkDirection(config.downlink, "link.downlink"), config.seed, link::Direction::kDownlink,
           sample_time_s),
       ts_(sample_time_s),
@@ -93,7 +94,8 @@ bool LockstepLink::next_rig_command(RigCommand& out) noexcept {
   // Drop what can never be applied any more: due now or earlier, and not newer than the current one.
   std::size_t k = 0;
   for (std::size_t i = 0; i < pending_count_; ++i) {
-    if (!(pending_[i].apply_step <= j || pending_[i].from_step <= current_.from_step)) pending_[k++] = pending_[i];
+    if (!(pending_[i].apply_step <= j || pending_[i].from_step <= current_.from_step))
+      pending_[k++] = pending_[i];
   }
   pending_count_ = k;
   current_.apply_step = j;

@@ -26,10 +26,10 @@ namespace amb::sim {
 
 struct RigCommand {
   std::int64_t apply_step = 0;
-  std::int64_t from_step = -1;   // -1: no command yet (zero output)
+  std::int64_t from_step = -1;  // -1: no command yet (zero output)
   ChannelVector command_V;
-  std::uint32_t flags = 0;       // amb::msg::kCommand* bits of the applied command
-  bool held = false;             // no new command was due at this step
+  std::uint32_t flags = 0;         // amb::msg::kCommand* bits of the applied command
+  bool held = false;               // no new command was due at this step
   std::int64_t link_delay_ns = 0;  // downlink delay the applied command experienced
 };
 
@@ -73,10 +73,10 @@ class LockstepLink {
   std::vector<std::int64_t> shore_step_;  // ring: shore arrival step of sample f
   std::vector<std::uint8_t> processed_;   // ring: sample f dealt with
   std::size_t ring_;
-  std::int64_t watermark_ = 0;            // every f < watermark_ is processed
-  std::vector<Pending> pending_;          // unordered, bounded
+  std::int64_t watermark_ = 0;    // every f < watermark_ is processed
+  std::vector<Pending> pending_;  // unordered, bounded
   std::size_t pending_count_ = 0;
-  std::int64_t next_step_ = 0;            // next rig step to resolve
+  std::int64_t next_step_ = 0;  // next rig step to resolve
   RigCommand current_;
 };
 

@@ -64,8 +64,10 @@ void to_msg(const monitor::TruthRecord& r, amb::msg::RigTruth& m) noexcept {
   m.time_s(r.time_s);
   m.channel_count(r.channel_count);
   std::copy(r.sensor_V.begin(), r.sensor_V.end(), m.sensor_V().begin());
-  std::copy(r.displacement_sensor_m.begin(), r.displacement_sensor_m.end(), m.displacement_sensor_m().begin());
-  std::copy(r.displacement_bearing_m.begin(), r.displacement_bearing_m.end(), m.displacement_bearing_m().begin());
+  std::copy(r.displacement_sensor_m.begin(), r.displacement_sensor_m.end(),
+            m.displacement_sensor_m().begin());
+  std::copy(r.displacement_bearing_m.begin(), r.displacement_bearing_m.end(),
+            m.displacement_bearing_m().begin());
   m.coil_count(r.coil_count);
   std::copy(r.current_A.begin(), r.current_A.end(), m.current_A().begin());
   m.force_count(r.force_count);
@@ -84,8 +86,10 @@ void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept {
   r.time_s = m.time_s();
   r.channel_count = m.channel_count();
   std::copy(m.sensor_V().begin(), m.sensor_V().end(), r.sensor_V.begin());
-  std::copy(m.displacement_sensor_m().begin(), m.displacement_sensor_m().end(), r.displacement_sensor_m.begin());
-  std::copy(m.displacement_bearing_m().begin(), m.displacement_bearing_m().end(), r.displacement_bearing_m.begin());
+  std::copy(m.displacement_sensor_m().begin(), m.displacement_sensor_m().end(),
+            r.displacement_sensor_m.begin());
+  std::copy(m.displacement_bearing_m().begin(), m.displacement_bearing_m().end(),
+            r.displacement_bearing_m.begin());
   r.coil_count = m.coil_count();
   std::copy(m.current_A().begin(), m.current_A().end(), r.current_A.begin());
   r.force_count = m.force_count();
@@ -153,13 +157,15 @@ void to_rig_command(const amb::msg::ActuatorCommand& m, RigCommand& rc) noexcept
   rc.link_delay_ns = m.link_delay_ns();
 }
 
-void to_msg(const RigCommand& rc, std::uint32_t rig_id, std::int64_t stamp_ns, amb::msg::ActuatorCommand& m) noexcept {
+void to_msg(const RigCommand& rc, std::uint32_t rig_id, std::int64_t stamp_ns,
+            amb::msg::ActuatorCommand& m) noexcept {
   m.rig_id(rig_id);
   m.from_step(rc.from_step < 0 ? kNoCommand : static_cast<std::uint64_t>(rc.from_step));
   m.apply_step(static_cast<std::uint64_t>(rc.apply_step));
   m.stamp_ns(stamp_ns);
   m.channel_count(static_cast<std::uint32_t>(rc.command_V.size));
-  for (std::size_t i = 0; i < kMaxChannels; ++i) m.command_V()[i] = i < rc.command_V.size ? rc.command_V[i] : 0.0;
+  for (std::size_t i = 0; i < kMaxChannels; ++i)
+    m.command_V()[i] = i < rc.command_V.size ? rc.command_V[i] : 0.0;
   m.status_flags(rc.flags);
   m.link_delay_ns(rc.link_delay_ns);
 }

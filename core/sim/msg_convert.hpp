@@ -21,6 +21,7 @@ void to_record(const amb::msg::LinkSampleEvent& m, monitor::LinkSampleRecord& r)
 
 /// The command a lockstep rig applies, from the link's message (from_step UINT64_MAX: none yet).
 void to_rig_command(const amb::msg::ActuatorCommand& m, RigCommand& rc) noexcept;
-void to_msg(const RigCommand& rc, std::uint32_t rig_id, std::int64_t stamp_ns, amb::msg::ActuatorCommand& m) noexcept;
+void to_msg(const RigCommand& rc, std::uint32_t rig_id, std::int64_t stamp_ns,
+            amb::msg::ActuatorCommand& m) noexcept;
 
 }  // namespace amb::sim

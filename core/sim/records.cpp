@@ -10,7 +10,8 @@ void copy_channels(Dst& dst, const ChannelVector& src) noexcept {
 constexpr std::uint32_t kSensorSaturated = 1, kSensorTouchdown = 2;
 }  // namespace
 
-monitor::SensorRecord to_sensor_record(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stamp_ns) noexcept {
+monitor::SensorRecord to_sensor_record(const plant::Measurement& m, std::uint32_t rig_id,
+                                       std::int64_t stamp_ns) noexcept {
   monitor::SensorRecord r;
   r.rig_id = rig_id;
   r.step = static_cast<std::uint64_t>(m.step);
@@ -23,8 +24,9 @@ monitor::SensorRecord to_sensor_record(const plant::Measurement& m, std::uint32_
   return r;
 }
 
-monitor::TruthRecord to_truth_record(const plant::Truth& t, const plant::Measurement& m, const RigCommand& applied,
-                                     std::uint32_t rig_id, std::int64_t step) noexcept {
+monitor::TruthRecord to_truth_record(const plant::Truth& t, const plant::Measurement& m,
+                                     const RigCommand& applied, std::uint32_t rig_id,
+                                     std::int64_t step) noexcept {
   monitor::TruthRecord r;
   r.rig_id = rig_id;
   r.step = static_cast<std::uint64_t>(step);
@@ -46,8 +48,9 @@ monitor::TruthRecord to_truth_record(const plant::Truth& t, const plant::Measure
   return r;
 }
 
-monitor::CommandRecord to_command_record(std::uint32_t rig_id, std::int64_t from_step, std::int64_t apply_step,
-                                         std::int64_t stamp_ns, const ChannelVector& u, std::uint32_t flags,
+monitor::CommandRecord to_command_record(std::uint32_t rig_id, std::int64_t from_step,
+                                         std::int64_t apply_step, std::int64_t stamp_ns,
+                                         const ChannelVector& u, std::uint32_t flags,
                                          std::int64_t link_delay_ns) noexcept {
   monitor::CommandRecord r;
   r.rig_id = rig_id;

@@ -12,11 +12,14 @@ namespace amb::sim {
 
 inline constexpr std::uint64_t kNoCommand = UINT64_MAX;
 
-monitor::SensorRecord to_sensor_record(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stamp_ns) noexcept;
-monitor::TruthRecord to_truth_record(const plant::Truth& t, const plant::Measurement& m, const RigCommand& applied,
-                                     std::uint32_t rig_id, std::int64_t step) noexcept;
-monitor::CommandRecord to_command_record(std::uint32_t rig_id, std::int64_t from_step, std::int64_t apply_step,
-                                         std::int64_t stamp_ns, const ChannelVector& u, std::uint32_t flags,
+monitor::SensorRecord to_sensor_record(const plant::Measurement& m, std::uint32_t rig_id,
+                                       std::int64_t stamp_ns) noexcept;
+monitor::TruthRecord to_truth_record(const plant::Truth& t, const plant::Measurement& m,
+                                     const RigCommand& applied, std::uint32_t rig_id,
+                                     std::int64_t step) noexcept;
+monitor::CommandRecord to_command_record(std::uint32_t rig_id, std::int64_t from_step,
+                                         std::int64_t apply_step, std::int64_t stamp_ns,
+                                         const ChannelVector& u, std::uint32_t flags,
                                          std::int64_t link_delay_ns) noexcept;
 
 }  // namespace amb::sim

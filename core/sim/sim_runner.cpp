@@ -41,7 +41,8 @@ SimOutcome run_lockstep_sim(const Experiment& e, const std::filesystem::path& lo
     log.append(monitor::Stream::kSensorSubsea, sr);
 
     const HopFate up = link.on_sensor(k);
-    log.append(monitor::LinkSampleRecord{id, 0, static_cast<std::uint64_t>(k), up.delay_ns, static_cast<std::uint8_t>(!up.delivered),
+    log.append(monitor::LinkSampleRecord{id, 0, static_cast<std::uint64_t>(k), up.delay_ns,
+                                         static_cast<std::uint8_t>(!up.delivered),
                                          static_cast<std::uint8_t>(up.duplicated)});
     if (up.delivered) {
       monitor::SensorRecord shore = sr;
@@ -49,14 +50,18 @@ SimOutcome run_lockstep_sim(const Experiment& e, const std::filesystem::path& lo
       log.append(monitor::Stream::kSensorShore, shore);
       cin.step = k;
       cin.sensor_V = m.sensor_V;
+      const double r = reference_V(e, info, k);
+      for (std::size_t i = 0; i < cin.sensor_V.size; ++i) cin.sensor_V[i] -= r;
       cin.speed_rad_s = m.speed_rad_s;
       cin.rotor_angle_rad = m.rotor_angle_rad;
       controller->update(cin, cout);
       const std::uint32_t flags = cout.saturated ? 4u : 0u;
-      log.append(monitor::Stream::kCommandShore, to_command_record(id, k, 0, stamp, cout.command_V, flags, 0));
+      log.append(monitor::Stream::kCommandShore,
+                 to_command_record(id, k, 0, stamp, cout.command_V, flags, 0));
       const HopFate dn = link.on_command(k, cout.command_V, flags);
       log.append(monitor::LinkSampleRecord{id, 1, static_cast<std::uint64_t>(k), dn.delay_ns,
-                                           static_cast<std::uint8_t>(!dn.delivered), static_cast<std::uint8_t>(dn.duplicated)});
+                                           static_cast<std::uint8_t>(!dn.delivered),
+                                           static_cast<std::uint8_t>(dn.duplicated)});
     }
     // The command for this step is resolved now (min_loop_steps >= 1).
     if (!link.next_rig_command(rc)) {
@@ -64,8 +69,8 @@ SimOutcome run_lockstep_sim(const Experiment& e, const std::filesystem::path& lo
       out.solver_error = "lockstep link did not resolve step " + std::to_string(k);
       break;
     }
-    log.append(monitor::Stream::kCommandSubsea,
-               to_command_record(id, rc.from_step, rc.apply_step, stamp, rc.command_V, rc.flags, rc.link_delay_ns));
+    log.append(monitor::Stream::kCommandSubsea, to_command_record(id, rc.from_step, rc.apply_step, stamp,
+                                                                  rc.command_V, rc.flags, rc.link_delay_ns));
     // Truth at t_k with the command held over [t_k, t_k+1), then the step.
     plant->truth(truth);
     log.append(to_truth_record(truth, m, rc, id, k));
