@@ -38,3 +38,7 @@ target_link_libraries(link_accuracy_bench PRIVATE amb_link_pacing amb_sim amb_dd
 add_executable(monitor_feed_bench monitor_feed_bench.cpp)
 target_link_libraries(monitor_feed_bench PRIVATE amb_sim amb_dds amb_monitor CLI11::CLI11 nlohmann_json::nlohmann_json
                       spdlog::spdlog amb_warnings)
+
+# Rotor TPF controller update (both axes) against the same controller as a dense state space and the PID.
+add_executable(tpf_bench tpf_bench.cpp)
+target_link_libraries(tpf_bench PRIVATE amb_control benchmark::benchmark amb_warnings)
