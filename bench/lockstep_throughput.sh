@@ -26,7 +26,7 @@ fi
 BUILD=$(cd "$1" && pwd)
 shift
 RUNS=3
-EXPERIMENT=configs/experiments/demo.toml
+EXPERIMENT=configs/experiments/beam_demo.toml
 JSON=""
 SETTLE_S=0.3
 while [[ $# -gt 0 ]]; do

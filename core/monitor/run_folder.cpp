@@ -688,9 +688,12 @@ json write_run_folder(const std::string& log_h5, const std::string& out_dir, con
     jw["api617_ok"] = w_api_ok;
     jw["vib_0pk_limit_ok"] = w_vib_ok;
     jw["nan"] = w.nan;
-    worst = std::max(worst, z);
-    api_ok = api_ok && w_api_ok;
-    vib_ok = vib_ok && w_vib_ok;
+    jw["judged"] = w.window.judged;
+    if (w.window.judged) {
+      worst = std::max(worst, z);
+      api_ok = api_ok && w_api_ok;
+      vib_ok = vib_ok && w_vib_ok;
+    }
     if (i + 1 == ws.size()) {
       last_window_radius = max_radius;
       last_window_empty = w.samples == 0;

@@ -1,8 +1,6 @@
 // HDF5 sample log (layout in sample_log.hpp).
 #include "core/monitor/sample_log.hpp"
 
-#include <limits>
-
 #include <hdf5.h>
 
 #include <algorithm>
@@ -10,6 +8,7 @@
 #include <cassert>
 #include <cstddef>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <type_traits>
 
@@ -197,6 +196,7 @@ struct WindowRow {
   std::array<char, 64> label{};
   double t0_s = 0.0;
   double t1_s = 0.0;
+  std::uint8_t judged = 1;  // absent in logs written before it existed: stays 1 when read
 };
 
 H5Handle window_type() {
@@ -205,6 +205,7 @@ H5Handle window_type() {
   h5_check(H5Tinsert(t.get(), "label", offsetof(WindowRow, label), label.get()), "H5Tinsert");
   h5_check(H5Tinsert(t.get(), "t0_s", offsetof(WindowRow, t0_s), H5T_NATIVE_DOUBLE), "H5Tinsert");
   h5_check(H5Tinsert(t.get(), "t1_s", offsetof(WindowRow, t1_s), H5T_NATIVE_DOUBLE), "H5Tinsert");
+  h5_check(H5Tinsert(t.get(), "judged", offsetof(WindowRow, judged), H5T_NATIVE_UINT8), "H5Tinsert");
   return t;
 }
 
@@ -231,6 +232,7 @@ void write_metadata(hid_t file, const LogMetadata& m) {
     set_event_text(rows[i].label, m.windows[i].label);
     rows[i].t0_s = m.windows[i].t0_s;
     rows[i].t1_s = m.windows[i].t1_s;
+    rows[i].judged = m.windows[i].judged ? 1 : 0;
   }
   H5Handle wtype = window_type();
   const hsize_t n = rows.size();
@@ -276,8 +278,8 @@ LogMetadata read_metadata(hid_t file) {
       H5Handle wtype = window_type();
       h5_check(H5Dread(wset.get(), wtype.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), "H5Dread");
       for (const auto& r : rows) {
-        m.windows.push_back(
-            {std::string(r.label.data(), ::strnlen(r.label.data(), r.label.size())), r.t0_s, r.t1_s});
+        m.windows.push_back({std::string(r.label.data(), ::strnlen(r.label.data(), r.label.size())), r.t0_s,
+                             r.t1_s, r.judged != 0});
       }
     }
   }

@@ -82,6 +82,9 @@ struct PhaseWindow {
   std::string label;  // at most 63 characters in the file
   double t0_s = 0.0;
   double t1_s = 0.0;
+  /// Counts towards the run's verdicts (ISO zone, API 617, the 0-pk limit). false for a transient such
+  /// as the lift-off from the touchdown bearings, which is reported but not judged.
+  bool judged = true;
 };
 
 /// The run's description, stored as attributes of the root group (layout above).
@@ -195,7 +198,8 @@ class SampleLogReader {
   /// The sequence numbers of rows [first, first + out.size()) of a sequenced stream: `step` of sensor
   /// and truth records, `from_step` of command records (reads only that member).
   /// Command streams: from_step, or apply_step when `by_apply_step` (a lockstep rig gets one per step).
-  void read_sequence(Stream s, std::uint64_t first, std::span<std::uint64_t> out, bool by_apply_step = false) const;
+  void read_sequence(Stream s, std::uint64_t first, std::span<std::uint64_t> out,
+                     bool by_apply_step = false) const;
 
  private:
   struct Impl;

@@ -64,7 +64,31 @@ bool deterministic(const link::DirectionConfig& d) {
          d.profile.kind == link::ProfileKind::kConstant;
 }
 
+/// The whole-sample delays of the cable and the loop (lockstep pipelining needs the smallest one).
+void derive_loop_steps(Experiment& e) {
+  const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
+  e.uplink_steps = static_cast<int>(link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s).steps);
+  e.downlink_steps = static_cast<int>(link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s).steps);
+  e.loop_steps = e.uplink_steps + e.downlink_steps + 1;
+  e.min_loop_steps = (deterministic(e.link.uplink) && deterministic(e.link.downlink)) ? e.loop_steps : 1;
+}
+
 }  // namespace
+
+Experiment with_loop_delay(const Experiment& e, int loop_steps) {
+  if (loop_steps < 1)
+    throw ConfigError("loop delay = " + std::to_string(loop_steps) + " samples: must be >= 1");
+  Experiment s = e;
+  const int cable = loop_steps - 1, up = (cable + 1) / 2, dn = cable - up;
+  toml::table link{{"uplink", toml::table{{"delay_s", up * e.sample_time_s}}},
+                   {"downlink", toml::table{{"delay_s", dn * e.sample_time_s}}}};
+  s.link = link::parse_link_config(&link, e.sample_time_s, e.base_dir);
+  derive_loop_steps(s);
+  s.name = e.name + "_loop" + std::to_string(loop_steps);
+  s.resolved.insert_or_assign("link", link::link_config_to_toml(s.link));
+  s.resolved.insert_or_assign("name", s.name);
+  return s;
+}
 
 Experiment load_experiment(const std::filesystem::path& file) {
   Experiment e;
@@ -163,13 +187,7 @@ Experiment load_experiment(const std::filesystem::path& file) {
 
   e.link = link::parse_link_config(root.table("link"), e.sample_time_s, e.base_dir);
   root.put_table("link", link::link_config_to_toml(e.link));
-  {
-    const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
-    e.uplink_steps = static_cast<int>(link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s).steps);
-    e.downlink_steps = static_cast<int>(link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s).steps);
-  }
-  e.loop_steps = e.uplink_steps + e.downlink_steps + 1;
-  e.min_loop_steps = (deterministic(e.link.uplink) && deterministic(e.link.downlink)) ? e.loop_steps : 1;
+  derive_loop_steps(e);
 
   {
     TableReader d(root.table("dds"), "dds");
@@ -206,6 +224,7 @@ Experiment load_experiment(const std::filesystem::path& file) {
     pw.label = wr.string("label", std::nullopt);
     pw.t0_s = wr.number("t0_s", std::nullopt, config::non_negative());
     pw.t1_s = wr.number("t1_s", std::nullopt, config::positive());
+    pw.judged = wr.boolean("judged", true);
     if (pw.t1_s <= pw.t0_s) wr.fail("t1_s", config::format_number(pw.t1_s), "must be > t0_s");
     if (pw.t1_s > e.duration_s + 1e-12) {
       wr.fail("t1_s", config::format_number(pw.t1_s),
@@ -218,7 +237,7 @@ Experiment load_experiment(const std::filesystem::path& file) {
   {
     toml::array wa;
     for (const auto& w : e.windows)
-      wa.push_back(toml::table{{"label", w.label}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}});
+      wa.push_back(toml::table{{"label", w.label}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}, {"judged", w.judged}});
     root.put_table("__windows", {});
     e.resolved.insert_or_assign("windows", std::move(wa));
   }

@@ -102,6 +102,12 @@ std::unique_ptr<plant::PlantBackend> make_plant(const Experiment& e);
 /// The controller, configured (not yet activated).
 std::unique_ptr<control::Controller> make_controller(const Experiment& e, const plant::PlantInfo& info);
 
+/// The experiment with its cable replaced by fixed delays that make a loop delay of `loop_steps` samples
+/// (uplink ceil((loop_steps - 1) / 2) samples, downlink the rest; no impairments), for delay sweeps. The
+/// controller settings are kept: a controller designed for "the experiment's loop delay" follows it,
+/// one with design_loop_delay_steps set does not. Throws ConfigError for loop_steps < 1.
+Experiment with_loop_delay(const Experiment& e, int loop_steps);
+
 /// The position reference in sensor volts at `step` (the same on every channel). REAL-TIME SAFE.
 inline double reference_V(const Experiment& e, const plant::PlantInfo& info, std::int64_t step) noexcept {
   return static_cast<double>(step) * e.sample_time_s >= e.controller.reference_step_time_s
