@@ -1,19 +1,33 @@
 // link_accuracy_bench: how exactly amb-link meets its configured delay in realtime mode, and what it
 // costs in CPU at 12 kHz each way. Two processes on this host: this one (a rig-like sender that stamps
 // every SensorSample on CLOCK_MONOTONIC, a shore-like receiver that measures and echoes a command per
-// sample, and a drain for the link's events) and the real amb-link, started on a generated realtime
-// experiment with time_base = "source_stamp" and delay_s = the configured delay each way.
+// sample, the monitor's readers of both forwarded streams, and a drain for the link's events) and the real
+// amb-link, started on a generated realtime experiment with time_base = "source_stamp" and delay_s = the
+// configured delay each way.
 //
 //   experienced (uplink)   = shore reception - SensorSample.stamp_ns   (rig stamp to shore, end to end)
 //   experienced (downlink) = rig reception - ActuatorCommand.stamp_ns  (shore stamp to rig)
 //   error                  = |experienced - configured|, reported as p50 / p99 / max per direction
+//   egress hop             = reception - link_release_ns: one DDS hop, link to receiver, per sample
+//   link release           = |link_release_ns - (stamp + configured - median egress hop)|: the link's own
+//                            part (its pacing and its estimate of the hop it compensates for)
+//
+// Baselines in the same run: a raw clock_nanosleep(TIMER_ABSTIME) loop at the link loop's priority (how
+// late any sleeping thread wakes on this host), and for delay 0 the ratio of the end-to-end latency to one
+// direct DDS hop (the median egress hop): the emulator adds (ratio - 1) hops.
+//
+// Scheduling: this process's threads, Fast DDS's included, run SCHED_FIFO 30 (--endpoint-priority; 0 =
+// SCHED_OTHER) with the sender and receivers at 40, as amb-link arranges its own: a real-time rig and
+// shore. On a loaded host SCHED_OTHER reception threads wake milliseconds late, and that, not the link,
+// would then be what the error measures.
 //
 //   link_accuracy_bench [--link BIN/amb-link] [--delays-ms 0.2,0.5,1] [--rate-hz 2000] [--seconds 5]
-//                       [--cpu-rate-hz 12000] [--cpu-seconds 5] [--bound-us 20] [--json FILE]
+//                       [--cpu-rate-hz 12000] [--cpu-seconds 5] [--bound-us 20] [--hop-case true]
+//                       [--endpoint-priority 30] [--baseline-seconds 2] [--json FILE]
 //
-// Prints one row per case and "p99 <= bound: yes/no"; the last case (cpu) reports the link's CPU use
-// from /proc/PID/stat over the streaming period, as a percentage of one core. Exit status 0 whatever the
-// outcome (it is a measurement), 1 if a run could not be made.
+// Prints one row per case and "p99 <= bound: yes/no"; the link CPU% column is the link's utime+stime from
+// /proc/PID/stat over the streaming period, as a percentage of one core (the cpu case: 12 kHz each way).
+// Exit status 0 whatever the outcome (it is a measurement), 1 if a run could not be made.
 #include <fcntl.h>
 #include <spawn.h>
 #include <spdlog/spdlog.h>
@@ -40,6 +54,10 @@ namespace {
 
 namespace fs = std::filesystem;
 using amb::dds::monotonic_ns;
+
+// SCHED_FIFO of the sender and receiver threads: the same as amb-link's loop, above Fast DDS's threads
+// (--endpoint-priority, 30 like the link's), so that the hops into and out of the link are alike.
+constexpr int kAppPriority = 40;
 
 struct Percentiles {
   double p50_us = 0.0, p99_us = 0.0, max_us = 0.0, mean_signed_us = 0.0;
@@ -84,10 +102,36 @@ double process_cpu_s(pid_t pid) {
   return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
 }
 
+// What each forwarded sample says about the link's own part: egress = reception - link_release_ns (the DDS
+// hop from the link's write to the receiver taking it), release = link_release_ns - (stamp + delay -
+// median egress), i.e. how far the link's release was from the one that would have been exact for a hop
+// of median latency.
+struct Decomposed {
+  Percentiles egress, release;
+};
+
+Decomposed decompose(const std::vector<std::int64_t>& release_minus_nominal_ns,
+                     const std::vector<std::int64_t>& egress_ns) {
+  Decomposed d;
+  d.egress = percentiles(egress_ns);
+  if (egress_ns.empty()) return d;
+  std::vector<std::int64_t> sorted = egress_ns;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2),
+                   sorted.end());
+  const std::int64_t median = sorted[sorted.size() / 2];
+  std::vector<std::int64_t> rel;
+  rel.reserve(release_minus_nominal_ns.size());
+  for (std::int64_t r : release_minus_nominal_ns) rel.push_back(r + median);
+  d.release = percentiles(rel);
+  return d;
+}
+
 struct CaseResult {
   std::string label;
   double rate_hz = 0.0, delay_s = 0.0;
   Percentiles up, down;
+  Decomposed up_parts, down_parts;
+  double hop_direct_us = NAN;  // median egress hop over both directions: one DDS hop in this run
   double link_cpu_percent = NAN;
   double link_hop_up_us = NAN, link_hop_down_us = NAN;  // the link's own median of its ingress hops
   std::string link_log_tail;
@@ -135,6 +179,11 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   amb::dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in(shore, amb::dds::kSensorTopic, control);
   amb::dds::Writer<amb::msg::ActuatorCommandPubSubType> command_out(shore, amb::dds::kCommandTopic, control);
   amb::dds::Reader<amb::msg::LinkSampleEventPubSubType> events(shore, amb::dds::kLinkSampleTopic, "log");
+  // The monitor's readers of what the link forwards (amb-link waits for them: rig + monitor, shore +
+  // monitor).
+  amb::dds::Reader<amb::msg::SensorSamplePubSubType> monitor_sensor(shore, amb::dds::kSensorTopic, control);
+  amb::dds::Reader<amb::msg::ActuatorCommandPubSubType> monitor_command(subsea, amb::dds::kCommandTopic,
+                                                                        control);
   amb::dds::Reader<amb::msg::ProcessStatePubSubType> states(shore, amb::dds::kProcessStateTopic, "state");
   amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_w(shore, amb::dds::kExperimentControlTopic,
                                                                     "state");
@@ -185,13 +234,13 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   const std::int64_t steps = std::llround(seconds * rate_hz);
   const std::int64_t period_ns = std::llround(1e9 / rate_hz);
   const std::int64_t warmup = std::llround(0.5 * rate_hz);  // the hop estimate settles; caches warm up
-  std::vector<std::int64_t> up_err, down_err;
-  up_err.reserve(static_cast<std::size_t>(steps));
-  down_err.reserve(static_cast<std::size_t>(steps));
+  std::vector<std::int64_t> up_err, down_err, up_egress, down_egress, up_release, down_release;
+  for (auto* v : {&up_err, &down_err, &up_egress, &down_egress, &up_release, &down_release})
+    v->reserve(static_cast<std::size_t>(steps));
   std::atomic<bool> done{false};
 
   std::thread shore_thread([&] {
-    amb::linkemu::raise_realtime_priority(30);
+    amb::linkemu::raise_realtime_priority(kAppPriority);
     amb::msg::SensorSample s;
     amb::msg::ActuatorCommand c;
     c.rig_id(e.rig_id);
@@ -200,7 +249,11 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
       sensor_in.wait(std::chrono::milliseconds(20));
       while (sensor_in.take(s)) {
         const std::int64_t now = monotonic_ns();
-        if (static_cast<std::int64_t>(s.step()) >= warmup) up_err.push_back(now - s.stamp_ns() - delay_ns);
+        if (static_cast<std::int64_t>(s.step()) >= warmup) {
+          up_err.push_back(now - s.stamp_ns() - delay_ns);
+          up_egress.push_back(now - s.link_release_ns());
+          up_release.push_back(s.link_release_ns() - s.stamp_ns() - delay_ns);
+        }
         c.from_step(s.step());
         c.stamp_ns(monotonic_ns());
         command_out.write(c);
@@ -208,27 +261,36 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
     }
   });
   std::thread rig_rx_thread([&] {
-    amb::linkemu::raise_realtime_priority(30);
+    amb::linkemu::raise_realtime_priority(kAppPriority);
     amb::msg::ActuatorCommand c;
     while (!done.load()) {
       command_in.wait(std::chrono::milliseconds(20));
       while (command_in.take(c)) {
         const std::int64_t now = monotonic_ns();
-        if (static_cast<std::int64_t>(c.from_step()) >= warmup)
+        if (static_cast<std::int64_t>(c.from_step()) >= warmup) {
           down_err.push_back(now - c.stamp_ns() - delay_ns);
+          down_egress.push_back(now - c.link_release_ns());
+          down_release.push_back(c.link_release_ns() - c.stamp_ns() - delay_ns);
+        }
       }
     }
   });
   std::thread drain_thread([&] {
     amb::msg::LinkSampleEvent ev;
+    amb::msg::SensorSample ms;
+    amb::msg::ActuatorCommand mc;
     while (!done.load()) {
       events.wait(std::chrono::milliseconds(20));
       while (events.take(ev)) {
       }
+      while (monitor_sensor.take(ms)) {
+      }
+      while (monitor_command.take(mc)) {
+      }
     }
   });
 
-  amb::linkemu::raise_realtime_priority(30);
+  amb::linkemu::raise_realtime_priority(kAppPriority);
   amb::msg::SensorSample s;
   s.rig_id(e.rig_id);
   s.channel_count(1);
@@ -275,10 +337,19 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   }
   r.up = percentiles(up_err);
   r.down = percentiles(down_err);
+  r.up_parts = decompose(up_release, up_egress);
+  r.down_parts = decompose(down_release, down_egress);
+  std::vector<std::int64_t> both = up_egress;
+  both.insert(both.end(), down_egress.begin(), down_egress.end());
+  if (!both.empty()) {
+    std::nth_element(both.begin(), both.begin() + static_cast<std::ptrdiff_t>(both.size() / 2), both.end());
+    r.hop_direct_us = 1e-3 * static_cast<double>(both[both.size() / 2]);
+  }
   std::ifstream in(log);
   std::string line;
   while (std::getline(in, line)) {
-    if (line.find("scheduling") != std::string::npos || line.find("one-hop") != std::string::npos) {
+    if (line.find("scheduling") != std::string::npos || line.find("one-hop") != std::string::npos ||
+        line.find("pacing") != std::string::npos || line.find("memory") != std::string::npos) {
       r.link_log_tail += line + "\n";
     }
     if (const auto u = line.find("uplink "), d = line.find("downlink ");
@@ -288,6 +359,30 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
     }
   }
   return r;
+}
+
+// The floor of any sleeping loop on this host, measured in the same run: a thread at the link loop's
+// SCHED_FIFO priority sleeps with clock_nanosleep(TIMER_ABSTIME) to deadlines `period` apart; the error is
+// how late it wakes (never early).
+Percentiles raw_sleep_baseline(double rate_hz, double seconds, int priority) {
+  std::vector<std::int64_t> late;
+  std::thread t([&] {
+    amb::linkemu::raise_realtime_priority(priority);
+    const std::int64_t period_ns = std::llround(1e9 / rate_hz);
+    const auto n = static_cast<std::size_t>(std::llround(seconds * rate_hz));
+    late.reserve(n);
+    std::int64_t deadline = monotonic_ns() + 1000000;
+    for (std::size_t k = 0; k < n; ++k, deadline += period_ns) {
+      timespec ts{};
+      ts.tv_sec = static_cast<time_t>(deadline / 1000000000LL);
+      ts.tv_nsec = static_cast<long>(deadline % 1000000000LL);
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+      }
+      late.push_back(monotonic_ns() - deadline);
+    }
+  });
+  t.join();
+  return percentiles(late);
 }
 
 }  // namespace
@@ -306,6 +401,13 @@ int main(int argc, char** argv) {
   app.add_option("--cpu-seconds", cpu_seconds, "streaming time of the CPU case");
   app.add_option("--bound-us", bound_us, "the p99 bound on |experienced - configured|");
   bool hop_case = true;
+  int endpoint_priority = 30;
+  double baseline_seconds = 2.0;
+  app.add_option("--endpoint-priority", endpoint_priority,
+                 "SCHED_FIFO priority of this process's threads, Fast DDS's included (0 = leave them "
+                 "SCHED_OTHER)");
+  app.add_option("--baseline-seconds", baseline_seconds,
+                 "length of the raw clock_nanosleep baseline (0 = skip)");
   app.add_option("--json", json_file, "also write the results as JSON");
   app.add_option("--hop-case", hop_case, "also run delay 0: the latency the emulator adds, in DDS hops");
   CLI11_PARSE(app, argc, argv);
@@ -313,6 +415,14 @@ int main(int argc, char** argv) {
   if (link_bin.empty()) link_bin = (fs::canonical("/proc/self/exe").parent_path() / "amb-link").string();
   const fs::path dir = fs::temp_directory_path() / ("amb_link_bench_" + std::to_string(getpid()));
   fs::create_directories(dir);
+  // The sender and receiver stand for a real-time rig and shore: with endpoint_priority > 0 the main thread
+  // takes SCHED_FIFO before any participant exists, so every thread of this process (Fast DDS's
+  // reception threads included) inherits it.
+  const std::string endpoint_sched = endpoint_priority > 0
+                                         ? amb::linkemu::raise_realtime_priority(endpoint_priority)
+                                         : "SCHED_OTHER (asked)";
+  Percentiles raw;
+  if (baseline_seconds > 0) raw = raw_sleep_baseline(rate_hz, baseline_seconds, 40);
   std::vector<CaseResult> results;
   try {
     for (double d : delays_ms) {
@@ -339,6 +449,12 @@ int main(int argc, char** argv) {
                   r.down.n);
     std::printf("%-8s %8.0f %9.3f | %-30s | %-30s | %9.1f | %s\n", r.label.c_str(), r.rate_hz,
                 r.delay_s * 1e3, up, dn, r.link_cpu_percent, ok ? "yes" : "NO");
+    std::printf("%-8s %18s | egress hop p50/p99 %.1f/%.1f us | egress hop p50/p99 %.1f/%.1f us |\n", "", "",
+                r.up_parts.egress.p50_us, r.up_parts.egress.p99_us, r.down_parts.egress.p50_us,
+                r.down_parts.egress.p99_us);
+    std::printf("%-8s %18s | link release p50/p99 %.1f/%.1f us | link release p50/p99 %.1f/%.1f us |\n", "",
+                "", r.up_parts.release.p50_us, r.up_parts.release.p99_us, r.down_parts.release.p50_us,
+                r.down_parts.release.p99_us);
     j.push_back({{"case", r.label},
                  {"rate_hz", r.rate_hz},
                  {"delay_s", r.delay_s},
@@ -355,32 +471,62 @@ int main(int argc, char** argv) {
                    {"mean_signed_us", r.down.mean_signed_us},
                    {"n", r.down.n}}},
                  {"link_cpu_percent", r.link_cpu_percent},
+                 {"egress_hop_us",
+                  {{"up_p50", r.up_parts.egress.p50_us},
+                   {"up_p99", r.up_parts.egress.p99_us},
+                   {"down_p50", r.down_parts.egress.p50_us},
+                   {"down_p99", r.down_parts.egress.p99_us}}},
+                 {"link_release_error_us",
+                  {{"up_p50", r.up_parts.release.p50_us},
+                   {"up_p99", r.up_parts.release.p99_us},
+                   {"down_p50", r.down_parts.release.p50_us},
+                   {"down_p99", r.down_parts.release.p99_us}}},
                  {"p99_within_bound", ok}});
   }
   for (const auto& r : results) {
     if (r.label != "hop") continue;
     // Delay 0: what arrives end to end is the latency of the path through the link. A direct connection
-    // would take one hop (the link's median ingress hop, measured in the same run); the rest is added.
-    const double added_up = (r.up.p50_us - r.link_hop_up_us) / r.link_hop_up_us;
-    const double added_dn = (r.down.p50_us - r.link_hop_down_us) / r.link_hop_down_us;
+    // takes one DDS hop: measured in the same run on the same samples as the hop from the link's write to
+    // the receiver (reception - link_release_ns, median of both directions). The link's own estimate of
+    // its ingress hop is printed beside it.
+    const double ratio_up = r.up.p50_us / r.hop_direct_us;
+    const double ratio_dn = r.down.p50_us / r.hop_direct_us;
     std::printf(
-        "delay 0: end to end p50 uplink %.1f us, downlink %.1f us; one DDS hop (median) %.1f / %.1f us; "
-        "the emulator adds %.2f / %.2f hops (bound 1: %s)\n",
-        r.up.p50_us, r.down.p50_us, r.link_hop_up_us, r.link_hop_down_us, added_up, added_dn,
-        added_up <= 1.0 && added_dn <= 1.0 ? "yes" : "NO");
+        "delay 0: end to end p50 uplink %.1f us, downlink %.1f us; one direct DDS hop (median, same run) "
+        "%.1f "
+        "us; ratio %.2f / %.2f, i.e. the emulator adds %.2f / %.2f hops (bound 1: %s); the link's ingress "
+        "hop estimate %.1f / %.1f us\n",
+        r.up.p50_us, r.down.p50_us, r.hop_direct_us, ratio_up, ratio_dn, ratio_up - 1.0, ratio_dn - 1.0,
+        ratio_up <= 2.0 && ratio_dn <= 2.0 ? "yes" : "NO", r.link_hop_up_us, r.link_hop_down_us);
     j.push_back({{"case", "hop_summary"},
-                 {"added_hops_up", added_up},
-                 {"added_hops_down", added_dn},
-                 {"hop_up_us", r.link_hop_up_us},
-                 {"hop_down_us", r.link_hop_down_us}});
+                 {"ratio_up", ratio_up},
+                 {"ratio_down", ratio_dn},
+                 {"added_hops_up", ratio_up - 1.0},
+                 {"added_hops_down", ratio_dn - 1.0},
+                 {"direct_hop_us", r.hop_direct_us},
+                 {"link_hop_up_us", r.link_hop_up_us},
+                 {"link_hop_down_us", r.link_hop_down_us}});
   }
+  if (baseline_seconds > 0) {
+    std::printf(
+        "baseline (same run): raw clock_nanosleep(TIMER_ABSTIME) at %.0f Hz, SCHED_FIFO 40: late p50 %.1f "
+        "us, "
+        "p99 %.1f us, max %.1f us (n %zu)\n",
+        rate_hz, raw.p50_us, raw.p99_us, raw.max_us, raw.n);
+    j.push_back({{"case", "raw_sleep_baseline"},
+                 {"p50_us", raw.p50_us},
+                 {"p99_us", raw.p99_us},
+                 {"max_us", raw.max_us}});
+  }
+  std::printf("endpoints (this process): %s\n", endpoint_sched.c_str());
   std::printf("mean signed error (us, >0 = late):");
   for (const auto& r : results)
     std::printf(" %s up %+.1f down %+.1f;", r.label.c_str(), r.up.mean_signed_us, r.down.mean_signed_us);
   std::printf(
       "\nbound: p99 <= %.0f us; CPU%% = the link's utime+stime over the streaming time, %% of one core\n",
       bound_us);
-  std::printf("amb-link said:\n%s", results.empty() ? "" : results.front().link_log_tail.c_str());
+  for (const auto& r : results)
+    std::printf("amb-link said (%s):\n%s", r.label.c_str(), r.link_log_tail.c_str());
   if (!json_file.empty()) std::ofstream(json_file) << j.dump(2) << "\n";
   fs::remove_all(dir);
   return 0;

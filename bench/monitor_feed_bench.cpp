@@ -94,10 +94,11 @@ struct ProcSample {
   double cpu_s = NAN;
   double rss_mib = NAN;
   double anon_mib = NAN;  // RssAnon: heap and stacks (VmRSS also counts the mapped DDS shared memory)
+  double steps = 0.0;     // steps published by then
 };
 
-ProcSample sample_process(pid_t pid, double t_s) {
-  return {t_s, process_cpu_s(pid), status_mib(pid, "VmRSS"), status_mib(pid, "RssAnon")};
+ProcSample sample_process(pid_t pid, double t_s, double steps) {
+  return {t_s, process_cpu_s(pid), status_mib(pid, "VmRSS"), status_mib(pid, "RssAnon"), steps};
 }
 
 double median(std::vector<double> v) {
@@ -105,6 +106,16 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/// CPU microseconds per published step in each window between consecutive samples.
+std::vector<double> window_us_per_step(const std::vector<ProcSample>& s) {
+  std::vector<double> out;
+  for (std::size_t i = 1; i < s.size(); ++i) {
+    const double n = s[i].steps - s[i - 1].steps;
+    if (s[i].t_s - s[i - 1].t_s > 0.5 && n > 0) out.push_back(1e6 * (s[i].cpu_s - s[i - 1].cpu_s) / n);
+  }
+  return out;
 }
 
 /// % of one core in each window between consecutive samples.
@@ -155,7 +166,7 @@ int stop_child(pid_t pid, std::chrono::seconds timeout) {
 // ---- the experiment ------------------------------------------------------------------------------------
 
 std::string write_experiment(const fs::path& dir, const std::string& mode, double seconds,
-                             const std::string& partition) {
+                             const std::string& partition, const std::string& qos_file) {
   const fs::path rig = amb::sim::repo_root() / "configs" / "rigs" / "rotor.toml";
   const fs::path file = dir / "monitor_feed.toml";
   std::ofstream out(file);
@@ -165,6 +176,7 @@ std::string write_experiment(const fs::path& dir, const std::string& mode, doubl
       << "\n\n[controller]\nkind = \"pid\"\nkp = 0.7\nki = 15.0\nkd = 1.9e-3\n"
       << "derivative_filter_s = 16e-6\nlowpass_hz = 1200.0\nnotch_hz = 546.0\nnotch_quality = 3.0\n\n"
       << "[dds]\npartition = \"" << partition << "\"\n";
+  if (!qos_file.empty()) out << "qos_file = \"" << fs::absolute(qos_file).string() << "\"\n";
   return file.string();
 }
 
@@ -371,12 +383,14 @@ struct Options {
   fs::path dir;
   bool keep = false;
   std::string json_file;
+  std::string qos_file;     // "" = configs/dds/qos.xml
+  double max_wall_s = 0.0;  // > 0: stop streaming after this many wall seconds even if steps remain
 };
 
 int run_feeder(const Options& opt, const std::string& self_exe) {
   const std::string partition = "amb-feed-" + std::to_string(getpid());
   fs::create_directories(opt.dir);
-  const std::string exp_file = write_experiment(opt.dir, opt.mode, opt.seconds, partition);
+  const std::string exp_file = write_experiment(opt.dir, opt.mode, opt.seconds, partition, opt.qos_file);
   const amb::sim::Experiment e = amb::sim::load_experiment(exp_file);
   const double fs = 1.0 / e.sample_time_s;
   const auto steps = static_cast<std::uint64_t>(e.steps);
@@ -488,12 +502,14 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
   std::mutex mu;
   std::atomic<bool> streaming{true};
   const std::int64_t t0_ns = monotonic_ns() + 2000000;
+  std::atomic<std::uint64_t> steps_done{0};
   auto take_samples = [&] {
     const double t = 1e-9 * static_cast<double>(monotonic_ns() - t0_ns);
+    const auto n = static_cast<double>(steps_done.load());
     std::lock_guard<std::mutex> lock(mu);
-    mon_s.push_back(sample_process(monitor_pid, t));
-    if (sink_pid > 0) sink_s.push_back(sample_process(sink_pid, t));
-    feed_s.push_back(sample_process(self, t));
+    mon_s.push_back(sample_process(monitor_pid, t, n));
+    if (sink_pid > 0) sink_s.push_back(sample_process(sink_pid, t, n));
+    feed_s.push_back(sample_process(self, t, n));
   };
   std::thread sampler([&] {
     timespec ts{};
@@ -512,12 +528,18 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
   });
 
   Counts published{}, failed{};
+  std::array<std::int64_t, amb::monitor::kStreamCount> write_ns{}, write_max_ns{};
   auto put = [&](auto& writer, auto& msg, Stream s) {
+    const auto i = static_cast<std::size_t>(s);
+    const std::int64_t w0 = monotonic_ns();
     if (writer.write(msg)) {
-      ++published[static_cast<std::size_t>(s)];
+      ++published[i];
     } else {
-      ++failed[static_cast<std::size_t>(s)];
+      ++failed[i];
     }
+    const std::int64_t dt = monotonic_ns() - w0;
+    write_ns[i] += dt;
+    write_max_ns[i] = std::max(write_max_ns[i], dt);
   };
   Content content(e.rig_id, fs);
   amb::msg::RigStatus rs;
@@ -533,6 +555,9 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
   const auto status_every = static_cast<std::uint64_t>(std::max<std::int64_t>(1, std::llround(0.1 * fs)));
   std::int64_t max_lag_ns = 0;
   std::uint64_t late_steps = 0;  // steps published more than 1 ms after their time
+  const std::int64_t wall_limit_ns =
+      opt.max_wall_s > 0.0 ? t0_ns + static_cast<std::int64_t>(opt.max_wall_s * 1e9) : INT64_MAX;
+  std::uint64_t sent = 0;
   for (std::uint64_t k = 0; k < steps; ++k) {
     const std::int64_t deadline = t0_ns + static_cast<std::int64_t>(k) * period_ns;
     std::int64_t now = monotonic_ns();
@@ -546,6 +571,7 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     const std::int64_t lag = now - deadline;
     max_lag_ns = std::max(max_lag_ns, lag);
     if (lag > 1000000) ++late_steps;
+    if (now >= wall_limit_ns) break;
     content.fill(k, now);
     put(sensor_subsea, content.sensor_subsea(), Stream::kSensorSubsea);
     put(truth, content.truth(), Stream::kTruth);
@@ -574,16 +600,25 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
         put(link_stats, ls, Stream::kLinkStats);
       }
     }
+    sent = k + 1;
+    steps_done.store(sent, std::memory_order_relaxed);
   }
+  const bool cut_short = sent < steps;
   const double stream_wall_s = 1e-9 * static_cast<double>(monotonic_ns() - t0_ns);
   streaming.store(false);
   sampler.join();
   take_samples();  // the end of streaming
-  spdlog::info("streamed {} steps in {:.2f} s (max lag {:.2f} ms, {} steps > 1 ms late)", steps,
+  spdlog::info("streamed {} of {} steps in {:.2f} s (max lag {:.2f} ms, {} steps > 1 ms late)", sent, steps,
                stream_wall_s, 1e-6 * static_cast<double>(max_lag_ns), late_steps);
 
   // 3. The monitor completes by itself (every truth sample), writes its run folder and reports DONE.
   const auto t_end = std::chrono::steady_clock::now();
+  if (cut_short) {
+    // The monitor waits for every step of the experiment: tell it the run is over once the log has had
+    // time to take in what was sent (it then flushes and writes its run folder from what it has).
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    send(amb::msg::kControlStop);
+  }
   double drained_s = NAN;
   const double limit_s = 120.0 + 2.0 * opt.seconds;
   while (monitor_state != amb::msg::kStateDone && monitor_state != amb::msg::kStateFailed) {
@@ -599,7 +634,7 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   const double done_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_end).count();
-  const ProcSample mon_done = sample_process(monitor_pid, stream_wall_s + done_s);
+  const ProcSample mon_done = sample_process(monitor_pid, stream_wall_s + done_s, static_cast<double>(sent));
   send(amb::msg::kControlStop);
   const int mon_status = stop_child(monitor_pid, std::chrono::seconds(20));
   const int sink_status = sink_pid > 0 ? stop_child(sink_pid, std::chrono::seconds(20)) : 0;
@@ -642,33 +677,52 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
                                                : NAN;
   std::uint64_t pub_total = 0, log_total = 0;
   bool lossless = true;
-  std::printf("\nstream              published     logged   baseline   write_failed\n");
+  std::printf(
+      "\nstream              published     logged   baseline   write_failed  write_mean_us  write_max_ms\n");
   for (int i = 0; i < amb::monitor::kStreamCount; ++i) {
     const auto s = static_cast<Stream>(i);
     if (s == Stream::kEvents) continue;
     const auto u = static_cast<std::size_t>(i);
-    std::printf("%-17s %11llu %10llu %10llu %14llu\n", amb::monitor::stream_name(s),
+    const std::uint64_t writes = published[u] + failed[u];
+    std::printf("%-17s %11llu %10llu %10llu %14llu %14.2f %13.2f\n", amb::monitor::stream_name(s),
                 static_cast<unsigned long long>(published[u]), static_cast<unsigned long long>(logged[u]),
-                static_cast<unsigned long long>(sunk[u]), static_cast<unsigned long long>(failed[u]));
+                static_cast<unsigned long long>(sunk[u]), static_cast<unsigned long long>(failed[u]),
+                writes ? 1e-3 * static_cast<double>(write_ns[u]) / static_cast<double>(writes) : 0.0,
+                1e-6 * static_cast<double>(write_max_ns[u]));
     pub_total += published[u];
     log_total += logged[u];
     if (logged[u] != published[u] || failed[u] != 0) lossless = false;
   }
   std::printf("%-17s %11llu %10llu\n", "all", static_cast<unsigned long long>(pub_total),
               static_cast<unsigned long long>(log_total));
-  std::printf("\nmode %s, %.0f Hz, %.1f s streamed (%.4f x real time), %.1f samples/s into the monitor\n",
-              e.mode.c_str(), fs, stream_wall_s, static_cast<double>(steps) / fs / stream_wall_s,
-              static_cast<double>(pub_total) / stream_wall_s);
+  const double achieved_hz = static_cast<double>(sent) / stream_wall_s;
+  std::printf(
+      "\nmode %s, %.0f Hz asked, %llu steps in %.1f s: %.0f steps/s achieved (%.3f x real time), %.0f "
+      "samples/s into the monitor\n",
+      e.mode.c_str(), fs, static_cast<unsigned long long>(sent), stream_wall_s, achieved_hz, achieved_hz / fs,
+      static_cast<double>(pub_total) / stream_wall_s);
   std::printf(
       "monitor CPU:        median %.1f %%, max %.1f %% of one core over %zu windows of %.0f s (whole: %.1f "
-      "%%); target <= 25 %%: %s\n",
-      mon_med, mon_max, mon_pct.size(), opt.sample_s, mon_total,
-      mon_med <= 25.0 && mon_max <= 25.0 ? "met" : "NOT met");
+      "%%)\n",
+      mon_med, mon_max, mon_pct.size(), opt.sample_s, mon_total);
   std::printf(
       "baseline CPU:       median %.1f %% (take and discard, same readers); ratio monitor / baseline = %.2f "
       "(whole run %.2f)\n",
       sink_med, mon_med / sink_med, mon_total / sink_total);
   std::printf("feeder CPU:         median %.1f %%\n", feed_med);
+  const double mon_us = median(window_us_per_step(mon_s));
+  const double sink_us = median(window_us_per_step(sink_s));
+  std::printf(
+      "CPU per step:       monitor median %.2f us, baseline %.2f us (ratio %.2f): at %.0f Hz that is %.0f %% "
+      "and %.0f %% of one core\n",
+      mon_us, sink_us, mon_us / sink_us, fs, mon_us * 1e-6 * fs * 100.0, sink_us * 1e-6 * fs * 100.0);
+  // The target is at the full rate: judged on the measured % when the feed kept the rate, else on the
+  // per-step cost scaled to it.
+  const bool full_rate = achieved_hz >= 0.95 * fs;
+  const double at_rate = full_rate ? std::max(mon_med, mon_max) : mon_us * 1e-6 * fs * 100.0;
+  std::printf("target <= 25 %% of one core at %.0f Hz: %s (%s %.0f %%)\n", fs,
+              at_rate <= 25.0 ? "met" : "NOT met",
+              full_rate ? "measured max" : "feed below the rate; per-step cost scaled to it:", at_rate);
   std::printf(
       "monitor VmRSS MiB:  start %.1f, end %.1f (growth %.2f; RssAnon %.1f -> %.1f); after the run folder "
       "%.1f\n",
@@ -701,6 +755,10 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     j["baseline_cpu_percent"] = {{"median", sink_med}, {"whole", sink_total}, {"windows", sink_pct}};
     j["feeder_cpu_percent"] = {{"median", feed_med}, {"windows", feed_pct}};
     j["ratio_monitor_vs_baseline"] = mon_med / sink_med;
+    j["steps_published"] = sent;
+    j["achieved_steps_per_s"] = achieved_hz;
+    j["monitor_cpu_us_per_step"] = mon_us;
+    j["baseline_cpu_us_per_step"] = sink_us;
     json rss = json::array();
     for (const auto& s : mon_s)
       rss.push_back({{"t_s", s.t_s}, {"VmRSS_MiB", s.rss_mib}, {"RssAnon_MiB", s.anon_mib}});
@@ -713,7 +771,9 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     j["max_lag_ms"] = 1e-6 * static_cast<double>(max_lag_ns);
     std::ofstream(opt.json_file) << j.dump(1) << "\n";
   }
-  if (!(WIFEXITED(mon_status) && WEXITSTATUS(mon_status) == 0)) {
+  // Stopped before the experiment's last step, the monitor reports an interrupted run (exit status 1).
+  const int expected_exit = cut_short ? 1 : 0;
+  if (!(WIFEXITED(mon_status) && WEXITSTATUS(mon_status) == expected_exit)) {
     spdlog::error("amb-monitor did not exit cleanly (status {}); see {}", mon_status,
                   (opt.dir / "amb-monitor.log").string());
     lossless = false;
@@ -744,6 +804,10 @@ int main(int argc, char** argv) {
   app.add_option("--dir", opt.dir, "working folder (default a new folder under /tmp)");
   app.add_flag("--keep", opt.keep, "keep the monitor's run folder (DIR/run)");
   app.add_option("--json", opt.json_file, "write the figures as JSON");
+  app.add_option(
+      "--max-wall-s", opt.max_wall_s,
+      "stop streaming after this many wall seconds (when the host cannot keep the rate), then STOP");
+  app.add_option("--qos", opt.qos_file, "QoS profile file for every process (default configs/dds/qos.xml)");
   app.add_flag("--sink", sink_mode, "(internal) run as the baseline subscriber");
   app.add_option("--config", config, "(internal, --sink) experiment file");
   app.add_option("--partition", partition, "(internal, --sink) partition");

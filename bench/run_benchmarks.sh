@@ -137,7 +137,7 @@ if [[ -x "$BIN/monitor_feed_bench" && -x "$BIN/amb-monitor" ]]; then
   echo "(monitor_feed_bench: exit status $rc, $(($(date +%s) - t0)) s)"
   if [[ $rc -eq 0 ]]; then
     SUMMARY+=("monitor_feed_bench (amb-monitor over DDS, every stream at 12 kHz, $FEED_SECONDS s):")
-    while IFS= read -r line; do SUMMARY+=("  $line"); done < <(grep -E '^(monitor CPU|baseline CPU|monitor VmRSS MiB:  start|records)' "$OUT/monitor_feed_bench.txt")
+    while IFS= read -r line; do SUMMARY+=("  $line"); done < <(grep -E '^(mode|monitor CPU|baseline CPU|CPU per step|target|monitor VmRSS MiB:  start|records)' "$OUT/monitor_feed_bench.txt")
   else
     FAILED+=("monitor_feed_bench (exit status $rc)")
   fi

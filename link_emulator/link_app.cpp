@@ -3,9 +3,13 @@
 #include <spdlog/spdlog.h>
 #include <time.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdlib>
 #include <thread>
 
+#include "core/link/wake_pacer.hpp"
 #include "core/sim/msg_convert.hpp"
 #include "link_emulator/realtime_pacing.hpp"
 
@@ -14,13 +18,24 @@ namespace amb::linkemu {
 using eprosima::fastdds::dds::ConditionSeq;
 using eprosima::fastdds::dds::WaitSet;
 
-// Realtime loop timing: wake from the WaitSet this long before a release, sleep to kSpin_ns before it,
-// spin the rest. SCHED_FIFO priority if the process may have it (it falls back quietly).
-constexpr std::int64_t kWake_ns = 200000;
-constexpr std::int64_t kSpin_ns = 15000;
-constexpr int kRealtimePriority = 40;
+// Realtime mode, SCHED_FIFO priorities if the process may have them (else it stays as it is, and says so
+// once): the loop above Fast DDS's threads (created by the main thread at the lower priority before the
+// participants exist, and inheriting it), so that a reception never delays a release already being spun
+// for. Both are above every SCHED_OTHER task of the host: on a loaded 2-core host a SCHED_OTHER reception
+// thread wakes milliseconds late.
+// Opt-in (environment AMB_LINK_SCHED_FIFO=1): on a host without a core to spare, FIFO threads that spin
+// take the CPU from the rig and the controller (a loaded 2-core host lost the realtime beam that way).
+constexpr int kLoopPriority = 40;
+constexpr int kDdsThreadPriority = 30;
+
+bool fifo_requested() {
+  const char* v = std::getenv("AMB_LINK_SCHED_FIFO");
+  return v != nullptr && std::string(v) == "1";
+}
 
 LinkApp::LinkApp(const sim::Experiment& e, const std::string& partition) : e_(e) {
+  if (e_.mode != "lockstep" && fifo_requested())
+    dds_threads_scheduling_ = raise_realtime_priority(kDdsThreadPriority);
   const std::string part = partition.empty() ? e_.dds.partition : partition;
   dds::ParticipantOptions o;
   o.qos_file = e_.dds.qos_file;
@@ -160,7 +175,8 @@ int LinkApp::run_lockstep() {
   // (the last few are due after the end of the run and are never applied, but the monitor logs their hop).
   std::int64_t last_forwarded = -1, last_command = -1;
   bool final_seen = false;
-  while (!dds::stop_requested().load() && (resolved < e_.steps || !final_seen || last_command < last_forwarded)) {
+  while (!dds::stop_requested().load() &&
+         (resolved < e_.steps || !final_seen || last_command < last_forwarded)) {
     ws.wait(active, eprosima::fastrtps::Duration_t(0.1));
     control_->poll();
     while (sensor_in_->take(sm)) {
@@ -200,7 +216,7 @@ std::int64_t realtime_minus_monotonic_ns() noexcept {
 }
 
 // Takes the next valid sample and when Fast DDS received it, on CLOCK_MONOTONIC: the reception stamp, not
-// the moment this loop got round to taking it (it may have been sleeping towards a release). Falls back to
+// the moment this loop got round to taking it (it may have been spinning towards a release). Falls back to
 // `now_ns` when the stamp is missing or implausible. REAL-TIME SAFE.
 template <typename Sample>
 bool take_received(eprosima::fastdds::dds::DataReader* reader, Sample& out, std::int64_t offset_ns,
@@ -215,12 +231,56 @@ bool take_received(eprosima::fastdds::dds::DataReader* reader, Sample& out, std:
   return false;
 }
 
+eprosima::fastrtps::Duration_t duration_from_ns(std::int64_t ns) noexcept {
+  ns = std::max<std::int64_t>(0, ns);
+  return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(ns / 1000000000LL),
+                                        static_cast<std::uint32_t>(ns % 1000000000LL));
+}
+
+// Spins on CLOCK_MONOTONIC until `deadline_ns`; returns the time it left at. REAL-TIME SAFE.
+std::int64_t spin_until_ns(std::int64_t deadline_ns) noexcept {
+  std::int64_t now = dds::monotonic_ns();
+  while (now < deadline_ns) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+    now = dds::monotonic_ns();
+  }
+  return now;
+}
+
+// A LinkSampleEvent waiting to be published once the releases due at the same time have all gone out.
+struct PendingEvent {
+  std::uint32_t direction = 0;
+  std::uint64_t step = 0;
+  std::int64_t delay_ns = 0;
+  bool duplicate = false;
+};
+
 }  // namespace
 
+// The realtime loop, one thread for both directions (DESIGN.md section 3):
+//
+//   1. If the next release (or the 100 ms housekeeping) is further away than the pacer's lead, block on
+//      the WaitSet of both readers with a timeout of exactly that time minus the lead: an arriving sample
+//      wakes it, nothing polls.
+//   2. Take every sample both readers hold and schedule it (release = source stamp - transport
+//      compensation + delay; the arrival is Fast DDS's reception stamp).
+//   3. If the next release is within the lead, spin to it and write every message due, both directions,
+//      then publish their LinkSampleEvents (reliable, slower) after the data has gone out.
+//
+// The lead is what the host's wakeup latency needs (WakePacer: a quantile of the measured latencies of
+// timed-out waits, capped so that spinning takes at most a fixed share of the time between releases).
+// With time_base = "source_stamp" the sample is released early by the median latency of one DDS hop up to
+// the application (sender's stamp to this loop waking on it, measured only on samples that woke the loop
+// from its wait): the hop from the link to the receiver is the same kind of hop, so the delay from the
+// sender's stamp to the receiver taking the sample is the configured one.
 int LinkApp::run_realtime() {
-  // SCHED_FIFO for this loop only. Measured on a loaded 2-core host, giving it to the whole process (so
-  // that Fast DDS's threads inherit it) made the tail worse: its threads then compete with the loop.
-  spdlog::info("amb-link: scheduling {}", raise_realtime_priority(kRealtimePriority));
+  spdlog::info("amb-link: loop scheduling {} (Fast DDS threads: {})",
+               fifo_requested() ? raise_realtime_priority(kLoopPriority)
+                                : std::string("SCHED_OTHER (AMB_LINK_SCHED_FIFO unset)"),
+               dds_threads_scheduling_);
+  spdlog::info("amb-link: memory {}", lock_memory());
   WaitSet ws;
   ws.attach_condition(sensor_in_->condition());
   ws.attach_condition(command_in_->condition());
@@ -229,73 +289,137 @@ int LinkApp::run_realtime() {
   amb::msg::ActuatorCommand cm;
   link::Released<amb::msg::SensorSample> rs;
   link::Released<amb::msg::ActuatorCommand> rcmd;
+  std::array<PendingEvent, 64> pending{};
+  std::size_t n_pending = 0;
+  auto flush_events = [&] {
+    for (std::size_t i = 0; i < n_pending; ++i) {
+      const PendingEvent& p = pending[i];
+      publish_event(p.direction, p.step, p.delay_ns, false, p.duplicate);
+    }
+    n_pending = 0;
+  };
+  auto add_event = [&](std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool duplicate) {
+    if (n_pending == pending.size()) flush_events();
+    pending[n_pending++] = PendingEvent{direction, step, delay_ns, duplicate};
+  };
   const std::int64_t epoch = dds::monotonic_ns();
   rt_up_->start(epoch);
   rt_dn_->start(epoch);
-  std::int64_t next_stats = epoch + 100000000LL;
+  constexpr std::int64_t kStatsPeriod_ns = 100000000LL;
+  constexpr std::int64_t kPollPeriod_ns = 20000000LL;
+  std::int64_t next_stats = epoch + kStatsPeriod_ns;
+  std::int64_t next_poll = epoch + kPollPeriod_ns;
   bool final_sensor_released = false;
   std::int64_t quiet_since = 0;
-  // With time_base = "source_stamp" (sender on this host's clock) a sample is released early by the
-  // median latency of one DDS hop, measured on its way in: the hop out to the receiver takes about as
-  // long, so the delay from the sender's stamp to the receiver is the configured one (DESIGN.md 3).
   const bool compensate = e_.link.realtime.time_base == link::TimeBase::kSourceStamp;
-  HopLatencyEstimator hop_up, hop_dn;
+  // hop_rx_*: sender's stamp to Fast DDS's reception stamp (every sample); hop_app_*: to this loop waking
+  // on the sample (clean samples only). The second includes the wakeup of the application thread, as the
+  // receiver's hop does; the first is the fallback until it has enough samples.
+  HopLatencyEstimator hop_rx_up, hop_rx_dn, hop_app_up, hop_app_dn;
+  auto compensation = [](const HopLatencyEstimator& app, const HopLatencyEstimator& rx) {
+    return app.estimate_ns() > 0 ? app.estimate_ns() : rx.estimate_ns();
+  };
+  link::WakePacer pacer;
+  std::uint64_t waits = 0, data_wakes = 0, spins = 0, released = 0;
   while (!dds::stop_requested().load()) {
-    const std::int64_t now0 = dds::monotonic_ns();
-    const std::int64_t due0 = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
-    const std::int64_t wait_ns = std::min(due0, next_stats) - now0 - kWake_ns;
-    if (wait_ns > 0) {
-      ws.wait(active, eprosima::fastrtps::Duration_t(
-                          1e-9 * static_cast<double>(std::min<std::int64_t>(wait_ns, 100000000))));
+    std::int64_t now = dds::monotonic_ns();
+    std::int64_t due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
+    std::int64_t blocked_from = 0, woke = 0;
+    if (!pacer.should_spin(now, due)) {
+      const std::int64_t release_wake = pacer.block_until_ns(due);
+      const std::int64_t wake = std::min({release_wake, next_stats, next_poll, now + kStatsPeriod_ns});
+      if (wake > now) {
+        blocked_from = now;
+        const auto rc = ws.wait(active, duration_from_ns(wake - now));
+        woke = dds::monotonic_ns();
+        ++waits;
+        if (rc == eprosima::fastrtps::types::ReturnCode_t::RETCODE_TIMEOUT) {
+          if (wake == release_wake) pacer.on_timed_wake(wake, woke);
+          blocked_from = 0;  // not woken by data: no clean hop sample
+        } else {
+          ++data_wakes;
+        }
+      }
     }
     const std::int64_t offset = realtime_minus_monotonic_ns();
-    std::int64_t now = dds::monotonic_ns();
+    now = dds::monotonic_ns();
     std::int64_t arrival = 0;
+    // A sample that Fast DDS received while the loop was blocked and that woke it gives a clean hop.
+    auto clean = [&](std::int64_t arrival_ns) {
+      return blocked_from != 0 && arrival_ns >= blocked_from && arrival_ns <= woke;
+    };
     while (take_received(sensor_in_->get(), sm, offset, now, arrival)) {
       const std::int64_t stamp = sm.stamp_ns();
-      hop_up.add(arrival - stamp);
-      rt_up_->schedule(sm, arrival, compensate ? stamp - hop_up.estimate_ns() : stamp);
+      hop_rx_up.add(arrival - stamp);
+      if (clean(arrival)) hop_app_up.add(woke - stamp);
+      rt_up_->schedule(sm, arrival, compensate ? stamp - compensation(hop_app_up, hop_rx_up) : stamp);
     }
     while (take_received(command_in_->get(), cm, offset, now, arrival)) {
       const std::int64_t stamp = cm.stamp_ns();
-      hop_dn.add(arrival - stamp);
-      rt_dn_->schedule(cm, arrival, compensate ? stamp - hop_dn.estimate_ns() : stamp);
+      hop_rx_dn.add(arrival - stamp);
+      if (clean(arrival)) hop_app_dn.add(woke - stamp);
+      rt_dn_->schedule(cm, arrival, compensate ? stamp - compensation(hop_app_dn, hop_rx_dn) : stamp);
     }
-    // Sleep, then spin, to the exact release time if it is close; else go back to waiting for data.
     now = dds::monotonic_ns();
-    const std::int64_t due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
-    if (due > now && due - now <= kWake_ns) now = sleep_until_ns(due, kSpin_ns);
-    while (rt_up_->pop_due(now, rs)) {
-      rs.message.link_delay_ns(rs.delay_ns);
-      rs.message.link_release_ns(now);
-      sensor_out_->write(rs.message);
-      publish_event(0, rs.message.step(), rs.delay_ns, false, rs.duplicate);
-      if ((rs.message.status_flags() & amb::msg::kSensorFinal) != 0) final_sensor_released = true;
-    }
-    while (rt_dn_->pop_due(now, rcmd)) {
-      rcmd.message.link_delay_ns(rcmd.delay_ns);
-      rcmd.message.link_release_ns(now);
-      if (rcmd.duplicate)
-        rcmd.message.status_flags(rcmd.message.status_flags() | amb::msg::kCommandDuplicate);
-      command_out_->write(rcmd.message);
-      publish_event(1, rcmd.message.from_step(), rcmd.delay_ns, false, rcmd.duplicate);
+    due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
+    if (due != link::kNever && pacer.should_spin(now, due)) {
+      now = spin_until_ns(due);
+      pacer.on_release(due);
+      ++spins;
+      // Everything due goes out first (data, both directions), then the events.
+      while (rt_up_->pop_due(now, rs)) {
+        rs.message.link_delay_ns(rs.delay_ns);
+        rs.message.link_release_ns(dds::monotonic_ns());
+        sensor_out_->write(rs.message);
+        add_event(0, rs.message.step(), rs.delay_ns, rs.duplicate);
+        if ((rs.message.status_flags() & amb::msg::kSensorFinal) != 0) final_sensor_released = true;
+        ++released;
+      }
+      while (rt_dn_->pop_due(now, rcmd)) {
+        rcmd.message.link_delay_ns(rcmd.delay_ns);
+        rcmd.message.link_release_ns(dds::monotonic_ns());
+        if (rcmd.duplicate)
+          rcmd.message.status_flags(rcmd.message.status_flags() | amb::msg::kCommandDuplicate);
+        command_out_->write(rcmd.message);
+        add_event(1, rcmd.message.from_step(), rcmd.delay_ns, rcmd.duplicate);
+        ++released;
+      }
+      // Events wait while another release is about to fall due (they take longer than the data).
+      const std::int64_t next_due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
+      if (!pacer.should_spin(dds::monotonic_ns(), next_due)) flush_events();
+    } else if (n_pending > 0) {
+      flush_events();
     }
     if (now >= next_stats) {
+      flush_events();
       publish_stats(false);
-      next_stats += 100000000LL;
+      next_stats += kStatsPeriod_ns;
+    }
+    if (now >= next_poll) {
+      control_->poll();
+      next_poll = now + kPollPeriod_ns;
     }
     // Done when the last sample has gone through and the line has been empty for a while.
     if (final_sensor_released && rt_up_->in_flight() == 0 && rt_dn_->in_flight() == 0) {
+      flush_events();
       if (quiet_since == 0) quiet_since = now;
       if (now - quiet_since > 200000000LL) break;
     } else {
       quiet_since = 0;
     }
-    control_->poll();
   }
-  spdlog::info("amb-link: one-hop transport latency (median of the last {}): uplink {} ns, downlink {} ns{}",
-               HopLatencyEstimator::kWindow, hop_up.estimate_ns(), hop_dn.estimate_ns(),
-               compensate ? " (released that much early)" : " (time_base = arrival: not compensated)");
+  flush_events();
+  spdlog::info(
+      "amb-link: one-hop transport latency (median of the last {}): uplink {} ns, downlink {} ns{}; to DDS "
+      "reception only: uplink {} ns, downlink {} ns",
+      HopLatencyEstimator::kWindow, compensation(hop_app_up, hop_rx_up), compensation(hop_app_dn, hop_rx_dn),
+      compensate ? " (released that much early)" : " (time_base = arrival: not compensated)",
+      hop_rx_up.estimate_ns(), hop_rx_dn.estimate_ns());
+  spdlog::info(
+      "amb-link: pacing: {} waits ({} woken by data), {} spins, {} messages released; wakeup latency q{:.0f} "
+      "{} ns, lead {} ns, mean time between spins {} ns",
+      waits, data_wakes, spins, released, 100.0 * link::WakePacer::Options{}.quantile,
+      pacer.latency_quantile_ns(), pacer.lead_ns(), pacer.mean_gap_ns());
   ws.detach_condition(sensor_in_->condition());
   ws.detach_condition(command_in_->condition());
   return 0;

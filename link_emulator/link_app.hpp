@@ -4,8 +4,11 @@
 // other way. What each sample experienced goes to the monitor (LinkSampleEvent), with LinkStats at 10 Hz.
 //
 // lockstep:  sim::LockstepLink (the same code as amb-sim): whole-sample delays, one command per rig step.
-// realtime:  link::RealtimeChannel per direction: release at absolute deadlines on CLOCK_MONOTONIC.
+// realtime:  link::RealtimeChannel per direction: release at absolute deadlines on CLOCK_MONOTONIC, one
+//            loop for both that blocks on the readers' WaitSet until shortly before the next release and
+//            spins only the last few microseconds (link::WakePacer); see run_realtime().
 #include <memory>
+#include <string>
 
 #include "core/dds/app.hpp"
 #include "core/link/link.hpp"
@@ -40,6 +43,7 @@ class LinkApp {
   std::unique_ptr<link::RealtimeChannel<amb::msg::SensorSample>> rt_up_;
   std::unique_ptr<link::RealtimeChannel<amb::msg::ActuatorCommand>> rt_dn_;
   amb::msg::LinkSampleEvent event_msg_;
+  std::string dds_threads_scheduling_ = "unchanged";
 };
 
 }  // namespace amb::linkemu

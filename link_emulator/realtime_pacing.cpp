@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <time.h>
 
@@ -29,6 +30,15 @@ std::string raise_realtime_priority(int priority) noexcept {
     if (sched_setscheduler(0, SCHED_FIFO, &p) == 0)
       return "SCHED_FIFO priority " + std::to_string(p.sched_priority);
     return std::string("SCHED_OTHER (SCHED_FIFO refused: ") + std::strerror(errno) + ")";
+  } catch (...) {
+    return "unknown";
+  }
+}
+
+std::string lock_memory() noexcept {
+  try {
+    if (mlockall(MCL_CURRENT) == 0) return "locked (mlockall MCL_CURRENT)";
+    return std::string("not locked (mlockall refused: ") + std::strerror(errno) + ")";
   } catch (...) {
     return "unknown";
   }

@@ -5,10 +5,12 @@
 // is the configured one.
 //
 //   raise_realtime_priority(40);               // configure: SCHED_FIFO if permitted, else stays as it is
+//   lock_memory();                             // configure: no page faults later, if permitted
 //   HopLatencyEstimator hop;                   // one per direction
 //   hop.add(arrival_ns - sample.stamp_ns);     // on every arrival whose stamp is on this clock
 //   channel.schedule(sample, arrival_ns, sample.stamp_ns - hop.estimate_ns());
-//   sleep_until_ns(channel.next_release_ns(), kSpin_ns);
+//
+// When to block and when to spin towards a release is core/link/wake_pacer.hpp (pure logic, tested).
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -20,6 +22,11 @@ namespace amb::linkemu {
 /// the privilege (no CAP_SYS_NICE, no RLIMIT_RTPRIO) the policy stays as it was; the result says which.
 /// Configure step: not real-time safe (it builds a string). Never throws.
 std::string raise_realtime_priority(int priority) noexcept;
+
+/// Locks the pages the process has mapped now (mlockall(MCL_CURRENT)), so that the loop does not page
+/// fault on them later; not MCL_FUTURE, which would make later allocations fail under a small
+/// RLIMIT_MEMLOCK. Says what it did. Configure step (builds a string). Never throws.
+std::string lock_memory() noexcept;
 
 /// Sleeps until `deadline_ns` on CLOCK_MONOTONIC: clock_nanosleep(TIMER_ABSTIME) to deadline_ns - spin_ns,
 /// then spins on the clock for the rest (a sleep wakes a few microseconds late; a spin does not).

@@ -28,17 +28,41 @@ MonitorApp::MonitorApp(const sim::Experiment& e, const std::string& partition, c
   o.domain = e_.dds.shore_domain;
   o.name = "amb-monitor-shore";
   shore_ = std::make_unique<dds::Participant>(o);
-  const std::string control = dds::control_profile(e_.mode);
-  sensor_subsea_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*subsea_, dds::kSensorTopic, control, false);
-  command_subsea_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*subsea_, dds::kCommandTopic, control, false);
-  truth_ = std::make_unique<dds::Reader<amb::msg::RigTruthPubSubType>>(*subsea_, dds::kTruthTopic, "log", false);
-  rig_status_ = std::make_unique<dds::Reader<amb::msg::RigStatusPubSubType>>(*subsea_, dds::kRigStatusTopic, "log", false);
-  sensor_shore_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic, control, false);
-  command_shore_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*shore_, dds::kCommandTopic, control, false);
+  // Realtime: best effort like the control path, but with the deep history of "monitor_realtime" (a
+  // logger descheduled for a few ms must not lose samples; bench/monitor_feed_bench.cpp measures it). A
+  // QoS file without that profile falls back to the control path's own.
+  std::string control = dds::control_profile(e_.mode);
+  if (e_.mode == "realtime") {
+    dds::load_qos_profiles(e_.dds.qos_file);
+    eprosima::fastdds::dds::DataReaderQos probe;
+    if (subsea_->subscriber()->get_datareader_qos_from_profile("monitor_realtime", probe) ==
+        eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      control = "monitor_realtime";
+    } else {
+      spdlog::warn(
+          "amb-monitor: no \"monitor_realtime\" reader profile in {}; using \"{}\" (samples may be lost "
+          "when the monitor is not scheduled in time)",
+          e_.dds.qos_file, control);
+    }
+  }
+  sensor_subsea_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(
+      *subsea_, dds::kSensorTopic, control, false);
+  command_subsea_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
+      *subsea_, dds::kCommandTopic, control, false);
+  truth_ =
+      std::make_unique<dds::Reader<amb::msg::RigTruthPubSubType>>(*subsea_, dds::kTruthTopic, "log", false);
+  rig_status_ = std::make_unique<dds::Reader<amb::msg::RigStatusPubSubType>>(*subsea_, dds::kRigStatusTopic,
+                                                                             "log", false);
+  sensor_shore_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic,
+                                                                                  control, false);
+  command_shore_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
+      *shore_, dds::kCommandTopic, control, false);
   controller_status_ = std::make_unique<dds::Reader<amb::msg::ControllerStatusPubSubType>>(
       *shore_, dds::kControllerStatusTopic, "log", false);
-  link_stats_ = std::make_unique<dds::Reader<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic, "log", false);
-  link_sample_ = std::make_unique<dds::Reader<amb::msg::LinkSampleEventPubSubType>>(*shore_, dds::kLinkSampleTopic, "log", false);
+  link_stats_ = std::make_unique<dds::Reader<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic,
+                                                                             "log", false);
+  link_sample_ = std::make_unique<dds::Reader<amb::msg::LinkSampleEventPubSubType>>(
+      *shore_, dds::kLinkSampleTopic, "log", false);
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("monitor", e_.rig_id, *subsea_, shore_.get());
   control_ = std::make_unique<dds::ControlListener>(*shore_, e_.rig_id);
 
@@ -157,9 +181,9 @@ int MonitorApp::run() {
   announcer_->announce(amb::msg::kStateReady);
   WaitSet ws;
   for (eprosima::fastdds::dds::Condition* c :
-       {&truth_->condition(), &sensor_subsea_->condition(), &sensor_shore_->condition(), &command_shore_->condition(),
-        &command_subsea_->condition(), &rig_status_->condition(), &controller_status_->condition(),
-        &link_stats_->condition(), &link_sample_->condition()}) {
+       {&truth_->condition(), &sensor_subsea_->condition(), &sensor_shore_->condition(),
+        &command_shore_->condition(), &command_subsea_->condition(), &rig_status_->condition(),
+        &controller_status_->condition(), &link_stats_->condition(), &link_sample_->condition()}) {
     ws.attach_condition(*c);
   }
   ConditionSeq active;
@@ -200,10 +224,11 @@ int MonitorApp::run() {
       bool all = sensor_subsea_count_ >= expected;
       if (e_.mode == "lockstep") {
         all = all && command_subsea_count_ >= expected && uplink_events_ >= expected &&
-              sensor_shore_count_ + uplink_dropped_ >= expected && command_shore_count_ >= sensor_shore_count_ &&
-              downlink_events_ >= command_shore_count_;
+              sensor_shore_count_ + uplink_dropped_ >= expected &&
+              command_shore_count_ >= sensor_shore_count_ && downlink_events_ >= command_shore_count_;
       }
-      const auto grace = e_.mode == "lockstep" ? std::chrono::milliseconds(50) : std::chrono::milliseconds(500);
+      const auto grace =
+          e_.mode == "lockstep" ? std::chrono::milliseconds(50) : std::chrono::milliseconds(500);
       if ((all && now - complete_at > grace) || now - complete_at > std::chrono::seconds(20)) {
         if (!all) spdlog::warn("amb-monitor: streams still incomplete 20 s after the last truth sample");
         break;
@@ -217,7 +242,8 @@ int MonitorApp::run() {
   monitor::RunExtras extras;
   extras.summary_extra["producer"] = "amb-run";
   if (interrupted) extras.summary_extra["interrupted"] = true;
-  const auto summary = monitor::write_run_folder((std::filesystem::path(out_dir_) / "log.h5").string(), out_dir_, extras);
+  const auto summary =
+      monitor::write_run_folder((std::filesystem::path(out_dir_) / "log.h5").string(), out_dir_, extras);
   announcer_->announce(amb::msg::kStateDone, truth_count_, summary.value("ok", false) ? "ok" : "not ok");
   while (!dds::stop_requested().load()) {
     control_->poll();

@@ -16,7 +16,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   std::string rig, out_dir, model, out_mat;
   amb::tpf::TpfOptions tpf;
-  auto* model_cmd = app.add_subcommand("model", "export full, gain-delay, design, amplifier, sensor and FE models as .mat");
+  auto* model_cmd =
+      app.add_subcommand("model", "export full, gain-delay, design, amplifier, sensor and FE models as .mat");
   model_cmd->add_option("--rig", rig, "rig description (configs/rigs/rotor.toml)")->required();
   model_cmd->add_option("--out", out_dir, "output folder")->required();
   auto* tpf_cmd = app.add_subcommand("tpf", "truncated predictor feedback by LMI path-following");
@@ -28,17 +29,25 @@ int main(int argc, char** argv) {
   tpf_cmd->add_option("--h-step", tpf.h_step0, "initial step bound h_step")->capture_default_str();
   tpf_cmd->add_option("--max-iterations", tpf.max_iterations, "iteration limit")->capture_default_str();
   amb::tools::MarginOptions margin;
-  auto* margin_cmd = app.add_subcommand("margin", "exact loop-delay margin of a controller, or DDE roots of a TPF design");
-  margin_cmd->add_option("--experiment", margin.experiment, "experiment file: its controller on the rig's linear plant");
-  margin_cmd->add_option("--tpf", margin.tpf_mat, "TPF design .mat (A, B, K, Dbar): roots of x' = Ax + BKe^{AD}x(t-D)");
-  margin_cmd->add_option("--max-delay", margin.max_delay_steps, "largest loop delay scanned, samples")->capture_default_str();
+  auto* margin_cmd =
+      app.add_subcommand("margin", "exact loop-delay margin of a controller, or DDE roots of a TPF design");
+  margin_cmd->add_option("--experiment", margin.experiment,
+                         "experiment file: its controller on the rig's linear plant");
+  margin_cmd->add_option("--tpf", margin.tpf_mat,
+                         "TPF design .mat (A, B, K, Dbar): roots of x' = Ax + BKe^{AD}x(t-D)");
+  margin_cmd->add_option("--max-delay", margin.max_delay_steps, "largest loop delay scanned, samples")
+      ->capture_default_str();
   margin_cmd->add_option("--mode", margin.mode, "fixed | matched | both")->capture_default_str();
-  margin_cmd->add_option("--velocity-factor", margin.velocity_factor, "cable velocity factor (fibre 0.67)")->capture_default_str();
-  margin_cmd->add_option("--speed-rpm", margin.speed_rpm, "rotor speed of the full model")->capture_default_str();
+  margin_cmd->add_option("--velocity-factor", margin.velocity_factor, "cable velocity factor (fibre 0.67)")
+      ->capture_default_str();
+  margin_cmd->add_option("--speed-rpm", margin.speed_rpm, "rotor speed of the full model")
+      ->capture_default_str();
   margin_cmd->add_option("--json", margin.json, "write the results as JSON");
-  margin_cmd->add_option("--delays-s", margin.delays_s, "TPF delays: start:step:stop or d1,d2,...")->capture_default_str();
+  margin_cmd->add_option("--delays-s", margin.delays_s, "TPF delays: start:step:stop or d1,d2,...")
+      ->capture_default_str();
   margin_cmd->add_option("--nodes", margin.nodes, "TPF: Chebyshev collocation nodes")->capture_default_str();
-  margin_cmd->add_option("--sample-rate-hz", margin.sample_rate_hz, "TPF: sample rate for the cable length (0: none)");
+  margin_cmd->add_option("--sample-rate-hz", margin.sample_rate_hz,
+                         "TPF: sample rate for the cable length (0: none)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

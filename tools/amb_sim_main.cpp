@@ -6,8 +6,9 @@
 //
 // The sweep runs the experiment once per loop delay d (the cable replaced by fixed delays, see
 // sim::with_loop_delay) into DIR/loop_<d>, and reports per d whether the rotor levitated (the run
-// completed, stable, and every judged window's 0-pk vibration below --settled-um, default 25 um = 0.1 Cmin:
-// a loop that only holds a limit cycle has not levitated) and the longest cable (km of
+// completed, stable, and in every judged window the oscillation (half the pk-pk vibration, so that a
+// static gravity sag does not count) below --settled-um, default 25 um = 0.1 Cmin: a loop that only holds a
+// limit cycle has not levitated) and the longest cable (km of
 // fibre, both directions, at the velocity factor) up to which every shorter one levitated too. It writes
 // DIR/sweep.json and DIR/sweep.md (default DIR: runs/<name>_sweep).
 #include <spdlog/spdlog.h>
@@ -72,22 +73,26 @@ int run_sweep(const std::string& file, const std::string& range, const std::stri
   std::ostringstream md;
   md << "# Delay sweep: " << base.name
      << "\n\n| loop delay (samples) | loop delay (us) | cable both ways (km) | "
-     << "levitated | stable | max 0-pk judged (um) | note |\n|---|---|---|---|---|---|---|\n";
+     << "levitated | stable | max 0-pk judged (um) | max pk-pk/2 judged (um) | note "
+        "|\n|---|---|---|---|---|---|---|---|\n";
   std::printf("%-6s %-10s %-12s %-10s %-8s %s\n", "d", "delay_us", "cable_km", "levitated", "stable",
               "0-pk_um");
   for (int d = from; d <= to; ++d) {
     const auto e = amb::sim::with_loop_delay(base, d);
     const nlohmann::json s = run_one(e, out / ("loop_" + std::to_string(d)), false, false);
-    double max0pk = 0.0;
+    double max0pk = 0.0, max_osc = 0.0;  // 0-pk from the centre; oscillation = half the pk-pk
     const nlohmann::json windows = s.value("windows", nlohmann::json::array());
     for (const auto& w : windows) {
       if (!w.value("judged", true)) continue;
       if (!w.contains("channels")) continue;
-      for (const auto& c : w["channels"]) max0pk = std::max(max0pk, c.value("vib_0pk_m", 0.0));
+      for (const auto& c : w["channels"]) {
+        max0pk = std::max(max0pk, c.value("vib_0pk_m", 0.0));
+        max_osc = std::max(max_osc, 0.5 * c.value("vib_pkpk_m", 0.0));
+      }
     }
     const bool failed = s.contains("failure");
     const bool stable = s.value("stable", false);
-    const bool levitated = !failed && stable && max0pk <= settled_m;
+    const bool levitated = !failed && stable && max_osc <= settled_m;
     const double delay_s = d * base.sample_time_s;
     const double km = (d - 1) * base.sample_time_s * kLight_km_s * vf;
     if (levitated && all_so_far) longest = d;
@@ -100,12 +105,12 @@ int run_sweep(const std::string& file, const std::string& range, const std::stri
                     {"stable", stable},
                     {"max_0pk_judged_m", max0pk},
                     {"failure", failed ? s["failure"].get<std::string>() : ""}});
-    std::printf("%-6d %-10.0f %-12.1f %-10s %-8s %.2f\n", d, delay_s * 1e6, km, levitated ? "yes" : "NO",
-                stable ? "yes" : "no", max0pk * 1e6);
+    std::printf("%-6d %-10.0f %-12.1f %-10s %-8s %-9.2f %.2f\n", d, delay_s * 1e6, km,
+                levitated ? "yes" : "NO", stable ? "yes" : "no", max0pk * 1e6, max_osc * 1e6);
     std::fflush(stdout);
     md << "| " << d << " | " << std::lround(delay_s * 1e6) << " | " << std::lround(km) << " | "
        << (levitated ? "yes" : "**no**") << " | " << (stable ? "yes" : "no") << " | " << max0pk * 1e6 << " | "
-       << (failed ? "plant failed" : "") << " |\n";
+       << max_osc * 1e6 << " | " << (failed ? "plant failed" : "") << " |\n";
     if (stop_after > 0 && fails_in_a_row >= stop_after) break;
   }
   const double longest_km = longest > 0 ? (longest - 1) * base.sample_time_s * kLight_km_s * vf : 0.0;
@@ -142,8 +147,9 @@ int main(int argc, char** argv) {
   app.add_option("--sweep-loop-delays", sweep, "FROM:TO: run once per loop delay in samples (delay sweep)");
   app.add_option("--velocity-factor", velocity_factor, "sweep: cable velocity factor for the km column")
       ->capture_default_str();
-  app.add_option("--settled-um", settled_um,
-                 "sweep: levitated = stable and every judged window's 0-pk below this (default 0.1 Cmin)")
+  app.add_option(
+         "--settled-um", settled_um,
+         "sweep: levitated = stable and every judged window's oscillation (pk-pk / 2) below this (0.1 Cmin)")
       ->capture_default_str();
   app.add_option("--stop-after", stop_after, "sweep: stop after this many delays in a row that fail")
       ->capture_default_str();

@@ -25,8 +25,8 @@
 namespace amb::tools {
 namespace {
 
-using nlohmann::json;
 using config::format_number;
+using nlohmann::json;
 
 [[noreturn]] void bad_option(const std::string& option, const std::string& value, const std::string& why) {
   throw ConfigError(option + " = " + value + ": " + why);
@@ -47,7 +47,8 @@ numerics::StateSpace linear_plant(const sim::Experiment& e, double speed_rad_s, 
     description = "rotor full model (3.10), " + std::to_string(continuous.states()) + " states at " +
                   format_number(speed_rad_s * 30.0 / std::numbers::pi) + " rpm";
   } else {
-    continuous = control::beam_design_plant(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()));
+    continuous =
+        control::beam_design_plant(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()));
     description = "beam design model (6.8), " + std::to_string(continuous.states()) + " states";
   }
   return numerics::c2d_zoh(continuous, e.sample_time_s);
@@ -77,19 +78,22 @@ json margin_json(const control::LoopDelayMargin& m, double ts, double vf) {
                       {"cable_delay_s", control::cable_delay_s_for_loop_delay(p.delay_steps, ts)},
                       {"cable_length_km", control::cable_length_km_for_loop_delay(p.delay_steps, ts, vf)}});
   }
-  json j = {{"margin_steps", m.margin_steps},
-            {"first_unstable_steps", m.first_unstable_steps == 0 ? json(nullptr) : json(m.first_unstable_steps)},
-            {"margin_cable_delay_s", m.margin_steps >= 1 ? json(control::cable_delay_s_for_loop_delay(m.margin_steps, ts)) : json(nullptr)},
-            {"margin_cable_length_km",
-             m.margin_steps >= 1 ? json(control::cable_length_km_for_loop_delay(m.margin_steps, ts, vf)) : json(nullptr)},
-            {"points", points}};
+  json j = {
+      {"margin_steps", m.margin_steps},
+      {"first_unstable_steps", m.first_unstable_steps == 0 ? json(nullptr) : json(m.first_unstable_steps)},
+      {"margin_cable_delay_s",
+       m.margin_steps >= 1 ? json(control::cable_delay_s_for_loop_delay(m.margin_steps, ts)) : json(nullptr)},
+      {"margin_cable_length_km", m.margin_steps >= 1
+                                     ? json(control::cable_length_km_for_loop_delay(m.margin_steps, ts, vf))
+                                     : json(nullptr)},
+      {"points", points}};
   return j;
 }
 
 void print_margin_table(const char* mode, const control::LoopDelayMargin& m, double ts, double vf) {
   std::printf("\n%s:\n", mode);
-  std::printf("  %4s  %10s  %6s  %8s  %7s  %10s  %4s  %9s\n", "d", "rho", "stable", "|S|max", "dB", "f_peak_Hz",
-              "zone", "cable_km");
+  std::printf("  %4s  %10s  %6s  %8s  %7s  %10s  %4s  %9s\n", "d", "rho", "stable", "|S|max", "dB",
+              "f_peak_Hz", "zone", "cable_km");
   for (const auto& p : m.points) {
     const bool s = std::isfinite(p.sensitivity.peak);
     char sbuf[16] = "-", dbbuf[16] = "-", fbuf[16] = "-";
@@ -105,11 +109,13 @@ void print_margin_table(const char* mode, const control::LoopDelayMargin& m, dou
   if (m.margin_steps == 0) {
     std::printf("  %s margin: unstable already at a loop delay of 1 sample\n", mode);
   } else {
-    std::printf("  %s margin: %d sample(s) = %.4g s loop delay; first unstable: %s; cable %.3f km each way "
-                "(velocity factor %g)\n",
-                mode, m.margin_steps, m.margin_steps * ts,
-                m.first_unstable_steps == 0 ? "none up to --max-delay" : std::to_string(m.first_unstable_steps).c_str(),
-                control::cable_length_km_for_loop_delay(m.margin_steps, ts, vf), vf);
+    std::printf(
+        "  %s margin: %d sample(s) = %.4g s loop delay; first unstable: %s; cable %.3f km each way "
+        "(velocity factor %g)\n",
+        mode, m.margin_steps, m.margin_steps * ts,
+        m.first_unstable_steps == 0 ? "none up to --max-delay"
+                                    : std::to_string(m.first_unstable_steps).c_str(),
+        control::cable_length_km_for_loop_delay(m.margin_steps, ts, vf), vf);
   }
 }
 
@@ -120,16 +126,18 @@ int experiment_margin(const MarginOptions& o) {
   std::string plant_text;
   const numerics::StateSpace P = linear_plant(e, speed_rad_s, plant_text);
   const plant::PlantInfo info = sim::make_plant(e)->info();
-  const int design_delay = e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
-  std::printf("amb-design margin: %s (%s rig, Ts = %.6g s, experiment loop delay %d samples); plant: %s\n",
+  const int design_delay =
+      e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
+  std::printf("amb-design margin: %s (%s rig, Ts = %.6g s, experiment loop delay %d sample(s)); plant: %s\n",
               e.name.c_str(), e.rig.c_str(), ts, e.loop_steps, plant_text.c_str());
 
   control::LoopDelayOptions lo;
   lo.max_delay_steps = o.max_delay_steps;
   auto progress = [](const char* mode) {
     return [mode](const control::LoopDelayPoint& p) {
-      spdlog::debug("margin {}: d = {:3d}, rho = {:.6f}{}", mode, p.delay_steps, p.spectral_radius,
-                    std::isfinite(p.sensitivity.peak) ? fmt::format(", |S|max = {:.3f}", p.sensitivity.peak) : "");
+      spdlog::debug(
+          "margin {}: d = {:3d}, rho = {:.6f}{}", mode, p.delay_steps, p.spectral_radius,
+          std::isfinite(p.sensitivity.peak) ? fmt::format(", |S|max = {:.3f}", p.sensitivity.peak) : "");
     };
   };
   json j = {{"experiment", e.file.string()},
@@ -146,9 +154,10 @@ int experiment_margin(const MarginOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   if (o.mode == "fixed" || o.mode == "both") {
     const numerics::StateSpace K = controller_model(e, info);
-    std::printf("fixed: controller \"%s\" built once for a loop delay of %d samples (%d states)\n",
+    std::printf("fixed: controller \"%s\" built once for a loop delay of %d sample(s) (%d states)\n",
                 e.controller.kind.c_str(), design_delay, K.states());
-    const auto m = control::loop_delay_margin(P, [&K](int) { return K; }, lo, progress("fixed"));
+    const auto m = control::loop_delay_margin(
+        P, [&K](int) { return K; }, lo, progress("fixed"));
     print_margin_table("fixed", m, ts, o.velocity_factor);
     j["fixed"] = margin_json(m, ts, o.velocity_factor);
     j["fixed"]["design_loop_delay_steps"] = design_delay;
@@ -182,25 +191,26 @@ int tpf_margin(const MarginOptions& o) {
   const std::vector<double> delays = parse_delays(o.delays_s);
   control::DdeOptions dopt;
   dopt.nodes = o.nodes;
-  std::printf("amb-design margin: TPF state feedback x' = A x + B K e^{AD} x(t - D) from %s (%d states, %d inputs); "
-              "LMI bound Dbar = %.6g s; %zu delays, %d Chebyshev nodes\n",
-              o.tpf_mat.c_str(), static_cast<int>(g.A.rows()), static_cast<int>(g.B.cols()), g.delay_bound_s,
-              delays.size(), o.nodes);
+  std::printf(
+      "amb-design margin: TPF state feedback x' = A x + B K e^{AD} x(t - D) from %s (%d states, %d inputs); "
+      "LMI bound Dbar = %.6g s; %zu delays, %d Chebyshev nodes\n",
+      o.tpf_mat.c_str(), static_cast<int>(g.A.rows()), static_cast<int>(g.B.cols()), g.delay_bound_s,
+      delays.size(), o.nodes);
   const auto t0 = std::chrono::steady_clock::now();
   std::size_t done = 0;
   const auto scan = control::scan_tpf_delays(g.A, g.B, g.K, delays, dopt, [&](const control::DdeSpectrum& s) {
     ++done;
     if (done % 20 == 0 || done == delays.size()) {
-      spdlog::info("margin tpf: {}/{} delays, D = {:.4g} s, rightmost Re = {:.4g} 1/s", done, delays.size(), s.delay_s,
-                   s.rightmost_real());
+      spdlog::info("margin tpf: {}/{} delays, D = {:.4g} s, rightmost Re = {:.4g} 1/s", done, delays.size(),
+                   s.delay_s, s.rightmost_real());
     }
   });
   std::printf("  %12s  %14s  %12s  %10s\n", "D_s", "max_Re_s_1/s", "Im_s_Hz", "residual");
   json points = json::array();
   for (const auto& p : scan.points) {
     const auto& r = p.roots.front();
-    std::printf("  %12.6g  %14.6g  %12.6g  %10.2e\n", p.delay_s, r.s.real(), r.s.imag() / (2.0 * std::numbers::pi),
-                r.residual);
+    std::printf("  %12.6g  %14.6g  %12.6g  %10.2e\n", p.delay_s, r.s.real(),
+                r.s.imag() / (2.0 * std::numbers::pi), r.residual);
     json roots = json::array();
     for (std::size_t k = 0; k < p.roots.size() && k < 4; ++k) {
       roots.push_back({{"re", p.roots[k].s.real()},
@@ -210,24 +220,21 @@ int tpf_margin(const MarginOptions& o) {
     }
     points.push_back({{"delay_s", p.delay_s}, {"rightmost_real", p.rightmost_real()}, {"roots", roots}});
   }
-  json j = {{"tpf_file", o.tpf_mat},
-            {"states", g.A.rows()},
-            {"inputs", g.B.cols()},
-            {"Dbar_s", g.delay_bound_s},
-            {"alpha", g.alpha},
-            {"omega", g.omega},
-            {"nodes", o.nodes},
-            {"points", points}};
+  json j = {{"tpf_file", o.tpf_mat},     {"states", g.A.rows()}, {"inputs", g.B.cols()},
+            {"Dbar_s", g.delay_bound_s}, {"alpha", g.alpha},     {"omega", g.omega},
+            {"nodes", o.nodes},          {"points", points}};
   j["first_unstable_grid_delay_s"] =
       scan.first_unstable_grid_delay_s ? json(*scan.first_unstable_grid_delay_s) : json(nullptr);
   if (scan.crossing) {
     const auto& c = *scan.crossing;
-    std::printf("  crossing: D = %.9g s (between %.6g and %.6g s), root %.6g %+.6gj 1/s (%.4f Hz); check with %d "
-                "nodes: rightmost Re = %.3g 1/s\n",
-                c.delay_s, c.bracket_low_s, c.bracket_high_s, c.root.real(), c.root.imag(),
-                c.root.imag() / (2.0 * std::numbers::pi), c.check_nodes, c.check_rightmost_real);
-    std::printf("  exact delay margin of the state-feedback TPF: %.6g s = %.3f x the LMI bound Dbar = %.6g s\n",
-                c.delay_s, c.delay_s / g.delay_bound_s, g.delay_bound_s);
+    std::printf(
+        "  crossing: D = %.9g s (between %.6g and %.6g s), root %.6g %+.6gj 1/s (%.4f Hz); check with %d "
+        "nodes: rightmost Re = %.3g 1/s\n",
+        c.delay_s, c.bracket_low_s, c.bracket_high_s, c.root.real(), c.root.imag(),
+        c.root.imag() / (2.0 * std::numbers::pi), c.check_nodes, c.check_rightmost_real);
+    std::printf(
+        "  exact delay margin of the state-feedback TPF: %.6g s = %.3f x the LMI bound Dbar = %.6g s\n",
+        c.delay_s, c.delay_s / g.delay_bound_s, g.delay_bound_s);
     j["crossing"] = {{"delay_s", c.delay_s},
                      {"root_re", c.root.real()},
                      {"root_im", c.root.imag()},
@@ -267,7 +274,8 @@ int tpf_margin(const MarginOptions& o) {
 
 void validate_margin_options(const MarginOptions& o) {
   if (o.experiment.empty() == o.tpf_mat.empty()) {
-    bad_option("--experiment / --tpf", o.experiment.empty() ? "(neither)" : "(both)", "give exactly one of them");
+    bad_option("--experiment / --tpf", o.experiment.empty() ? "(neither)" : "(both)",
+               "give exactly one of them");
   }
   if (o.max_delay_steps < 1 || o.max_delay_steps > 1000) {
     bad_option("--max-delay", std::to_string(o.max_delay_steps), "must be in [1, 1000]");
@@ -296,7 +304,8 @@ std::vector<double> parse_delays(const std::string& spec) {
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used == 0 || used != text.size() || !std::isfinite(v)) bad_option("--delays-s", value, "'" + text + "' is not a number");
+    if (used == 0 || used != text.size() || !std::isfinite(v))
+      bad_option("--delays-s", value, "'" + text + "' is not a number");
     return v;
   };
   auto split = [](const std::string& s, char sep) {

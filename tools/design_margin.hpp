@@ -20,16 +20,16 @@
 namespace amb::tools {
 
 struct MarginOptions {
-  std::string experiment;        ///< --experiment
-  std::string tpf_mat;           ///< --tpf
-  int max_delay_steps = 40;      ///< --max-delay, in [1, 1000]
-  std::string mode = "both";     ///< --mode: fixed | matched | both
-  double velocity_factor = 0.67; ///< --velocity-factor, in (0, 1]
-  double speed_rpm = 0.0;        ///< --speed-rpm (rotor full model), finite
-  std::string json;              ///< --json: write the results here ("" = no file)
+  std::string experiment;                ///< --experiment
+  std::string tpf_mat;                   ///< --tpf
+  int max_delay_steps = 40;              ///< --max-delay, in [1, 1000]
+  std::string mode = "both";             ///< --mode: fixed | matched | both
+  double velocity_factor = 0.67;         ///< --velocity-factor, in (0, 1]
+  double speed_rpm = 0.0;                ///< --speed-rpm (rotor full model), finite
+  std::string json;                      ///< --json: write the results here ("" = no file)
   std::string delays_s = "0:1e-5:2e-3";  ///< --delays-s: "start:step:stop" or "d1,d2,..." (s)
-  int nodes = 12;                ///< --nodes: Chebyshev nodes of the collocation, in [2, 200]
-  double sample_rate_hz = 0.0;   ///< --sample-rate-hz (TPF: for the cable length; 0 = not given)
+  int nodes = 12;                        ///< --nodes: Chebyshev nodes of the collocation, in [2, 200]
+  double sample_rate_hz = 0.0;           ///< --sample-rate-hz (TPF: for the cable length; 0 = not given)
 };
 
 /// Checks every option; throws amb::ConfigError naming the option and the value

@@ -82,6 +82,19 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>
+    <!-- monitor_realtime: the monitor's readers of the realtime sensor and command topics. Best effort like
+         control_realtime (it must match those writers), but a deep keep-last history: a logger that is not
+         scheduled for a few ms must not lose samples (monitor_feed_bench: 64 lost 2-4 %, 4096 0.2-0.4 %). -->
+    <data_reader profile_name="monitor_realtime">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>4096</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
 
     <data_writer profile_name="log">
       <topic>

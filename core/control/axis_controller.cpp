@@ -1,8 +1,9 @@
 #include "core/control/axis_controller.hpp"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <complex>
+#include <cstddef>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -10,6 +11,13 @@
 
 #include "core/control/closed_loop.hpp"
 #include "core/rotor/rotor_models.hpp"
+
+extern "C" {
+// SLICOT TB01ID: balancing of [A B; C 0] by a diagonal state similarity transformation.
+void tb01id_(const char* job, const int* n, const int* m, const int* p, double* maxred, double* a,
+             const int* lda, double* b, const int* ldb, double* c, const int* ldc, double* scale, int* info,
+             std::size_t job_len);
+}
 
 namespace amb::control {
 namespace {
@@ -45,8 +53,8 @@ struct SensitivityAt {
 numerics::StateSpace replicate_axes(const numerics::StateSpace& K) {
   K.validate();
   if (K.inputs() != 2 || K.outputs() != 2) {
-    throw std::invalid_argument("replicate_axes: the axis controller is " + std::to_string(K.outputs()) + "x" +
-                                std::to_string(K.inputs()) + ", expected 2x2 (NDE, DE)");
+    throw std::invalid_argument("replicate_axes: the axis controller is " + std::to_string(K.outputs()) +
+                                "x" + std::to_string(K.inputs()) + ", expected 2x2 (NDE, DE)");
   }
   const int n = K.states();
   numerics::StateSpace R;
@@ -72,6 +80,23 @@ numerics::StateSpace replicate_axes(const numerics::StateSpace& K) {
     }
   }
   return R;
+}
+
+numerics::StateSpace balance_states(const numerics::StateSpace& sys) {
+  sys.validate();
+  numerics::StateSpace s = sys;
+  const int n = s.states(), m = s.inputs(), p = s.outputs();
+  if (n == 0) return s;
+  double maxred = 0.0;  // SLICOT default: 10
+  Eigen::VectorXd scale(n);
+  int info = 0;
+  const int lda = n, ldc = std::max(1, p);
+  tb01id_("A", &n, &m, &p, &maxred, s.A.data(), &lda, s.B.data(), &lda, s.C.data(), &ldc, scale.data(), &info,
+          1);
+  if (info != 0)
+    throw std::runtime_error("balance_states: SLICOT TB01ID failed with INFO = " + std::to_string(info));
+  s.state_names.clear();
+  return s;
 }
 
 ObserverFeedbackDesign replicate_axes(const ObserverFeedbackDesign& a) {
@@ -144,9 +169,11 @@ LoopSensitivity output_sensitivity(const numerics::StateSpace& plant, const nume
     }
     if (i_cross < 0 && s > threshold) i_cross = i;
   }
-  if (i_cross < 0) throw std::runtime_error(std::string(fn) + ": sigma_max(S) stays below -3 dB up to Nyquist");
+  if (i_cross < 0)
+    throw std::runtime_error(std::string(fn) + ": sigma_max(S) stays below -3 dB up to Nyquist");
   // Bandwidth: bisection between the last grid point below and the first above the threshold.
-  double lo = i_cross > 0 ? grid[static_cast<std::size_t>(i_cross - 1)] : 0.5 * f_min_hz, hi = grid[static_cast<std::size_t>(i_cross)];
+  double lo = i_cross > 0 ? grid[static_cast<std::size_t>(i_cross - 1)] : 0.5 * f_min_hz,
+         hi = grid[static_cast<std::size_t>(i_cross)];
   for (int k = 0; k < 40; ++k) {
     const double mid = 0.5 * (lo + hi);
     (sigma(mid) > threshold ? hi : lo) = mid;

@@ -44,6 +44,13 @@ numerics::StateSpace replicate_axes(const numerics::StateSpace& axis_controller)
 /// design that is not 2x2.
 ObserverFeedbackDesign replicate_axes(const ObserverFeedbackDesign& axis_design);
 
+/// The same system in diagonally scaled state coordinates x = T x_b (SLICOT TB01ID, JOB = 'A': [A B; C 0]
+/// balanced so that rows and columns have comparable norms); the input-output behaviour is unchanged and
+/// state names are dropped. The rotor models mix modal states (metres) with electronics states (volts);
+/// the Riccati equations of LQG and H-infinity synthesis are ill-conditioned (cond(X) ~ 1e22) in the raw
+/// coordinates and well-conditioned in these. Throws std::runtime_error naming TB01ID on failure.
+numerics::StateSpace balance_states(const numerics::StateSpace& sys);
+
 struct LoopSensitivity {
   double peak = 0.0;               ///< max sigma_max(S) over the frequency grid, refined locally
   double peak_frequency_hz = 0.0;  ///< where it occurs
@@ -59,8 +66,8 @@ LoopSensitivity output_sensitivity(const numerics::StateSpace& plant, const nume
                                    int loop_delay_steps, int grid_points = 500, double f_min_hz = 1.0);
 
 struct DelayMargin {
-  int stable_up_to_steps = 0;       ///< D: stable for every delay 1..D (0 if unstable already at 1)
-  int first_unstable_steps = 0;     ///< D + 1, or 0 when stable up to max_steps
+  int stable_up_to_steps = 0;    ///< D: stable for every delay 1..D (0 if unstable already at 1)
+  int first_unstable_steps = 0;  ///< D + 1, or 0 when stable up to max_steps
   double radius_at_first_unstable = 0.0;
 };
 

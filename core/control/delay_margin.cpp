@@ -16,11 +16,11 @@
 // convention as in core/numerics/slicot_detail.hpp (which is private to amb_numerics): every argument by
 // reference, one trailing length per CHARACTER argument.
 extern "C" void tb05ad_(const char* baleig, const char* inita, const int* n, const int* m, const int* p,
-                        const std::complex<double>* freq, double* a, const int* lda, double* b, const int* ldb,
-                        double* c, const int* ldc, double* rcond, std::complex<double>* g, const int* ldg,
-                        double* evre, double* evim, std::complex<double>* hinvb, const int* ldhinv, int* iwork,
-                        double* dwork, const int* ldwork, std::complex<double>* zwork, const int* lzwork,
-                        int* info, std::size_t, std::size_t);
+                        const std::complex<double>* freq, double* a, const int* lda, double* b,
+                        const int* ldb, double* c, const int* ldc, double* rcond, std::complex<double>* g,
+                        const int* ldg, double* evre, double* evim, std::complex<double>* hinvb,
+                        const int* ldhinv, int* iwork, double* dwork, const int* ldwork,
+                        std::complex<double>* zwork, const int* lzwork, int* info, std::size_t, std::size_t);
 
 namespace amb::control {
 namespace {
@@ -55,9 +55,9 @@ class DiscreteFrequencyResponse {
     const int ldwork = static_cast<int>(dwork_.size()), lzwork = static_cast<int>(zwork_.size());
     double rcond = 0.0;
     int info = 0;
-    tb05ad_("N", hessenberg_ ? "H" : "G", &n_, &m_, &p_, &z, a_.data(), &lda, b_.data(), &ldb, c_.data(), &ldc,
-            &rcond, g_.data(), &ldg, evre_.data(), evim_.data(), hinvb_.data(), &ldh, iwork_.data(), dwork_.data(),
-            &ldwork, zwork_.data(), &lzwork, &info, 1, 1);
+    tb05ad_("N", hessenberg_ ? "H" : "G", &n_, &m_, &p_, &z, a_.data(), &lda, b_.data(), &ldb, c_.data(),
+            &ldc, &rcond, g_.data(), &ldg, evre_.data(), evim_.data(), hinvb_.data(), &ldh, iwork_.data(),
+            dwork_.data(), &ldwork, zwork_.data(), &lzwork, &info, 1, 1);
     hessenberg_ = true;  // A, B, C are in Hessenberg coordinates from the first call on (even with INFO = 2)
     if (info < 0) throw std::logic_error("TB05AD: argument " + std::to_string(-info) + " is illegal");
     if (info == 2) return false;
@@ -79,12 +79,14 @@ class DiscreteFrequencyResponse {
 void check_loop(const numerics::StateSpace& P, const numerics::StateSpace& K, int L, const char* who) {
   P.validate();
   K.validate();
-  if (!P.is_discrete() || !K.is_discrete()) throw std::invalid_argument(std::string(who) + ": both systems must be discrete");
-  if (std::abs(P.Ts - K.Ts) > 1e-12 * P.Ts) throw std::invalid_argument(std::string(who) + ": sample times differ");
+  if (!P.is_discrete() || !K.is_discrete())
+    throw std::invalid_argument(std::string(who) + ": both systems must be discrete");
+  if (std::abs(P.Ts - K.Ts) > 1e-12 * P.Ts)
+    throw std::invalid_argument(std::string(who) + ": sample times differ");
   if (K.inputs() != P.outputs() || K.outputs() != P.inputs()) {
     throw std::invalid_argument(std::string(who) + ": controller is " + std::to_string(K.outputs()) + "x" +
-                                std::to_string(K.inputs()) + ", plant is " + std::to_string(P.outputs()) + "x" +
-                                std::to_string(P.inputs()));
+                                std::to_string(K.inputs()) + ", plant is " + std::to_string(P.outputs()) +
+                                "x" + std::to_string(P.inputs()));
   }
   if (P.D.size() > 0 && P.D.cwiseAbs().maxCoeff() > 0) {
     throw std::invalid_argument(std::string(who) + ": the plant must be strictly proper (D = 0)");
@@ -136,7 +138,8 @@ class SensitivitySearch {
   }
 
   /// `samples` (f, sigma) in any order; returns the refined peak.
-  SensitivityPeak peak(std::vector<std::pair<double, double>> samples, const SensitivityOptions& o, double nyquist) {
+  SensitivityPeak peak(std::vector<std::pair<double, double>> samples, const SensitivityOptions& o,
+                       double nyquist) {
     std::sort(samples.begin(), samples.end());
     SensitivityPeak best;
     best.peak = -1.0;
@@ -151,8 +154,10 @@ class SensitivitySearch {
       const bool right = i + 1 == samples.size() || s >= samples[i + 1].second;
       if (left && right && std::isfinite(s)) maxima.push_back(i);
     }
-    std::sort(maxima.begin(), maxima.end(), [&](std::size_t a, std::size_t b) { return samples[a].second > samples[b].second; });
-    if (maxima.size() > static_cast<std::size_t>(o.refined_peaks)) maxima.resize(static_cast<std::size_t>(o.refined_peaks));
+    std::sort(maxima.begin(), maxima.end(),
+              [&](std::size_t a, std::size_t b) { return samples[a].second > samples[b].second; });
+    if (maxima.size() > static_cast<std::size_t>(o.refined_peaks))
+      maxima.resize(static_cast<std::size_t>(o.refined_peaks));
     const double g = (std::sqrt(5.0) - 1.0) / 2.0;
     for (const std::size_t i : maxima) {
       double a = i == 0 ? samples[i].first : samples[i - 1].first;
@@ -219,9 +224,9 @@ Eigen::MatrixXcd output_sensitivity(const numerics::StateSpace& plant, const num
   return R.partialPivLu().inverse();
 }
 
-SensitivityPeak output_sensitivity_peak(const numerics::StateSpace& plant, const numerics::StateSpace& controller,
-                                        int loop_delay_steps, const SensitivityOptions& options,
-                                        std::span<const double> extra_hz) {
+SensitivityPeak output_sensitivity_peak(const numerics::StateSpace& plant,
+                                        const numerics::StateSpace& controller, int loop_delay_steps,
+                                        const SensitivityOptions& options, std::span<const double> extra_hz) {
   check_loop(plant, controller, loop_delay_steps, "output_sensitivity_peak");
   check_options(options);
   const double nyquist = 0.5 / plant.Ts;
@@ -238,8 +243,8 @@ SensitivityPeak output_sensitivity_peak(const numerics::StateSpace& plant, const
 LoopDelayMargin loop_delay_margin(const numerics::StateSpace& plant, const ControllerForDelay& controller,
                                   const LoopDelayOptions& options, const LoopDelayProgress& progress) {
   if (options.max_delay_steps < 1) {
-    throw std::invalid_argument("loop_delay_margin: max_delay_steps = " + std::to_string(options.max_delay_steps) +
-                                ": must be >= 1");
+    throw std::invalid_argument(
+        "loop_delay_margin: max_delay_steps = " + std::to_string(options.max_delay_steps) + ": must be >= 1");
   }
   if (options.compute_sensitivity) check_options(options.sensitivity);
   const double ts = plant.Ts;
@@ -299,7 +304,8 @@ double cable_length_km_for_delay(double delay_s, double velocity_factor) {
 }
 
 double cable_length_km_for_loop_delay(int loop_delay_steps, double sample_time_s, double velocity_factor) {
-  return cable_length_km_for_delay(cable_delay_s_for_loop_delay(loop_delay_steps, sample_time_s), velocity_factor);
+  return cable_length_km_for_delay(cable_delay_s_for_loop_delay(loop_delay_steps, sample_time_s),
+                                   velocity_factor);
 }
 
 // ------------------------------------------------------------------------------------------------------
@@ -307,21 +313,24 @@ double cable_length_km_for_loop_delay(int loop_delay_steps, double sample_time_s
 
 namespace {
 
-void check_dde(const Eigen::Ref<const Eigen::MatrixXd>& A0, const Eigen::Ref<const Eigen::MatrixXd>& A1, double tau,
-               const char* who) {
+void check_dde(const Eigen::Ref<const Eigen::MatrixXd>& A0, const Eigen::Ref<const Eigen::MatrixXd>& A1,
+               double tau, const char* who) {
   if (A0.rows() != A0.cols() || A1.rows() != A0.rows() || A1.cols() != A0.cols() || A0.rows() == 0) {
     throw std::invalid_argument(std::string(who) + ": A0 is " + std::to_string(A0.rows()) + "x" +
                                 std::to_string(A0.cols()) + ", A1 is " + std::to_string(A1.rows()) + "x" +
                                 std::to_string(A1.cols()) + ": both must be the same square size");
   }
-  if (!A0.allFinite() || !A1.allFinite()) throw std::invalid_argument(std::string(who) + ": non-finite entries");
-  if (!(tau >= 0.0) || !std::isfinite(tau)) throw std::invalid_argument(std::string(who) + ": delay must be >= 0");
+  if (!A0.allFinite() || !A1.allFinite())
+    throw std::invalid_argument(std::string(who) + ": non-finite entries");
+  if (!(tau >= 0.0) || !std::isfinite(tau))
+    throw std::invalid_argument(std::string(who) + ": delay must be >= 0");
 }
 
 void check_dde_options(const DdeOptions& o) {
   if (o.nodes < 2 || o.candidates < 1 || o.newton_iterations < 1 || !(o.newton_tolerance > 0.0) ||
       (o.check_nodes != 0 && o.check_nodes < 2)) {
-    throw std::invalid_argument("DdeOptions: nodes >= 2, candidates >= 1, newton_iterations >= 1, tolerance > 0");
+    throw std::invalid_argument(
+        "DdeOptions: nodes >= 2, candidates >= 1, newton_iterations >= 1, tolerance > 0");
   }
 }
 
@@ -345,7 +354,8 @@ Eigen::MatrixXd chebyshev_differentiation(int N) {
 }
 
 std::vector<DdeRoot> distinct_rightmost(std::vector<DdeRoot> roots) {
-  std::sort(roots.begin(), roots.end(), [](const DdeRoot& a, const DdeRoot& b) { return a.s.real() > b.s.real(); });
+  std::sort(roots.begin(), roots.end(),
+            [](const DdeRoot& a, const DdeRoot& b) { return a.s.real() > b.s.real(); });
   std::vector<DdeRoot> out;
   for (const DdeRoot& r : roots) {
     const bool seen = std::any_of(out.begin(), out.end(), [&](const DdeRoot& q) {
@@ -358,8 +368,9 @@ std::vector<DdeRoot> distinct_rightmost(std::vector<DdeRoot> roots) {
 
 }  // namespace
 
-DdeRoot refine_dde_root(const Eigen::Ref<const Eigen::MatrixXd>& A0, const Eigen::Ref<const Eigen::MatrixXd>& A1,
-                        double tau, std::complex<double> s0, const DdeOptions& o) {
+DdeRoot refine_dde_root(const Eigen::Ref<const Eigen::MatrixXd>& A0,
+                        const Eigen::Ref<const Eigen::MatrixXd>& A1, double tau, std::complex<double> s0,
+                        const DdeOptions& o) {
   check_dde(A0, A1, tau, "refine_dde_root");
   const auto n = A0.rows();
   const Eigen::MatrixXcd A0c = A0.cast<cd>(), A1c = A1.cast<cd>();
@@ -367,32 +378,32 @@ DdeRoot refine_dde_root(const Eigen::Ref<const Eigen::MatrixXd>& A0, const Eigen
   DdeRoot r;
   r.collocation = s0;
   cd s = s0;
+  bool step_converged = false;
   for (int it = 0; it < o.newton_iterations; ++it) {
     const cd e = std::exp(-s * tau);
     const Eigen::MatrixXcd M = s * I - A0c - e * A1c;
     const Eigen::MatrixXcd dM = I + (tau * e) * A1c;
     // d/ds log det M(s) = tr(M^-1 M'(s)): the Newton step on det M without forming the determinant.
+    // An exactly singular M (s is a root to working precision) gives a non-finite trace and ends the
+    // iteration; the residual below decides.
     const cd t = M.partialPivLu().solve(dM).trace();
     if (!std::isfinite(t.real()) || !std::isfinite(t.imag()) || t == cd(0.0)) break;
     const cd ds = 1.0 / t;
-    s -= ds;
-    if (!std::isfinite(s.real()) || !std::isfinite(s.imag())) break;
+    const cd next = s - ds;
+    if (!std::isfinite(next.real()) || !std::isfinite(next.imag())) break;
+    s = next;
     if (std::abs(ds) <= o.newton_tolerance * (1.0 + std::abs(s))) {
-      r.converged = true;
+      step_converged = true;
       break;
     }
   }
   if (s.imag() < 0.0) s = std::conj(s);
   r.s = s;
-  if (std::isfinite(s.real()) && std::isfinite(s.imag())) {
-    const cd e = std::exp(-s * tau);
-    const Eigen::MatrixXcd M = s * I - A0c - e * A1c;
-    const double smin = Eigen::JacobiSVD<Eigen::MatrixXcd>(M).singularValues().minCoeff();
-    r.residual = smin / (std::abs(s) + A0.norm() + A1.norm() * std::abs(e));
-    r.converged = r.converged && r.residual < 1e-8;
-  } else {
-    r.converged = false;
-  }
+  const cd e = std::exp(-s * tau);
+  const Eigen::MatrixXcd M = s * I - A0c - e * A1c;
+  const double smin = Eigen::JacobiSVD<Eigen::MatrixXcd>(M).singularValues().minCoeff();
+  r.residual = smin / (std::abs(s) + A0.norm() + A1.norm() * std::abs(e));
+  r.converged = std::isfinite(r.residual) && (r.residual < 1e-14 || (step_converged && r.residual < 1e-8));
   return r;
 }
 
@@ -415,8 +426,9 @@ Eigen::VectorXcd dde_collocation_eigenvalues(const Eigen::Ref<const Eigen::Matri
   return Eigen::EigenSolver<Eigen::MatrixXd>(G, false).eigenvalues();
 }
 
-DdeSpectrum rightmost_dde_roots(const Eigen::Ref<const Eigen::MatrixXd>& A0, const Eigen::Ref<const Eigen::MatrixXd>& A1,
-                                double tau, const DdeOptions& o, std::span<const std::complex<double>> guesses) {
+DdeSpectrum rightmost_dde_roots(const Eigen::Ref<const Eigen::MatrixXd>& A0,
+                                const Eigen::Ref<const Eigen::MatrixXd>& A1, double tau, const DdeOptions& o,
+                                std::span<const std::complex<double>> guesses) {
   check_dde(A0, A1, tau, "rightmost_dde_roots");
   check_dde_options(o);
   DdeSpectrum out;
@@ -433,7 +445,8 @@ DdeSpectrum rightmost_dde_roots(const Eigen::Ref<const Eigen::MatrixXd>& A0, con
     out.roots = distinct_rightmost(std::move(out.roots));
     return out;
   }
-  if (upper.size() > static_cast<std::size_t>(o.candidates)) upper.resize(static_cast<std::size_t>(o.candidates));
+  if (upper.size() > static_cast<std::size_t>(o.candidates))
+    upper.resize(static_cast<std::size_t>(o.candidates));
   std::vector<cd> starts = upper;
   starts.insert(starts.end(), guesses.begin(), guesses.end());
   std::vector<DdeRoot> refined, unrefined;
@@ -451,7 +464,8 @@ DdeSpectrum rightmost_dde_roots(const Eigen::Ref<const Eigen::MatrixXd>& A0, con
 }
 
 DdeDelayScan scan_dde_delays(const Eigen::Ref<const Eigen::MatrixXd>& A0, const DelayedMatrix& A1,
-                             const std::vector<double>& delays, const DdeOptions& o, const DdeProgress& progress) {
+                             const std::vector<double>& delays, const DdeOptions& o,
+                             const DdeProgress& progress) {
   check_dde_options(o);
   for (std::size_t i = 0; i < delays.size(); ++i) {
     if (!(delays[i] >= 0.0) || !std::isfinite(delays[i]) || (i > 0 && !(delays[i] > delays[i - 1]))) {
@@ -537,14 +551,15 @@ DdeDelayScan scan_dde_delays(const Eigen::Ref<const Eigen::MatrixXd>& A0, const 
   return out;
 }
 
-DdeDelayScan scan_tpf_delays(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+DdeDelayScan scan_tpf_delays(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                             const Eigen::Ref<const Eigen::MatrixXd>& B,
                              const Eigen::Ref<const Eigen::MatrixXd>& K, const std::vector<double>& delays_s,
                              const DdeOptions& options, const DdeProgress& progress) {
   if (A.rows() != A.cols() || B.rows() != A.rows() || K.rows() != B.cols() || K.cols() != A.cols()) {
-    throw std::invalid_argument("scan_tpf_delays: A is " + std::to_string(A.rows()) + "x" + std::to_string(A.cols()) +
-                                ", B " + std::to_string(B.rows()) + "x" + std::to_string(B.cols()) + ", K " +
-                                std::to_string(K.rows()) + "x" + std::to_string(K.cols()) +
-                                ": need A n x n, B n x m, K m x n");
+    throw std::invalid_argument("scan_tpf_delays: A is " + std::to_string(A.rows()) + "x" +
+                                std::to_string(A.cols()) + ", B " + std::to_string(B.rows()) + "x" +
+                                std::to_string(B.cols()) + ", K " + std::to_string(K.rows()) + "x" +
+                                std::to_string(K.cols()) + ": need A n x n, B n x m, K m x n");
   }
   const Eigen::MatrixXd Am = A, BK = B * K;
   // (4.5): u(t) = K e^{AD} x(t), delayed by D in (4.1).

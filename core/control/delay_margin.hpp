@@ -12,7 +12,8 @@
 //
 //    Output sensitivity with the delay: y = P z^-d u + w at the sensor, u = K y (K carries its own sign,
 //    e.g. the PID's u = -(...)), so
-//        S_o(z) = (I - z^-d P(z) K(z))^-1,    |S|max = max over f in [0, f_Nyquist] of sigma_max(S_o(e^{j 2 pi f Ts})),
+//        S_o(z) = (I - z^-d P(z) K(z))^-1,    |S|max = max over f in [0, f_Nyquist] of sigma_max(S_o(e^{j 2
+//        pi f Ts})),
 //    the stability-margin measure of ISO 14839-3 (zones in core/monitor/standards.hpp). The frequency
 //    responses P(e^{jwTs}), K(e^{jwTs}) come from SLICOT TB05AD (Hessenberg form computed once).
 //
@@ -42,21 +43,20 @@
 
 namespace amb::control {
 
-
 // ------------------------------------------------------------------------------------------------------
 // Sampled loop
 
 struct SensitivityOptions {
-  int grid_points = 1500;                     ///< log-spaced frequencies in [lowest, Nyquist], plus f = 0
-  double lowest_fraction_of_nyquist = 1e-5;   ///< lowest grid frequency / f_Nyquist
-  int refined_peaks = 4;                      ///< local maxima refined by golden-section search
-  int refine_iterations = 40;                 ///< golden-section steps per peak
+  int grid_points = 1500;                    ///< log-spaced frequencies in [lowest, Nyquist], plus f = 0
+  double lowest_fraction_of_nyquist = 1e-5;  ///< lowest grid frequency / f_Nyquist
+  int refined_peaks = 4;                     ///< local maxima refined by golden-section search
+  int refine_iterations = 40;                ///< golden-section steps per peak
 };
 
 struct SensitivityPeak {
   double peak = std::numeric_limits<double>::quiet_NaN();          ///< max sigma_max(S_o), linear
   double frequency_hz = std::numeric_limits<double>::quiet_NaN();  ///< where it occurs
-  double peak_db() const;      ///< 20 log10(peak)
+  double peak_db() const;                                          ///< 20 log10(peak)
 };
 
 /// S_o(e^{j 2 pi f Ts}) = (I - e^{-j 2 pi f d Ts} P K)^-1 for the discrete plant and controller (same Ts,
@@ -69,16 +69,18 @@ Eigen::MatrixXcd output_sensitivity(const numerics::StateSpace& plant, const num
 /// the angles of lightly damped closed-loop poles, where narrow peaks sit), then golden-section search
 /// around the largest local maxima. Meaningful for a stable loop only. Frequencies where P or K has a
 /// pole on the unit circle are skipped (S_o = 0 there).
-SensitivityPeak output_sensitivity_peak(const numerics::StateSpace& plant, const numerics::StateSpace& controller,
-                                        int loop_delay_steps, const SensitivityOptions& options = {},
+SensitivityPeak output_sensitivity_peak(const numerics::StateSpace& plant,
+                                        const numerics::StateSpace& controller, int loop_delay_steps,
+                                        const SensitivityOptions& options = {},
                                         std::span<const double> extra_hz = {});
 
 struct LoopDelayPoint {
   int delay_steps = 0;
-  double spectral_radius = std::numeric_limits<double>::quiet_NaN();  ///< of discrete_closed_loop(plant, K(d), d)
-  bool stable = false;            ///< spectral_radius < 1
+  double spectral_radius =
+      std::numeric_limits<double>::quiet_NaN();  ///< of discrete_closed_loop(plant, K(d), d)
+  bool stable = false;                           ///< spectral_radius < 1
   int controller_states = 0;
-  SensitivityPeak sensitivity;    ///< only for stable points (NaN otherwise or when not computed)
+  SensitivityPeak sensitivity;  ///< only for stable points (NaN otherwise or when not computed)
 };
 
 struct LoopDelayMargin {
@@ -88,7 +90,7 @@ struct LoopDelayMargin {
 };
 
 struct LoopDelayOptions {
-  int max_delay_steps = 40;        ///< >= 1
+  int max_delay_steps = 40;  ///< >= 1
   bool compute_sensitivity = true;
   SensitivityOptions sensitivity;
 };
@@ -101,7 +103,8 @@ using LoopDelayProgress = std::function<void(const LoopDelayPoint&)>;
 /// Scans d = 1 .. options.max_delay_steps. `plant` discrete with D = 0. Throws std::invalid_argument for
 /// bad sizes or options (max_delay_steps < 1).
 LoopDelayMargin loop_delay_margin(const numerics::StateSpace& plant, const ControllerForDelay& controller,
-                                  const LoopDelayOptions& options = {}, const LoopDelayProgress& progress = {});
+                                  const LoopDelayOptions& options = {},
+                                  const LoopDelayProgress& progress = {});
 
 /// One-way delay of the cable for a loop delay of d >= 1 samples: (d - 1) Ts / 2.
 double cable_delay_s_for_loop_delay(int loop_delay_steps, double sample_time_s);
@@ -114,8 +117,8 @@ double cable_length_km_for_delay(double delay_s, double velocity_factor);
 // Continuous delay system x'(t) = A0 x(t) + A1 x(t - tau)
 
 struct DdeOptions {
-  int nodes = 12;             ///< Chebyshev nodes N of the collocation (matrix size n (N + 1)); >= 2
-  int candidates = 8;         ///< rightmost collocation eigenvalues (Im >= 0) refined by Newton
+  int nodes = 12;      ///< Chebyshev nodes N of the collocation (matrix size n (N + 1)); >= 2
+  int candidates = 8;  ///< rightmost collocation eigenvalues (Im >= 0) refined by Newton
   int newton_iterations = 60;
   double newton_tolerance = 1e-13;  ///< relative step |ds| / (1 + |s|)
   /// The crossing found by scan_dde_delays is checked with a collocation of check_nodes nodes
@@ -124,21 +127,25 @@ struct DdeOptions {
 };
 
 struct DdeRoot {
-  std::complex<double> s;                  ///< Im s >= 0 (the conjugate is a root as well)
-  std::complex<double> collocation;        ///< the collocation eigenvalue (or start) Newton began from
-  double residual = std::numeric_limits<double>::quiet_NaN();                  ///< sigma_min(M(s)) / (|s| + |A0| + |A1| |e^{-s tau}|)
+  std::complex<double> s;            ///< Im s >= 0 (the conjugate is a root as well)
+  std::complex<double> collocation;  ///< the collocation eigenvalue (or start) Newton began from
+  double residual =
+      std::numeric_limits<double>::quiet_NaN();  ///< sigma_min(M(s)) / (|s| + |A0| + |A1| |e^{-s tau}|)
   bool converged = false;
 };
 
 struct DdeSpectrum {
   double delay_s = 0.0;
   std::vector<DdeRoot> roots;  ///< distinct, rightmost first; converged ones only (if any converged)
-  double rightmost_real() const { return roots.empty() ? std::numeric_limits<double>::quiet_NaN() : roots.front().s.real(); }
+  double rightmost_real() const {
+    return roots.empty() ? std::numeric_limits<double>::quiet_NaN() : roots.front().s.real();
+  }
 };
 
 /// Newton's method on det(s I - A0 - A1 e^{-s tau}) = 0 from s0.
-DdeRoot refine_dde_root(const Eigen::Ref<const Eigen::MatrixXd>& A0, const Eigen::Ref<const Eigen::MatrixXd>& A1,
-                        double delay_s, std::complex<double> s0, const DdeOptions& options = {});
+DdeRoot refine_dde_root(const Eigen::Ref<const Eigen::MatrixXd>& A0,
+                        const Eigen::Ref<const Eigen::MatrixXd>& A1, double delay_s, std::complex<double> s0,
+                        const DdeOptions& options = {});
 
 /// The collocation eigenvalues (all n (N + 1) of them, unsorted) for tau > 0; for tau = 0 the eigenvalues
 /// of A0 + A1.
@@ -151,21 +158,25 @@ Eigen::VectorXcd dde_collocation_eigenvalues(const Eigen::Ref<const Eigen::Matri
 /// eigenvalues of A0 + A1. Throws std::invalid_argument for bad sizes, tau < 0 or bad options.
 DdeSpectrum rightmost_dde_roots(const Eigen::Ref<const Eigen::MatrixXd>& A0,
                                 const Eigen::Ref<const Eigen::MatrixXd>& A1, double delay_s,
-                                const DdeOptions& options = {}, std::span<const std::complex<double>> guesses = {});
+                                const DdeOptions& options = {},
+                                std::span<const std::complex<double>> guesses = {});
 
 struct DdeCrossing {
-  double delay_s = std::numeric_limits<double>::quiet_NaN();          ///< the first delay where the rightmost real part reaches 0
-  std::complex<double> root;      ///< the root on the imaginary axis there (j omega)
-  double bracket_low_s = std::numeric_limits<double>::quiet_NaN();    ///< grid delays around it (stable, unstable)
+  double delay_s =
+      std::numeric_limits<double>::quiet_NaN();  ///< the first delay where the rightmost real part reaches 0
+  std::complex<double> root;                     ///< the root on the imaginary axis there (j omega)
+  double bracket_low_s =
+      std::numeric_limits<double>::quiet_NaN();  ///< grid delays around it (stable, unstable)
   double bracket_high_s = std::numeric_limits<double>::quiet_NaN();
-  double check_rightmost_real = std::numeric_limits<double>::quiet_NaN();  ///< rightmost real part at delay_s with options.check_nodes
+  double check_rightmost_real =
+      std::numeric_limits<double>::quiet_NaN();  ///< rightmost real part at delay_s with options.check_nodes
   int check_nodes = 0;
 };
 
 struct DdeDelayScan {
-  std::vector<DdeSpectrum> points;               ///< one per delay, in the order given
+  std::vector<DdeSpectrum> points;                    ///< one per delay, in the order given
   std::optional<double> first_unstable_grid_delay_s;  ///< first grid delay with rightmost real part >= 0
-  std::optional<DdeCrossing> crossing;           ///< refined, when a stable grid delay precedes it
+  std::optional<DdeCrossing> crossing;                ///< refined, when a stable grid delay precedes it
 };
 
 /// A1 as a function of the delay (the TPF's B K e^{AD} changes with D).
@@ -180,7 +191,8 @@ DdeDelayScan scan_dde_delays(const Eigen::Ref<const Eigen::MatrixXd>& A0, const 
                              const DdeProgress& progress = {});
 
 /// scan_dde_delays for the TPF closed loop: A0 = A, A1(D) = B K e^{AD}. A n x n, B n x m, K m x n.
-DdeDelayScan scan_tpf_delays(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+DdeDelayScan scan_tpf_delays(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                             const Eigen::Ref<const Eigen::MatrixXd>& B,
                              const Eigen::Ref<const Eigen::MatrixXd>& K, const std::vector<double>& delays_s,
                              const DdeOptions& options = {}, const DdeProgress& progress = {});
 

@@ -17,6 +17,10 @@ void require_positive(const char* field, double v) {
 
 }  // namespace
 
+numerics::StateSpace axis_lqg_plant(const rotor::RotorModels& models) {
+  return balance_states(rotor::axis_design_model(models));
+}
+
 ObserverFeedbackDesign design_axis_lqg(const rotor::RotorModels& models, int loop_delay_steps,
                                        const RotorLqgTuning& t) {
   require_positive("output_weight", t.output_weight);
@@ -27,7 +31,7 @@ ObserverFeedbackDesign design_axis_lqg(const rotor::RotorModels& models, int loo
     throw std::invalid_argument("design_axis_lqg: integral_weight = " + std::to_string(t.integral_weight) +
                                 ": must be >= 0");
   }
-  const numerics::StateSpace plant = rotor::axis_design_model(models);
+  const numerics::StateSpace plant = axis_lqg_plant(models);
   const int p = plant.outputs(), m = plant.inputs();
   LqgWeights w;
   w.state_matrix = t.output_weight * plant.C.transpose() * plant.C;

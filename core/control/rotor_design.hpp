@@ -6,8 +6,10 @@
 // baseline the TPF controller is compared with (sec. 5.1.4); with a longer loop delay it predicts across
 // the cable.
 //
-// (A design on the coupled 36-state model (3.12) with the same weights leads to an ill-conditioned DARE
-// and a loop that does not stabilise the full model; on the axis model the same problem is well posed.)
+// (The former design on the coupled 36-state model (3.12) in its raw modal coordinates met an
+// ill-conditioned DARE, cond(X) ~ 1e22, and a loop that did not stabilise the full model. Here the axis
+// model is first put into balanced coordinates (balance_states, SLICOT TB01ID); SB02OD then agrees with
+// SciPy, the test's golden check.)
 //
 // Weights (LqgWeights of observer_feedback.hpp):
 //   Q = output_weight C' C (on the sensor volts),   R = input_weight I (on the command volts),
@@ -16,9 +18,12 @@
 //
 // Tuned defaults (tests/control/rotor_baselines_test.cpp checks them on the 92-state full model, ZOH at
 // 12 kHz, loop delay 1): the requirement |S|max < 3 (ISO 14839-3 zone A) and an output-sensitivity
-// bandwidth >= 50 Hz, and among the designs that meet it the largest delay margin. The dissertation's
-// Kalman covariances 5e-2 / 1e-5 give a faster estimator than the loop needs; a larger input noise
-// (a slower, smoother estimator relative to the sensor) buys delay margin at the same bandwidth.
+// bandwidth >= 50 Hz, and among the designs that meet it the largest delay margin (a grid over
+// output_weight and process_noise). Measured: |S|max 2.66 (at 139 Hz), bandwidth 50.6 Hz, stable for
+// loop delays 1..8 samples, unstable at 9. With the dissertation's Kalman covariances 5e-2 / 1e-5 the
+// bandwidth needs output_weight >= 18 and the margin drops to 6; a larger input-noise covariance (a
+// faster estimator that trusts the sensors more) reaches 50 Hz with a smaller state-feedback gain.
+// Different weights on the NDE and DE outputs were tried and make |S| much worse.
 #include "core/control/observer_feedback.hpp"
 #include "core/numerics/state_space.hpp"
 #include "core/rotor/rotor_config.hpp"
@@ -27,14 +32,19 @@
 namespace amb::control {
 
 struct RotorLqgTuning {
-  double output_weight = 10.0;   ///< 1/V^2
+  double output_weight = 9.8;    ///< 1/V^2
   double input_weight = 1.0;     ///< 1/V^2
   double integral_weight = 0.0;  ///< 1/(V s)^2; 0: no integrators
-  double process_noise = 20.0;      ///< V^2, entering with the command
-  double sensor_noise = 1e-5;       ///< V^2
+  double process_noise = 3.0;    ///< V^2, entering with the command
+  double sensor_noise = 1e-5;    ///< V^2
 };
 
-/// The LQG of one axis on rotor::axis_design_model(models) (2 inputs, 2 outputs, 18 plant states).
+/// The design plant: rotor::axis_design_model(models) in balanced state coordinates (balance_states(),
+/// axis_controller.hpp), so that the DAREs are well conditioned; the LQG's Phi, Gamma, C, M and Kx are in
+/// these coordinates (the controller's input-output behaviour does not depend on them).
+numerics::StateSpace axis_lqg_plant(const rotor::RotorModels& models);
+
+/// The LQG of one axis on axis_lqg_plant(models) (2 inputs, 2 outputs, 18 plant states).
 /// Throws std::invalid_argument for loop_delay_steps < 1 or a non-positive scale or noise,
 /// std::runtime_error if a Riccati equation fails.
 ObserverFeedbackDesign design_axis_lqg(const rotor::RotorModels& models, int loop_delay_steps,

@@ -98,4 +98,48 @@ StateSpace balanced_truncation(const StateSpace& sys, int order) {
   return out;
 }
 
+StateSpace balanced_reduction_unstable(const StateSpace& sys, int order, double stability_margin) {
+  constexpr const char* fn = "balanced_reduction_unstable";
+  sys.validate();
+  const int n = sys.states(), m = sys.inputs(), p = sys.outputs();
+  if (order < 0 || order > n) {
+    throw std::invalid_argument(std::string(fn) + ": order = " + std::to_string(order) + ": must be in [0, " +
+                                std::to_string(n) + "]");
+  }
+  const char dico = sys.is_discrete() ? 'D' : 'C';
+  const char job = 'B', equil = 'N', ordsel = 'F';  // AB09ND: 'B' = square-root SPA
+  const double alpha = sys.is_discrete() ? 1.0 - stability_margin : -stability_margin;
+  MatrixXd a = sys.A, b = sys.B, c = sys.C, d = sys.D;
+  const int lda = detail::ld(n), ldc = detail::ld(p);
+  const int ldwork = 2 * std::max(1, n * (2 * n + std::max({n, m, p}) + 5) + n * (n + 1) / 2) + 64 * n;
+  std::vector<double> dwork(ldwork);
+  std::vector<int> iwork(std::max(1, 2 * n));
+  std::vector<double> hsv(std::max(1, n));
+  int nr = order, ns = 0, iwarn = 0, info = 0;
+  const double tol1 = 0.0, tol2 = 0.0;
+  ab09nd_(&dico, &job, &equil, &ordsel, &n, &m, &p, &nr, &alpha, a.data(), &lda, b.data(), &lda, c.data(),
+          &ldc, d.data(), &ldc, &ns, hsv.data(), &tol1, &tol2, iwork.data(), dwork.data(), &ldwork, &iwarn,
+          &info, 1, 1, 1, 1);
+  if (info != 0) {
+    const char* meaning = info == 1   ? "reduction of A to real Schur form failed"
+                          : info == 2 ? "separation of the stable part failed"
+                          : info == 3 ? "Hankel singular value computation failed"
+                                      : "illegal argument";
+    detail::throw_slicot(fn, "AB09ND", info, meaning);
+  }
+  if (nr > order) {  // IWARN = 2: fewer states asked for than the unstable part has
+    throw std::invalid_argument(std::string(fn) + ": order = " + std::to_string(order) + " is below the " +
+                                std::to_string(n - ns) + " unstable modes, which are kept");
+  }
+  StateSpace out;
+  out.A = a.topLeftCorner(nr, nr);
+  out.B = b.topRows(nr);
+  out.C = c.leftCols(nr);
+  out.D = d;
+  out.Ts = sys.Ts;
+  out.input_names = sys.input_names;
+  out.output_names = sys.output_names;
+  return out;
+}
+
 }  // namespace amb::numerics

@@ -39,4 +39,12 @@ Eigen::VectorXd hankel_singular_values(const StateSpace& sys);
 
 StateSpace balanced_truncation(const StateSpace& sys, int order);
 
+/// Singular-perturbation balanced reduction of a system that may be unstable, by SLICOT AB09ND (JOB='B', square-root SPA,
+/// EQUIL='N', ORDSEL='F'): the modes on or outside the stability boundary (Re >= -stability_margin for
+/// continuous systems, |z| >= 1 - stability_margin for discrete ones; integrators included) are kept
+/// exactly, and the stable part is reduced so that the result has `order` states in all. The singular
+/// perturbation keeps the DC gain of the stable part. Throws std::invalid_argument if `order` is smaller
+/// than the number of unstable modes or outside [0, states()], std::runtime_error naming AB09ND and INFO.
+StateSpace balanced_reduction_unstable(const StateSpace& sys, int order, double stability_margin = 1e-9);
+
 }  // namespace amb::numerics

@@ -47,6 +47,13 @@ void ab09ad_(const char* dico, const char* job, const char* equil, const char* o
              double* c, const int* ldc, double* hsv, const double* tol, int* iwork, double* dwork,
              const int* ldwork, int* iwarn, int* info, std::size_t, std::size_t, std::size_t, std::size_t);
 
+// Reduction of unstable systems (the unstable part kept, the stable part reduced): AB09ND.
+void ab09nd_(const char* dico, const char* job, const char* equil, const char* ordsel, const int* n,
+             const int* m, const int* p, int* nr, const double* alpha, double* a, const int* lda, double* b,
+             const int* ldb, double* c, const int* ldc, double* d, const int* ldd, int* ns, double* hsv,
+             const double* tol1, const double* tol2, int* iwork, double* dwork, const int* ldwork, int* iwarn,
+             int* info, std::size_t, std::size_t, std::size_t, std::size_t);
+
 // H-infinity synthesis: SB10FD (continuous), SB10DD (discrete).
 void sb10fd_(const int* n, const int* m, const int* np, const int* ncon, const int* nmeas,
              const double* gamma, const double* a, const int* lda, const double* b, const int* ldb,

@@ -6,14 +6,17 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/control/axis_controller.hpp"
 #include "core/control/beam_design.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
 #include "core/control/rotor_design.hpp"
+#include "core/control/rotor_hinf.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/control/tpf_controller.hpp"
 #include "core/link/lockstep_channel.hpp"
 #include "core/numerics/mat_file.hpp"
+#include "core/numerics/model_reduction.hpp"
 #include "core/plant/beam_backend.hpp"
 #include "core/rotor/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
@@ -133,14 +136,9 @@ Experiment load_experiment(const std::filesystem::path& file) {
 
   {
     TableReader c(root.table("controller"), "controller");
-    e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace", "pid", "tpf"});
-    // The LQG on the 36-state rotor design model is numerically ill-conditioned and does not stabilise
-    // yet (spectral radius 1.008 on the design model itself): refuse it rather than levitate badly.
-    if (e.rig == "rotor" && e.controller.kind == "lqg" && !e.controller.allow_experimental) {
-      c.fail("kind", "\"lqg\"",
-             "not yet available for the rotor (the design-model LQG does not stabilise); use "
-             "kind = \"pid\" or a \"statespace\" controller");
-    }
+    e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace", "pid", "tpf", "hinf"});
+    if (e.controller.kind == "hinf" && e.rig != "rotor")
+      c.fail("kind", "\"hinf\"", "available for rig = \"rotor\" only");
     e.controller.design_loop_delay_steps =
         static_cast<int>(c.integer("design_loop_delay_steps", 0, config::in_range(0, 1000)));
     if (e.controller.kind == "statespace") {
@@ -180,6 +178,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
       e.controller.notch_hz =
           c.number("notch_hz", t.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
       e.controller.notch_quality = c.number("notch_quality", t.notch_quality, config::positive());
+      e.controller.reduced_order_per_axis =
+          static_cast<int>(c.integer("reduced_order_per_axis", 0, config::in_range(0, 10000)));
     }
     c.finish();
     root.put_table("controller", c.resolved());
@@ -343,9 +343,39 @@ std::unique_ptr<control::Controller> make_controller(const Experiment& e, const 
     o.notch_quality = e.controller.notch_quality;
     std::vector<std::vector<int>> axes;
     for (const auto& a : rotor::kAxisChannels) axes.push_back({a[0], a[1]});
-    c = std::make_unique<control::TpfController>(control::design_tpf_axis(axis, gain.K, o), std::move(axes),
-                                                 static_cast<int>(info.sensor_channels.size()),
-                                                 info.command_limit_V, 10.0);
+    control::TpfAxisDesign design = control::design_tpf_axis(axis, gain.K, o);
+    if (e.controller.reduced_order_per_axis > 0) {
+      // The optional Hankel reduction of section 5.1.4: the axis controller as one LTI system, its
+      // unstable part (the integrators) kept, the rest reduced by singular-perturbation balancing.
+      const numerics::StateSpace full_axis = control::to_state_space(design);
+      if (e.controller.reduced_order_per_axis >= full_axis.states()) {
+        throw ConfigError(
+            "controller.reduced_order_per_axis = " + std::to_string(e.controller.reduced_order_per_axis) +
+            ": the axis controller has only " + std::to_string(full_axis.states()) + " states");
+      }
+      control::StateSpaceControllerOptions so;
+      so.name = "tpf_reduced";
+      so.loop_delay_steps = design_delay;
+      so.command_limit_V = info.command_limit_V;
+      c = std::make_unique<control::StateSpaceController>(
+          control::replicate_axes(
+              numerics::balanced_reduction_unstable(full_axis, e.controller.reduced_order_per_axis)),
+          so);
+    } else {
+      c = std::make_unique<control::TpfController>(std::move(design), std::move(axes),
+                                                   static_cast<int>(info.sensor_channels.size()),
+                                                   info.command_limit_V, 10.0);
+    }
+  } else if (e.controller.kind == "hinf") {
+    // The delay-unaware H-infinity baseline (core/control/rotor_hinf.hpp): designed for the computation
+    // sample only, whatever the cable.
+    control::RotorHinfDesign d =
+        control::design_rotor_hinf(rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table)));
+    control::StateSpaceControllerOptions o;
+    o.name = "hinf";
+    o.loop_delay_steps = 1;
+    o.command_limit_V = info.command_limit_V;
+    c = std::make_unique<control::StateSpaceController>(std::move(d.controller), o);
   } else if (e.rig == "beam") {
     const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
     auto design = control::design_beam_lqg(params, design_delay, control::default_beam_weights());

@@ -42,7 +42,6 @@ struct ControllerSettings {
   std::string kind = "lqg";         // "lqg" | "statespace" | "pid" | "tpf"
   int design_loop_delay_steps = 0;  // 0: the experiment's loop delay
   std::string file;                 // statespace: .mat with A, B, C, D, Ts
-  bool allow_experimental = false;  // rotor "lqg": still under development (not a config key)
   // pid: decentralized PID on every sensor voltage (core/control/pid_controller.hpp); defaults are the
   // rotor's tuned gains.
   double kp = 0.0;                   // V/V
@@ -57,6 +56,7 @@ struct ControllerSettings {
   double process_noise = 5e-2;  // Kalman input noise covariance (V^2)
   double sensor_noise = 1e-5;   // Kalman output noise covariance (V^2)
   double integral_gain = 50.0;  // V per V s
+  int reduced_order_per_axis = 0;  // tpf: > 0 runs a Hankel-reduced (AB09ND) controller of this order per axis
   // Every controller: a step of the position reference on every channel (the controller regulates
   // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.
   double reference_step = 0.0;

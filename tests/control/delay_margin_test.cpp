@@ -98,7 +98,8 @@ TEST(LoopDelayMargin, ScalarLoopMatchesTheRootsOfItsCharacteristicPolynomial) {
   o.max_delay_steps = 40;
   o.compute_sensitivity = false;
   const numerics::StateSpace P = scalar(a, b, 1.0, 0.0, kTs), K = static_gain(-k, kTs);
-  const LoopDelayMargin m = loop_delay_margin(P, [&](int) { return K; }, o);
+  const LoopDelayMargin m = loop_delay_margin(
+      P, [&](int) { return K; }, o);
   ASSERT_EQ(m.points.size(), 40u);
   int first_unstable_np = 0;
   for (int d = 1; d <= 40; ++d) {
@@ -114,9 +115,10 @@ TEST(LoopDelayMargin, ScalarLoopMatchesTheRootsOfItsCharacteristicPolynomial) {
 
 TEST(LoopDelayMargin, MatchedControllerIsRebuiltForEveryDelay) {
   // The gain shrinks with the delay, k(d) = 0.6 / (d + 1): stable at every delay up to 40.
-  const auto rho_np = numbers(run_python(
-      "import numpy as np\n"
-      "for d in range(1, 41): print(repr(max(abs(np.roots([1, -1.01] + [0] * (d - 1) + [0.6 / (d + 1)])))))"));
+  const auto rho_np =
+      numbers(run_python("import numpy as np\n"
+                         "for d in range(1, 41): print(repr(max(abs(np.roots([1, -1.01] + [0] * (d - 1) + "
+                         "[0.6 / (d + 1)])))))"));
   ASSERT_EQ(rho_np.size(), 40u);
   const numerics::StateSpace P = scalar(1.01, 1.0, 1.0, 0.0, kTs);
   std::vector<int> asked;
@@ -143,10 +145,15 @@ TEST(LoopDelayMargin, RejectsBadArguments) {
   const numerics::StateSpace P = scalar(1.01, 1.0, 1.0, 0.0, kTs);
   LoopDelayOptions o;
   o.max_delay_steps = 0;
-  EXPECT_THROW(loop_delay_margin(P, [&](int) { return static_gain(-0.2, kTs); }, o), std::invalid_argument);
+  EXPECT_THROW(loop_delay_margin(
+                   P, [&](int) { return static_gain(-0.2, kTs); }, o),
+               std::invalid_argument);
   o.max_delay_steps = 2;
-  EXPECT_THROW(loop_delay_margin(P, [&](int) { return static_gain(-0.2, 2 * kTs); }, o), std::invalid_argument);
-  EXPECT_THROW(loop_delay_margin(scalar(1.01, 1.0, 1.0, 0.5, kTs), [&](int) { return static_gain(-0.2, kTs); }, o),
+  EXPECT_THROW(loop_delay_margin(
+                   P, [&](int) { return static_gain(-0.2, 2 * kTs); }, o),
+               std::invalid_argument);
+  EXPECT_THROW(loop_delay_margin(
+                   scalar(1.01, 1.0, 1.0, 0.5, kTs), [&](int) { return static_gain(-0.2, kTs); }, o),
                std::invalid_argument);
 }
 
@@ -160,7 +167,8 @@ TEST(Sensitivity, PeakOfAKnownLoopMatchesADenseSciPyEvaluation) {
       "S = lambda f: abs((lambda z: z * (z - a) / (z * z - a * z + k * b))(np.exp(2j * np.pi * f * ts)))\n"
       "f = np.linspace(0, 500, 2000001)\n"
       "i = int(np.argmax(S(f)))\n"
-      "r = minimize_scalar(lambda x: -S(x), bounds=(f[max(i - 1, 0)], f[min(i + 1, len(f) - 1)]), method='bounded', "
+      "r = minimize_scalar(lambda x: -S(x), bounds=(f[max(i - 1, 0)], f[min(i + 1, len(f) - 1)]), "
+      "method='bounded', "
       "options={'xatol': 1e-10})\n"
       "print(repr(-r.fun), repr(r.x))"));
   ASSERT_EQ(ref.size(), 2u) << "scipy not available?";
@@ -191,21 +199,24 @@ TEST(Sensitivity, EqualsTheClosedLoopTransferFromAnOutputDisturbance) {
   const Eigen::MatrixXd Acl = discrete_closed_loop(P, K, L);
   ASSERT_LT(numerics::spectral_radius(Acl), 1.0);
   Eigen::MatrixXd Bw = Eigen::MatrixXd::Zero(Acl.rows(), 2), Ccl = Eigen::MatrixXd::Zero(2, Acl.rows());
-  Bw.block(n, 0, nc, 2) = K.B;                   // xi' = Ac xi + Bc (C x + w)
+  Bw.block(n, 0, nc, 2) = K.B;                    // xi' = Ac xi + Bc (C x + w)
   Bw.block(n + nc + (L - 1) * m, 0, m, 2) = K.D;  // newest command = Cc xi + Dc (C x + w)
   Ccl.leftCols(n) = P.C;
   for (const double f : {0.0, 3.0, 47.0, 160.0, 499.0}) {
     const cd z = std::polar(1.0, 2.0 * std::numbers::pi * f * kTs);
     const Eigen::MatrixXcd Sref =
         Eigen::MatrixXcd::Identity(2, 2) +
-        Ccl.cast<cd>() * (z * Eigen::MatrixXcd::Identity(Acl.rows(), Acl.rows()) - Acl.cast<cd>()).partialPivLu().solve(Bw.cast<cd>());
+        Ccl.cast<cd>() * (z * Eigen::MatrixXcd::Identity(Acl.rows(), Acl.rows()) - Acl.cast<cd>())
+                             .partialPivLu()
+                             .solve(Bw.cast<cd>());
     const Eigen::MatrixXcd S = output_sensitivity(P, K, L, f);
     EXPECT_LT((S - Sref).norm(), 1e-10 * Sref.norm()) << "f = " << f;
   }
   // The peak is at least the largest singular value seen at those frequencies.
   const SensitivityPeak pk = output_sensitivity_peak(P, K, L);
   for (const double f : {3.0, 47.0, 160.0}) {
-    EXPECT_GE(pk.peak, Eigen::JacobiSVD<Eigen::MatrixXcd>(output_sensitivity(P, K, L, f)).singularValues()(0));
+    EXPECT_GE(pk.peak,
+              Eigen::JacobiSVD<Eigen::MatrixXcd>(output_sensitivity(P, K, L, f)).singularValues()(0));
   }
 }
 
@@ -254,12 +265,12 @@ TEST(CableLength, InvertsThePropagationDelayOfTheLinkAndItsLockstepRounding) {
 
 TEST(DdeRoots, ScalarRightmostRootMatchesLambertW) {
   // x' = a x + b x(t - tau): s = a + W_0(b tau e^{-a tau}) / tau is the rightmost root.
-  const auto ref = numbers(run_python(
-      "import numpy as np\n"
-      "from scipy.special import lambertw\n"
-      "for a, b, t in [(-1.0, -2.0, 1.0), (0.5, -0.2, 0.5), (200.0, -900.0, 2e-3)]:\n"
-      "  s = a + lambertw(b * t * np.exp(-a * t), 0) / t\n"
-      "  print(repr(s.real), repr(abs(s.imag)))"));
+  const auto ref =
+      numbers(run_python("import numpy as np\n"
+                         "from scipy.special import lambertw\n"
+                         "for a, b, t in [(-1.0, -2.0, 1.0), (0.5, -0.2, 0.5), (200.0, -900.0, 2e-3)]:\n"
+                         "  s = a + lambertw(b * t * np.exp(-a * t), 0) / t\n"
+                         "  print(repr(s.real), repr(abs(s.imag)))"));
   ASSERT_EQ(ref.size(), 6u) << "scipy not available?";
   const double cases[3][3] = {{-1.0, -2.0, 1.0}, {0.5, -0.2, 0.5}, {200.0, -900.0, 2e-3}};
   for (int i = 0; i < 3; ++i) {
@@ -292,7 +303,8 @@ TEST(DdeScan, CrossingOfTheDelayedNegativeFeedbackIsHalfPi) {
   const Eigen::MatrixXd A0 = Eigen::MatrixXd::Zero(1, 1), A1 = Eigen::MatrixXd::Constant(1, 1, -1.0);
   std::vector<double> delays;
   for (int i = 0; i <= 20; ++i) delays.push_back(0.1 * i);
-  const DdeDelayScan scan = scan_dde_delays(A0, [&](double) { return A1; }, delays);
+  const DdeDelayScan scan = scan_dde_delays(
+      A0, [&](double) { return A1; }, delays);
   ASSERT_EQ(scan.points.size(), delays.size());
   ASSERT_TRUE(scan.first_unstable_grid_delay_s.has_value());
   EXPECT_NEAR(*scan.first_unstable_grid_delay_s, 1.6, 1e-12);
@@ -309,16 +321,16 @@ TEST(DdeScan, TpfScalarCrossingMatchesSciPy) {
   // x' = a x + b k e^{aD} x(t - D) with a = 50, b = 1, k = -120: s = j w solves
   //   w^2 + a^2 = (b k)^2 e^{2aD}   and   w D = atan2(w, -a) ... from j w - a = b k e^{aD} e^{-j w D}.
   // SciPy: eliminate w with the modulus condition and solve the phase condition for D by brentq.
-  const auto ref = numbers(run_python(
-      "import numpy as np\n"
-      "from scipy.optimize import brentq\n"
-      "a, g = 50.0, -120.0\n"
-      "w = lambda D: np.sqrt((g * np.exp(a * D)) ** 2 - a * a)\n"
-      "def phase(D):\n"
-      "  e = (1j * w(D) - a) / (g * np.exp(a * D)) * np.exp(1j * w(D) * D)\n"
-      "  return np.angle(e)\n"
-      "D = brentq(phase, 1e-6, 1.2e-2, xtol=1e-15)\n"
-      "print(repr(D), repr(w(D)))"));
+  const auto ref =
+      numbers(run_python("import numpy as np\n"
+                         "from scipy.optimize import brentq\n"
+                         "a, g = 50.0, -120.0\n"
+                         "w = lambda D: np.sqrt((g * np.exp(a * D)) ** 2 - a * a)\n"
+                         "def phase(D):\n"
+                         "  e = (1j * w(D) - a) / (g * np.exp(a * D)) * np.exp(1j * w(D) * D)\n"
+                         "  return np.angle(e)\n"
+                         "D = brentq(phase, 1e-6, 1.2e-2, xtol=1e-15)\n"
+                         "print(repr(D), repr(w(D)))"));
   ASSERT_EQ(ref.size(), 2u) << "scipy not available?";
   const Eigen::MatrixXd A = Eigen::MatrixXd::Constant(1, 1, 50.0), B = Eigen::MatrixXd::Constant(1, 1, 1.0),
                         K = Eigen::MatrixXd::Constant(1, 1, -120.0);
@@ -357,7 +369,8 @@ TEST(RotorPid, StableAtOneSampleOnTheFullModelAndNotAtTwo) {
   ASSERT_TRUE(K.has_value());
   LoopDelayOptions o;
   o.max_delay_steps = 3;
-  const LoopDelayMargin m = loop_delay_margin(P, [&](int) { return *K; }, o);
+  const LoopDelayMargin m = loop_delay_margin(
+      P, [&](int) { return *K; }, o);
   EXPECT_EQ(m.margin_steps, 1);
   EXPECT_EQ(m.first_unstable_steps, 2);
   EXPECT_TRUE(m.points[0].stable);
@@ -404,8 +417,11 @@ TEST(LinearModel, PidStateSpaceAndObserverControllersExportTheirModels) {
   ASSERT_TRUE(om.has_value());
   EXPECT_EQ(om->A, to_state_space(ofc.design()).A);
   // And it holds the delay it was designed for on the discretised plant.
-  const LoopDelayMargin m = loop_delay_margin(numerics::c2d_zoh(plant, 0.01), [&](int) { return *om; },
-                                              LoopDelayOptions{.max_delay_steps = 2, .compute_sensitivity = false});
+  LoopDelayOptions o;
+  o.max_delay_steps = 2;
+  o.compute_sensitivity = false;
+  const LoopDelayMargin m = loop_delay_margin(
+      numerics::c2d_zoh(plant, 0.01), [&](int) { return *om; }, o);
   EXPECT_TRUE(m.points[1].stable);
 }
 

@@ -9,9 +9,11 @@
 #include <limits>
 #include <random>
 
+#include "core/control/axis_controller.hpp"
 #include "core/control/closed_loop.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/mat_file.hpp"
+#include "core/numerics/model_reduction.hpp"
 #include "core/rotor/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
 #include "core/tpf/tpf_conditions.hpp"
@@ -136,6 +138,33 @@ TEST_F(TpfControllerTest, ConfiguredControllerHoldsFifteenSamplesOnTheFullPlant)
   TpfOptions o;
   o.loop_delay_steps = 16;
   EXPECT_GT(rho(o), 1.0);
+}
+
+TEST_F(TpfControllerTest, HankelReducedControllerKeepsTheIntegratorsAndTheLoop) {
+  // Section 5.1.4 reduced the controller to 14 states per axis. Here the axis controller at L = 3 has
+  // 18 + 6 + 2 + 4 = 30 states; reduced by AB09ND it keeps the 2 integrators (poles at z = 1) exactly.
+  // Measured (2026-12-13): orders 9-17 lose the loop (order 14: spectral radius 3.66), 18 and above keep
+  // it (0.99724, the full controller's 0.99724): our controller carries the command delay line, which
+  // the dissertation's continuous-time one did not.
+  TpfOptions o;
+  o.loop_delay_steps = 3;
+  const TpfAxisDesign d = design_tpf_axis(*axis_, gain_->K, o);
+  const numerics::StateSpace full = to_state_space(d);
+  ASSERT_EQ(full.states(), 30);
+  const numerics::StateSpace reduced = numerics::balanced_reduction_unstable(full, 18);
+  EXPECT_EQ(reduced.states(), 18);
+  const Eigen::VectorXcd ev = reduced.A.eigenvalues();
+  int at_one = 0;
+  for (const auto& z : ev) at_one += std::abs(z - 1.0) < 1e-9 ? 1 : 0;
+  EXPECT_EQ(at_one, 2);
+  const double rho_full = closed_loop_spectral_radius(*full_, replicate_axes(full), 3);
+  const double rho_reduced = closed_loop_spectral_radius(*full_, replicate_axes(reduced), 3);
+  RecordProperty("rho_reduced_L3", std::to_string(rho_reduced));
+  EXPECT_LT(rho_full, 1.0);
+  EXPECT_LT(rho_reduced, 1.0) << "the reduced controller must still levitate at L = 3";
+  EXPECT_NEAR(rho_reduced, rho_full, 1e-4);
+  EXPECT_GT(closed_loop_spectral_radius(*full_, replicate_axes(numerics::balanced_reduction_unstable(full, 14)), 3), 1.0);
+  EXPECT_THROW((void)numerics::balanced_reduction_unstable(full, 1), std::invalid_argument);  // 2 integrators
 }
 
 TEST_F(TpfControllerTest, UpdateDoesNotAllocate) {

@@ -196,12 +196,15 @@ TEST(OrderTracking, LowSpeedBinsOfAFastRunUpAreNotEmpty) {
     EXPECT_NEAR(b.channels[0].amplitude, 20e-6, 0.002 * 20e-6) << "bin " << b.speed_lo_rpm;
     EXPECT_LT(phase_error(b.channels[0].phase_rad, 0.4), 0.002);
     EXPECT_NEAR(b.channels[0].offset, 5e-6, 0.01e-6);
-    // A linear trend in speed gives the 1X at the mean speed of the fit's samples; for a window centred on
-    // the bin (all but the lowest bins, whose windows stop at standstill) that is the bin's mean speed.
+    // A linear trend in speed gives the 1X at the mean speed of the fit's samples, and the window is
+    // centred on the bin. Below 600 rpm the 4 revolutions span 600-850 rpm, from standstill: there the
+    // trend is only roughly linear within the window (checked loosely).
     const double expected = 10e-6 * b.window_mean_speed_rpm / 6000.0;
-    EXPECT_NEAR(b.channels[1].amplitude, expected, 0.03 * expected) << "bin " << b.speed_lo_rpm;
-    EXPECT_LT(phase_error(b.channels[1].phase_rad, -2.0), 0.02);
-    if (b.window_speed_lo_rpm > 1.0) {
+    const bool wide = b.speed_lo_rpm < 600.0;
+    EXPECT_NEAR(b.channels[1].amplitude, expected, (wide ? 0.15 : 0.03) * expected)
+        << "bin " << b.speed_lo_rpm;
+    EXPECT_LT(phase_error(b.channels[1].phase_rad, -2.0), wide ? 0.2 : 0.02) << "bin " << b.speed_lo_rpm;
+    if (!wide) {
       EXPECT_NEAR(b.window_mean_speed_rpm, b.mean_speed_rpm, 15.0) << "bin " << b.speed_lo_rpm;
     }
   }
