@@ -17,6 +17,7 @@
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
 //   [monitor]     status_period_s
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -56,7 +57,8 @@ struct ControllerSettings {
   double process_noise = 5e-2;  // Kalman input noise covariance (V^2)
   double sensor_noise = 1e-5;   // Kalman output noise covariance (V^2)
   double integral_gain = 50.0;  // V per V s
-  int reduced_order_per_axis = 0;  // tpf: > 0 runs a Hankel-reduced (AB09ND) controller of this order per axis
+  int reduced_order_per_axis =
+      0;  // tpf: > 0 runs a Hankel-reduced (AB09ND) controller of this order per axis
   // Every controller: a step of the position reference on every channel (the controller regulates
   // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.
   double reference_step = 0.0;
@@ -110,7 +112,8 @@ Experiment with_loop_delay(const Experiment& e, int loop_steps);
 
 /// The position reference in sensor volts at `step` (the same on every channel). REAL-TIME SAFE.
 inline double reference_V(const Experiment& e, const plant::PlantInfo& info, std::int64_t step) noexcept {
-  return static_cast<double>(step) * e.sample_time_s >= e.controller.reference_step_time_s
+  // The first sample at or after the step time, counted in whole samples (step * Ts may round below it).
+  return step >= std::llround(e.controller.reference_step_time_s / e.sample_time_s)
              ? e.controller.reference_step * info.sensor_gain_V_per_unit
              : 0.0;
 }
