@@ -44,6 +44,7 @@
 #include <sstream>
 #include <thread>
 
+#include "bench/proc_stats.hpp"
 #include "core/dds/app.hpp"
 #include "core/sim/experiment.hpp"
 #include "link_emulator/realtime_pacing.hpp"
@@ -86,21 +87,7 @@ Percentiles percentiles(const std::vector<std::int64_t>& signed_err_ns) {
   return p;
 }
 
-// utime + stime of a process in seconds (/proc/PID/stat fields 14 and 15).
-double process_cpu_s(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const auto close = text.rfind(')');
-  if (close == std::string::npos) return NAN;
-  std::istringstream fields(text.substr(close + 2));
-  std::string f;
-  double utime = 0, stime = 0;
-  for (int i = 3; i <= 15 && fields >> f; ++i) {
-    if (i == 14) utime = std::stod(f);
-    if (i == 15) stime = std::stod(f);
-  }
-  return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
+using amb::bench::process_cpu_s;
 
 // What each forwarded sample says about the link's own part: egress = reception - link_release_ns (the DDS
 // hop from the link's write to the receiver taking it), release = link_release_ns - (stamp + delay -

@@ -46,6 +46,7 @@
 #include <sstream>
 #include <thread>
 
+#include "bench/proc_stats.hpp"
 #include "core/dds/app.hpp"
 #include "core/monitor/sample_log.hpp"
 #include "core/sim/experiment.hpp"
@@ -63,21 +64,7 @@ constexpr double kTwoPi = 6.283185307179586476925286766559;
 
 // ---- /proc ------------------------------------------------------------------------------------------
 
-/// utime + stime of a process in seconds (/proc/PID/stat fields 14 and 15); NAN if it is gone.
-double process_cpu_s(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const auto close = text.rfind(')');
-  if (close == std::string::npos) return NAN;
-  std::istringstream fields(text.substr(close + 2));
-  std::string f;
-  double utime = 0, stime = 0;
-  for (int i = 3; i <= 15 && fields >> f; ++i) {
-    if (i == 14) utime = std::stod(f);
-    if (i == 15) stime = std::stod(f);
-  }
-  return (utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
+using amb::bench::process_cpu_s;
 
 /// A "Name:  N kB" field of /proc/PID/status in MiB; NAN if absent.
 double status_mib(pid_t pid, const std::string& field) {

@@ -32,6 +32,15 @@ using nlohmann::json;
   throw ConfigError(option + " = " + value + ": " + why);
 }
 
+/// --json FILE, when given: the whole report.
+void write_json(const MarginOptions& o, const nlohmann::json& j) {
+  if (o.json.empty()) return;
+  std::ofstream f(o.json);
+  if (!f) bad_option("--json", '"' + o.json + '"', "cannot write the file");
+  f << j.dump(2) << "\n";
+  spdlog::info("margin: wrote {}", o.json);
+}
+
 json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 const char* zone_of(double peak) {
@@ -177,12 +186,7 @@ int experiment_margin(const MarginOptions& o) {
     j["matched"] = margin_json(m, ts, o.velocity_factor);
   }
   j["wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!o.json.empty()) {
-    std::ofstream f(o.json);
-    if (!f) bad_option("--json", '"' + o.json + '"', "cannot write the file");
-    f << j.dump(2) << "\n";
-    spdlog::info("margin: wrote {}", o.json);
-  }
+  write_json(o, j);
   return 0;
 }
 
@@ -261,12 +265,7 @@ int tpf_margin(const MarginOptions& o) {
     std::printf("  stable at every delay up to %.6g s\n", delays.back());
   }
   j["wall_time_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!o.json.empty()) {
-    std::ofstream f(o.json);
-    if (!f) bad_option("--json", '"' + o.json + '"', "cannot write the file");
-    f << j.dump(2) << "\n";
-    spdlog::info("margin: wrote {}", o.json);
-  }
+  write_json(o, j);
   return 0;
 }
 
