@@ -23,12 +23,14 @@ namespace {
 
 using namespace amb;
 
-std::unique_ptr<control::TpfController> make_tpf(int L) {
+std::unique_ptr<control::TpfController> make_tpf(
+    int L, control::TpfOptions::Predictor predictor = control::TpfOptions::Predictor::kTruncated) {
   static const rotor::RotorModels models =
       rotor::build_rotor_models(rotor::load_rotor_rig("configs/rigs/rotor.toml"));
   static const control::TpfGain gain = control::load_tpf_gain("configs/controllers/rotor_tpf_axis.mat");
   control::TpfOptions o;
   o.loop_delay_steps = L;
+  o.predictor = predictor;
   auto c = std::make_unique<control::TpfController>(
       control::design_tpf_axis(rotor::axis_design_model(models), gain.K, o),
       std::vector<std::vector<int>>{{0, 2}, {1, 3}}, 4, 10.0, 10.0);
@@ -60,6 +62,13 @@ void BM_TpfUpdate(benchmark::State& state) {
   run(state, *c);
 }
 BENCHMARK(BM_TpfUpdate)->Arg(3)->Arg(8)->Arg(15);
+
+/// The predictor with the commands in flight: L more m x m products per axis.
+void BM_FullPredictorUpdate(benchmark::State& state) {
+  auto c = make_tpf(static_cast<int>(state.range(0)), control::TpfOptions::Predictor::kFull);
+  run(state, *c);
+}
+BENCHMARK(BM_FullPredictorUpdate)->Arg(8)->Arg(20)->Arg(35);
 
 void BM_TpfAsStateSpace(benchmark::State& state) {
   auto tpf = make_tpf(static_cast<int>(state.range(0)));

@@ -7,20 +7,22 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "core/control/closed_loop.hpp"
 #include "core/link/link_config.hpp"
 #include "core/numerics/discretize.hpp"
 
-// SLICOT TB05AD: G(freq) = C (freq I - A)^-1 B by a Hessenberg form of A (Laub 1986). gfortran calling
-// convention as in core/numerics/slicot_detail.hpp (which is private to amb_numerics): every argument by
-// reference, one trailing length per CHARACTER argument.
-extern "C" void tb05ad_(const char* baleig, const char* inita, const int* n, const int* m, const int* p,
-                        const std::complex<double>* freq, double* a, const int* lda, double* b,
-                        const int* ldb, double* c, const int* ldc, double* rcond, std::complex<double>* g,
-                        const int* ldg, double* evre, double* evim, std::complex<double>* hinvb,
-                        const int* ldhinv, int* iwork, double* dwork, const int* ldwork,
-                        std::complex<double>* zwork, const int* lzwork, int* info, std::size_t, std::size_t);
+// LAPACK ZGEES: complex Schur factorisation A = Q T Q^H (gfortran convention: trailing CHARACTER
+// lengths).
+extern "C" void zgees_(const char* jobvs, const char* sort, void* select, const int* n,
+                       std::complex<double>* a, const int* lda, int* sdim, std::complex<double>* w,
+                       std::complex<double>* vs, const int* ldvs, std::complex<double>* work,
+                       const int* lwork, double* rwork, int* bwork, int* info, std::size_t, std::size_t);
+
+// LAPACK DGEBAL with JOB = "S": a diagonal similarity D^-1 A D that equilibrates row and column norms.
+extern "C" void dgebal_(const char* job, const int* n, double* a, const int* lda, int* ilo, int* ihi,
+                        double* scale, int* info, std::size_t);
 
 namespace amb::control {
 namespace {
@@ -29,51 +31,66 @@ using cd = std::complex<double>;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
 // ---------------------------------------------------------------------------------------------------
-// Frequency response of a discrete system at z = e^{j 2 pi f Ts}, by TB05AD. The first call reduces A to
-// Hessenberg form (kept in a_, b_, c_); later calls only solve the Hessenberg systems, O(n^2 m).
+// Frequency response of a discrete system at z = e^{j 2 pi f Ts}. The constructor scales A by a diagonal
+// similarity (LAPACK DGEBAL) and reduces it to complex Schur form T = Q^H A Q (LAPACK ZGEES) once; every
+// evaluation is then one triangular solve, O(n^2 m): G(z) = (C D Q) (z I - T)^-1 (Q^H D^-1 B) + D0.
+//
+// SLICOT TB05AD (Hessenberg form) was used first and was wrong by up to a factor of 40 on these loops:
+// unbalanced on the full-predictor TPF (a delay line with large gains on it), balanced on the PID (four
+// identical channels); an unscaled Schur form failed on the TPF too. tests/control/tpf_controller_test.cpp
+// and tests/control/rotor_baselines_test.cpp check this one against a dense LU at every frequency they use.
 class DiscreteFrequencyResponse {
  public:
   explicit DiscreteFrequencyResponse(const numerics::StateSpace& s)
-      : a_(s.A), b_(s.B), c_(s.C), d_(s.D), ts_(s.Ts), n_(s.states()), m_(s.inputs()), p_(s.outputs()) {
-    if (d_.size() == 0) d_ = Eigen::MatrixXd::Zero(p_, m_);
-    const int nn = std::max(1, n_);
-    hinvb_.resize(nn, std::max(1, m_));
-    g_.resize(std::max(1, p_), std::max(1, m_));
-    iwork_.resize(static_cast<std::size_t>(nn));
-    dwork_.resize(static_cast<std::size_t>(std::max(1, n_ - 1 + std::max({n_, m_, p_})) + 64 * nn));
-    zwork_.resize(static_cast<std::size_t>(nn * nn));
-    evre_.resize(static_cast<std::size_t>(nn));
-    evim_.resize(static_cast<std::size_t>(nn));
+      : d_(s.D.size() == 0 ? Eigen::MatrixXd::Zero(s.outputs(), s.inputs()) : s.D), ts_(s.Ts) {
+    if (s.states() == 0) return;
+    const int n = s.states();
+    // Scale first: the controllers here mix metres, volts and large gains, and an unscaled Schur form of
+    // such a far-from-normal matrix loses the resolvent (the full-predictor TPF at L = 17 by a factor 4).
+    Eigen::MatrixXd a = s.A;
+    Eigen::VectorXd scale(n);
+    int ilo = 0, ihi = 0, info = 0;
+    dgebal_("S", &n, a.data(), &n, &ilo, &ihi, scale.data(), &info, 1);
+    if (info != 0)
+      throw std::runtime_error("frequency response: DGEBAL failed, INFO = " + std::to_string(info));
+    t_ = a.cast<cd>();
+    Eigen::MatrixXcd q(n, n);
+    Eigen::VectorXcd w(n);
+    std::vector<double> rwork(static_cast<std::size_t>(n));
+    int sdim = 0, lwork = -1;
+    cd query;
+    zgees_("V", "N", nullptr, &n, t_.data(), &n, &sdim, w.data(), q.data(), &n, &query, &lwork, rwork.data(),
+           nullptr, &info, 1, 1);
+    lwork = std::max(1, static_cast<int>(query.real()));
+    std::vector<cd> work(static_cast<std::size_t>(lwork));
+    zgees_("V", "N", nullptr, &n, t_.data(), &n, &sdim, w.data(), q.data(), &n, work.data(), &lwork,
+           rwork.data(), nullptr, &info, 1, 1);
+    if (info != 0)
+      throw std::runtime_error("frequency response: ZGEES failed, INFO = " + std::to_string(info));
+    qhb_ = q.adjoint() * (scale.cwiseInverse().asDiagonal() * s.B).cast<cd>();
+    cq_ = (s.C * scale.asDiagonal()).cast<cd>() * q;
+    work_.resize(qhb_.rows(), qhb_.cols());
+    shifted_.resize(t_.rows(), t_.cols());
   }
 
   /// G(e^{j 2 pi f Ts}) into `out` (p x m). False where e^{j 2 pi f Ts} is numerically a pole.
   bool evaluate(double frequency_hz, Eigen::MatrixXcd& out) {
     const cd z = std::polar(1.0, kTwoPi * frequency_hz * ts_);
     out = d_.cast<cd>();
-    if (n_ == 0) return true;
-    const int lda = n_, ldb = n_, ldc = std::max(1, p_), ldg = std::max(1, p_), ldh = n_;
-    const int ldwork = static_cast<int>(dwork_.size()), lzwork = static_cast<int>(zwork_.size());
-    double rcond = 0.0;
-    int info = 0;
-    tb05ad_("N", hessenberg_ ? "H" : "G", &n_, &m_, &p_, &z, a_.data(), &lda, b_.data(), &ldb, c_.data(),
-            &ldc, &rcond, g_.data(), &ldg, evre_.data(), evim_.data(), hinvb_.data(), &ldh, iwork_.data(),
-            dwork_.data(), &ldwork, zwork_.data(), &lzwork, &info, 1, 1);
-    hessenberg_ = true;  // A, B, C are in Hessenberg coordinates from the first call on (even with INFO = 2)
-    if (info < 0) throw std::logic_error("TB05AD: argument " + std::to_string(-info) + " is illegal");
-    if (info == 2) return false;
-    out += g_.topLeftCorner(p_, m_);
+    if (t_.size() == 0) return true;
+    shifted_ = -t_;
+    shifted_.diagonal().array() += z;
+    const double scale = std::max(1.0, shifted_.cwiseAbs().maxCoeff());
+    if (shifted_.diagonal().cwiseAbs().minCoeff() <= 1e-13 * scale) return false;
+    work_ = shifted_.triangularView<Eigen::Upper>().solve(qhb_);
+    out.noalias() += cq_ * work_;
     return true;
   }
 
  private:
-  Eigen::MatrixXd a_, b_, c_, d_;
+  Eigen::MatrixXd d_;
   double ts_;
-  int n_, m_, p_;
-  bool hessenberg_ = false;
-  Eigen::MatrixXcd hinvb_, g_;
-  std::vector<int> iwork_;
-  std::vector<double> dwork_, evre_, evim_;
-  std::vector<cd> zwork_;
+  Eigen::MatrixXcd t_, qhb_, cq_, work_, shifted_;
 };
 
 void check_loop(const numerics::StateSpace& P, const numerics::StateSpace& K, int L, const char* who) {

@@ -15,7 +15,7 @@
 //        S_o(z) = (I - z^-d P(z) K(z))^-1,    |S|max = max over f in [0, f_Nyquist] of sigma_max(S_o(e^{j 2
 //        pi f Ts})),
 //    the stability-margin measure of ISO 14839-3 (zones in core/monitor/standards.hpp). The frequency
-//    responses P(e^{jwTs}), K(e^{jwTs}) come from SLICOT TB05AD (Hessenberg form computed once).
+//    responses P(e^{jwTs}), K(e^{jwTs}) come from a complex Schur form computed once per system.
 //
 // 2. The continuous state-feedback delay system of the truncated predictor feedback (TPF): the input-delay
 //    plant (4.1) x'(t) = A x(t) + B u(t - D) under the TPF law (4.5) / (5.5b) u(t) = K e^{AD} x(t):

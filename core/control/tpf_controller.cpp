@@ -27,6 +27,16 @@ std::array<double, 5> notch_biquad(double hz, double quality, double Ts) {
 
 }  // namespace
 
+TpfOptions::Predictor parse_tpf_predictor(const std::string& name) {
+  if (name == "truncated") return TpfOptions::Predictor::kTruncated;
+  if (name == "full") return TpfOptions::Predictor::kFull;
+  throw ConfigError("controller.predictor = \"" + name + "\": must be \"truncated\" or \"full\"");
+}
+
+const char* to_string(TpfOptions::Predictor p) {
+  return p == TpfOptions::Predictor::kFull ? "full" : "truncated";
+}
+
 TpfGain load_tpf_gain(const std::string& path) {
   const numerics::MatReader r(path);
   TpfGain g;
@@ -83,6 +93,16 @@ TpfAxisDesign design_tpf_axis(const numerics::StateSpace& plant, const Eigen::Ma
   d.C = plant.C;
   // The predictor e^{A D} with D = L Ts (5.5b).
   d.Kp = K * numerics::expm(plant.A * (d.L * d.Ts));
+  if (o.predictor == TpfOptions::Predictor::kFull) {
+    // Block j weighs u[k-L+j], which still acts for L-j samples after it reaches the plant: K Phi^{L-1-j}
+    // Gamma.
+    d.Kb = Eigen::MatrixXd::Zero(m, d.L * m);
+    Eigen::MatrixXd PhiPowGamma = d.Gamma;  // Phi^i Gamma, i = 0, 1, ...
+    for (int j = d.L - 1; j >= 0; --j) {
+      d.Kb.middleCols(j * m, m) = K * PhiPowGamma;
+      PhiPowGamma = d.Phi * PhiPowGamma;
+    }
+  }
   const Eigen::MatrixXd Qn = Eigen::MatrixXd::Identity(m, m) * o.process_noise;
   const Eigen::MatrixXd Rn = Eigen::MatrixXd::Identity(p, p) * o.sensor_noise;
   d.M = numerics::dkalman(d.Phi, d.Gamma, d.C, Qn, Rn).M;
@@ -124,6 +144,7 @@ numerics::StateSpace to_state_space(const TpfAxisDesign& d) {
   const Eigen::MatrixXd Xf_y = d.M * Dn;
   // u = Kp xf - ki q
   Eigen::MatrixXd U_s = d.Kp * Xf_s;
+  if (d.Kb.size() > 0) U_s.middleCols(ib, nb) += d.Kb;
   if (nq > 0) U_s.middleCols(iq, nq) -= d.ki * Eigen::MatrixXd::Identity(m, p);
   const Eigen::MatrixXd U_y = d.Kp * Xf_y;
 
@@ -232,6 +253,13 @@ void TpfController::update(const ControllerInput& in, ControllerOutput& out) noe
     s.xf = s.xp;
     s.xf.noalias() += d_.M * s.e;
     s.u.noalias() = d_.Kp * s.xf;
+    if (d_.Kb.size() > 0) {
+      // The commands in flight, oldest (u[k-L], at head) first.
+      for (int j = 0; j < d_.L; ++j) {
+        const auto m = s.buffer.rows();
+        s.u.noalias() += d_.Kb.middleCols(j * m, m) * s.buffer.col((s.head + j) % d_.L);
+      }
+    }
     if (d_.ki > 0.0) s.u.noalias() -= d_.ki * s.q;
     bool saturated = false;
     for (int i = 0; i < p; ++i) {

@@ -19,6 +19,15 @@
 // predictor (the commands in flight) is what TPF truncates: only e^{AD} x is fed back, which is why the
 // low-gain K of the LMI design is needed (section 4.1).
 //
+// Predictor::kFull keeps that term. In continuous time it is a distributed integral whose numerical
+// approximation is fragile, the reason section 4.1 truncates it; sampled, it is a finite sum over the L
+// commands in flight, exact for the design model:
+//
+//   u[k]  = K ( Phi^L xf + sum_{j=0}^{L-1} Phi^{L-1-j} Gamma u[k-L+j] )  -  ki q
+//
+// i.e. K applied to the model's prediction of the state at the sample where u[k] takes effect. Phi^L
+// equals e^{A L Ts}, so the two predictors differ by the sum alone.
+//
 // update() is REAL-TIME SAFE: every vector is sized in configure(), products use noalias() on
 // preallocated storage, the command buffer is a ring.
 #include <Eigen/Dense>
@@ -50,13 +59,21 @@ struct TpfOptions {
   double notch_hz = 1005.0;     ///< 0: no notch
   double notch_quality = 3.0;   ///< centre / -3 dB bandwidth
   double integral_gain = 50.0;  ///< ki, V per (V s); 0: no integrator
+  enum class Predictor { kTruncated, kFull };
+  Predictor predictor = Predictor::kTruncated;  ///< truncated (5.5b) or with the commands in flight
 };
+
+/// "truncated" or "full"; throws amb::ConfigError naming controller.predictor otherwise.
+TpfOptions::Predictor parse_tpf_predictor(const std::string& name);
+const char* to_string(TpfOptions::Predictor p);
 
 /// One axis, ready to run.
 struct TpfAxisDesign {
   Eigen::MatrixXd Phi, Gamma, C;  ///< discrete design model (ZOH at Ts)
   Eigen::MatrixXd M;              ///< Kalman filter gain, n x p
   Eigen::MatrixXd Kp;             ///< K e^{A L Ts}, m x n
+  /// Full predictor only (else empty): m x (L m), block j = K Phi^{L-1-j} Gamma acting on u[k-L+j].
+  Eigen::MatrixXd Kb;
   double ki = 0.0;
   double Ts = 0.0;
   int L = 1;

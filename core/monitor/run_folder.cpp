@@ -621,6 +621,7 @@ json write_run_folder(const std::string& log_h5, const std::string& out_dir, con
   json jwindows = json::array();
   Zone worst = Zone::kA;
   bool api_ok = true;
+  int empty_judged_windows = 0;  // judged windows the run never reached
   bool vib_ok = true;
   double last_window_radius = 0.0;
   bool last_window_empty = false;  // a run that ended early (the plant failed) has not shown stability
@@ -689,7 +690,14 @@ json write_run_folder(const std::string& log_h5, const std::string& out_dir, con
     jw["vib_0pk_limit_ok"] = w_vib_ok;
     jw["nan"] = w.nan;
     jw["judged"] = w.window.judged;
-    if (w.window.judged) {
+    if (w.window.judged && w.samples == 0) {
+      // The run ended (the rotor was lost, or the log stopped) before this window: nothing in it can be
+      // claimed, so it counts against the verdicts rather than as a clean zone A.
+      ++empty_judged_windows;
+      worst = Zone::kD;
+      api_ok = false;
+      vib_ok = false;
+    } else if (w.window.judged) {
       worst = std::max(worst, z);
       api_ok = api_ok && w_api_ok;
       vib_ok = vib_ok && w_vib_ok;
@@ -761,6 +769,7 @@ json write_run_folder(const std::string& log_h5, const std::string& out_dir, con
   summary["touchdown_events"] = touchdowns;
   summary["windows"] = jwindows;
   summary["iso14839_2_zone"] = zone_name(worst);
+  summary["judged_windows_without_samples"] = empty_judged_windows;
   summary["api617_ok"] = api_ok;
   summary["api617_applicable"] = metres && is_rotor;
   summary["vib_0pk_limit_m"] = kVibrationLimit0pk_m;

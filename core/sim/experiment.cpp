@@ -180,6 +180,7 @@ Experiment load_experiment(const std::filesystem::path& file) {
       e.controller.notch_quality = c.number("notch_quality", t.notch_quality, config::positive());
       e.controller.reduced_order_per_axis =
           static_cast<int>(c.integer("reduced_order_per_axis", 0, config::in_range(0, 10000)));
+      e.controller.predictor = c.string("predictor", "truncated", {"truncated", "full"});
     }
     c.finish();
     root.put_table("controller", c.resolved());
@@ -341,6 +342,7 @@ std::unique_ptr<control::Controller> make_controller(const Experiment& e, const 
     o.integral_gain = e.controller.integral_gain;
     o.notch_hz = e.controller.notch_hz;
     o.notch_quality = e.controller.notch_quality;
+    o.predictor = control::parse_tpf_predictor(e.controller.predictor);
     std::vector<std::vector<int>> axes;
     for (const auto& a : rotor::kAxisChannels) axes.push_back({a[0], a[1]});
     control::TpfAxisDesign design = control::design_tpf_axis(axis, gain.K, o);

@@ -12,7 +12,8 @@
 //   [plant]       backend scenario: initial state, speed profile ([plant.speed]), noise
 //   [controller]  kind = "lqg" | "statespace" | "pid" | "tpf"; design_loop_delay_steps; file (statespace);
 //                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
-//                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality (tpf)
+//                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
+//                 reduced_order_per_axis, predictor = "truncated" | "full" (tpf)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
@@ -59,6 +60,7 @@ struct ControllerSettings {
   double integral_gain = 50.0;  // V per V s
   int reduced_order_per_axis =
       0;  // tpf: > 0 runs a Hankel-reduced (AB09ND) controller of this order per axis
+  std::string predictor = "truncated";  // tpf: "truncated" (5.5b) or "full" (with the commands in flight)
   // Every controller: a step of the position reference on every channel (the controller regulates
   // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.
   double reference_step = 0.0;

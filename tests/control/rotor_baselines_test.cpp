@@ -20,7 +20,9 @@
 
 #include "core/control/axis_controller.hpp"
 #include "core/control/closed_loop.hpp"
+#include "core/control/delay_margin.hpp"
 #include "core/control/observer_feedback.hpp"
+#include "core/control/pid_controller.hpp"
 #include "core/control/rotor_design.hpp"
 #include "core/control/rotor_hinf.hpp"
 #include "core/numerics/discretize.hpp"
@@ -83,6 +85,31 @@ void expect_requirement(const numerics::StateSpace& K, const char* name) {
       EXPECT_LT(sv, 1.0 / std::sqrt(2.0));
     } else {
       EXPECT_GT(sv, 1.0 / std::sqrt(2.0));
+    }
+  }
+}
+
+// The |S|max of amb-design margin (delay_margin.hpp, Schur form) against a dense LU of every frequency
+// response, on each baseline near its peak and elsewhere. A Hessenberg evaluation (SLICOT TB05AD) put
+// the PID's peak at 815 near 422 Hz; the dense solve gives 1.08 there and the peak is 18.0 at 252 Hz.
+TEST(RotorBaselines, SensitivityPeakAgreesWithADenseSolve) {
+  PidController pid(default_rotor_pid_gains(), PidControllerOptions{});
+  pid.configure();
+  const std::vector<std::pair<const char*, numerics::StateSpace>> controllers = {
+      {"pid", *pid.linear_model()}, {"lqg", lqg_controller()}, {"hinf", hinf_design().controller}};
+  const double Ts = full_plant().Ts;
+  for (const auto& [name, K] : controllers) {
+    SCOPED_TRACE(name);
+    const SensitivityPeak peak = output_sensitivity_peak(full_plant(), K, 1);
+    const LoopSensitivity dense = output_sensitivity(full_plant(), K, 1, 4000);
+    EXPECT_NEAR(peak.peak, dense.peak, 2e-3 * dense.peak)
+        << peak.frequency_hz << " / " << dense.peak_frequency_hz;
+    for (double f : {10.0, dense.peak_frequency_hz, 421.814, 1005.0, 4000.0}) {
+      const Complex z = std::exp(Complex(0.0, 2.0 * std::numbers::pi * f * Ts));
+      const Eigen::MatrixXcd S =
+          (Eigen::MatrixXcd::Identity(4, 4) - response(full_plant(), z) * (1.0 / z) * response(K, z))
+              .inverse();
+      EXPECT_LT((output_sensitivity(full_plant(), K, 1, f) - S).norm(), 1e-8 * S.norm()) << f << " Hz";
     }
   }
 }

@@ -7,10 +7,12 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <random>
 
 #include "core/control/axis_controller.hpp"
 #include "core/control/closed_loop.hpp"
+#include "core/control/delay_margin.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/numerics/model_reduction.hpp"
@@ -49,8 +51,9 @@ class TpfControllerTest : public ::testing::Test {
     c.configure();
     return closed_loop_spectral_radius(*full_, *c.linear_model(), o.loop_delay_steps);
   }
-  static TpfOptions plain(int L) {
+  static TpfOptions plain(int L, TpfOptions::Predictor predictor = TpfOptions::Predictor::kTruncated) {
     TpfOptions o;
+    o.predictor = predictor;
     o.loop_delay_steps = L;
     o.notch_hz = 0.0;
     o.integral_gain = 0.0;
@@ -87,9 +90,35 @@ TEST_F(TpfControllerTest, PredictorIsTheStateTransitionOverTheLoopDelay) {
   EXPECT_LT((d.Kp - expected).norm(), 1e-12 * expected.norm());
 }
 
-TEST_F(TpfControllerTest, LinearModelReproducesUpdate) {
+TEST_F(TpfControllerTest, FullPredictorWeighsEachCommandInFlightByItsRemainingTransition) {
+  const int L = 6;
+  const TpfAxisDesign d = design_tpf_axis(*axis_, gain_->K, plain(L, TpfOptions::Predictor::kFull));
+  ASSERT_EQ(d.Kb.cols(), L * 2);
+  const numerics::Discretized z = numerics::c2d_zoh(axis_->A, axis_->B, kTs);
+  for (int j = 0; j < L; ++j) {
+    // u[k-L+j] still acts over L-1-j samples after the one it enters: K Phi^{L-1-j} Gamma.
+    Eigen::MatrixXd expected = z.Bd;
+    for (int i = 0; i < L - 1 - j; ++i) expected = z.Ad * expected;
+    expected = gain_->K * expected;
+    EXPECT_LT((d.Kb.middleCols(2 * j, 2) - expected).norm(), 1e-10 * expected.norm()) << "j = " << j;
+  }
+  EXPECT_EQ(design_tpf_axis(*axis_, gain_->K, plain(L)).Kb.size(), 0);
+  EXPECT_EQ(parse_tpf_predictor("full"), TpfOptions::Predictor::kFull);
+  try {
+    (void)parse_tpf_predictor("exact");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("controller.predictor = \"exact\""), std::string::npos) << e.what();
+  }
+}
+
+class TpfPredictorTest : public TpfControllerTest,
+                         public ::testing::WithParamInterface<TpfOptions::Predictor> {};
+
+TEST_P(TpfPredictorTest, LinearModelReproducesUpdate) {
   TpfOptions o;  // notch and integrator on
   o.loop_delay_steps = 5;
+  o.predictor = GetParam();
   TpfController c = make(o);
   c.configure();
   c.activate();
@@ -118,6 +147,30 @@ TEST_F(TpfControllerTest, LinearModelReproducesUpdate) {
   EXPECT_LT(worst, 1e-10 * scale);
 }
 
+TEST_P(TpfPredictorTest, UpdateDoesNotAllocate) {
+  TpfOptions o;
+  o.loop_delay_steps = 8;
+  o.predictor = GetParam();
+  TpfController c = make(o);
+  c.configure();
+  c.activate();
+  ControllerInput in;
+  in.sensor_V.size = 4;
+  ControllerOutput out;
+  test::AllocationCounter counter;
+  for (int k = 0; k < 1000; ++k) {
+    in.step = k;
+    for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = 0.01 * std::sin(0.01 * k + static_cast<double>(i));
+    c.update(in, out);
+  }
+  c.deactivate();
+  EXPECT_EQ(counter.count(), 0u);
+}
+
+INSTANTIATE_TEST_SUITE_P(BothPredictors, TpfPredictorTest,
+                         ::testing::Values(TpfOptions::Predictor::kTruncated, TpfOptions::Predictor::kFull),
+                         [](const auto& info) { return std::string(to_string(info.param)); });
+
 TEST_F(TpfControllerTest, ClosedLoopOnTheFullPlantMatchesScipy) {
   // tests/control/golden/tpf_rotor_rho.py (the command is in its docstring): an independent construction
   // of the same loop (no notch, no integrator) from the exported .mat files. The slowest pole at small
@@ -126,6 +179,13 @@ TEST_F(TpfControllerTest, ClosedLoopOnTheFullPlantMatchesScipy) {
   EXPECT_NEAR(rho(plain(8)), 0.9973091044, 1e-6);
   EXPECT_NEAR(rho(plain(15)), 0.9985047472, 1e-8);
   EXPECT_NEAR(rho(plain(16)), 1.0028080843, 1e-8);
+  // The same script with "full": the commands in flight fed back too. Where the truncated loop is lost
+  // (16 samples and beyond) this one keeps the spectral radius of the delay-free design.
+  constexpr auto kFull = TpfOptions::Predictor::kFull;
+  EXPECT_NEAR(rho(plain(3, kFull)), 0.9973059526, 1e-6);
+  EXPECT_NEAR(rho(plain(16, kFull)), 0.9973047576, 1e-6);
+  EXPECT_NEAR(rho(plain(20, kFull)), 0.9973035655, 1e-6);
+  EXPECT_NEAR(rho(plain(30, kFull)), 0.9972996625, 1e-5);
 }
 
 TEST_F(TpfControllerTest, ConfiguredControllerHoldsFifteenSamplesOnTheFullPlant) {
@@ -138,6 +198,68 @@ TEST_F(TpfControllerTest, ConfiguredControllerHoldsFifteenSamplesOnTheFullPlant)
   TpfOptions o;
   o.loop_delay_steps = 16;
   EXPECT_GT(rho(o), 1.0);
+}
+
+TEST_F(TpfControllerTest, ConfiguredFullPredictorHoldsThirtyFiveSamplesAndToleratesAWrongHorizon) {
+  // The controller of rotor_levitation_tpf_full_20ts (notch, integrator 10 V per V s) with the commands in
+  // flight fed back: stable where the truncated one is lost, up to 35 samples (amb-design margin, matched),
+  // and when built for 20 samples stable on a loop of 10 to 29.
+  auto options = [](int L) {
+    TpfOptions o;
+    o.loop_delay_steps = L;
+    o.integral_gain = 10.0;
+    o.predictor = TpfOptions::Predictor::kFull;
+    return o;
+  };
+  for (int L : {1, 8, 16, 20, 30, 35}) {
+    const double r = rho(options(L));
+    RecordProperty("rho_full_L" + std::to_string(L), std::to_string(r));
+    EXPECT_LT(r, 1.0) << "L = " << L;
+  }
+  EXPECT_GT(rho(options(36)), 1.0);
+  TpfController c = make(options(20));
+  c.configure();
+  const numerics::StateSpace k = *c.linear_model();
+  for (int d : {9, 10, 29, 30}) {
+    const double r = closed_loop_spectral_radius(*full_, k, d);
+    RecordProperty("rho_full_built20_d" + std::to_string(d), std::to_string(r));
+    if (d == 9 || d == 30) {
+      EXPECT_GT(r, 1.0) << "d = " << d;
+    } else {
+      EXPECT_LT(r, 1.0) << "d = " << d;
+    }
+  }
+}
+
+TEST_F(TpfControllerTest, SensitivityOfTheFullPredictorMatchesADirectSolve) {
+  // The full-predictor controller is large and far from normal (the delay line with the gains on it):
+  // its frequency response by an unbalanced Hessenberg form was off by up to 4x at L = 17 (|S| 10.08
+  // instead of 2.51 at 142 Hz). Checked against a dense complex LU at each frequency, and the peak
+  // against tests/control/golden/tpf_rotor_rho.py (full smax 17).
+  for (int L : {10, 17}) {
+    TpfController c = make(plain(L, TpfOptions::Predictor::kFull));
+    c.configure();
+    const numerics::StateSpace k = *c.linear_model();
+    auto response = [](const numerics::StateSpace& s, std::complex<double> z) {
+      using M = Eigen::MatrixXcd;
+      const M zi = z * M::Identity(s.states(), s.states()) - s.A.cast<std::complex<double>>();
+      return M(s.C.cast<std::complex<double>>() * zi.partialPivLu().solve(s.B.cast<std::complex<double>>()) +
+               s.D.cast<std::complex<double>>());
+    };
+    for (double f : {30.0, 100.0, 142.0, 228.0, 1005.0}) {
+      const std::complex<double> z = std::polar(1.0, 2.0 * std::numbers::pi * f * kTs);
+      const Eigen::MatrixXcd direct =
+          (Eigen::MatrixXcd::Identity(4, 4) - std::pow(z, -L) * response(*full_, z) * response(k, z))
+              .inverse();
+      const Eigen::MatrixXcd slicot = output_sensitivity(*full_, k, L, f);
+      EXPECT_LT((slicot - direct).norm(), 1e-6 * direct.norm()) << "L = " << L << ", f = " << f << " Hz";
+    }
+  }
+  TpfController c = make(plain(17, TpfOptions::Predictor::kFull));
+  c.configure();
+  const SensitivityPeak peak = output_sensitivity_peak(*full_, *c.linear_model(), 17);
+  RecordProperty("s_max_full_L17", std::to_string(peak.peak));
+  EXPECT_NEAR(peak.peak, 2.626482, 2e-3) << "at " << peak.frequency_hz << " Hz";
 }
 
 TEST_F(TpfControllerTest, HankelReducedControllerKeepsTheIntegratorsAndTheLoop) {
@@ -163,27 +285,10 @@ TEST_F(TpfControllerTest, HankelReducedControllerKeepsTheIntegratorsAndTheLoop) 
   EXPECT_LT(rho_full, 1.0);
   EXPECT_LT(rho_reduced, 1.0) << "the reduced controller must still levitate at L = 3";
   EXPECT_NEAR(rho_reduced, rho_full, 1e-4);
-  EXPECT_GT(closed_loop_spectral_radius(*full_, replicate_axes(numerics::balanced_reduction_unstable(full, 14)), 3), 1.0);
+  EXPECT_GT(
+      closed_loop_spectral_radius(*full_, replicate_axes(numerics::balanced_reduction_unstable(full, 14)), 3),
+      1.0);
   EXPECT_THROW((void)numerics::balanced_reduction_unstable(full, 1), std::invalid_argument);  // 2 integrators
-}
-
-TEST_F(TpfControllerTest, UpdateDoesNotAllocate) {
-  TpfOptions o;
-  o.loop_delay_steps = 8;
-  TpfController c = make(o);
-  c.configure();
-  c.activate();
-  ControllerInput in;
-  in.sensor_V.size = 4;
-  ControllerOutput out;
-  test::AllocationCounter counter;
-  for (int k = 0; k < 1000; ++k) {
-    in.step = k;
-    for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = 0.01 * std::sin(0.01 * k + static_cast<double>(i));
-    c.update(in, out);
-  }
-  c.deactivate();
-  EXPECT_EQ(counter.count(), 0u);
 }
 
 TEST_F(TpfControllerTest, UntrustedSamplesNeverReachTheActuator) {

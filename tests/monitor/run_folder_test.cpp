@@ -184,6 +184,7 @@ TEST_F(RunFolderTest, CompletenessDelaysAndVerdicts) {
   EXPECT_EQ(s["delay"]["measured_steps"], 18000);
   // 20 um 1X + 4 um 2X + noise: radius ~24 um of Cmin 250 um -> zone A; pk-pk ~ 48 um > API 25.4 um.
   EXPECT_EQ(s["iso14839_2_zone"], "A");
+  EXPECT_EQ(s["judged_windows_without_samples"], 0);
   EXPECT_FALSE(s["api617_ok"].get<bool>());
   EXPECT_EQ(s["windows"][1]["api617_ok"], true);  // 8 um 1X: pk-pk ~ 20 um
   // The experiment event and the API crossing are reported.
@@ -287,6 +288,24 @@ TEST(RunFolder, GapsNanAndMissingGnuplotAreReported) {
   EXPECT_FALSE(s["plots_ok"].get<bool>());
   EXPECT_TRUE(fs::exists(dir / "run" / "plots" / "traces.gp"));
   EXPECT_EQ(s["processes"]["rig"], 0);
+  fs::remove_all(dir);
+}
+
+TEST(RunFolder, AJudgedWindowTheRunNeverReachedFailsTheVerdicts) {
+  // 0.5 s of log against windows up to 1.5 s (a run whose rotor was lost early): the empty judged window
+  // cannot pass as zone A.
+  const fs::path dir = temp_dir("short");
+  SyntheticRun run;
+  run.steps = 6000;
+  write_synthetic_log((dir / "log.h5").string(), run);
+  RunExtras extras;
+  extras.make_plots = false;
+  const json s = write_run_folder((dir / "log.h5").string(), (dir / "run").string(), extras);
+  EXPECT_EQ(s["judged_windows_without_samples"], 1);
+  EXPECT_EQ(s["iso14839_2_zone"], "D");
+  EXPECT_FALSE(s["api617_ok"].get<bool>());
+  EXPECT_FALSE(s["vib_0pk_limit_ok"].get<bool>());
+  EXPECT_FALSE(s["stable"].get<bool>());
   fs::remove_all(dir);
 }
 

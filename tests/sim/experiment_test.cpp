@@ -4,7 +4,13 @@
 #include "core/sim/experiment.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "core/control/tpf_controller.hpp"
 #include "core/util/error.hpp"
 
 namespace amb::sim {
@@ -43,6 +49,36 @@ TEST(Windows, TransientsAreReportedButNotJudged) {
   EXPECT_TRUE(e.windows[1].judged);
   EXPECT_EQ(e.loop_steps, 8);
   EXPECT_EQ(e.rig, "rotor");
+}
+
+TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
+  const Experiment e = load_experiment("configs/experiments/rotor_levitation_tpf_full_20ts.toml");
+  EXPECT_EQ(e.loop_steps, 20);
+  EXPECT_EQ(e.controller.predictor, "full");
+  EXPECT_EQ(e.controller.integral_gain, 10.0);
+  EXPECT_EQ(load_experiment("configs/experiments/rotor_levitation_tpf_8ts.toml").controller.predictor,
+            "truncated");
+
+  // The same file with predictor = "exact": refused, naming the key and the value.
+  std::ifstream in("configs/experiments/rotor_levitation_tpf_full_20ts.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string toml = text.str();
+  const auto line = toml.find("\npredictor = \"full\"");  // the key, not the comment above it
+  ASSERT_NE(line, std::string::npos);
+  const auto at = line + 1;
+  toml.replace(at, 18, "predictor = \"exact\"");
+  const std::filesystem::path bad = std::filesystem::absolute("configs/experiments") /
+                                    ("bad_predictor_" + std::to_string(::getpid()) + ".toml");
+  std::ofstream(bad) << toml;
+  try {
+    (void)load_experiment(bad);
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& err) {
+    EXPECT_NE(std::string(err.what()).find("controller.predictor"), std::string::npos) << err.what();
+    EXPECT_NE(std::string(err.what()).find("exact"), std::string::npos) << err.what();
+  }
+  std::filesystem::remove(bad);
 }
 
 }  // namespace
