@@ -46,6 +46,14 @@ class TpfControllerTest : public ::testing::Test {
   static TpfController make(const TpfOptions& o) {
     return TpfController(design_tpf_axis(*axis_, gain_->K, o), {{0, 2}, {1, 3}}, 4, 10.0, 10.0);
   }
+  /// Configured and active, ready for update().
+  static std::unique_ptr<TpfController> running(const TpfOptions& o) {
+    auto c = std::make_unique<TpfController>(design_tpf_axis(*axis_, gain_->K, o),
+                                             std::vector<std::vector<int>>{{0, 2}, {1, 3}}, 4, 10.0, 10.0);
+    c->configure();
+    c->activate();
+    return c;
+  }
   static double rho(const TpfOptions& o) {
     TpfController c = make(o);
     c.configure();
@@ -151,9 +159,7 @@ TEST_P(TpfPredictorTest, UpdateDoesNotAllocate) {
   TpfOptions o;
   o.loop_delay_steps = 8;
   o.predictor = GetParam();
-  TpfController c = make(o);
-  c.configure();
-  c.activate();
+  auto c = running(o);
   ControllerInput in;
   in.sensor_V.size = 4;
   ControllerOutput out;
@@ -161,9 +167,9 @@ TEST_P(TpfPredictorTest, UpdateDoesNotAllocate) {
   for (int k = 0; k < 1000; ++k) {
     in.step = k;
     for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = 0.01 * std::sin(0.01 * k + static_cast<double>(i));
-    c.update(in, out);
+    c->update(in, out);
   }
-  c.deactivate();
+  c->deactivate();
   EXPECT_EQ(counter.count(), 0u);
 }
 
@@ -294,9 +300,7 @@ TEST_F(TpfControllerTest, HankelReducedControllerKeepsTheIntegratorsAndTheLoop) 
 TEST_F(TpfControllerTest, UntrustedSamplesNeverReachTheActuator) {
   TpfOptions o;
   o.loop_delay_steps = 8;
-  TpfController c = make(o);
-  c.configure();
-  c.activate();
+  auto c = running(o);
   ControllerInput in;
   in.sensor_V.size = 4;
   ControllerOutput out;
@@ -304,7 +308,7 @@ TEST_F(TpfControllerTest, UntrustedSamplesNeverReachTheActuator) {
                         1e9};
   for (int k = 0; k < 300; ++k) {
     for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = k % 3 == 0 ? bad[(k / 3) % 3] : 0.05;
-    c.update(in, out);
+    c->update(in, out);
     EXPECT_EQ(out.input_rejected, k % 3 == 0);
     for (std::size_t i = 0; i < 4; ++i) {
       ASSERT_TRUE(std::isfinite(out.command_V[i]));
