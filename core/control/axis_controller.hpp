@@ -57,6 +57,9 @@ struct LoopSensitivity {
   double bandwidth_hz = 0.0;       ///< first -3 dB crossing of sigma_max(S), refined by bisection
 };
 
+/// A dense complex LU per frequency: O(n^3) each, slow and simple, with the bandwidth that the tuning of the
+/// baselines needs. amb-design margin uses the Schur-based search of delay_margin.hpp instead; the tests
+/// hold the two to each other.
 /// S on a logarithmic grid of `grid_points` frequencies from f_min_hz to just below Nyquist, then the peak
 /// refined by golden section between the neighbours of the grid maximum and the bandwidth by bisection.
 /// The closed loop must be stable for the figures to mean anything (the function does not check it).
