@@ -161,6 +161,16 @@ Experiment load_experiment(const std::filesystem::path& file) {
     }
     e.controller.reference_step = c.number("reference_step", 0.0, config::in_range(-1.0, 1.0));
     e.controller.reference_step_time_s = c.number("reference_step_time_s", 0.0, config::non_negative());
+    if (e.controller.kind == "lqg" && e.rig == "rotor") {
+      // The rotor LQG baseline's weights (core/control/rotor_design.hpp); defaults are its tuned values.
+      const control::RotorLqgTuning t;
+      e.controller.lqg_output_weight = c.number("output_weight", t.output_weight, config::positive());
+      e.controller.lqg_input_weight = c.number("input_weight", t.input_weight, config::positive());
+      e.controller.lqg_integral_weight =
+          c.number("integral_weight", t.integral_weight, config::non_negative());
+      e.controller.process_noise = c.number("process_noise", t.process_noise, config::positive());
+      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, config::positive());
+    }
     if (e.controller.kind == "tpf") {
       if (e.rig != "rotor") c.fail("kind", "\"tpf\"", "available for rig = \"rotor\" only");
       e.controller.tpf_file =
@@ -385,7 +395,13 @@ std::unique_ptr<control::Controller> make_controller(const Experiment& e, const 
                                                               10.0);
   } else {
     const auto rig = rotor::parse_rotor_rig(e.rig_table);
-    auto design = control::design_rotor_lqg(rig, design_delay);
+    control::RotorLqgTuning t;
+    t.output_weight = e.controller.lqg_output_weight;
+    t.input_weight = e.controller.lqg_input_weight;
+    t.integral_weight = e.controller.lqg_integral_weight;
+    t.process_noise = e.controller.process_noise;
+    t.sensor_noise = e.controller.sensor_noise;
+    auto design = control::design_rotor_lqg(rig, design_delay, t);
     c = std::make_unique<control::ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V,
                                                               10.0);
   }

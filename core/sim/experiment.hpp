@@ -13,7 +13,8 @@
 //   [controller]  kind = "lqg" | "statespace" | "pid" | "tpf"; design_loop_delay_steps; file (statespace);
 //                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
 //                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
-//                 reduced_order_per_axis, predictor = "truncated" | "full" (tpf)
+//                 reduced_order_per_axis, predictor = "truncated" | "full" (tpf);
+//                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
@@ -60,6 +61,11 @@ struct ControllerSettings {
   double integral_gain = 50.0;  // V per V s
   int reduced_order_per_axis =
       0;  // tpf: > 0 runs a Hankel-reduced (AB09ND) controller of this order per axis
+  // lqg (rotor): the weights of core/control/rotor_design.hpp (process_noise, sensor_noise shared with
+  // tpf, with the LQG's defaults 3.0 and 1e-5 there).
+  double lqg_output_weight = 9.8;       // 1/V^2 on C'C
+  double lqg_input_weight = 1.0;        // 1/V^2
+  double lqg_integral_weight = 0.0;     // 1/(V s)^2; 0: no integrators
   std::string predictor = "truncated";  // tpf: "truncated" (5.5b) or "full" (with the commands in flight)
   // Every controller: a step of the position reference on every channel (the controller regulates
   // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.

@@ -81,5 +81,18 @@ TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
   std::filesystem::remove(bad);
 }
 
+TEST(LqgWeights, TheRotorLqgTakesItsWeightsFromTheConfig) {
+  // integral_weight > 0 adds one integrator per channel to the delay-unaware LQG (4 more states).
+  Experiment e = load_experiment("configs/experiments/rotor_levitation_lqg_3ts.toml");
+  EXPECT_EQ(e.controller.lqg_integral_weight, 0.0);
+  EXPECT_EQ(e.controller.process_noise, 3.0);  // the LQG's own default, not the TPF's 5e-2
+  plant::PlantInfo info;
+  info.sensor_channels = info.command_channels = {"NDEX", "NDEY", "DEX", "DEY"};
+  info.command_limit_V = 10.0;
+  const int plain = make_controller(e, info)->linear_model()->states();
+  e.controller.lqg_integral_weight = 1e4;
+  EXPECT_EQ(make_controller(e, info)->linear_model()->states(), plain + 4);
+}
+
 }  // namespace
 }  // namespace amb::sim
