@@ -82,6 +82,8 @@ TpfAxisDesign design_tpf_axis(const numerics::StateSpace& plant, const Eigen::Ma
     bad_option("notch_quality", o.notch_quality, "must be > 0");
   if (!(o.integral_gain >= 0.0) || !std::isfinite(o.integral_gain))
     bad_option("integral_gain", o.integral_gain, "must be >= 0");
+  if (!(o.disturbance_noise >= 0.0) || !std::isfinite(o.disturbance_noise))
+    bad_option("disturbance_noise", o.disturbance_noise, "must be >= 0");
 
   TpfAxisDesign d;
   d.Ts = o.sample_time_s;
@@ -103,9 +105,41 @@ TpfAxisDesign design_tpf_axis(const numerics::StateSpace& plant, const Eigen::Ma
       PhiPowGamma = d.Phi * PhiPowGamma;
     }
   }
-  const Eigen::MatrixXd Qn = Eigen::MatrixXd::Identity(m, m) * o.process_noise;
   const Eigen::MatrixXd Rn = Eigen::MatrixXd::Identity(p, p) * o.sensor_noise;
-  d.M = numerics::dkalman(d.Phi, d.Gamma, d.C, Qn, Rn).M;
+  if (o.disturbance_noise > 0.0) {
+    // Input disturbance d as m more states: x' = Phi x + Gamma (u + d), d' = d + w_d.
+    const int na = n + m;
+    Eigen::MatrixXd Phi = Eigen::MatrixXd::Identity(na, na), Gamma = Eigen::MatrixXd::Zero(na, m);
+    Eigen::MatrixXd C = Eigen::MatrixXd::Zero(p, na), G = Eigen::MatrixXd::Zero(na, 2 * m);
+    Phi.topLeftCorner(n, n) = d.Phi;
+    Phi.topRightCorner(n, m) = d.Gamma;
+    Gamma.topRows(n) = d.Gamma;
+    C.leftCols(n) = d.C;
+    G.topLeftCorner(n, m) = d.Gamma;
+    G.bottomRightCorner(m, m).setIdentity();
+    Eigen::MatrixXd Qn = Eigen::MatrixXd::Zero(2 * m, 2 * m);
+    Qn.diagonal().head(m).setConstant(o.process_noise);
+    Qn.diagonal().tail(m).setConstant(o.disturbance_noise);
+    d.M = numerics::dkalman(Phi, G, C, Qn, Rn).M;
+    // The command cancels d where it acts; the full predictor also carries d's effect over the horizon.
+    Eigen::MatrixXd Kd = -Eigen::MatrixXd::Identity(m, m);
+    if (o.predictor == TpfOptions::Predictor::kFull) {
+      Eigen::MatrixXd PhiPowGamma = d.Gamma;
+      for (int i = 0; i < d.L; ++i) {
+        Kd += K * PhiPowGamma;
+        PhiPowGamma = d.Phi * PhiPowGamma;
+      }
+    }
+    Eigen::MatrixXd Kp(m, na);
+    Kp << d.Kp, Kd;
+    d.Kp = std::move(Kp);
+    d.Phi = std::move(Phi);
+    d.Gamma = std::move(Gamma);
+    d.C = std::move(C);
+  } else {
+    const Eigen::MatrixXd Qn = Eigen::MatrixXd::Identity(m, m) * o.process_noise;
+    d.M = numerics::dkalman(d.Phi, d.Gamma, d.C, Qn, Rn).M;
+  }
   if (o.notch_hz > 0.0) d.notch = notch_biquad(o.notch_hz, o.notch_quality, d.Ts);
   return d;
 }

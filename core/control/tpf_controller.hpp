@@ -25,6 +25,11 @@
 //
 //   u[k]  = K ( Phi^L xf + sum_{j=0}^{L-1} Phi^{L-1-j} Gamma u[k-L+j] )  -  ki q
 //
+// With disturbance_noise > 0 the observer carries a constant input disturbance d (gravity) as m more
+// states, and the command cancels it where it acts: u[k] = K x_pred - d, with x_pred including the
+// disturbance's own effect over the horizon (full: + K sum_i Phi^i Gamma d). Unlike the integrator, the
+// estimate is predicted across the cable instead of acting on delayed errors.
+//
 // i.e. K applied to the model's prediction of the state at the sample where u[k] takes effect. Phi^L
 // equals e^{A L Ts}, so the two predictors differ by the sum alone.
 //
@@ -59,6 +64,9 @@ struct TpfOptions {
   double notch_hz = 1005.0;     ///< 0: no notch
   double notch_quality = 3.0;   ///< centre / -3 dB bandwidth
   double integral_gain = 50.0;  ///< ki, V per (V s); 0: no integrator
+  /// > 0: the observer also estimates a constant disturbance at each input (gravity, a bias), a random
+  /// walk with this covariance per sample (V^2), and the command cancels it; 0: no such states.
+  double disturbance_noise = 0.0;
   enum class Predictor { kTruncated, kFull };
   Predictor predictor = Predictor::kTruncated;  ///< truncated (5.5b) or with the commands in flight
 };
@@ -69,9 +77,11 @@ const char* to_string(TpfOptions::Predictor p);
 
 /// One axis, ready to run.
 struct TpfAxisDesign {
-  Eigen::MatrixXd Phi, Gamma, C;  ///< discrete design model (ZOH at Ts)
-  Eigen::MatrixXd M;              ///< Kalman filter gain, n x p
-  Eigen::MatrixXd Kp;             ///< K e^{A L Ts}, m x n
+  /// Discrete design model (ZOH at Ts); with disturbance_noise > 0 the m input-disturbance states are
+  /// appended: Phi = [Phi0 Gamma0; 0 I], Gamma = [Gamma0; 0], C = [C0 0].
+  Eigen::MatrixXd Phi, Gamma, C;
+  Eigen::MatrixXd M;   ///< Kalman filter gain, n x p
+  Eigen::MatrixXd Kp;  ///< K e^{A L Ts}, m x n
   /// Full predictor only (else empty): m x (L m), block j = K Phi^{L-1-j} Gamma acting on u[k-L+j].
   Eigen::MatrixXd Kb;
   double ki = 0.0;

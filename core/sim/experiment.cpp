@@ -191,6 +191,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
       e.controller.reduced_order_per_axis =
           static_cast<int>(c.integer("reduced_order_per_axis", 0, config::in_range(0, 10000)));
       e.controller.predictor = c.string("predictor", "truncated", {"truncated", "full"});
+      e.controller.disturbance_noise =
+          c.number("disturbance_noise", t.disturbance_noise, config::non_negative());
     }
     c.finish();
     root.put_table("controller", c.resolved());
@@ -353,6 +355,7 @@ std::unique_ptr<control::Controller> make_controller(const Experiment& e, const 
     o.notch_hz = e.controller.notch_hz;
     o.notch_quality = e.controller.notch_quality;
     o.predictor = control::parse_tpf_predictor(e.controller.predictor);
+    o.disturbance_noise = e.controller.disturbance_noise;
     std::vector<std::vector<int>> axes;
     for (const auto& a : rotor::kAxisChannels) axes.push_back({a[0], a[1]});
     control::TpfAxisDesign design = control::design_tpf_axis(axis, gain.K, o);

@@ -13,7 +13,7 @@
 //   [controller]  kind = "lqg" | "statespace" | "pid" | "tpf"; design_loop_delay_steps; file (statespace);
 //                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
 //                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
-//                 reduced_order_per_axis, predictor = "truncated" | "full" (tpf);
+//                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
 //                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
@@ -67,6 +67,7 @@ struct ControllerSettings {
   double lqg_input_weight = 1.0;        // 1/V^2
   double lqg_integral_weight = 0.0;     // 1/(V s)^2; 0: no integrators
   std::string predictor = "truncated";  // tpf: "truncated" (5.5b) or "full" (with the commands in flight)
+  double disturbance_noise = 0.0;       // tpf: > 0 estimates an input disturbance (V^2 per sample)
   // Every controller: a step of the position reference on every channel (the controller regulates
   // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.
   double reference_step = 0.0;

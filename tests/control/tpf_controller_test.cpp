@@ -54,6 +54,7 @@ class TpfControllerTest : public ::testing::Test {
     c->activate();
     return c;
   }
+  static void expect_linear_model_reproduces_update(const TpfOptions& o);
   static double rho(const TpfOptions& o) {
     TpfController c = make(o);
     c.configure();
@@ -124,13 +125,19 @@ class TpfPredictorTest : public TpfControllerTest,
                          public ::testing::WithParamInterface<TpfOptions::Predictor> {};
 
 TEST_P(TpfPredictorTest, LinearModelReproducesUpdate) {
-  TpfOptions o;  // notch and integrator on
-  o.loop_delay_steps = 5;
-  o.predictor = GetParam();
-  TpfController c = make(o);
-  c.configure();
-  c.activate();
-  const numerics::StateSpace s = *c.linear_model();
+  for (double disturbance_noise : {0.0, 1e-5}) {
+    SCOPED_TRACE("disturbance_noise = " + std::to_string(disturbance_noise));
+    TpfOptions o;  // notch and integrator on
+    o.loop_delay_steps = 5;
+    o.predictor = GetParam();
+    o.disturbance_noise = disturbance_noise;
+    expect_linear_model_reproduces_update(o);
+  }
+}
+
+void TpfControllerTest::expect_linear_model_reproduces_update(const TpfOptions& o) {
+  auto c = running(o);
+  const numerics::StateSpace s = *c->linear_model();
   Eigen::VectorXd x = Eigen::VectorXd::Zero(s.states());
   std::mt19937 rng(7);
   std::normal_distribution<double> noise(0.0, 0.01);
@@ -142,7 +149,7 @@ TEST_P(TpfPredictorTest, LinearModelReproducesUpdate) {
     Eigen::VectorXd y(4);
     for (int i = 0; i < 4; ++i) in.sensor_V[static_cast<std::size_t>(i)] = y[i] = noise(rng);
     ControllerOutput out;
-    c.update(in, out);
+    c->update(in, out);
     ASSERT_FALSE(out.saturated);
     const Eigen::VectorXd u = s.C * x + s.D * y;
     x = s.A * x + s.B * y;
@@ -206,35 +213,71 @@ TEST_F(TpfControllerTest, ConfiguredControllerHoldsFifteenSamplesOnTheFullPlant)
   EXPECT_GT(rho(o), 1.0);
 }
 
-TEST_F(TpfControllerTest, ConfiguredFullPredictorHoldsThirtyFiveSamplesAndToleratesAWrongHorizon) {
-  // The controller of rotor_levitation_tpf_full_20ts (notch, integrator 10 V per V s) with the commands in
-  // flight fed back: stable where the truncated one is lost, up to 35 samples (amb-design margin, matched),
-  // and when built for 20 samples stable on a loop of 10 to 29.
+TEST_F(TpfControllerTest, ConfiguredFullPredictorHoldsThirtyTwoSamplesAndToleratesAWrongHorizon) {
+  // The controller of rotor_levitation_tpf_full_20ts (notch, no integrator, the gravity load estimated
+  // with disturbance_noise 1e-5) with the commands in flight fed back: stable where the truncated one is
+  // lost, up to 32 samples (amb-design margin, matched), and when built for 20 samples stable on a loop
+  // of 13 to 26.
   auto options = [](int L) {
     TpfOptions o;
     o.loop_delay_steps = L;
-    o.integral_gain = 10.0;
+    o.integral_gain = 0.0;
+    o.disturbance_noise = 1e-5;
     o.predictor = TpfOptions::Predictor::kFull;
     return o;
   };
-  for (int L : {1, 8, 16, 20, 30, 35}) {
+  for (int L : {1, 8, 16, 20, 25, 30, 32}) {
     const double r = rho(options(L));
     RecordProperty("rho_full_L" + std::to_string(L), std::to_string(r));
     EXPECT_LT(r, 1.0) << "L = " << L;
   }
-  EXPECT_GT(rho(options(36)), 1.0);
+  EXPECT_GT(rho(options(33)), 1.0);
   TpfController c = make(options(20));
   c.configure();
   const numerics::StateSpace k = *c.linear_model();
-  for (int d : {9, 10, 29, 30}) {
+  for (int d : {12, 13, 26, 27}) {
     const double r = closed_loop_spectral_radius(*full_, k, d);
     RecordProperty("rho_full_built20_d" + std::to_string(d), std::to_string(r));
-    if (d == 9 || d == 30) {
+    if (d == 12 || d == 27) {
       EXPECT_GT(r, 1.0) << "d = " << d;
     } else {
       EXPECT_LT(r, 1.0) << "d = " << d;
     }
   }
+}
+
+TEST_F(TpfControllerTest, EstimatedInputDisturbanceLeavesNoOffset) {
+  // The discrete design model with a constant disturbance of 0.5 V at both inputs (a gravity load) and a
+  // loop delay of 8 samples, closed by update(): without integrator and without the estimate the outputs
+  // settle off zero; with disturbance_noise > 0 the estimate cancels the load and they return to zero.
+  const numerics::Discretized z = numerics::c2d_zoh(axis_->A, axis_->B, kTs);
+  auto settled_offset = [&](double disturbance_noise) {
+    TpfOptions o = plain(8, TpfOptions::Predictor::kFull);
+    o.disturbance_noise = disturbance_noise;
+    auto c = running(o);
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(axis_->states());
+    std::vector<Eigen::Vector2d> in_flight(8, Eigen::Vector2d::Zero());
+    ControllerInput in;
+    in.sensor_V.size = 4;
+    ControllerOutput out;
+    Eigen::Vector2d y = Eigen::Vector2d::Zero();
+    for (int k = 0; k < 24000; ++k) {  // 2 s
+      y = axis_->C * x;
+      in.step = k;
+      in.sensor_V[0] = y[0];  // axis 0 reads channels 0 and 2
+      in.sensor_V[2] = y[1];
+      c->update(in, out);
+      const Eigen::Vector2d applied = in_flight[static_cast<std::size_t>(k % 8)];
+      in_flight[static_cast<std::size_t>(k % 8)] = Eigen::Vector2d(out.command_V[0], out.command_V[2]);
+      x = z.Ad * x + z.Bd * (applied + Eigen::Vector2d(0.5, 0.5));
+    }
+    return y.cwiseAbs().maxCoeff();
+  };
+  const double without = settled_offset(0.0), with = settled_offset(1e-5);
+  RecordProperty("offset_without_V", std::to_string(without));
+  RecordProperty("offset_with_V", std::to_string(with));
+  EXPECT_GT(without, 1e-2);
+  EXPECT_LT(with, 1e-3 * without);
 }
 
 TEST_F(TpfControllerTest, SensitivityOfTheFullPredictorMatchesADirectSolve) {
@@ -328,6 +371,9 @@ TEST_F(TpfControllerTest, BadOptionsNameTheField) {
   }
   o = TpfOptions{};
   o.process_noise = -1.0;
+  EXPECT_THROW((void)design_tpf_axis(*axis_, gain_->K, o), ConfigError);
+  o = TpfOptions{};
+  o.disturbance_noise = std::nan("");
   EXPECT_THROW((void)design_tpf_axis(*axis_, gain_->K, o), ConfigError);
   o = TpfOptions{};
   o.loop_delay_steps = 0;
