@@ -1,7 +1,7 @@
 // link_accuracy_bench: how exactly amb-link meets its configured delay in realtime mode, and what it
 // costs in CPU at 12 kHz each way. Two processes on this host: this one (a rig-like sender that stamps
 // every SensorSample on CLOCK_MONOTONIC, a shore-like receiver that measures and echoes a command per
-// sample, the monitor's readers of both forwarded streams, and a drain for the link's events) and the real
+// sample, and a drain for the link's event batches, as the monitor reads them) and the real
 // amb-link, started on a generated realtime experiment with time_base = "source_stamp" and delay_s = the
 // configured delay each way.
 //
@@ -120,6 +120,7 @@ struct CaseResult {
   Decomposed up_parts, down_parts;
   double hop_direct_us = NAN;  // median egress hop over both directions: one DDS hop in this run
   double link_cpu_percent = NAN;
+  double link_loop_cpu_percent = NAN;  // the link's main thread (its release loop); the rest is Fast DDS's
   double link_hop_up_us = NAN, link_hop_down_us = NAN;  // the link's own median of its ingress hops
   std::string link_log_tail;
 };
@@ -165,12 +166,11 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   amb::dds::Reader<amb::msg::ActuatorCommandPubSubType> command_in(subsea, amb::dds::kCommandTopic, control);
   amb::dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in(shore, amb::dds::kSensorTopic, control);
   amb::dds::Writer<amb::msg::ActuatorCommandPubSubType> command_out(shore, amb::dds::kCommandTopic, control);
-  amb::dds::Reader<amb::msg::LinkSampleEventPubSubType> events(shore, amb::dds::kLinkSampleTopic, "log");
-  // The monitor's readers of what the link forwards (amb-link waits for them: rig + monitor, shore +
-  // monitor).
-  amb::dds::Reader<amb::msg::SensorSamplePubSubType> monitor_sensor(shore, amb::dds::kSensorTopic, control);
-  amb::dds::Reader<amb::msg::ActuatorCommandPubSubType> monitor_command(subsea, amb::dds::kCommandTopic,
-                                                                        control);
+  // The monitor's reader of the link's event batches (amb-link waits for it; the monitor reads nothing
+  // else of the link's).
+  amb::dds::Reader<amb::msg::LinkSampleBatchPubSubType> events(shore, amb::dds::kLinkLogTopic,
+                                                               amb::dds::log_batch_profile(shore));
+  amb::msg::LinkSampleBatch event_batch;
   amb::dds::Reader<amb::msg::ProcessStatePubSubType> states(shore, amb::dds::kProcessStateTopic, "state");
   amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_w(shore, amb::dds::kExperimentControlTopic,
                                                                     "state");
@@ -201,8 +201,7 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   while (link_state < amb::msg::kStateReady &&
          std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
     read_state();
-    amb::msg::LinkSampleEvent ev;
-    while (events.take(ev)) {
+    while (events.take(event_batch)) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
@@ -263,16 +262,9 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
     }
   });
   std::thread drain_thread([&] {
-    amb::msg::LinkSampleEvent ev;
-    amb::msg::SensorSample ms;
-    amb::msg::ActuatorCommand mc;
     while (!done.load()) {
       events.wait(std::chrono::milliseconds(20));
-      while (events.take(ev)) {
-      }
-      while (monitor_sensor.take(ms)) {
-      }
-      while (monitor_command.take(mc)) {
+      while (events.take(event_batch)) {
       }
     }
   });
@@ -281,13 +273,14 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   amb::msg::SensorSample s;
   s.rig_id(e.rig_id);
   s.channel_count(1);
-  double cpu0 = NAN;
+  double cpu0 = NAN, loop_cpu0 = NAN;
   std::int64_t t_cpu0 = 0;
   const std::int64_t first = monotonic_ns() + 1000000;
   for (std::int64_t k = 0; k < steps; ++k) {
     amb::linkemu::sleep_until_ns(first + k * period_ns, 20000);
     if (k == warmup) {
       cpu0 = process_cpu_s(pid);
+      loop_cpu0 = amb::bench::thread_cpu_s(pid, pid);
       t_cpu0 = monotonic_ns();
     }
     s.step(static_cast<std::uint64_t>(k));
@@ -296,8 +289,10 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
     sensor_out.write(s);
   }
   const double cpu1 = process_cpu_s(pid);
+  const double loop_cpu1 = amb::bench::thread_cpu_s(pid, pid);
   const std::int64_t t_cpu1 = monotonic_ns();
   r.link_cpu_percent = 100.0 * (cpu1 - cpu0) / (1e-9 * static_cast<double>(t_cpu1 - t_cpu0));
+  r.link_loop_cpu_percent = 100.0 * (loop_cpu1 - loop_cpu0) / (1e-9 * static_cast<double>(t_cpu1 - t_cpu0));
 
   // The link finishes once the line has been quiet for 0.2 s; then STOP.
   const auto t_end = std::chrono::steady_clock::now();
@@ -458,6 +453,7 @@ int main(int argc, char** argv) {
                    {"mean_signed_us", r.down.mean_signed_us},
                    {"n", r.down.n}}},
                  {"link_cpu_percent", r.link_cpu_percent},
+                 {"link_loop_thread_cpu_percent", r.link_loop_cpu_percent},
                  {"egress_hop_us",
                   {{"up_p50", r.up_parts.egress.p50_us},
                    {"up_p99", r.up_parts.egress.p99_us},
@@ -504,6 +500,13 @@ int main(int argc, char** argv) {
                  {"p50_us", raw.p50_us},
                  {"p99_us", raw.p99_us},
                  {"max_us", raw.max_us}});
+  }
+  for (const auto& r : results) {
+    std::printf(
+        "link CPU (%s): %.1f %% of one core = release loop (main thread) %.1f %% + other threads (Fast "
+        "DDS) %.1f %%\n",
+        r.label.c_str(), r.link_cpu_percent, r.link_loop_cpu_percent,
+        r.link_cpu_percent - r.link_loop_cpu_percent);
   }
   std::printf("endpoints (this process): %s\n", endpoint_sched.c_str());
   std::printf("mean signed error (us, >0 = late):");

@@ -1,18 +1,22 @@
 // monitor_feed_bench: the real amb-monitor process receiving every stream over DDS at the rotor rate,
 // end to end. Three OS processes on this host:
 //
-//   this one (the feeder)  publishes what the rig, the link and the shore publish, on both domains, with
-//                          the partition and QoS profiles the monitor subscribes with: sensor and command
-//                          on both domains (4 x 12 kHz), truth (12 kHz), link sample events both ways
-//                          (2 x 12 kHz), rig status, controller status and link stats both ways (10 Hz),
-//                          paced on CLOCK_MONOTONIC at the sample rate, with rotor-like content (an
-//                          unbalance orbit at 6000 rpm plus seeded noise, PID-like commands, a jittered
-//                          0.5 ms cable delay);
+//   this one (the feeder)  publishes what the rig, the link and the shore publish for the monitor, on
+//                          both domains, with the partition and QoS profiles the monitor subscribes with:
+//                          the log batches as the producers make them (dds::LogBatcher: 24 steps or 20 ms
+//                          per batch): RigLogBatch (sensor_subsea, truth, command_subsea), ShoreLogBatch
+//                          (sensor_shore, command_shore), LinkSampleBatch (link events both ways), so 7
+//                          records per step in 3 messages per 24 steps; and rig status, controller status
+//                          and link stats both ways (10 Hz); paced on CLOCK_MONOTONIC at the sample rate,
+//                          with rotor-like content (an unbalance orbit at 6000 rpm plus seeded noise,
+//                          PID-like commands, a jittered 0.5 ms cable delay). The per-sample control topics
+//                          are not fed: the monitor does not read them;
 //   amb-monitor            started as amb-run starts it (--config, --partition, --out), on a generated
 //                          rotor experiment of the requested duration; it finishes by itself when every
 //                          truth sample arrived, writes its run folder and announces DONE; then STOP;
-//   a baseline subscriber  this binary with --sink: the same nine readers, profiles and WaitSet loop as
-//                          the monitor, but it takes every sample and discards it (no HDF5, no metrics).
+//   a baseline subscriber  this binary with --sink: the same six readers, profiles and WaitSet loop as
+//                          the monitor, but it takes every sample and discards it (it only adds up the
+//                          record counts of the batches: no unpacking, no HDF5, no metrics).
 //
 // Every --sample-s seconds of streaming the feeder reads utime + stime (/proc/PID/stat) and VmRSS
 // (/proc/PID/status) of the three processes. It prints one row per window, the monitor's CPU as % of one
@@ -40,6 +44,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -48,6 +53,7 @@
 
 #include "bench/proc_stats.hpp"
 #include "core/dds/app.hpp"
+#include "core/dds/log_batcher.hpp"
 #include "core/monitor/sample_log.hpp"
 #include "core/sim/experiment.hpp"
 
@@ -169,39 +175,26 @@ std::string write_experiment(const fs::path& dir, const std::string& mode, doubl
 
 // ---- the readers the monitor has (also the baseline's) ---------------------------------------------------
 
-/// The monitor's nine readers (monitor/monitor_app.cpp: same topics, profiles and participants).
+/// The monitor's six readers (monitor/monitor_app.cpp: same topics, profiles and participants).
 struct MonitorReaders {
-  using SensorR = amb::dds::Reader<amb::msg::SensorSamplePubSubType>;
-  using CommandR = amb::dds::Reader<amb::msg::ActuatorCommandPubSubType>;
-  SensorR sensor_subsea, sensor_shore;
-  CommandR command_subsea, command_shore;
-  amb::dds::Reader<amb::msg::RigTruthPubSubType> truth;
+  amb::dds::Reader<amb::msg::RigLogBatchPubSubType> rig_log;
+  amb::dds::Reader<amb::msg::ShoreLogBatchPubSubType> shore_log;
+  amb::dds::Reader<amb::msg::LinkSampleBatchPubSubType> link_log;
   amb::dds::Reader<amb::msg::RigStatusPubSubType> rig_status;
   amb::dds::Reader<amb::msg::ControllerStatusPubSubType> controller_status;
   amb::dds::Reader<amb::msg::LinkStatsPubSubType> link_stats;
-  amb::dds::Reader<amb::msg::LinkSampleEventPubSubType> link_sample;
 
-  MonitorReaders(amb::dds::Participant& subsea, amb::dds::Participant& shore, const std::string& control)
-      : sensor_subsea(subsea, amb::dds::kSensorTopic, control, false),
-        sensor_shore(shore, amb::dds::kSensorTopic, control, false),
-        command_subsea(subsea, amb::dds::kCommandTopic, control, false),
-        command_shore(shore, amb::dds::kCommandTopic, control, false),
-        truth(subsea, amb::dds::kTruthTopic, "log", false),
+  MonitorReaders(amb::dds::Participant& subsea, amb::dds::Participant& shore)
+      : rig_log(subsea, amb::dds::kRigLogTopic, amb::dds::log_batch_profile(subsea), false),
+        shore_log(shore, amb::dds::kShoreLogTopic, amb::dds::log_batch_profile(shore), false),
+        link_log(shore, amb::dds::kLinkLogTopic, amb::dds::log_batch_profile(shore), false),
         rig_status(subsea, amb::dds::kRigStatusTopic, "log", false),
         controller_status(shore, amb::dds::kControllerStatusTopic, "log", false),
-        link_stats(shore, amb::dds::kLinkStatsTopic, "log", false),
-        link_sample(shore, amb::dds::kLinkSampleTopic, "log", false) {}
+        link_stats(shore, amb::dds::kLinkStatsTopic, "log", false) {}
 
   std::vector<eprosima::fastdds::dds::Condition*> conditions() {
-    return {&truth.condition(),
-            &sensor_subsea.condition(),
-            &sensor_shore.condition(),
-            &command_shore.condition(),
-            &command_subsea.condition(),
-            &rig_status.condition(),
-            &controller_status.condition(),
-            &link_stats.condition(),
-            &link_sample.condition()};
+    return {&rig_log.condition(),    &shore_log.condition(),         &link_log.condition(),
+            &rig_status.condition(), &controller_status.condition(), &link_stats.condition()};
   }
 };
 
@@ -217,7 +210,7 @@ json counts_json(const Counts& c) {
   return j;
 }
 
-/// The baseline: takes every sample of the monitor's nine readers and discards it.
+/// The baseline: takes every sample of the monitor's six readers and discards it.
 int run_sink(const std::string& config, const std::string& partition, const std::string& counts_file) {
   amb::dds::install_stop_signals();
   const amb::sim::Experiment e = amb::sim::load_experiment(config);
@@ -230,7 +223,7 @@ int run_sink(const std::string& config, const std::string& partition, const std:
   o.domain = e.dds.shore_domain;
   o.name = "bench-sink-shore";
   amb::dds::Participant shore(o);
-  MonitorReaders r(subsea, shore, amb::dds::control_profile(e.mode));
+  MonitorReaders r(subsea, shore);
   amb::dds::ProcessAnnouncer announcer("bench_sink", e.rig_id, subsea, &shore);
   amb::dds::ControlListener control(shore, e.rig_id);
   announcer.announce(amb::msg::kStateReady);
@@ -238,26 +231,29 @@ int run_sink(const std::string& config, const std::string& partition, const std:
   for (auto* c : r.conditions()) ws.attach_condition(*c);
   eprosima::fastdds::dds::ConditionSeq active;
   Counts n{};
-  amb::msg::SensorSample sensor;
-  amb::msg::ActuatorCommand command;
-  amb::msg::RigTruth truth;
+  auto rig_log = std::make_unique<amb::msg::RigLogBatch>();
+  auto shore_log = std::make_unique<amb::msg::ShoreLogBatch>();
+  auto link_log = std::make_unique<amb::msg::LinkSampleBatch>();
   amb::msg::RigStatus rig_status;
   amb::msg::ControllerStatus controller_status;
   amb::msg::LinkStats link_stats;
-  amb::msg::LinkSampleEvent link_sample;
   auto at = [&](Stream s) -> std::uint64_t& { return n[static_cast<std::size_t>(s)]; };
   while (!amb::dds::stop_requested().load()) {
     ws.wait(active, eprosima::fastrtps::Duration_t(0.05));
     control.poll();
-    while (r.truth.take(truth)) ++at(Stream::kTruth);
-    while (r.sensor_subsea.take(sensor)) ++at(Stream::kSensorSubsea);
-    while (r.sensor_shore.take(sensor)) ++at(Stream::kSensorShore);
-    while (r.command_shore.take(command)) ++at(Stream::kCommandShore);
-    while (r.command_subsea.take(command)) ++at(Stream::kCommandSubsea);
+    while (r.rig_log.take(*rig_log)) {
+      at(Stream::kSensorSubsea) += rig_log->step_count();
+      at(Stream::kTruth) += rig_log->step_count();
+      at(Stream::kCommandSubsea) += rig_log->command_count();
+    }
+    while (r.shore_log.take(*shore_log)) {
+      at(Stream::kSensorShore) += shore_log->sensor_count();
+      at(Stream::kCommandShore) += shore_log->command_count();
+    }
+    while (r.link_log.take(*link_log)) at(Stream::kLinkSample) += link_log->event_count();
     while (r.rig_status.take(rig_status)) ++at(Stream::kRigStatus);
     while (r.controller_status.take(controller_status)) ++at(Stream::kControllerStatus);
     while (r.link_stats.take(link_stats)) ++at(Stream::kLinkStats);
-    while (r.link_sample.take(link_sample)) ++at(Stream::kLinkSample);
   }
   std::ofstream(counts_file) << counts_json(n).dump(1) << "\n";
   announcer.announce(amb::msg::kStateDone);
@@ -391,18 +387,16 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
   o.domain = e.dds.shore_domain;
   o.name = "bench-feed-shore";
   amb::dds::Participant shore(o);
-  const std::string control = amb::dds::control_profile(e.mode);
   using amb::dds::Writer;
-  Writer<amb::msg::SensorSamplePubSubType> sensor_subsea(subsea, amb::dds::kSensorTopic, control);
-  Writer<amb::msg::ActuatorCommandPubSubType> command_subsea(subsea, amb::dds::kCommandTopic, control);
-  Writer<amb::msg::RigTruthPubSubType> truth(subsea, amb::dds::kTruthTopic, "log");
+  const std::string batches = amb::dds::log_batch_profile(shore);
+  spdlog::info("log batches on QoS profile \"{}\" of {}", batches, e.dds.qos_file);
+  Writer<amb::msg::RigLogBatchPubSubType> rig_log(subsea, amb::dds::kRigLogTopic, batches);
   Writer<amb::msg::RigStatusPubSubType> rig_status(subsea, amb::dds::kRigStatusTopic, "log");
-  Writer<amb::msg::SensorSamplePubSubType> sensor_shore(shore, amb::dds::kSensorTopic, control);
-  Writer<amb::msg::ActuatorCommandPubSubType> command_shore(shore, amb::dds::kCommandTopic, control);
+  Writer<amb::msg::ShoreLogBatchPubSubType> shore_log(shore, amb::dds::kShoreLogTopic, batches);
   Writer<amb::msg::ControllerStatusPubSubType> controller_status(shore, amb::dds::kControllerStatusTopic,
                                                                  "log");
   Writer<amb::msg::LinkStatsPubSubType> link_stats(shore, amb::dds::kLinkStatsTopic, "log");
-  Writer<amb::msg::LinkSampleEventPubSubType> link_sample(shore, amb::dds::kLinkSampleTopic, "log");
+  Writer<amb::msg::LinkSampleBatchPubSubType> link_log(shore, amb::dds::kLinkLogTopic, batches);
   amb::dds::Reader<amb::msg::ProcessStatePubSubType> states_subsea(subsea, amb::dds::kProcessStateTopic,
                                                                    "state");
   amb::dds::Reader<amb::msg::ProcessStatePubSubType> states_shore(shore, amb::dds::kProcessStateTopic,
@@ -460,12 +454,10 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
   while (true) {
     read_states();
     const bool ok = monitor_state == amb::msg::kStateReady &&
-                    (!opt.sink || sink_state == amb::msg::kStateReady) &&
-                    sensor_subsea.matched() >= readers && sensor_shore.matched() >= readers &&
-                    command_subsea.matched() >= readers && command_shore.matched() >= readers &&
-                    truth.matched() >= readers && rig_status.matched() >= readers &&
-                    controller_status.matched() >= readers && link_stats.matched() >= readers &&
-                    link_sample.matched() >= readers && control_w.matched() >= readers;
+                    (!opt.sink || sink_state == amb::msg::kStateReady) && rig_log.matched() >= readers &&
+                    shore_log.matched() >= readers && link_log.matched() >= readers &&
+                    rig_status.matched() >= readers && controller_status.matched() >= readers &&
+                    link_stats.matched() >= readers && control_w.matched() >= readers;
     if (ok) break;
     if (monitor_state == amb::msg::kStateFailed) return fail("amb-monitor failed: " + monitor_message);
     if (waitpid(monitor_pid, nullptr, WNOHANG) == monitor_pid) {
@@ -514,20 +506,50 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     }
   });
 
+  // Records per stream that went out (published) or were in a batch whose write failed (failed); the
+  // writes themselves per topic.
   Counts published{}, failed{};
-  std::array<std::int64_t, amb::monitor::kStreamCount> write_ns{}, write_max_ns{};
-  auto put = [&](auto& writer, auto& msg, Stream s) {
-    const auto i = static_cast<std::size_t>(s);
-    const std::int64_t w0 = monotonic_ns();
-    if (writer.write(msg)) {
-      ++published[i];
-    } else {
-      ++failed[i];
-    }
-    const std::int64_t dt = monotonic_ns() - w0;
-    write_ns[i] += dt;
-    write_max_ns[i] = std::max(write_max_ns[i], dt);
+  struct WriteStats {
+    std::uint64_t writes = 0, failed = 0;
+    std::int64_t total_ns = 0, max_ns = 0;
   };
+  std::map<std::string, WriteStats> writes;
+  auto timed_write = [&](auto& writer, const auto& msg, const std::string& topic) {
+    const std::int64_t w0 = monotonic_ns();
+    const bool ok = writer.write(msg);
+    const std::int64_t dt = monotonic_ns() - w0;
+    WriteStats& w = writes[topic];
+    ++(ok ? w.writes : w.failed);
+    w.total_ns += dt;
+    w.max_ns = std::max(w.max_ns, dt);
+    return ok;
+  };
+  auto account = [&](bool ok, Stream s, std::uint64_t n) {
+    (ok ? published : failed)[static_cast<std::size_t>(s)] += n;
+  };
+  auto put = [&](auto& writer, auto& msg, Stream s) {
+    account(timed_write(writer, msg, amb::monitor::stream_name(s)), s, 1);
+  };
+  // The producers' batching (amb-rig, amb-shore, amb-link): the same batcher, capacities and age limit.
+  amb::dds::LogBatcher<amb::msg::RigLogBatch> rig_batch(e.rig_id, [&](const amb::msg::RigLogBatch& b) {
+    const bool ok = timed_write(rig_log, b, amb::dds::kRigLogTopic);
+    account(ok, Stream::kSensorSubsea, b.step_count());
+    account(ok, Stream::kTruth, b.step_count());
+    account(ok, Stream::kCommandSubsea, b.command_count());
+    return ok;
+  });
+  amb::dds::LogBatcher<amb::msg::ShoreLogBatch> shore_batch(e.rig_id, [&](const amb::msg::ShoreLogBatch& b) {
+    const bool ok = timed_write(shore_log, b, amb::dds::kShoreLogTopic);
+    account(ok, Stream::kSensorShore, b.sensor_count());
+    account(ok, Stream::kCommandShore, b.command_count());
+    return ok;
+  });
+  amb::dds::LogBatcher<amb::msg::LinkSampleBatch> link_batch(
+      e.rig_id, [&](const amb::msg::LinkSampleBatch& b) {
+        const bool ok = timed_write(link_log, b, amb::dds::kLinkLogTopic);
+        account(ok, Stream::kLinkSample, b.event_count());
+        return ok;
+      });
   Content content(e.rig_id, fs);
   amb::msg::RigStatus rs;
   rs.rig_id(e.rig_id);
@@ -560,13 +582,22 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     if (lag > 1000000) ++late_steps;
     if (now >= wall_limit_ns) break;
     content.fill(k, now);
-    put(sensor_subsea, content.sensor_subsea(), Stream::kSensorSubsea);
-    put(truth, content.truth(), Stream::kTruth);
-    put(link_sample, content.event(0), Stream::kLinkSample);
-    put(sensor_shore, content.sensor_shore(), Stream::kSensorShore);
-    put(command_shore, content.command_shore(), Stream::kCommandShore);
-    put(link_sample, content.event(1), Stream::kLinkSample);
-    put(command_subsea, content.command_subsea(), Stream::kCommandSubsea);
+    using amb::msg::LinkSampleBatch, amb::msg::RigLogBatch, amb::msg::ShoreLogBatch;
+    rig_batch.append<0>(now, [&](RigLogBatch& b, std::size_t i) {
+      b.sensor()[i] = content.sensor_subsea();
+      b.truth()[i] = content.truth();
+    });
+    link_batch.append<0>(now, [&](LinkSampleBatch& b, std::size_t i) { b.event()[i] = content.event(0); });
+    shore_batch.append<0>(now,
+                          [&](ShoreLogBatch& b, std::size_t i) { b.sensor()[i] = content.sensor_shore(); });
+    shore_batch.append<1>(now,
+                          [&](ShoreLogBatch& b, std::size_t i) { b.command()[i] = content.command_shore(); });
+    link_batch.append<0>(now, [&](LinkSampleBatch& b, std::size_t i) { b.event()[i] = content.event(1); });
+    rig_batch.append<1>(now,
+                        [&](RigLogBatch& b, std::size_t i) { b.command()[i] = content.command_subsea(); });
+    rig_batch.flush_due(now);
+    shore_batch.flush_due(now);
+    link_batch.flush_due(now);
     if (k % status_every == 0) {
       rs.step(k);
       rs.max_step_compute_s(2.1e-5);
@@ -590,6 +621,10 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     sent = k + 1;
     steps_done.store(sent, std::memory_order_relaxed);
   }
+  // The end of the run: the producers flush their partial batches before they report DONE.
+  rig_batch.flush();
+  shore_batch.flush();
+  link_batch.flush();
   const bool cut_short = sent < steps;
   const double stream_wall_s = 1e-9 * static_cast<double>(monotonic_ns() - t0_ns);
   streaming.store(false);
@@ -664,30 +699,36 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
                                                : NAN;
   std::uint64_t pub_total = 0, log_total = 0;
   bool lossless = true;
-  std::printf(
-      "\nstream              published     logged   baseline   write_failed  write_mean_us  write_max_ms\n");
+  std::printf("\nstream              published     logged   baseline   in_failed_writes\n");
   for (int i = 0; i < amb::monitor::kStreamCount; ++i) {
     const auto s = static_cast<Stream>(i);
     if (s == Stream::kEvents) continue;
     const auto u = static_cast<std::size_t>(i);
-    const std::uint64_t writes = published[u] + failed[u];
-    std::printf("%-17s %11llu %10llu %10llu %14llu %14.2f %13.2f\n", amb::monitor::stream_name(s),
+    std::printf("%-17s %11llu %10llu %10llu %18llu\n", amb::monitor::stream_name(s),
                 static_cast<unsigned long long>(published[u]), static_cast<unsigned long long>(logged[u]),
-                static_cast<unsigned long long>(sunk[u]), static_cast<unsigned long long>(failed[u]),
-                writes ? 1e-3 * static_cast<double>(write_ns[u]) / static_cast<double>(writes) : 0.0,
-                1e-6 * static_cast<double>(write_max_ns[u]));
+                static_cast<unsigned long long>(sunk[u]), static_cast<unsigned long long>(failed[u]));
     pub_total += published[u];
     log_total += logged[u];
     if (logged[u] != published[u] || failed[u] != 0) lossless = false;
+  }
+  std::uint64_t messages = 0;
+  std::printf("\nwrites by topic        written   failed  write_mean_us  write_max_ms\n");
+  for (const auto& [topic, w] : writes) {
+    const std::uint64_t n = w.writes + w.failed;
+    messages += w.writes;
+    std::printf("%-21s %8llu %8llu %14.2f %13.2f\n", topic.c_str(), static_cast<unsigned long long>(w.writes),
+                static_cast<unsigned long long>(w.failed),
+                n ? 1e-3 * static_cast<double>(w.total_ns) / static_cast<double>(n) : 0.0,
+                1e-6 * static_cast<double>(w.max_ns));
   }
   std::printf("%-17s %11llu %10llu\n", "all", static_cast<unsigned long long>(pub_total),
               static_cast<unsigned long long>(log_total));
   const double achieved_hz = static_cast<double>(sent) / stream_wall_s;
   std::printf(
       "\nmode %s, %.0f Hz asked, %llu steps in %.1f s: %.0f steps/s achieved (%.3f x real time), %.0f "
-      "samples/s into the monitor\n",
+      "records/s into the monitor in %.0f DDS samples/s\n",
       e.mode.c_str(), fs, static_cast<unsigned long long>(sent), stream_wall_s, achieved_hz, achieved_hz / fs,
-      static_cast<double>(pub_total) / stream_wall_s);
+      static_cast<double>(pub_total) / stream_wall_s, static_cast<double>(messages) / stream_wall_s);
   std::printf(
       "monitor CPU:        median %.1f %%, max %.1f %% of one core over %zu windows of %.0f s (whole: %.1f "
       "%%)\n",
@@ -751,6 +792,7 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
       rss.push_back({{"t_s", s.t_s}, {"VmRSS_MiB", s.rss_mib}, {"RssAnon_MiB", s.anon_mib}});
     j["monitor_rss"] = rss;
     j["published"] = counts_json(published);
+    j["dds_samples_per_s"] = static_cast<double>(messages) / stream_wall_s;
     j["logged"] = counts_json(logged);
     j["baseline_received"] = counts_json(sunk);
     j["lossless"] = lossless;
@@ -783,7 +825,9 @@ int main(int argc, char** argv) {
   app.add_option("--monitor", opt.monitor, "amb-monitor binary (default: next to this one)");
   app.add_option("--seconds", opt.seconds, "streaming duration in seconds (default 20)");
   app.add_option("--minutes", minutes, "streaming duration in minutes (overrides --seconds)");
-  app.add_option("--mode", opt.mode, "realtime (best-effort control path) or lockstep (reliable)")
+  app.add_option("--mode", opt.mode,
+                 "the experiment's mode: what the monitor waits for before it finishes (lockstep: every "
+                 "stream whole)")
       ->check(CLI::IsMember({"realtime", "lockstep"}));
   app.add_option("--sample-s", opt.sample_s, "CPU and VmRSS sampling period (default 10 s)");
   app.add_flag(

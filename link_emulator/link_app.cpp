@@ -57,8 +57,10 @@ LinkApp::LinkApp(const sim::Experiment& e, const std::string& partition) : e_(e)
       std::make_unique<dds::Writer<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic, control);
   command_in_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
       *shore_, dds::kCommandTopic, control, false);
-  events_ = std::make_unique<dds::Writer<amb::msg::LinkSampleEventPubSubType>>(*shore_, dds::kLinkSampleTopic,
-                                                                               "log");
+  events_ = std::make_unique<dds::Writer<amb::msg::LinkSampleBatchPubSubType>>(
+      *shore_, dds::kLinkLogTopic, dds::log_batch_profile(*shore_));
+  log_ = std::make_unique<dds::LogBatcher<amb::msg::LinkSampleBatch>>(
+      e_.rig_id, [w = events_.get()](const amb::msg::LinkSampleBatch& b) { return w->write(b); });
   stats_ = std::make_unique<dds::Writer<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic, "log");
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("link", e_.rig_id, *subsea_, shore_.get());
   control_ = std::make_unique<dds::ControlListener>(*shore_, e_.rig_id);
@@ -74,14 +76,15 @@ LinkApp::LinkApp(const sim::Experiment& e, const std::string& partition) : e_(e)
   }
 }
 
-void LinkApp::publish_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped,
-                            bool duplicated) {
+void LinkApp::log_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped,
+                        bool duplicated) {
   event_msg_.direction(direction);
   event_msg_.step(step);
   event_msg_.delay_ns(delay_ns);
   event_msg_.dropped(dropped);
   event_msg_.duplicated(duplicated);
-  events_->write(event_msg_);
+  log_->append<0>(dds::monotonic_ns(),
+                  [this](amb::msg::LinkSampleBatch& b, std::size_t i) { b.event()[i] = event_msg_; });
 }
 
 void LinkApp::publish_stats(bool final) {
@@ -114,14 +117,14 @@ void LinkApp::publish_stats(bool final) {
 int LinkApp::run() {
   announcer_->announce(amb::msg::kStateStarting);
   const auto timeout = std::chrono::seconds(30);
-  const bool matched = sensor_in_->wait_matched(1, timeout) && command_out_->wait_matched(2, timeout) &&
-                       sensor_out_->wait_matched(2, timeout) && command_in_->wait_matched(1, timeout) &&
+  // The rig and the shore each read what we forward; the monitor reads our event batches.
+  const bool matched = sensor_in_->wait_matched(1, timeout) && command_out_->wait_matched(1, timeout) &&
+                       sensor_out_->wait_matched(1, timeout) && command_in_->wait_matched(1, timeout) &&
                        events_->wait_matched(1, timeout);
   if (!matched) {
     spdlog::error(
         "amb-link: discovery timed out (rig sensor writers {}, rig command readers {}, shore sensor readers "
-        "{}, "
-        "shore command writers {}, monitor event readers {})",
+        "{}, shore command writers {}, monitor event-batch readers {})",
         sensor_in_->matched(), command_out_->matched(), sensor_out_->matched(), command_in_->matched(),
         events_->matched());
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
@@ -138,8 +141,13 @@ int LinkApp::run() {
   }
   announcer_->announce(amb::msg::kStateRunning);
   const int rc = lockstep_ ? run_lockstep() : run_realtime();
+  // The partial last batch; the monitor acknowledges every batch before we say we are done.
+  log_->flush();
+  if (log_->write_failures() > 0)
+    spdlog::warn("amb-link: {} of {} event batches could not be written", log_->write_failures(),
+                 log_->write_failures() + log_->batches_written());
   publish_stats(true);
-  events_->wait_acknowledged(std::chrono::seconds(10));
+  events_->wait_acknowledged(std::chrono::seconds(30));
   stats_->wait_acknowledged(std::chrono::seconds(5));
   announcer_->announce(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed);
   while (!dds::stop_requested().load()) {
@@ -183,22 +191,23 @@ int LinkApp::run_lockstep() {
       const auto f = static_cast<std::int64_t>(sm.step());
       if (f + 1 >= e_.steps) final_seen = true;
       const sim::HopFate h = lockstep_->on_sensor(f);
-      publish_event(0, sm.step(), h.delay_ns, !h.delivered, h.duplicated);
       if (h.delivered) {
         sm.link_delay_ns(h.delay_ns);
         sensor_out_->write(sm);
         last_forwarded = f;
       }
+      log_event(0, sm.step(), h.delay_ns, !h.delivered, h.duplicated);
     }
     while (command_in_->take(cm)) {
       sim::RigCommand in;
       sim::to_rig_command(cm, in);
       const sim::HopFate h =
           lockstep_->on_command(static_cast<std::int64_t>(cm.from_step()), in.command_V, cm.status_flags());
-      publish_event(1, cm.from_step(), h.delay_ns, !h.delivered, h.duplicated);
+      log_event(1, cm.from_step(), h.delay_ns, !h.delivered, h.duplicated);
       last_command = static_cast<std::int64_t>(cm.from_step());
     }
     flush_resolved();
+    log_->flush_due(dds::monotonic_ns());
   }
   ws.detach_condition(sensor_in_->condition());
   ws.detach_condition(command_in_->condition());
@@ -249,7 +258,7 @@ std::int64_t spin_until_ns(std::int64_t deadline_ns) noexcept {
   return now;
 }
 
-// A LinkSampleEvent waiting to be published once the releases due at the same time have all gone out.
+// A LinkSampleEvent waiting to be logged once the releases due at the same time have all gone out.
 struct PendingEvent {
   std::uint32_t direction = 0;
   std::uint64_t step = 0;
@@ -267,7 +276,8 @@ struct PendingEvent {
 //   2. Take every sample both readers hold and schedule it (release = source stamp - transport
 //      compensation + delay; the arrival is Fast DDS's reception stamp).
 //   3. If the next release is within the lead, spin to it and write every message due, both directions,
-//      then publish their LinkSampleEvents (reliable, slower) after the data has gone out.
+//      then log their LinkSampleEvents after the data has gone out (a full or 20 ms old batch of them is
+//      written then: one reliable write per 48 events).
 //
 // The lead is what the host's wakeup latency needs (WakePacer: a quantile of the measured latencies of
 // timed-out waits, capped so that spinning takes at most a fixed share of the time between releases).
@@ -294,9 +304,11 @@ int LinkApp::run_realtime() {
   auto flush_events = [&] {
     for (std::size_t i = 0; i < n_pending; ++i) {
       const PendingEvent& p = pending[i];
-      publish_event(p.direction, p.step, p.delay_ns, false, p.duplicate);
+      log_event(p.direction, p.step, p.delay_ns, false, p.duplicate);
+      log_->flush_due(dds::monotonic_ns());
     }
     n_pending = 0;
+    log_->flush_due(dds::monotonic_ns());
   };
   auto add_event = [&](std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool duplicate) {
     if (n_pending == pending.size()) flush_events();

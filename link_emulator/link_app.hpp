@@ -1,7 +1,8 @@
 #pragma once
 // amb-link: the cable. The only participant in both domains: it reads sensor samples in the subsea
 // domain and releases them in the shore domain after the uplink delay, and carries commands back the
-// other way. What each sample experienced goes to the monitor (LinkSampleEvent), with LinkStats at 10 Hz.
+// other way. What each sample experienced goes to the monitor as LinkSampleEvents packed in LinkSampleBatch
+// messages (dds::LogBatcher), with LinkStats at 10 Hz.
 //
 // lockstep:  sim::LockstepLink (the same code as amb-sim): whole-sample delays, one command per rig step.
 // realtime:  link::RealtimeChannel per direction: release at absolute deadlines on CLOCK_MONOTONIC, one
@@ -11,6 +12,7 @@
 #include <string>
 
 #include "core/dds/app.hpp"
+#include "core/dds/log_batcher.hpp"
 #include "core/link/link.hpp"
 #include "core/sim/experiment.hpp"
 #include "core/sim/lockstep_link.hpp"
@@ -26,8 +28,9 @@ class LinkApp {
   int run_lockstep();
   int run_realtime();
   void publish_stats(bool final);
-  void publish_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped,
-                     bool duplicated);
+  /// Appends the event to the log batch (the batch is written by log_->flush_due()). REAL-TIME SAFE.
+  void log_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped,
+                 bool duplicated);
 
   const sim::Experiment& e_;
   std::unique_ptr<dds::Participant> subsea_, shore_;
@@ -35,7 +38,8 @@ class LinkApp {
   std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_out_;
   std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_in_;
   std::unique_ptr<dds::Writer<amb::msg::ActuatorCommandPubSubType>> command_out_;
-  std::unique_ptr<dds::Writer<amb::msg::LinkSampleEventPubSubType>> events_;
+  std::unique_ptr<dds::Writer<amb::msg::LinkSampleBatchPubSubType>> events_;
+  std::unique_ptr<dds::LogBatcher<amb::msg::LinkSampleBatch>> log_;
   std::unique_ptr<dds::Writer<amb::msg::LinkStatsPubSubType>> stats_;
   std::unique_ptr<dds::ProcessAnnouncer> announcer_;
   std::unique_ptr<dds::ControlListener> control_;

@@ -28,41 +28,22 @@ MonitorApp::MonitorApp(const sim::Experiment& e, const std::string& partition, c
   o.domain = e_.dds.shore_domain;
   o.name = "amb-monitor-shore";
   shore_ = std::make_unique<dds::Participant>(o);
-  // Realtime: best effort like the control path, but with the deep history of "monitor_realtime" (a
-  // logger descheduled for a few ms must not lose samples; bench/monitor_feed_bench.cpp measures it). A
-  // QoS file without that profile falls back to the control path's own.
-  std::string control = dds::control_profile(e_.mode);
-  if (e_.mode == "realtime") {
-    dds::load_qos_profiles(e_.dds.qos_file);
-    eprosima::fastdds::dds::DataReaderQos probe;
-    if (subsea_->subscriber()->get_datareader_qos_from_profile("monitor_realtime", probe) ==
-        eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      control = "monitor_realtime";
-    } else {
-      spdlog::warn(
-          "amb-monitor: no \"monitor_realtime\" reader profile in {}; using \"{}\" (samples may be lost "
-          "when the monitor is not scheduled in time)",
-          e_.dds.qos_file, control);
-    }
-  }
-  sensor_subsea_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(
-      *subsea_, dds::kSensorTopic, control, false);
-  command_subsea_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
-      *subsea_, dds::kCommandTopic, control, false);
-  truth_ =
-      std::make_unique<dds::Reader<amb::msg::RigTruthPubSubType>>(*subsea_, dds::kTruthTopic, "log", false);
+  // The per-sample streams come in the producers' batches, reliable like the status topics (profile
+  // "log_batch", or "log" in a QoS file without it): the monitor reads no control-path topic, which would
+  // double every per-sample write of the rig, the link and the shore.
+  const std::string batches = dds::log_batch_profile(*shore_);
+  rig_log_ = std::make_unique<dds::Reader<amb::msg::RigLogBatchPubSubType>>(*subsea_, dds::kRigLogTopic,
+                                                                            batches, false);
   rig_status_ = std::make_unique<dds::Reader<amb::msg::RigStatusPubSubType>>(*subsea_, dds::kRigStatusTopic,
                                                                              "log", false);
-  sensor_shore_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic,
-                                                                                  control, false);
-  command_shore_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
-      *shore_, dds::kCommandTopic, control, false);
+  shore_log_ = std::make_unique<dds::Reader<amb::msg::ShoreLogBatchPubSubType>>(*shore_, dds::kShoreLogTopic,
+                                                                                batches, false);
   controller_status_ = std::make_unique<dds::Reader<amb::msg::ControllerStatusPubSubType>>(
       *shore_, dds::kControllerStatusTopic, "log", false);
   link_stats_ = std::make_unique<dds::Reader<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic,
                                                                              "log", false);
-  link_sample_ = std::make_unique<dds::Reader<amb::msg::LinkSampleEventPubSubType>>(
-      *shore_, dds::kLinkSampleTopic, "log", false);
+  link_log_ = std::make_unique<dds::Reader<amb::msg::LinkSampleBatchPubSubType>>(*shore_, dds::kLinkLogTopic,
+                                                                                 batches, false);
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("monitor", e_.rig_id, *subsea_, shore_.get());
   control_ = std::make_unique<dds::ControlListener>(*shore_, e_.rig_id);
 
@@ -76,50 +57,75 @@ MonitorApp::MonitorApp(const sim::Experiment& e, const std::string& partition, c
   displacement_unit_ = plant->info().displacement_unit;
 }
 
+void MonitorApp::unpack(const amb::msg::RigLogBatch& b) {
+  rig_batches_.add(b.batch_seq());
+  monitor::TruthRecord t;
+  monitor::SensorRecord s;
+  monitor::CommandRecord c;
+  for (std::size_t i = 0; i < std::min<std::size_t>(b.step_count(), b.sensor().size()); ++i) {
+    sim::to_record(b.sensor()[i], s);
+    log_->append(monitor::Stream::kSensorSubsea, s);
+    ++sensor_subsea_count_;
+    sim::to_record(b.truth()[i], t);
+    log_->append(t);
+    live_->add(t.time_s, t.displacement_bearing_m.data(), t.speed_rad_s, last_link_delay_s_);
+    ++truth_count_;
+  }
+  for (std::size_t i = 0; i < std::min<std::size_t>(b.command_count(), b.command().size()); ++i) {
+    sim::to_record(b.command()[i], c);
+    log_->append(monitor::Stream::kCommandSubsea, c);
+    ++command_subsea_count_;
+  }
+}
+
+void MonitorApp::unpack(const amb::msg::ShoreLogBatch& b) {
+  shore_batches_.add(b.batch_seq());
+  monitor::SensorRecord s;
+  monitor::CommandRecord c;
+  for (std::size_t i = 0; i < std::min<std::size_t>(b.sensor_count(), b.sensor().size()); ++i) {
+    sim::to_record(b.sensor()[i], s);
+    log_->append(monitor::Stream::kSensorShore, s);
+    ++sensor_shore_count_;
+  }
+  for (std::size_t i = 0; i < std::min<std::size_t>(b.command_count(), b.command().size()); ++i) {
+    sim::to_record(b.command()[i], c);
+    log_->append(monitor::Stream::kCommandShore, c);
+    ++command_shore_count_;
+  }
+}
+
+void MonitorApp::unpack(const amb::msg::LinkSampleBatch& b) {
+  link_batches_.add(b.batch_seq());
+  monitor::LinkSampleRecord r;
+  for (std::size_t i = 0; i < std::min<std::size_t>(b.event_count(), b.event().size()); ++i) {
+    sim::to_record(b.event()[i], r);
+    log_->append(r);
+    if (r.direction == 0) {
+      ++uplink_events_;
+      if (r.dropped != 0) ++uplink_dropped_;
+      last_link_delay_s_ = 1e-9 * static_cast<double>(r.delay_ns);
+    } else {
+      ++downlink_events_;
+    }
+  }
+}
+
 bool MonitorApp::drain() {
   bool any = false;
-  {
-    amb::msg::RigTruth m;
-    monitor::TruthRecord r;
-    while (truth_->take(m)) {
-      sim::to_record(m, r);
-      log_->append(r);
-      live_->add(r.time_s, r.displacement_bearing_m.data(), r.speed_rad_s, last_link_delay_s_);
-      ++truth_count_;
-      any = true;
-    }
+  while (rig_log_->take(*rig_batch_)) {
+    if (rig_batch_->rig_id() != e_.rig_id) continue;
+    unpack(*rig_batch_);
+    any = true;
   }
-  {
-    amb::msg::SensorSample m;
-    monitor::SensorRecord r;
-    while (sensor_subsea_->take(m)) {
-      sim::to_record(m, r);
-      log_->append(monitor::Stream::kSensorSubsea, r);
-      ++sensor_subsea_count_;
-      any = true;
-    }
-    while (sensor_shore_->take(m)) {
-      sim::to_record(m, r);
-      log_->append(monitor::Stream::kSensorShore, r);
-      ++sensor_shore_count_;
-      any = true;
-    }
+  while (shore_log_->take(*shore_batch_)) {
+    if (shore_batch_->rig_id() != e_.rig_id) continue;
+    unpack(*shore_batch_);
+    any = true;
   }
-  {
-    amb::msg::ActuatorCommand m;
-    monitor::CommandRecord r;
-    while (command_shore_->take(m)) {
-      sim::to_record(m, r);
-      log_->append(monitor::Stream::kCommandShore, r);
-      ++command_shore_count_;
-      any = true;
-    }
-    while (command_subsea_->take(m)) {
-      sim::to_record(m, r);
-      log_->append(monitor::Stream::kCommandSubsea, r);
-      ++command_subsea_count_;
-      any = true;
-    }
+  while (link_log_->take(*link_batch_)) {
+    if (link_batch_->rig_id() != e_.rig_id) continue;
+    unpack(*link_batch_);
+    any = true;
   }
   {
     amb::msg::RigStatus m;
@@ -148,42 +154,27 @@ bool MonitorApp::drain() {
       any = true;
     }
   }
-  {
-    amb::msg::LinkSampleEvent m;
-    monitor::LinkSampleRecord r;
-    while (link_sample_->take(m)) {
-      sim::to_record(m, r);
-      log_->append(r);
-      if (r.direction == 0) {
-        ++uplink_events_;
-        if (r.dropped != 0) ++uplink_dropped_;
-        last_link_delay_s_ = 1e-9 * static_cast<double>(r.delay_ns);
-      } else {
-        ++downlink_events_;
-      }
-      any = true;
-    }
-  }
   return any;
 }
 
 int MonitorApp::run() {
   announcer_->announce(amb::msg::kStateStarting);
   const auto timeout = std::chrono::seconds(30);
-  const bool matched = truth_->wait_matched(1, timeout) && sensor_subsea_->wait_matched(1, timeout) &&
-                       sensor_shore_->wait_matched(1, timeout) && command_shore_->wait_matched(1, timeout) &&
-                       command_subsea_->wait_matched(1, timeout) && link_sample_->wait_matched(1, timeout);
+  // Ready once every producer of a log batch is matched: a batch written before would be lost to us.
+  const bool matched = rig_log_->wait_matched(1, timeout) && shore_log_->wait_matched(1, timeout) &&
+                       link_log_->wait_matched(1, timeout);
   if (!matched) {
-    spdlog::error("amb-monitor: discovery timed out");
+    spdlog::error(
+        "amb-monitor: discovery timed out (rig log writers {}, shore log writers {}, link log writers {})",
+        rig_log_->matched(), shore_log_->matched(), link_log_->matched());
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
     return 1;
   }
   announcer_->announce(amb::msg::kStateReady);
   WaitSet ws;
   for (eprosima::fastdds::dds::Condition* c :
-       {&truth_->condition(), &sensor_subsea_->condition(), &sensor_shore_->condition(),
-        &command_shore_->condition(), &command_subsea_->condition(), &rig_status_->condition(),
-        &controller_status_->condition(), &link_stats_->condition(), &link_sample_->condition()}) {
+       {&rig_log_->condition(), &shore_log_->condition(), &link_log_->condition(), &rig_status_->condition(),
+        &controller_status_->condition(), &link_stats_->condition()}) {
     ws.attach_condition(*c);
   }
   ConditionSeq active;
@@ -238,10 +229,21 @@ int MonitorApp::run() {
   (void)last_truth;
   drain();
   log_->close();
+  // A lost batch is already a gap in the streams it carried; say which producer lost it.
+  for (const auto& [name, count] : {std::pair{"rig", &rig_batches_}, std::pair{"shore", &shore_batches_},
+                                    std::pair{"link", &link_batches_}}) {
+    if (count->lost > 0)
+      spdlog::warn("amb-monitor: {} of the {} log batches were lost ({} received)", count->lost, name,
+                   count->received);
+  }
   spdlog::info("amb-monitor: log closed with {} truth samples; writing the run folder", truth_count_);
   monitor::RunExtras extras;
   extras.summary_extra["producer"] = "amb-run";
   if (interrupted) extras.summary_extra["interrupted"] = true;
+  extras.summary_extra["log_batches"] = {
+      {"rig", {{"received", rig_batches_.received}, {"lost", rig_batches_.lost}}},
+      {"shore", {{"received", shore_batches_.received}, {"lost", shore_batches_.lost}}},
+      {"link", {{"received", link_batches_.received}, {"lost", link_batches_.lost}}}};
   const auto summary =
       monitor::write_run_folder((std::filesystem::path(out_dir_) / "log.h5").string(), out_dir_, extras);
   announcer_->announce(amb::msg::kStateDone, truth_count_, summary.value("ok", false) ? "ok" : "not ok");

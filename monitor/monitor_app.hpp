@@ -1,11 +1,14 @@
 #pragma once
-// amb-monitor: joins both domains, logs every stream to HDF5 (monitor::SampleLogWriter: chunked,
+// amb-monitor: joins both domains, takes the producers' log batches (RigLogBatch from the rig,
+// ShoreLogBatch from the shore, LinkSampleBatch from the link) and the low-rate status topics, and logs
+// every stream to HDF5 (monitor::SampleLogWriter: chunked,
 // bounded memory, flushed every second and on SIGINT/SIGTERM), prints a status line every second, and
 // at the end writes the run folder (summary.json, plots, report.md) from the log it wrote — the same
 // code path as `amb-monitor --replay LOG.h5`.
 #include <memory>
 
 #include "core/dds/app.hpp"
+#include "core/dds/log_batcher.hpp"
 #include "core/monitor/live_status.hpp"
 #include "core/monitor/sample_log.hpp"
 #include "core/sim/experiment.hpp"
@@ -19,17 +22,19 @@ class MonitorApp {
 
  private:
   bool drain();  // takes everything available; true if anything was taken
+  void unpack(const amb::msg::RigLogBatch& b);
+  void unpack(const amb::msg::ShoreLogBatch& b);
+  void unpack(const amb::msg::LinkSampleBatch& b);
 
   const sim::Experiment& e_;
   std::string out_dir_;
   std::unique_ptr<dds::Participant> subsea_, shore_;
-  std::unique_ptr<dds::Reader<amb::msg::SensorSamplePubSubType>> sensor_subsea_, sensor_shore_;
-  std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_subsea_, command_shore_;
-  std::unique_ptr<dds::Reader<amb::msg::RigTruthPubSubType>> truth_;
+  std::unique_ptr<dds::Reader<amb::msg::RigLogBatchPubSubType>> rig_log_;
+  std::unique_ptr<dds::Reader<amb::msg::ShoreLogBatchPubSubType>> shore_log_;
+  std::unique_ptr<dds::Reader<amb::msg::LinkSampleBatchPubSubType>> link_log_;
   std::unique_ptr<dds::Reader<amb::msg::RigStatusPubSubType>> rig_status_;
   std::unique_ptr<dds::Reader<amb::msg::ControllerStatusPubSubType>> controller_status_;
   std::unique_ptr<dds::Reader<amb::msg::LinkStatsPubSubType>> link_stats_;
-  std::unique_ptr<dds::Reader<amb::msg::LinkSampleEventPubSubType>> link_sample_;
   std::unique_ptr<dds::ProcessAnnouncer> announcer_;
   std::unique_ptr<dds::ControlListener> control_;
   std::unique_ptr<monitor::SampleLogWriter> log_;
@@ -37,6 +42,12 @@ class MonitorApp {
   std::uint64_t truth_count_ = 0;
   std::uint64_t sensor_subsea_count_ = 0, command_subsea_count_ = 0, uplink_events_ = 0;
   std::uint64_t sensor_shore_count_ = 0, command_shore_count_ = 0, uplink_dropped_ = 0, downlink_events_ = 0;
+  // Batches of each producer by batch_seq: a lost batch is also a gap in the streams it carried.
+  dds::BatchSequenceCounter rig_batches_, shore_batches_, link_batches_;
+  // One taken batch of each kind (20 kB for the rig's: kept off the stack).
+  std::unique_ptr<amb::msg::RigLogBatch> rig_batch_ = std::make_unique<amb::msg::RigLogBatch>();
+  std::unique_ptr<amb::msg::ShoreLogBatch> shore_batch_ = std::make_unique<amb::msg::ShoreLogBatch>();
+  std::unique_ptr<amb::msg::LinkSampleBatch> link_batch_ = std::make_unique<amb::msg::LinkSampleBatch>();
   double last_link_delay_s_ = 0.0;
   std::vector<std::string> channel_names_;
   std::string displacement_unit_;

@@ -1,12 +1,14 @@
 #pragma once
 // amb-shore: hosts the controller. One update per received sensor sample; the command goes back
 // through the cable. The predictor horizon (the controller's loop_delay_steps) comes from the
-// configuration; it is checked against what the link announces in its statistics.
+// configuration; it is checked against what the link announces in its statistics. What it took and what it
+// sent go to the monitor in batches (ShoreLogBatch, dds::LogBatcher).
 #include <array>
 #include <memory>
 
 #include "core/control/controller.hpp"
 #include "core/dds/app.hpp"
+#include "core/dds/log_batcher.hpp"
 #include "core/sim/experiment.hpp"
 
 namespace amb::shore {
@@ -26,6 +28,8 @@ class ShoreApp {
   std::unique_ptr<dds::Reader<amb::msg::SensorSamplePubSubType>> sensor_;
   std::unique_ptr<dds::Writer<amb::msg::ActuatorCommandPubSubType>> command_;
   std::unique_ptr<dds::Writer<amb::msg::ControllerStatusPubSubType>> status_;
+  std::unique_ptr<dds::Writer<amb::msg::ShoreLogBatchPubSubType>> log_writer_;
+  std::unique_ptr<dds::LogBatcher<amb::msg::ShoreLogBatch>> log_;
   std::unique_ptr<dds::Reader<amb::msg::LinkStatsPubSubType>> link_stats_;
   std::unique_ptr<dds::ProcessAnnouncer> announcer_;
   std::unique_ptr<dds::ControlListener> control_;

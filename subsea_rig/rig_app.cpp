@@ -27,8 +27,12 @@ RigApp::RigApp(const sim::Experiment& e, const std::string& partition) : e_(e) {
   dp_ = std::make_unique<dds::Participant>(o);
   const std::string control = dds::control_profile(e_.mode);
   sensor_ = std::make_unique<dds::Writer<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, control);
-  command_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
-  truth_ = std::make_unique<dds::Writer<amb::msg::RigTruthPubSubType>>(*dp_, dds::kTruthTopic, "log");
+  command_ =
+      std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
+  log_writer_ = std::make_unique<dds::Writer<amb::msg::RigLogBatchPubSubType>>(*dp_, dds::kRigLogTopic,
+                                                                               dds::log_batch_profile(*dp_));
+  log_ = std::make_unique<dds::LogBatcher<amb::msg::RigLogBatch>>(
+      e_.rig_id, [w = log_writer_.get()](const amb::msg::RigLogBatch& b) { return w->write(b); });
   status_ = std::make_unique<dds::Writer<amb::msg::RigStatusPubSubType>>(*dp_, dds::kRigStatusTopic, "log");
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("rig", e_.rig_id, *dp_);
   control_ = std::make_unique<dds::ControlListener>(*dp_, e_.rig_id);
@@ -43,14 +47,15 @@ void RigApp::publish_status(std::uint32_t state) {
 
 int RigApp::run() {
   announcer_->announce(amb::msg::kStateStarting);
-  // Ready once both readers of our samples (link and monitor) are matched, the link sends commands and
-  // the monitor reads the truth: a sample written before a reader matched would be lost to it.
-  const bool matched = sensor_->wait_matched(2, kDiscoveryTimeout) && command_->wait_matched(1, kDiscoveryTimeout) &&
-                       truth_->wait_matched(1, kDiscoveryTimeout);
+  // Ready once the reader of our samples (the link) is matched, the link sends commands and the monitor
+  // reads our log batches: a sample written before a reader matched would be lost to it.
+  const bool matched = sensor_->wait_matched(1, kDiscoveryTimeout) &&
+                       command_->wait_matched(1, kDiscoveryTimeout) &&
+                       log_writer_->wait_matched(1, kDiscoveryTimeout);
   if (!matched) {
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
-    spdlog::error("amb-rig: discovery timed out (sensor readers {}, command writers {}, truth readers {})",
-                  sensor_->matched(), command_->matched(), truth_->matched());
+    spdlog::error("amb-rig: discovery timed out (sensor readers {}, command writers {}, log readers {})",
+                  sensor_->matched(), command_->matched(), log_writer_->matched());
     return 1;
   }
   announcer_->announce(amb::msg::kStateReady);
@@ -63,9 +68,14 @@ int RigApp::run() {
   }
   announcer_->announce(amb::msg::kStateRunning);
   const int rc = e_.mode == "lockstep" ? run_lockstep() : run_realtime();
+  if (e_.mode != "lockstep") log_trailing_commands();
+  // The partial last batch, then let the monitor acknowledge every batch before we say we are done.
+  log_->flush();
+  if (log_->write_failures() > 0)
+    spdlog::warn("amb-rig: {} of {} log batches could not be written", log_->write_failures(),
+                 log_->write_failures() + log_->batches_written());
   publish_status(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed);
-  // Let the monitor acknowledge every truth sample before we say we are done.
-  truth_->wait_acknowledged(std::chrono::seconds(30));
+  log_writer_->wait_acknowledged(std::chrono::seconds(30));
   status_->wait_acknowledged(std::chrono::seconds(5));
   announcer_->announce(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed, status_msg_.step());
   // Stay until amb-run says stop, so that late readers still see our state.
@@ -85,6 +95,10 @@ int RigApp::run_lockstep() {
   amb::msg::RigTruth tm;
   const std::int64_t status_every = std::max<std::int64_t>(1, std::llround(0.1 / e_.sample_time_s));
   std::uint64_t held = 0;
+  auto log_command = [&] {
+    log_->append<1>(dds::monotonic_ns(),
+                    [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
+  };
   for (std::int64_t k = 0; k < e_.steps; ++k) {
     plant_->measure(m);
     const std::int64_t stamp = std::llround(static_cast<double>(k) * e_.sample_time_s * 1e9);
@@ -100,6 +114,7 @@ int RigApp::run_lockstep() {
     bool have = false;
     while (!have) {
       while (command_->take(cm)) {
+        log_command();
         if (static_cast<std::int64_t>(cm.apply_step()) == k) {
           sim::to_rig_command(cm, rc);
           have = true;
@@ -125,7 +140,12 @@ int RigApp::run_lockstep() {
     if ((rc.flags & amb::msg::kCommandLinkDropped) != 0) ++held;
     plant_->truth(truth);
     sim::to_msg(sim::to_truth_record(truth, m, rc, e_.rig_id, k), tm);
-    truth_->write(tm);
+    const std::int64_t logged_at = dds::monotonic_ns();
+    log_->append<0>(logged_at, [&](amb::msg::RigLogBatch& b, std::size_t i) {
+      b.sensor()[i] = sm;
+      b.truth()[i] = tm;
+    });
+    log_->flush_due(logged_at);
     const std::int64_t t0 = dds::monotonic_ns();
     const plant::StepStatus st = plant_->step(rc.command_V);
     max_step_s_ = std::max(max_step_s_, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));
@@ -145,6 +165,24 @@ int RigApp::run_lockstep() {
   return 0;
 }
 
+void RigApp::log_trailing_commands() {
+  // The answers to the last samples are up to a loop delay behind them; then the line goes quiet.
+  const auto quiet = std::chrono::milliseconds(200);
+  const auto limit = std::chrono::steady_clock::now() + std::chrono::seconds(2) +
+                     std::chrono::nanoseconds(std::llround(e_.loop_steps * e_.sample_time_s * 1e9));
+  auto last = std::chrono::steady_clock::now();
+  amb::msg::ActuatorCommand cm;
+  while (std::chrono::steady_clock::now() - last < quiet && std::chrono::steady_clock::now() < limit &&
+         !dds::stop_requested().load()) {
+    command_->wait(std::chrono::milliseconds(20));
+    while (command_->take(cm)) {
+      log_->append<1>(dds::monotonic_ns(),
+                      [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
+      last = std::chrono::steady_clock::now();
+    }
+  }
+}
+
 int RigApp::run_realtime() {
   plant::Measurement m;
   plant::Truth truth;
@@ -159,7 +197,8 @@ int RigApp::run_realtime() {
   std::int64_t last_applied_from = -1;
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
-  const std::int64_t epoch = static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + 2 * period_ns;
+  const std::int64_t epoch =
+      static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + 2 * period_ns;
   for (std::int64_t k = 0; k < e_.steps; ++k) {
     const std::int64_t deadline = epoch + k * period_ns;
     next.tv_sec = deadline / 1000000000LL;
@@ -169,7 +208,9 @@ int RigApp::run_realtime() {
     // Newest command received before this step: zero-order hold.
     bool fresh = false;
     while (command_->take(cm)) {
-      const std::int64_t from = cm.from_step() == sim::kNoCommand ? -1 : static_cast<std::int64_t>(cm.from_step());
+      log_->append<1>(deadline, [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
+      const std::int64_t from =
+          cm.from_step() == sim::kNoCommand ? -1 : static_cast<std::int64_t>(cm.from_step());
       if (from > last_applied_from) {
         sim::to_rig_command(cm, rc);
         last_applied_from = from;
@@ -185,7 +226,12 @@ int RigApp::run_realtime() {
     plant_->truth(truth);
     rc.apply_step = k;
     sim::to_msg(sim::to_truth_record(truth, m, rc, e_.rig_id, k), tm);
-    truth_->write(tm);
+    const std::int64_t logged_at = dds::monotonic_ns();
+    log_->append<0>(logged_at, [&](amb::msg::RigLogBatch& b, std::size_t i) {
+      b.sensor()[i] = sm;
+      b.truth()[i] = tm;
+    });
+    log_->flush_due(logged_at);
     const std::int64_t t0 = dds::monotonic_ns();
     const plant::StepStatus st = plant_->step(rc.command_V);
     max_step_s_ = std::max(max_step_s_, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));

@@ -1,7 +1,8 @@
 #pragma once
 // amb-rig: owns the plant (simulated or hardware, behind plant::PlantBackend), publishes one
-// SensorSample per sampling instant, applies commands under zero-order hold, and publishes the truth
-// and its status for the monitor.
+// SensorSample per sampling instant, applies commands under zero-order hold, and publishes for the monitor
+// its status and, batched (RigLogBatch, dds::LogBatcher), the samples it sent, the truth and the commands
+// it took.
 //
 // lockstep:  step k waits for the command the link stamped with apply_step = k (the link emits exactly
 //            one per step), so the run is independent of machine load.
@@ -10,6 +11,7 @@
 #include <memory>
 
 #include "core/dds/app.hpp"
+#include "core/dds/log_batcher.hpp"
 #include "core/sim/experiment.hpp"
 
 namespace amb::rig {
@@ -24,12 +26,16 @@ class RigApp {
   int run_lockstep();
   int run_realtime();
   void publish_status(std::uint32_t state);
+  /// Realtime, after the last step: logs the commands still arriving (the link releases the answers to the
+  /// last samples up to a loop delay later) until the line has been quiet for a while.
+  void log_trailing_commands();
 
   const sim::Experiment& e_;
   std::unique_ptr<plant::PlantBackend> plant_;
   std::unique_ptr<dds::Participant> dp_;
   std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_;
-  std::unique_ptr<dds::Writer<amb::msg::RigTruthPubSubType>> truth_;
+  std::unique_ptr<dds::Writer<amb::msg::RigLogBatchPubSubType>> log_writer_;
+  std::unique_ptr<dds::LogBatcher<amb::msg::RigLogBatch>> log_;
   std::unique_ptr<dds::Writer<amb::msg::RigStatusPubSubType>> status_;
   std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_;
   std::unique_ptr<dds::ProcessAnnouncer> announcer_;

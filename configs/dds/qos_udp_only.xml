@@ -12,7 +12,9 @@
                     the simulated-time pipeline is ever lost (determinism needs every one).
   control_realtime  sensor and command topics in realtime: best effort, keep-last; a late sample is
                     worth less than the next one.
-  log               truth, statuses and link events: reliable keep-all; the monitor's log loses nothing.
+  log               statuses and link statistics: reliable keep-all; the monitor's log loses nothing.
+  log_batch         the log batches (RigLogBatch, ShoreLogBatch, LinkSampleBatch: every per-sample record
+                    the monitor logs, 24 steps per message): reliable keep-all, histories sized in batches.
   state             process state and experiment control: reliable, transient-local, last value per key,
                     so that a late joiner sees where everybody is.
 -->
@@ -95,19 +97,6 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>
-    <!-- monitor_realtime: the monitor's readers of the realtime sensor and command topics. Best effort like
-         control_realtime (it must match those writers), but a deep keep-last history: a logger that is not
-         scheduled for a few ms must not lose samples (monitor_feed_bench: 64 lost 2-4 %, 4096 0.2-0.4 %). -->
-    <data_reader profile_name="monitor_realtime">
-      <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>4096</depth></historyQos>
-      </topic>
-      <qos>
-        <reliability><kind>BEST_EFFORT</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
-      </qos>
-      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
-    </data_reader>
 
     <data_writer profile_name="log">
       <topic>
@@ -136,6 +125,46 @@
           <max_instances>4</max_instances>
           <max_samples_per_instance>16384</max_samples_per_instance>
           <allocated_samples>4096</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+    <!-- log_batch: the log batches of the monitor's per-sample streams (RigLogBatch, ShoreLogBatch,
+         LinkSampleBatch: up to ~20 kB each, one per 2 ms per producer). Reliable keep-all like "log", but
+         the histories preallocate 64 batches instead of the 2048 / 4096 samples "log" preallocates for its
+         ~100 B samples (that would be ~110 MiB in the monitor); they grow on demand up to the limits
+         (1024 batches per rig = 2 s of a producer behind at the writer, 2048 at the reader). -->
+    <data_writer profile_name="log_batch">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>4</max_instances>
+          <max_samples_per_instance>1024</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>5</sec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="log_batch">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>8192</max_samples>
+          <max_instances>4</max_instances>
+          <max_samples_per_instance>2048</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
         </resourceLimitsQos>
       </topic>
       <qos>

@@ -59,6 +59,16 @@ bool ControlListener::poll() {
   return started_;
 }
 
+std::string log_batch_profile(Participant& p) {
+  eprosima::fastdds::dds::DataWriterQos wq;
+  eprosima::fastdds::dds::DataReaderQos rq;
+  const bool defined = p.publisher()->get_datawriter_qos_from_profile("log_batch", wq) ==
+                           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK &&
+                       p.subscriber()->get_datareader_qos_from_profile("log_batch", rq) ==
+                           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+  return defined ? "log_batch" : "log";
+}
+
 bool ControlListener::wait_start(std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (!poll()) {

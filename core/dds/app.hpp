@@ -48,6 +48,13 @@ class ControlListener {
   bool started_ = false;
 };
 
+/// The QoS profile of the log batches (RigLogBatch, ShoreLogBatch, LinkSampleBatch): "log_batch" when the
+/// participant's QoS file defines it for both writers and readers, else "log". Both are reliable keep-all;
+/// "log_batch" preallocates histories sized for batches of up to ~20 kB instead of the ~100 B samples that
+/// "log" preallocates 2048 (writer) and 4096 (reader) of: with "log" the monitor's three batch readers
+/// alone hold about 110 MiB (bench/monitor_feed_bench.cpp, RssAnon).
+std::string log_batch_profile(Participant& p);
+
 /// The profile of the control path for a timing mode.
 inline std::string control_profile(const std::string& mode) {
   return mode == "lockstep" ? "control_lockstep" : "control_realtime";

@@ -36,11 +36,13 @@ namespace amb::dds {
 // Topic names (DESIGN.md section 4).
 inline constexpr const char* kSensorTopic = "amb_sensor";
 inline constexpr const char* kCommandTopic = "amb_command";
-inline constexpr const char* kTruthTopic = "amb_rig_truth";
 inline constexpr const char* kRigStatusTopic = "amb_rig_status";
 inline constexpr const char* kControllerStatusTopic = "amb_controller_status";
 inline constexpr const char* kLinkStatsTopic = "amb_link_stats";
-inline constexpr const char* kLinkSampleTopic = "amb_link_sample";
+// The log path (one batch message per ~2 ms, idl/amb_types.idl "The log path"; read by the monitor).
+inline constexpr const char* kRigLogTopic = "amb_rig_log";      // RigLogBatch, subsea domain
+inline constexpr const char* kShoreLogTopic = "amb_shore_log";  // ShoreLogBatch, shore domain
+inline constexpr const char* kLinkLogTopic = "amb_link_log";    // LinkSampleBatch, shore domain
 inline constexpr const char* kProcessStateTopic = "amb_process_state";
 inline constexpr const char* kExperimentControlTopic = "amb_experiment_control";
 

@@ -55,7 +55,8 @@ TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
   const Experiment e = load_experiment("configs/experiments/rotor_levitation_tpf_full_20ts.toml");
   EXPECT_EQ(e.loop_steps, 20);
   EXPECT_EQ(e.controller.predictor, "full");
-  EXPECT_EQ(e.controller.integral_gain, 10.0);
+  EXPECT_EQ(e.controller.integral_gain, 0.0);
+  EXPECT_EQ(e.controller.disturbance_noise, 1e-5);
   EXPECT_EQ(load_experiment("configs/experiments/rotor_levitation_tpf_8ts.toml").controller.predictor,
             "truncated");
 
