@@ -759,6 +759,13 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
   if (mon_s.size() >= 3) {
     std::printf("monitor VmRSS MiB:  first window %.1f, second half growth %.2f\n", mon_s[1].rss_mib,
                 mon_s.back().rss_mib - mon_s[mon_s.size() / 2].rss_mib);
+    if (sink_s.size() >= 3) {
+      // The take-and-discard subscriber of the same topics: what Fast DDS alone grows by.
+      std::printf("baseline VmRSS MiB: start %.1f, end %.1f, second half growth %.2f (RssAnon %.1f -> %.1f)\n",
+                  sink_s.front().rss_mib, sink_s.back().rss_mib,
+                  sink_s.back().rss_mib - sink_s[sink_s.size() / 2].rss_mib, sink_s.front().anon_mib,
+                  sink_s.back().anon_mib);
+    }
   }
   std::printf("records:            published %llu, logged %llu: %s\n",
               static_cast<unsigned long long>(pub_total), static_cast<unsigned long long>(log_total),
@@ -791,6 +798,10 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     for (const auto& s : mon_s)
       rss.push_back({{"t_s", s.t_s}, {"VmRSS_MiB", s.rss_mib}, {"RssAnon_MiB", s.anon_mib}});
     j["monitor_rss"] = rss;
+    json sink_rss = json::array();
+    for (const auto& x : sink_s)
+      sink_rss.push_back({{"t_s", x.t_s}, {"VmRSS_MiB", x.rss_mib}, {"RssAnon_MiB", x.anon_mib}});
+    j["baseline_rss"] = sink_rss;
     j["published"] = counts_json(published);
     j["dds_samples_per_s"] = static_cast<double>(messages) / stream_wall_s;
     j["logged"] = counts_json(logged);
