@@ -50,7 +50,6 @@ using detail::H5Handle;
 
 constexpr int kFormatVersion = 1;
 constexpr const char* kFormatName = "amb-sample-log";
-constexpr std::size_t kMetadataCacheMaxBytes = 4 << 20;
 
 constexpr std::array<Stream, kStreamCount> kAllStreams = {
     Stream::kSensorSubsea, Stream::kSensorShore, Stream::kCommandShore,     Stream::kCommandSubsea,
@@ -358,15 +357,29 @@ SampleLogWriter::SampleLogWriter(const std::string& path, const LogMetadata& met
   impl_->path = path;
   detail::silence_hdf5_errors();
   hid_t f = H5I_INVALID_HID;
-  // Bound HDF5's metadata cache (chunk indices grow with the run) so that memory stays flat.
+  // HDF5's metadata cache, fixed in size. The chunk index of every stream (a version 1 B-tree, the
+  // format that HDF5 1.8 readers and older MATLAB releases open) gains a node per 64 chunks. The cache
+  // keeps nodes until it is full, and holds each in memory at about 9 times the on-disk size it counts.
+  // With the default adaptive cache (1 MiB initially) the writer's memory rose by 12 MiB over 22 minutes
+  // of 12 kHz data before it levelled off. 128 KiB holds the working set of the ten streams (the root and
+  // the current leaf of each index, the object headers) with room to spare, and memory is flat from the
+  // first minute (bench/monitor_bench.cpp). The newer chunk indexes (libver 1.10) would not grow either,
+  // but a file of that format that a killed monitor leaves behind cannot be opened without h5clear.
+  if (options.metadata_cache_bytes < (16 << 10)) {
+    throw ConfigError("SampleLogWriter: metadata_cache_bytes = " + std::to_string(options.metadata_cache_bytes) +
+                      ": must be at least 16384");
+  }
   H5Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate(H5P_FILE_ACCESS)");
   H5AC_cache_config_t mdc{};
   mdc.version = H5AC__CURR_CACHE_CONFIG_VERSION;
   h5_check(H5Pget_mdc_config(fapl.get(), &mdc), "H5Pget_mdc_config");
   mdc.set_initial_size = true;
-  mdc.initial_size = 1 << 20;
-  mdc.min_size = 1 << 20;
-  mdc.max_size = kMetadataCacheMaxBytes;
+  mdc.initial_size = options.metadata_cache_bytes;
+  mdc.min_size = options.metadata_cache_bytes;
+  mdc.max_size = options.metadata_cache_bytes;
+  mdc.incr_mode = H5C_incr__off;
+  mdc.flash_incr_mode = H5C_flash_incr__off;
+  mdc.decr_mode = H5C_decr__off;
   h5_check(H5Pset_mdc_config(fapl.get(), &mdc), "H5Pset_mdc_config");
   H5E_BEGIN_TRY { f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()); }
   H5E_END_TRY;
@@ -448,6 +461,14 @@ void SampleLogWriter::append(Stream s, const EventRecord& r) {
 std::uint64_t SampleLogWriter::count(Stream s) const {
   const StreamBuffer& b = impl_->streams[static_cast<std::size_t>(s)];
   return b.written + b.buffered;
+}
+
+std::size_t SampleLogWriter::metadata_cache_bytes() const {
+  if (!impl_ || !impl_->file.valid()) return 0;
+  std::size_t max_size = 0, min_clean = 0, current = 0;
+  int entries = 0;
+  h5_check(H5Fget_mdc_size(impl_->file.get(), &max_size, &min_clean, &current, &entries), "H5Fget_mdc_size");
+  return current;
 }
 
 void SampleLogWriter::flush() {

@@ -115,6 +115,9 @@ struct LogMetadata {
 struct SampleLogOptions {
   std::size_t chunk_records = 4096;  // chunk size and in-memory buffer capacity of every stream
   int deflate_level = 0;             // 0: no compression; 1..9: shuffle + deflate (costs CPU)
+  // HDF5's metadata cache, fixed at this size (it counts on-disk bytes). The default holds the working
+  // set of every stream's chunk index, so memory stays flat however long the run (see sample_log.cpp).
+  std::size_t metadata_cache_bytes = 128 << 10;
 };
 
 /// Appends records to an HDF5 sample log. Not thread-safe: call from one thread (or guard it).
@@ -151,6 +154,8 @@ class SampleLogWriter {
 
   /// Records appended to stream `s` so far (written or buffered).
   std::uint64_t count(Stream s) const;
+  /// What HDF5's metadata cache holds now, in the on-disk bytes it counts (0 after close()).
+  std::size_t metadata_cache_bytes() const;
 
   /// Writes all buffered records and calls H5Fflush (file readable from here on, see above).
   void flush();

@@ -239,6 +239,37 @@ TEST(SampleLog, AppendBetweenChunkWritesDoesNotAllocate) {
   fs::remove_all(dir);
 }
 
+// The chunk indexes grow with the run; the metadata cache that holds their nodes must not. 6000 chunks
+// per stream on two streams make indexes of about 190 nodes (~400 KB on disk): an uncapped cache keeps
+// them all, the default one stays within its size.
+TEST(SampleLog, MetadataCacheStaysWithinItsSizeHoweverManyChunks) {
+  const fs::path dir = temp_dir("mdc");
+  auto fill = [&](const SampleLogOptions& o) {
+    SampleLogWriter w((dir / "log.h5").string(), rotor_meta(), o);
+    std::size_t peak = 0;
+    for (std::uint64_t k = 0; k < 6000 * o.chunk_records; ++k) {
+      w.append(Stream::kSensorSubsea, sensor(k));
+      w.append(Stream::kSensorShore, sensor(k));
+      if (k % 4000 == 3999) {
+        w.flush();
+        peak = std::max(peak, w.metadata_cache_bytes());
+      }
+    }
+    EXPECT_EQ(w.count(Stream::kSensorShore), 6000 * o.chunk_records);
+    return peak;
+  };
+  const SampleLogOptions capped{.chunk_records = 4};
+  const std::size_t capped_peak = fill(capped);
+  EXPECT_LE(capped_peak, capped.metadata_cache_bytes);
+  const std::size_t uncapped_peak = fill({.chunk_records = 4, .metadata_cache_bytes = 16 << 20});
+  EXPECT_GT(uncapped_peak, 2 * capped.metadata_cache_bytes) << "the indexes did not grow: test proves nothing";
+  SampleLogReader r((dir / "log.h5").string());
+  EXPECT_EQ(r.count(Stream::kSensorSubsea), 24000u);
+  EXPECT_THROW(SampleLogWriter((dir / "x.h5").string(), rotor_meta(), {.metadata_cache_bytes = 1000}),
+               ConfigError);
+  fs::remove_all(dir);
+}
+
 TEST(SampleLog, BadPathsAreConfigErrors) {
   EXPECT_THROW(SampleLogWriter("/nonexistent_dir/x/log.h5", rotor_meta()), ConfigError);
   EXPECT_THROW(SampleLogReader("/nonexistent_dir/log.h5"), ConfigError);
