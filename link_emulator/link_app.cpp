@@ -59,8 +59,11 @@ LinkApp::LinkApp(const sim::Experiment& e, const std::string& partition) : e_(e)
       *shore_, dds::kCommandTopic, control, false);
   events_ = std::make_unique<dds::Writer<amb::msg::LinkSampleBatchPubSubType>>(
       *shore_, dds::kLinkLogTopic, dds::log_batch_profile(*shore_));
+  log_pub_ = std::make_unique<dds::BatchPublisher<amb::msg::LinkSampleBatch>>(
+      [w = events_.get()](const amb::msg::LinkSampleBatch& b) { return w->write(b); },
+      dds::overflow_for_mode(e_.mode));
   log_ = std::make_unique<dds::LogBatcher<amb::msg::LinkSampleBatch>>(
-      e_.rig_id, [w = events_.get()](const amb::msg::LinkSampleBatch& b) { return w->write(b); });
+      e_.rig_id, [p = log_pub_.get()](const amb::msg::LinkSampleBatch& b) { return p->push(b); });
   stats_ = std::make_unique<dds::Writer<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic, "log");
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("link", e_.rig_id, *subsea_, shore_.get());
   control_ = std::make_unique<dds::ControlListener>(*shore_, e_.rig_id);
@@ -142,10 +145,7 @@ int LinkApp::run() {
   announcer_->announce(amb::msg::kStateRunning);
   const int rc = lockstep_ ? run_lockstep() : run_realtime();
   // The partial last batch; the monitor acknowledges every batch before we say we are done.
-  log_->flush();
-  if (log_->write_failures() > 0)
-    spdlog::warn("amb-link: {} of {} event batches could not be written", log_->write_failures(),
-                 log_->write_failures() + log_->batches_written());
+  dds::finish_log_path(*log_, *log_pub_, "amb-link");
   publish_stats(true);
   events_->wait_acknowledged(std::chrono::seconds(30));
   stats_->wait_acknowledged(std::chrono::seconds(5));

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "core/dds/app.hpp"
+#include "core/dds/batch_publisher.hpp"
 #include "core/dds/log_batcher.hpp"
 #include "core/link/link.hpp"
 #include "core/sim/experiment.hpp"
@@ -39,6 +40,7 @@ class LinkApp {
   std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_in_;
   std::unique_ptr<dds::Writer<amb::msg::ActuatorCommandPubSubType>> command_out_;
   std::unique_ptr<dds::Writer<amb::msg::LinkSampleBatchPubSubType>> events_;
+  std::unique_ptr<dds::BatchPublisher<amb::msg::LinkSampleBatch>> log_pub_;  // the writes, off the loop
   std::unique_ptr<dds::LogBatcher<amb::msg::LinkSampleBatch>> log_;
   std::unique_ptr<dds::Writer<amb::msg::LinkStatsPubSubType>> stats_;
   std::unique_ptr<dds::ProcessAnnouncer> announcer_;

@@ -33,8 +33,11 @@ ShoreApp::ShoreApp(const sim::Experiment& e, const std::string& partition) : e_(
       std::make_unique<dds::Reader<amb::msg::LinkStatsPubSubType>>(*dp_, dds::kLinkStatsTopic, "log");
   log_writer_ = std::make_unique<dds::Writer<amb::msg::ShoreLogBatchPubSubType>>(
       *dp_, dds::kShoreLogTopic, dds::log_batch_profile(*dp_));
+  log_pub_ = std::make_unique<dds::BatchPublisher<amb::msg::ShoreLogBatch>>(
+      [w = log_writer_.get()](const amb::msg::ShoreLogBatch& b) { return w->write(b); },
+      dds::overflow_for_mode(e_.mode));
   log_ = std::make_unique<dds::LogBatcher<amb::msg::ShoreLogBatch>>(
-      e_.rig_id, [w = log_writer_.get()](const amb::msg::ShoreLogBatch& b) { return w->write(b); });
+      e_.rig_id, [p = log_pub_.get()](const amb::msg::ShoreLogBatch& b) { return p->push(b); });
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("shore", e_.rig_id, *dp_);
   control_ = std::make_unique<dds::ControlListener>(*dp_, e_.rig_id);
   status_msg_.rig_id(e_.rig_id);
@@ -157,10 +160,7 @@ int ShoreApp::run() {
   status_msg_.max_update_s(max_update_s);
   publish_status();
   // The partial last batch; the monitor acknowledges every batch before we say we are done.
-  log_->flush();
-  if (log_->write_failures() > 0)
-    spdlog::warn("amb-shore: {} of {} log batches could not be written", log_->write_failures(),
-                 log_->write_failures() + log_->batches_written());
+  dds::finish_log_path(*log_, *log_pub_, "amb-shore");
   command_->wait_acknowledged(std::chrono::seconds(10));
   status_->wait_acknowledged(std::chrono::seconds(5));
   log_writer_->wait_acknowledged(std::chrono::seconds(30));

@@ -31,8 +31,11 @@ RigApp::RigApp(const sim::Experiment& e, const std::string& partition) : e_(e) {
       std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
   log_writer_ = std::make_unique<dds::Writer<amb::msg::RigLogBatchPubSubType>>(*dp_, dds::kRigLogTopic,
                                                                                dds::log_batch_profile(*dp_));
+  log_pub_ = std::make_unique<dds::BatchPublisher<amb::msg::RigLogBatch>>(
+      [w = log_writer_.get()](const amb::msg::RigLogBatch& b) { return w->write(b); },
+      dds::overflow_for_mode(e_.mode));
   log_ = std::make_unique<dds::LogBatcher<amb::msg::RigLogBatch>>(
-      e_.rig_id, [w = log_writer_.get()](const amb::msg::RigLogBatch& b) { return w->write(b); });
+      e_.rig_id, [p = log_pub_.get()](const amb::msg::RigLogBatch& b) { return p->push(b); });
   status_ = std::make_unique<dds::Writer<amb::msg::RigStatusPubSubType>>(*dp_, dds::kRigStatusTopic, "log");
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("rig", e_.rig_id, *dp_);
   control_ = std::make_unique<dds::ControlListener>(*dp_, e_.rig_id);
@@ -70,10 +73,7 @@ int RigApp::run() {
   const int rc = e_.mode == "lockstep" ? run_lockstep() : run_realtime();
   if (e_.mode != "lockstep") log_trailing_commands();
   // The partial last batch, then let the monitor acknowledge every batch before we say we are done.
-  log_->flush();
-  if (log_->write_failures() > 0)
-    spdlog::warn("amb-rig: {} of {} log batches could not be written", log_->write_failures(),
-                 log_->write_failures() + log_->batches_written());
+  dds::finish_log_path(*log_, *log_pub_, "amb-rig");
   publish_status(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed);
   log_writer_->wait_acknowledged(std::chrono::seconds(30));
   status_->wait_acknowledged(std::chrono::seconds(5));
