@@ -14,7 +14,10 @@
 //
 // Baselines in the same run: a raw clock_nanosleep(TIMER_ABSTIME) loop at the link loop's priority (how
 // late any sleeping thread wakes on this host), and for delay 0 the ratio of the end-to-end latency to one
-// direct DDS hop (the median egress hop): the emulator adds (ratio - 1) hops.
+// direct DDS hop (the median egress hop): the emulator adds (ratio - 1) hops. With --forwarder-baseline
+// (default on) the CPU and hop cases run again with a bare take-and-write forwarder in the link's place
+// (this binary, --role forward): its CPU and its added hops are the floor of any Fast DDS forwarder with
+// these endpoints and QoS on this host, and the link's CPU is printed as a ratio to it.
 //
 // Scheduling: this process's threads, Fast DDS's included, run SCHED_FIFO 30 (--endpoint-priority; 0 =
 // SCHED_OTHER) with the sender and receivers at 40, as amb-link arranges its own: a real-time rig and
@@ -23,7 +26,8 @@
 //
 //   link_accuracy_bench [--link BIN/amb-link] [--delays-ms 0.2,0.5,1] [--rate-hz 2000] [--seconds 5]
 //                       [--cpu-rate-hz 12000] [--cpu-seconds 5] [--bound-us 20] [--hop-case true]
-//                       [--endpoint-priority 30] [--baseline-seconds 2] [--json FILE]
+//                       [--endpoint-priority 30] [--baseline-seconds 2] [--forwarder-baseline true]
+//                       [--qos-file configs/dds/qos.xml] [--json FILE]
 //
 // Prints one row per case and "p99 <= bound: yes/no"; the link CPU% column is the link's utime+stime from
 // /proc/PID/stat over the streaming period, as a percentage of one core (the cpu case: 12 kHz each way).
@@ -125,6 +129,18 @@ struct CaseResult {
   std::string link_log_tail;
 };
 
+amb::dds::ParticipantOptions participant_options(const amb::sim::Experiment& e, const std::string& partition,
+                                                int domain, const std::string& name) {
+  amb::dds::ParticipantOptions o;
+  o.qos_file = e.dds.qos_file;
+  o.partition = partition;
+  o.domain = domain;
+  o.name = name;
+  return o;
+}
+
+std::string g_qos_file;  // --qos-file: the [dds] qos_file of every generated experiment (empty: the default)
+
 std::string write_experiment(const fs::path& dir, const std::string& label, double rate_hz, double delay_s,
                              double seconds, const std::string& partition) {
   const fs::path root = amb::sim::repo_root();
@@ -137,11 +153,14 @@ std::string write_experiment(const fs::path& dir, const std::string& label, doub
       << "\"\nmode = \"realtime\"\nduration_s = " << seconds << "\n\n[controller]\nkind = \"lqg\"\n\n"
       << "[link.realtime]\ntime_base = \"source_stamp\"\n\n[link.uplink]\ndelay_s = " << delay_s
       << "\n[link.downlink]\ndelay_s = " << delay_s << "\n\n[dds]\npartition = \"" << partition << "\"\n";
+  if (!g_qos_file.empty()) out << "qos_file = \"" << fs::absolute(g_qos_file).string() << "\"\n";
   return file.string();
 }
 
+// With `forwarder` the process in the link's place is this binary with --role forward (run_forwarder): it
+// has no state handshake, so the case starts once its four endpoints matched ours and ends with SIGTERM.
 CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::string& label, double rate_hz,
-                    double delay_s, double seconds) {
+                    double delay_s, double seconds, bool forwarder = false) {
   CaseResult r;
   r.label = label;
   r.rate_hz = rate_hz;
@@ -152,15 +171,8 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
 
   const std::int64_t delay_ns = std::llround(delay_s * 1e9);
 
-  amb::dds::ParticipantOptions o;
-  o.qos_file = e.dds.qos_file;
-  o.partition = partition;
-  o.domain = e.dds.subsea_domain;
-  o.name = "bench-rig";
-  amb::dds::Participant subsea(o);
-  o.domain = e.dds.shore_domain;
-  o.name = "bench-shore";
-  amb::dds::Participant shore(o);
+  amb::dds::Participant subsea(participant_options(e, partition, e.dds.subsea_domain, "bench-rig"));
+  amb::dds::Participant shore(participant_options(e, partition, e.dds.shore_domain, "bench-shore"));
   const std::string control = "control_realtime";
   amb::dds::Writer<amb::msg::SensorSamplePubSubType> sensor_out(subsea, amb::dds::kSensorTopic, control);
   amb::dds::Reader<amb::msg::ActuatorCommandPubSubType> command_in(subsea, amb::dds::kCommandTopic, control);
@@ -180,13 +192,16 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   posix_spawn_file_actions_init(&fa);
   posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  const fs::path self = fs::canonical("/proc/self/exe");
   std::vector<std::string> args{link_bin.string(), "--config", exp_file, "--partition", partition};
+  if (forwarder) args = {self.string(), "--role", "forward", "--config", exp_file, "--partition", partition};
+  const fs::path& spawned = forwarder ? self : link_bin;
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   pid_t pid = -1;
-  if (posix_spawn(&pid, link_bin.c_str(), &fa, nullptr, argv.data(), environ) != 0) {
-    throw std::runtime_error("cannot start " + link_bin.string());
+  if (posix_spawn(&pid, spawned.c_str(), &fa, nullptr, argv.data(), environ) != 0) {
+    throw std::runtime_error("cannot start " + spawned.string());
   }
   posix_spawn_file_actions_destroy(&fa);
 
@@ -198,6 +213,18 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
     }
   };
   const auto t0 = std::chrono::steady_clock::now();
+  if (forwarder) {
+    const bool matched = sensor_out.wait_matched(1, std::chrono::seconds(30)) &&
+                         sensor_in.wait_matched(1, std::chrono::seconds(30)) &&
+                         command_out.wait_matched(1, std::chrono::seconds(30)) &&
+                         command_in.wait_matched(1, std::chrono::seconds(30));
+    if (!matched) {
+      kill(pid, SIGTERM);
+      waitpid(pid, nullptr, 0);
+      throw std::runtime_error("the forwarder did not match; see " + log.string());
+    }
+    link_state = amb::msg::kStateReady;
+  }
   while (link_state < amb::msg::kStateReady &&
          std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
     read_state();
@@ -214,7 +241,7 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   start.rig_id(e.rig_id);
   start.command(amb::msg::kControlStart);
   start.seq(1);
-  control_w.write(start);
+  if (!forwarder) control_w.write(start);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the link's loop is running
 
   const std::int64_t steps = std::llround(seconds * rate_hz);
@@ -296,6 +323,10 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
 
   // The link finishes once the line has been quiet for 0.2 s; then STOP.
   const auto t_end = std::chrono::steady_clock::now();
+  if (forwarder) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the last samples go through
+    link_state = amb::msg::kStateDone;
+  }
   while (link_state != amb::msg::kStateDone && link_state != amb::msg::kStateFailed &&
          std::chrono::steady_clock::now() - t_end < std::chrono::seconds(20)) {
     read_state();
@@ -308,7 +339,11 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   amb::msg::ExperimentControl stop = start;
   stop.command(amb::msg::kControlStop);
   stop.seq(2);
-  control_w.write(stop);
+  if (forwarder) {
+    kill(pid, SIGTERM);
+  } else {
+    control_w.write(stop);
+  }
   int status = 0;
   for (int i = 0; i < 500 && waitpid(pid, &status, WNOHANG) == 0; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -341,6 +376,50 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
     }
   }
   return r;
+}
+
+// The floor of any DDS forwarder, measured in the same run (--forwarder-baseline): this binary started
+// again with --role forward, in the link's place. It has the link's four control-path endpoints (same
+// participants, domains, partition and QoS profile) and one WaitSet loop that writes every sample the moment
+// it takes it: no delay line, no pacing, no log, no statistics. What it costs at 12 kHz each way is what
+// Fast DDS's reception and writes alone cost; the link cannot cost less than that.
+// Scheduled as amb-link schedules itself: with AMB_LINK_SCHED_FIFO=1, Fast DDS's threads SCHED_FIFO 30 and
+// the loop 40; it stamps link_release_ns as the link does, so the egress hop is measured alike.
+int run_forwarder(const std::string& exp_file, const std::string& partition) {
+  const amb::sim::Experiment e = amb::sim::load_experiment(exp_file);
+  const char* fifo_env = std::getenv("AMB_LINK_SCHED_FIFO");
+  const bool fifo = fifo_env != nullptr && std::string(fifo_env) == "1";
+  if (fifo) amb::linkemu::raise_realtime_priority(30);
+  amb::dds::Participant subsea(participant_options(e, partition, e.dds.subsea_domain, "forwarder-subsea"));
+  amb::dds::Participant shore(participant_options(e, partition, e.dds.shore_domain, "forwarder-shore"));
+  const std::string control = "control_realtime";
+  amb::dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in(subsea, amb::dds::kSensorTopic, control, false);
+  amb::dds::Writer<amb::msg::ActuatorCommandPubSubType> command_out(subsea, amb::dds::kCommandTopic, control);
+  amb::dds::Writer<amb::msg::SensorSamplePubSubType> sensor_out(shore, amb::dds::kSensorTopic, control);
+  amb::dds::Reader<amb::msg::ActuatorCommandPubSubType> command_in(shore, amb::dds::kCommandTopic, control,
+                                                                   false);
+  eprosima::fastdds::dds::WaitSet ws;
+  ws.attach_condition(sensor_in.condition());
+  ws.attach_condition(command_in.condition());
+  eprosima::fastdds::dds::ConditionSeq active;
+  amb::msg::SensorSample sm;
+  amb::msg::ActuatorCommand cm;
+  amb::dds::install_stop_signals();
+  if (fifo) amb::linkemu::raise_realtime_priority(40);
+  while (!amb::dds::stop_requested().load()) {
+    ws.wait(active, eprosima::fastrtps::Duration_t(0, 100000000));
+    while (sensor_in.take(sm)) {
+      sm.link_release_ns(monotonic_ns());
+      sensor_out.write(sm);
+    }
+    while (command_in.take(cm)) {
+      cm.link_release_ns(monotonic_ns());
+      command_out.write(cm);
+    }
+  }
+  ws.detach_condition(sensor_in.condition());
+  ws.detach_condition(command_in.condition());
+  return 0;
 }
 
 // The floor of any sleeping loop on this host, measured in the same run: a thread at the link loop's
@@ -392,7 +471,24 @@ int main(int argc, char** argv) {
                  "length of the raw clock_nanosleep baseline (0 = skip)");
   app.add_option("--json", json_file, "also write the results as JSON");
   app.add_option("--hop-case", hop_case, "also run delay 0: the latency the emulator adds, in DDS hops");
+  bool forwarder_baseline = true;
+  app.add_option("--forwarder-baseline", forwarder_baseline,
+                 "also run the CPU and hop cases with a bare take-and-write forwarder in the link's place");
+  app.add_option("--qos-file", g_qos_file, "Fast DDS profiles for every process of the run (default: "
+                 "configs/dds/qos.xml)")->check(CLI::ExistingFile);
+  std::string role, role_config, role_partition;
+  app.add_option("--role", role, "internal: 'forward' runs the bare forwarder")->check(CLI::IsMember({"forward"}));
+  app.add_option("--config", role_config, "internal (--role forward): the generated experiment");
+  app.add_option("--partition", role_partition, "internal (--role forward): the partition");
   CLI11_PARSE(app, argc, argv);
+  if (role == "forward") {
+    try {
+      return run_forwarder(role_config, role_partition);
+    } catch (const std::exception& ex) {
+      std::fprintf(stderr, "forwarder: %s\n", ex.what());
+      return 1;
+    }
+  }
   spdlog::set_pattern("[%H:%M:%S.%e] [link_accuracy_bench] [%l] %v");
   if (link_bin.empty()) link_bin = (fs::canonical("/proc/self/exe").parent_path() / "amb-link").string();
   const fs::path dir = fs::temp_directory_path() / ("amb_link_bench_" + std::to_string(getpid()));
@@ -414,6 +510,10 @@ int main(int argc, char** argv) {
     }
     if (cpu_rate_hz > 0) results.push_back(run_case(link_bin, dir, "cpu", cpu_rate_hz, 0.5e-3, cpu_seconds));
     if (hop_case) results.push_back(run_case(link_bin, dir, "hop", rate_hz, 0.0, seconds));
+    if (forwarder_baseline && cpu_rate_hz > 0)
+      results.push_back(run_case(link_bin, dir, "fwd-cpu", cpu_rate_hz, 0.0, cpu_seconds, true));
+    if (forwarder_baseline && hop_case)
+      results.push_back(run_case(link_bin, dir, "fwd-hop", rate_hz, 0.0, seconds, true));
   } catch (const std::exception& ex) {
     spdlog::error("{}", ex.what());
     return 1;
@@ -467,7 +567,7 @@ int main(int argc, char** argv) {
                  {"p99_within_bound", ok}});
   }
   for (const auto& r : results) {
-    if (r.label != "hop") continue;
+    if (r.label != "hop" && r.label != "fwd-hop") continue;
     // Delay 0: what arrives end to end is the latency of the path through the link. A direct connection
     // takes one DDS hop: measured in the same run on the same samples as the hop from the link's write to
     // the receiver (reception - link_release_ns, median of both directions). The link's own estimate of
@@ -475,13 +575,12 @@ int main(int argc, char** argv) {
     const double ratio_up = r.up.p50_us / r.hop_direct_us;
     const double ratio_dn = r.down.p50_us / r.hop_direct_us;
     std::printf(
-        "delay 0: end to end p50 uplink %.1f us, downlink %.1f us; one direct DDS hop (median, same run) "
-        "%.1f "
-        "us; ratio %.2f / %.2f, i.e. the emulator adds %.2f / %.2f hops (bound 1: %s); the link's ingress "
+        "%s, delay 0: end to end p50 uplink %.1f us, downlink %.1f us; one direct DDS hop (median, same run) "
+        "%.1f us; ratio %.2f / %.2f, i.e. it adds %.2f / %.2f hops (bound 1: %s); the link's ingress "
         "hop estimate %.1f / %.1f us\n",
-        r.up.p50_us, r.down.p50_us, r.hop_direct_us, ratio_up, ratio_dn, ratio_up - 1.0, ratio_dn - 1.0,
+        r.label == "hop" ? "amb-link" : "bare forwarder", r.up.p50_us, r.down.p50_us, r.hop_direct_us, ratio_up, ratio_dn, ratio_up - 1.0, ratio_dn - 1.0,
         ratio_up <= 2.0 && ratio_dn <= 2.0 ? "yes" : "NO", r.link_hop_up_us, r.link_hop_down_us);
-    j.push_back({{"case", "hop_summary"},
+    j.push_back({{"case", r.label == "hop" ? "hop_summary" : "forwarder_hop_summary"},
                  {"ratio_up", ratio_up},
                  {"ratio_down", ratio_dn},
                  {"added_hops_up", ratio_up - 1.0},
@@ -507,6 +606,23 @@ int main(int argc, char** argv) {
         "DDS) %.1f %%\n",
         r.label.c_str(), r.link_cpu_percent, r.link_loop_cpu_percent,
         r.link_cpu_percent - r.link_loop_cpu_percent);
+  }
+  const CaseResult* link_cpu = nullptr;
+  const CaseResult* fwd_cpu = nullptr;
+  for (const auto& r : results) {
+    if (r.label == "cpu") link_cpu = &r;
+    if (r.label == "fwd-cpu") fwd_cpu = &r;
+  }
+  if (link_cpu != nullptr && fwd_cpu != nullptr) {
+    std::printf(
+        "CPU at %.0f Hz each way: amb-link %.1f %%, bare forwarder %.1f %% (the floor of Fast DDS's reception "
+        "and writes): ratio %.2f\n",
+        cpu_rate_hz, link_cpu->link_cpu_percent, fwd_cpu->link_cpu_percent,
+        link_cpu->link_cpu_percent / fwd_cpu->link_cpu_percent);
+    j.push_back({{"case", "cpu_summary"},
+                 {"link_cpu_percent", link_cpu->link_cpu_percent},
+                 {"forwarder_cpu_percent", fwd_cpu->link_cpu_percent},
+                 {"ratio", link_cpu->link_cpu_percent / fwd_cpu->link_cpu_percent}});
   }
   std::printf("endpoints (this process): %s\n", endpoint_sched.c_str());
   std::printf("mean signed error (us, >0 = late):");
