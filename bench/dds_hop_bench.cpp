@@ -119,8 +119,14 @@ class DdsPeer {
       qos = fdds::PARTICIPANT_QOS_DEFAULT;
     }
     qos.name(name);
+    if (transport == Transport::kBuiltin) {
+      // Whatever the profile says (configs/dds/qos.xml is UDP only): Fast DDS's builtin transports.
+      qos.transport().use_builtin_transports = true;
+      qos.transport().user_transports.clear();
+    }
     if (transport == Transport::kUdpOnly) {
       qos.transport().use_builtin_transports = false;
+      qos.transport().user_transports.clear();
       qos.transport().user_transports.push_back(
           std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>());
     }

@@ -1,6 +1,13 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  The one QoS profile file of the system (Fast DDS 2.9). Every process loads it and creates its entities
+  The participant uses UDPv4 only, on one host too. Fast DDS 2.9's shared-memory transport allocates in
+  every write (3 times per best-effort SensorSample write, in SharedMemTransport::copy_to_shared_buffer),
+  and the control path writes from the real-time loops, which must not allocate; over UDP the same write
+  allocates nothing (tests/dds/control_write_alloc_test.cpp). On the 2-core development host UDP loopback
+  was also the faster hop (bench/dds_hop_bench.cpp: 28.7 us against 38.9 us one way) at the same CPU.
+  qos_shm.xml holds the same entity profiles with Fast DDS's builtin transports (shared memory + UDPv4).
+
+  The QoS profile file of the system (Fast DDS 2.9). Every process loads it and creates its entities
   by profile name; code only overrides what a run decides (partition, domain, peers).
 
   control_lockstep  sensor and command topics in lockstep: reliable and keep-all, so that no sample of
@@ -15,8 +22,16 @@
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>amb_udp</transport_id>
+        <type>UDPv4</type>
+      </transport_descriptor>
+    </transport_descriptors>
     <participant profile_name="amb_participant">
       <rtps>
+        <userTransports><transport_id>amb_udp</transport_id></userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
             <leaseDuration><sec>10</sec></leaseDuration>

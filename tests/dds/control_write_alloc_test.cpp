@@ -72,9 +72,9 @@ std::size_t allocations_per_1000_writes(const std::string& qos_file) {
   return allocations;
 }
 
-TEST(ControlWrite, UdpOnlyBestEffortWritesAllocateNothing) {
-  const std::size_t n = allocations_per_1000_writes("configs/dds/qos_udp_only.xml");
-  std::printf("qos_udp_only.xml: %zu allocations in 1000 control writes\n", n);
+TEST(ControlWrite, BestEffortWritesWithTheDefaultProfilesAllocateNothing) {
+  const std::size_t n = allocations_per_1000_writes("configs/dds/qos.xml");
+  std::printf("qos.xml: %zu allocations in 1000 control writes\n", n);
   EXPECT_EQ(n, 0u);
 }
 

@@ -73,7 +73,7 @@ set +e
 if [ "$DISCOVERY" = discovery_server ]; then
   # The same experiment with the peers replaced by the server (absolute paths: it lives in $OUT).
   sed -e "s#^rig_file = .*#rig_file = \"$ROOT/configs/rigs/beam.toml\"#" \
-      -e "s#^qos_file = .*#qos_file = \"$ROOT/configs/dds/qos_udp_only.xml\"#" \
+      -e "s#^qos_file = .*#qos_file = \"$ROOT/configs/dds/qos.xml\"#" \
       -e "s#^initial_peers = .*#discovery_server = \"10.200.1.2:11811\"#" \
       -e "s#^partition = .*#partition = \"amb-netns-ds\"#" "$EXP" >"$OUT/netns_beam_ds.toml"
   EXP=$OUT/netns_beam_ds.toml

@@ -1,11 +1,11 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  qos.xml with the shared-memory transport switched off: UDPv4 only. Used where the network path itself is
-  under test (tests/integration/netns_test.sh: processes in separate network namespaces share /dev/shm, and
-  Fast DDS would otherwise carry their samples through shared memory). Keep the entity profiles below equal
-  to those of qos.xml; only the participant profile differs.
+  qos.xml with Fast DDS's builtin transports, shared memory and UDPv4: two processes on one host then talk
+  through shared memory, at the cost of allocations in every write (see qos.xml). Name it with
+  [dds] qos_file = "../dds/qos_shm.xml" to compare. Keep the entity profiles equal to those of qos.xml;
+  only the participant profile differs.
 
-  The one QoS profile file of the system (Fast DDS 2.9). Every process loads it and creates its entities
+  The QoS profile file of the system (Fast DDS 2.9). Every process loads it and creates its entities
   by profile name; code only overrides what a run decides (partition, domain, peers).
 
   control_lockstep  sensor and command topics in lockstep: reliable and keep-all, so that no sample of
@@ -20,16 +20,8 @@
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
-    <transport_descriptors>
-      <transport_descriptor>
-        <transport_id>amb_udp</transport_id>
-        <type>UDPv4</type>
-      </transport_descriptor>
-    </transport_descriptors>
     <participant profile_name="amb_participant">
       <rtps>
-        <userTransports><transport_id>amb_udp</transport_id></userTransports>
-        <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
             <leaseDuration><sec>10</sec></leaseDuration>
