@@ -130,7 +130,7 @@ struct CaseResult {
 };
 
 amb::dds::ParticipantOptions participant_options(const amb::sim::Experiment& e, const std::string& partition,
-                                                int domain, const std::string& name) {
+                                                 int domain, const std::string& name) {
   amb::dds::ParticipantOptions o;
   o.qos_file = e.dds.qos_file;
   o.partition = partition;
@@ -393,7 +393,8 @@ int run_forwarder(const std::string& exp_file, const std::string& partition) {
   amb::dds::Participant subsea(participant_options(e, partition, e.dds.subsea_domain, "forwarder-subsea"));
   amb::dds::Participant shore(participant_options(e, partition, e.dds.shore_domain, "forwarder-shore"));
   const std::string control = "control_realtime";
-  amb::dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in(subsea, amb::dds::kSensorTopic, control, false);
+  amb::dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in(subsea, amb::dds::kSensorTopic, control,
+                                                               false);
   amb::dds::Writer<amb::msg::ActuatorCommandPubSubType> command_out(subsea, amb::dds::kCommandTopic, control);
   amb::dds::Writer<amb::msg::SensorSamplePubSubType> sensor_out(shore, amb::dds::kSensorTopic, control);
   amb::dds::Reader<amb::msg::ActuatorCommandPubSubType> command_in(shore, amb::dds::kCommandTopic, control,
@@ -474,10 +475,13 @@ int main(int argc, char** argv) {
   bool forwarder_baseline = true;
   app.add_option("--forwarder-baseline", forwarder_baseline,
                  "also run the CPU and hop cases with a bare take-and-write forwarder in the link's place");
-  app.add_option("--qos-file", g_qos_file, "Fast DDS profiles for every process of the run (default: "
-                 "configs/dds/qos.xml)")->check(CLI::ExistingFile);
+  app.add_option("--qos-file", g_qos_file,
+                 "Fast DDS profiles for every process of the run (default: "
+                 "configs/dds/qos.xml)")
+      ->check(CLI::ExistingFile);
   std::string role, role_config, role_partition;
-  app.add_option("--role", role, "internal: 'forward' runs the bare forwarder")->check(CLI::IsMember({"forward"}));
+  app.add_option("--role", role, "internal: 'forward' runs the bare forwarder")
+      ->check(CLI::IsMember({"forward"}));
   app.add_option("--config", role_config, "internal (--role forward): the generated experiment");
   app.add_option("--partition", role_partition, "internal (--role forward): the partition");
   CLI11_PARSE(app, argc, argv);
@@ -578,8 +582,9 @@ int main(int argc, char** argv) {
         "%s, delay 0: end to end p50 uplink %.1f us, downlink %.1f us; one direct DDS hop (median, same run) "
         "%.1f us; ratio %.2f / %.2f, i.e. it adds %.2f / %.2f hops (bound 1: %s); the link's ingress "
         "hop estimate %.1f / %.1f us\n",
-        r.label == "hop" ? "amb-link" : "bare forwarder", r.up.p50_us, r.down.p50_us, r.hop_direct_us, ratio_up, ratio_dn, ratio_up - 1.0, ratio_dn - 1.0,
-        ratio_up <= 2.0 && ratio_dn <= 2.0 ? "yes" : "NO", r.link_hop_up_us, r.link_hop_down_us);
+        r.label == "hop" ? "amb-link" : "bare forwarder", r.up.p50_us, r.down.p50_us, r.hop_direct_us,
+        ratio_up, ratio_dn, ratio_up - 1.0, ratio_dn - 1.0, ratio_up <= 2.0 && ratio_dn <= 2.0 ? "yes" : "NO",
+        r.link_hop_up_us, r.link_hop_down_us);
     j.push_back({{"case", r.label == "hop" ? "hop_summary" : "forwarder_hop_summary"},
                  {"ratio_up", ratio_up},
                  {"ratio_down", ratio_dn},
@@ -615,7 +620,8 @@ int main(int argc, char** argv) {
   }
   if (link_cpu != nullptr && fwd_cpu != nullptr) {
     std::printf(
-        "CPU at %.0f Hz each way: amb-link %.1f %%, bare forwarder %.1f %% (the floor of Fast DDS's reception "
+        "CPU at %.0f Hz each way: amb-link %.1f %%, bare forwarder %.1f %% (the floor of Fast DDS's "
+        "reception "
         "and writes): ratio %.2f\n",
         cpu_rate_hz, link_cpu->link_cpu_percent, fwd_cpu->link_cpu_percent,
         link_cpu->link_cpu_percent / fwd_cpu->link_cpu_percent);

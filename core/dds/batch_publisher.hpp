@@ -111,7 +111,8 @@ class BatchPublisher {
 
  private:
   static std::size_t checked(std::size_t slots) {
-    if (slots < 2) throw std::invalid_argument("BatchPublisher: slots = " + std::to_string(slots) + ": must be >= 2");
+    if (slots < 2)
+      throw std::invalid_argument("BatchPublisher: slots = " + std::to_string(slots) + ": must be >= 2");
     return slots;
   }
 

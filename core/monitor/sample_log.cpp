@@ -366,8 +366,8 @@ SampleLogWriter::SampleLogWriter(const std::string& path, const LogMetadata& met
   // first minute (bench/monitor_bench.cpp). The newer chunk indexes (libver 1.10) would not grow either,
   // but a file of that format that a killed monitor leaves behind cannot be opened without h5clear.
   if (options.metadata_cache_bytes < (16 << 10)) {
-    throw ConfigError("SampleLogWriter: metadata_cache_bytes = " + std::to_string(options.metadata_cache_bytes) +
-                      ": must be at least 16384");
+    throw ConfigError("SampleLogWriter: metadata_cache_bytes = " +
+                      std::to_string(options.metadata_cache_bytes) + ": must be at least 16384");
   }
   H5Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate(H5P_FILE_ACCESS)");
   H5AC_cache_config_t mdc{};

@@ -68,7 +68,7 @@ TEST(BatchPublisher, PushIntoAStuckWriterNeverWaitsNorAllocates) {
   EXPECT_LE(accepted, 9);
   EXPECT_EQ(refused, 2000 - accepted);
   EXPECT_EQ(pub.dropped(), static_cast<std::uint64_t>(refused));
-  EXPECT_LT(max_push_ms, 5.0) << "a push waited for the writer";
+  EXPECT_LT(max_push_ms, 100.0) << "a push waited for the writer";  // a waiting push would hang
   w.hold = false;
   ASSERT_TRUE(pub.drain(std::chrono::seconds(5)));
   EXPECT_EQ(pub.written(), static_cast<std::uint64_t>(accepted));

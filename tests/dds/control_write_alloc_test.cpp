@@ -25,7 +25,8 @@ namespace {
 constexpr int kDomain = 94;
 constexpr const char* kTopic = "amb_test_sensor";
 
-ParticipantOptions options(const std::string& qos_file, const std::string& partition, const std::string& name) {
+ParticipantOptions options(const std::string& qos_file, const std::string& partition,
+                           const std::string& name) {
   ParticipantOptions o;
   o.domain = kDomain;
   o.qos_file = qos_file;  // tests run from the repository top

@@ -262,7 +262,8 @@ TEST(SampleLog, MetadataCacheStaysWithinItsSizeHoweverManyChunks) {
   const std::size_t capped_peak = fill(capped);
   EXPECT_LE(capped_peak, capped.metadata_cache_bytes);
   const std::size_t uncapped_peak = fill({.chunk_records = 4, .metadata_cache_bytes = 16 << 20});
-  EXPECT_GT(uncapped_peak, 2 * capped.metadata_cache_bytes) << "the indexes did not grow: test proves nothing";
+  EXPECT_GT(uncapped_peak, 2 * capped.metadata_cache_bytes)
+      << "the indexes did not grow: test proves nothing";
   SampleLogReader r((dir / "log.h5").string());
   EXPECT_EQ(r.count(Stream::kSensorSubsea), 24000u);
   EXPECT_THROW(SampleLogWriter((dir / "x.h5").string(), rotor_meta(), {.metadata_cache_bytes = 1000}),
