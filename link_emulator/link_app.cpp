@@ -57,13 +57,8 @@ LinkApp::LinkApp(const sim::Experiment& e, const std::string& partition) : e_(e)
       std::make_unique<dds::Writer<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic, control);
   command_in_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
       *shore_, dds::kCommandTopic, control, false);
-  events_ = std::make_unique<dds::Writer<amb::msg::LinkSampleBatchPubSubType>>(
-      *shore_, dds::kLinkLogTopic, dds::log_batch_profile(*shore_));
-  log_pub_ = std::make_unique<dds::BatchPublisher<amb::msg::LinkSampleBatch>>(
-      [w = events_.get()](const amb::msg::LinkSampleBatch& b) { return w->write(b); },
-      dds::overflow_for_mode(e_.mode));
-  log_ = std::make_unique<dds::LogBatcher<amb::msg::LinkSampleBatch>>(
-      e_.rig_id, [p = log_pub_.get()](const amb::msg::LinkSampleBatch& b) { return p->push(b); });
+  log_ = std::make_unique<dds::LogPath<amb::msg::LinkSampleBatchPubSubType>>(*shore_, dds::kLinkLogTopic,
+                                                                             e_.rig_id, e_.mode);
   stats_ = std::make_unique<dds::Writer<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic, "log");
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("link", e_.rig_id, *subsea_, shore_.get());
   control_ = std::make_unique<dds::ControlListener>(*shore_, e_.rig_id);
@@ -86,8 +81,9 @@ void LinkApp::log_event(std::uint32_t direction, std::uint64_t step, std::int64_
   event_msg_.delay_ns(delay_ns);
   event_msg_.dropped(dropped);
   event_msg_.duplicated(duplicated);
-  log_->append<0>(dds::monotonic_ns(),
-                  [this](amb::msg::LinkSampleBatch& b, std::size_t i) { b.event()[i] = event_msg_; });
+  log_->batcher().append<0>(dds::monotonic_ns(), [this](amb::msg::LinkSampleBatch& b, std::size_t i) {
+    b.event()[i] = event_msg_;
+  });
 }
 
 void LinkApp::publish_stats(bool final) {
@@ -123,13 +119,13 @@ int LinkApp::run() {
   // The rig and the shore each read what we forward; the monitor reads our event batches.
   const bool matched = sensor_in_->wait_matched(1, timeout) && command_out_->wait_matched(1, timeout) &&
                        sensor_out_->wait_matched(1, timeout) && command_in_->wait_matched(1, timeout) &&
-                       events_->wait_matched(1, timeout);
+                       log_->writer().wait_matched(1, timeout);
   if (!matched) {
     spdlog::error(
         "amb-link: discovery timed out (rig sensor writers {}, rig command readers {}, shore sensor readers "
         "{}, shore command writers {}, monitor event-batch readers {})",
         sensor_in_->matched(), command_out_->matched(), sensor_out_->matched(), command_in_->matched(),
-        events_->matched());
+        log_->writer().matched());
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
     return 1;
   }
@@ -145,9 +141,9 @@ int LinkApp::run() {
   announcer_->announce(amb::msg::kStateRunning);
   const int rc = lockstep_ ? run_lockstep() : run_realtime();
   // The partial last batch; the monitor acknowledges every batch before we say we are done.
-  dds::finish_log_path(*log_, *log_pub_, "amb-link");
+  log_->finish("amb-link");
   publish_stats(true);
-  events_->wait_acknowledged(std::chrono::seconds(30));
+  log_->writer().wait_acknowledged(std::chrono::seconds(30));
   stats_->wait_acknowledged(std::chrono::seconds(5));
   announcer_->announce(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed);
   while (!dds::stop_requested().load()) {
@@ -207,7 +203,7 @@ int LinkApp::run_lockstep() {
       last_command = static_cast<std::int64_t>(cm.from_step());
     }
     flush_resolved();
-    log_->flush_due(dds::monotonic_ns());
+    log_->batcher().flush_due(dds::monotonic_ns());
   }
   ws.detach_condition(sensor_in_->condition());
   ws.detach_condition(command_in_->condition());
@@ -305,10 +301,10 @@ int LinkApp::run_realtime() {
     for (std::size_t i = 0; i < n_pending; ++i) {
       const PendingEvent& p = pending[i];
       log_event(p.direction, p.step, p.delay_ns, false, p.duplicate);
-      log_->flush_due(dds::monotonic_ns());
+      log_->batcher().flush_due(dds::monotonic_ns());
     }
     n_pending = 0;
-    log_->flush_due(dds::monotonic_ns());
+    log_->batcher().flush_due(dds::monotonic_ns());
   };
   auto add_event = [&](std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool duplicate) {
     if (n_pending == pending.size()) flush_events();

@@ -12,8 +12,7 @@
 #include <string>
 
 #include "core/dds/app.hpp"
-#include "core/dds/batch_publisher.hpp"
-#include "core/dds/log_batcher.hpp"
+#include "core/dds/log_path.hpp"
 #include "core/link/link.hpp"
 #include "core/sim/experiment.hpp"
 #include "core/sim/lockstep_link.hpp"
@@ -29,7 +28,7 @@ class LinkApp {
   int run_lockstep();
   int run_realtime();
   void publish_stats(bool final);
-  /// Appends the event to the log batch (the batch is written by log_->flush_due()). REAL-TIME SAFE.
+  /// Appends the event to the log batch (written by log_->batcher().flush_due()). REAL-TIME SAFE.
   void log_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool dropped,
                  bool duplicated);
 
@@ -39,9 +38,7 @@ class LinkApp {
   std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_out_;
   std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_in_;
   std::unique_ptr<dds::Writer<amb::msg::ActuatorCommandPubSubType>> command_out_;
-  std::unique_ptr<dds::Writer<amb::msg::LinkSampleBatchPubSubType>> events_;
-  std::unique_ptr<dds::BatchPublisher<amb::msg::LinkSampleBatch>> log_pub_;  // the writes, off the loop
-  std::unique_ptr<dds::LogBatcher<amb::msg::LinkSampleBatch>> log_;
+  std::unique_ptr<dds::LogPath<amb::msg::LinkSampleBatchPubSubType>> log_;  // writer, thread, batcher
   std::unique_ptr<dds::Writer<amb::msg::LinkStatsPubSubType>> stats_;
   std::unique_ptr<dds::ProcessAnnouncer> announcer_;
   std::unique_ptr<dds::ControlListener> control_;

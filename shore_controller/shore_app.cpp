@@ -31,13 +31,8 @@ ShoreApp::ShoreApp(const sim::Experiment& e, const std::string& partition) : e_(
       *dp_, dds::kControllerStatusTopic, "log");
   link_stats_ =
       std::make_unique<dds::Reader<amb::msg::LinkStatsPubSubType>>(*dp_, dds::kLinkStatsTopic, "log");
-  log_writer_ = std::make_unique<dds::Writer<amb::msg::ShoreLogBatchPubSubType>>(
-      *dp_, dds::kShoreLogTopic, dds::log_batch_profile(*dp_));
-  log_pub_ = std::make_unique<dds::BatchPublisher<amb::msg::ShoreLogBatch>>(
-      [w = log_writer_.get()](const amb::msg::ShoreLogBatch& b) { return w->write(b); },
-      dds::overflow_for_mode(e_.mode));
-  log_ = std::make_unique<dds::LogBatcher<amb::msg::ShoreLogBatch>>(
-      e_.rig_id, [p = log_pub_.get()](const amb::msg::ShoreLogBatch& b) { return p->push(b); });
+  log_ = std::make_unique<dds::LogPath<amb::msg::ShoreLogBatchPubSubType>>(*dp_, dds::kShoreLogTopic,
+                                                                           e_.rig_id, e_.mode);
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("shore", e_.rig_id, *dp_);
   control_ = std::make_unique<dds::ControlListener>(*dp_, e_.rig_id);
   status_msg_.rig_id(e_.rig_id);
@@ -75,9 +70,9 @@ int ShoreApp::run() {
   const auto timeout = std::chrono::seconds(30);
   // The link writes our samples and reads our commands; the monitor reads our log batches.
   if (!sensor_->wait_matched(1, timeout) || !command_->wait_matched(1, timeout) ||
-      !log_writer_->wait_matched(1, timeout)) {
+      !log_->writer().wait_matched(1, timeout)) {
     spdlog::error("amb-shore: discovery timed out (sensor writers {}, command readers {}, log readers {})",
-                  sensor_->matched(), command_->matched(), log_writer_->matched());
+                  sensor_->matched(), command_->matched(), log_->writer().matched());
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
     return 1;
   }
@@ -103,7 +98,7 @@ int ShoreApp::run() {
   while (!dds::stop_requested().load() && !final_seen) {
     sensor_->wait(std::chrono::milliseconds(100));
     control_->poll();
-    log_->flush_due(dds::monotonic_ns());
+    log_->batcher().flush_due(dds::monotonic_ns());
     while (sensor_->take(sm)) {
       if (sm.rig_id() != e_.rig_id) continue;
       in.step = static_cast<std::int64_t>(sm.step());
@@ -136,13 +131,14 @@ int ShoreApp::run() {
       const bool sent = command_->write(cm);
       // The log after the command has gone: what was taken and what was sent, then a due batch.
       const std::int64_t now = dds::monotonic_ns();
-      log_->append<0>(now, [&](amb::msg::ShoreLogBatch& b, std::size_t i) { b.sensor()[i] = sm; });
+      log_->batcher().append<0>(now, [&](amb::msg::ShoreLogBatch& b, std::size_t i) { b.sensor()[i] = sm; });
       if (sent) {
-        log_->append<1>(now, [&](amb::msg::ShoreLogBatch& b, std::size_t i) { b.command()[i] = cm; });
+        log_->batcher().append<1>(now,
+                                  [&](amb::msg::ShoreLogBatch& b, std::size_t i) { b.command()[i] = cm; });
       } else {
         spdlog::warn("amb-shore: command write failed for step {}", sm.step());
       }
-      log_->flush_due(now);
+      log_->batcher().flush_due(now);
       if ((sm.status_flags() & amb::msg::kSensorFinal) != 0) final_seen = true;
       if (static_cast<std::int64_t>(sm.step()) % status_every == 0) {
         status_msg_.step(sm.step());
@@ -160,10 +156,10 @@ int ShoreApp::run() {
   status_msg_.max_update_s(max_update_s);
   publish_status();
   // The partial last batch; the monitor acknowledges every batch before we say we are done.
-  dds::finish_log_path(*log_, *log_pub_, "amb-shore");
+  log_->finish("amb-shore");
   command_->wait_acknowledged(std::chrono::seconds(10));
   status_->wait_acknowledged(std::chrono::seconds(5));
-  log_writer_->wait_acknowledged(std::chrono::seconds(30));
+  log_->writer().wait_acknowledged(std::chrono::seconds(30));
   controller_->deactivate();
   spdlog::info("amb-shore: {} updates, {} rejected samples, {} saturated, worst update {:.3g} us", updates,
                rejected, saturated, 1e6 * max_update_s);

@@ -8,8 +8,7 @@
 
 #include "core/control/controller.hpp"
 #include "core/dds/app.hpp"
-#include "core/dds/batch_publisher.hpp"
-#include "core/dds/log_batcher.hpp"
+#include "core/dds/log_path.hpp"
 #include "core/sim/experiment.hpp"
 
 namespace amb::shore {
@@ -29,9 +28,7 @@ class ShoreApp {
   std::unique_ptr<dds::Reader<amb::msg::SensorSamplePubSubType>> sensor_;
   std::unique_ptr<dds::Writer<amb::msg::ActuatorCommandPubSubType>> command_;
   std::unique_ptr<dds::Writer<amb::msg::ControllerStatusPubSubType>> status_;
-  std::unique_ptr<dds::Writer<amb::msg::ShoreLogBatchPubSubType>> log_writer_;
-  std::unique_ptr<dds::BatchPublisher<amb::msg::ShoreLogBatch>> log_pub_;  // the writes, off the loop
-  std::unique_ptr<dds::LogBatcher<amb::msg::ShoreLogBatch>> log_;
+  std::unique_ptr<dds::LogPath<amb::msg::ShoreLogBatchPubSubType>> log_;  // writer, publisher thread, batcher
   std::unique_ptr<dds::Reader<amb::msg::LinkStatsPubSubType>> link_stats_;
   std::unique_ptr<dds::ProcessAnnouncer> announcer_;
   std::unique_ptr<dds::ControlListener> control_;

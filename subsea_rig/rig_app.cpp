@@ -29,13 +29,8 @@ RigApp::RigApp(const sim::Experiment& e, const std::string& partition) : e_(e) {
   sensor_ = std::make_unique<dds::Writer<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, control);
   command_ =
       std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
-  log_writer_ = std::make_unique<dds::Writer<amb::msg::RigLogBatchPubSubType>>(*dp_, dds::kRigLogTopic,
-                                                                               dds::log_batch_profile(*dp_));
-  log_pub_ = std::make_unique<dds::BatchPublisher<amb::msg::RigLogBatch>>(
-      [w = log_writer_.get()](const amb::msg::RigLogBatch& b) { return w->write(b); },
-      dds::overflow_for_mode(e_.mode));
-  log_ = std::make_unique<dds::LogBatcher<amb::msg::RigLogBatch>>(
-      e_.rig_id, [p = log_pub_.get()](const amb::msg::RigLogBatch& b) { return p->push(b); });
+  log_ = std::make_unique<dds::LogPath<amb::msg::RigLogBatchPubSubType>>(*dp_, dds::kRigLogTopic, e_.rig_id,
+                                                                         e_.mode);
   status_ = std::make_unique<dds::Writer<amb::msg::RigStatusPubSubType>>(*dp_, dds::kRigStatusTopic, "log");
   announcer_ = std::make_unique<dds::ProcessAnnouncer>("rig", e_.rig_id, *dp_);
   control_ = std::make_unique<dds::ControlListener>(*dp_, e_.rig_id);
@@ -54,11 +49,11 @@ int RigApp::run() {
   // reads our log batches: a sample written before a reader matched would be lost to it.
   const bool matched = sensor_->wait_matched(1, kDiscoveryTimeout) &&
                        command_->wait_matched(1, kDiscoveryTimeout) &&
-                       log_writer_->wait_matched(1, kDiscoveryTimeout);
+                       log_->writer().wait_matched(1, kDiscoveryTimeout);
   if (!matched) {
     announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
     spdlog::error("amb-rig: discovery timed out (sensor readers {}, command writers {}, log readers {})",
-                  sensor_->matched(), command_->matched(), log_writer_->matched());
+                  sensor_->matched(), command_->matched(), log_->writer().matched());
     return 1;
   }
   announcer_->announce(amb::msg::kStateReady);
@@ -73,9 +68,9 @@ int RigApp::run() {
   const int rc = e_.mode == "lockstep" ? run_lockstep() : run_realtime();
   if (e_.mode != "lockstep") log_trailing_commands();
   // The partial last batch, then let the monitor acknowledge every batch before we say we are done.
-  dds::finish_log_path(*log_, *log_pub_, "amb-rig");
+  log_->finish("amb-rig");
   publish_status(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed);
-  log_writer_->wait_acknowledged(std::chrono::seconds(30));
+  log_->writer().wait_acknowledged(std::chrono::seconds(30));
   status_->wait_acknowledged(std::chrono::seconds(5));
   announcer_->announce(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed, status_msg_.step());
   // Stay until amb-run says stop, so that late readers still see our state.
@@ -96,8 +91,8 @@ int RigApp::run_lockstep() {
   const std::int64_t status_every = std::max<std::int64_t>(1, std::llround(0.1 / e_.sample_time_s));
   std::uint64_t held = 0;
   auto log_command = [&] {
-    log_->append<1>(dds::monotonic_ns(),
-                    [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
+    log_->batcher().append<1>(dds::monotonic_ns(),
+                              [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
   };
   for (std::int64_t k = 0; k < e_.steps; ++k) {
     plant_->measure(m);
@@ -141,11 +136,11 @@ int RigApp::run_lockstep() {
     plant_->truth(truth);
     sim::to_msg(sim::to_truth_record(truth, m, rc, e_.rig_id, k), tm);
     const std::int64_t logged_at = dds::monotonic_ns();
-    log_->append<0>(logged_at, [&](amb::msg::RigLogBatch& b, std::size_t i) {
+    log_->batcher().append<0>(logged_at, [&](amb::msg::RigLogBatch& b, std::size_t i) {
       b.sensor()[i] = sm;
       b.truth()[i] = tm;
     });
-    log_->flush_due(logged_at);
+    log_->batcher().flush_due(logged_at);
     const std::int64_t t0 = dds::monotonic_ns();
     const plant::StepStatus st = plant_->step(rc.command_V);
     max_step_s_ = std::max(max_step_s_, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));
@@ -176,8 +171,8 @@ void RigApp::log_trailing_commands() {
          !dds::stop_requested().load()) {
     command_->wait(std::chrono::milliseconds(20));
     while (command_->take(cm)) {
-      log_->append<1>(dds::monotonic_ns(),
-                      [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
+      log_->batcher().append<1>(dds::monotonic_ns(),
+                                [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
       last = std::chrono::steady_clock::now();
     }
   }
@@ -208,7 +203,8 @@ int RigApp::run_realtime() {
     // Newest command received before this step: zero-order hold.
     bool fresh = false;
     while (command_->take(cm)) {
-      log_->append<1>(deadline, [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
+      log_->batcher().append<1>(deadline,
+                                [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
       const std::int64_t from =
           cm.from_step() == sim::kNoCommand ? -1 : static_cast<std::int64_t>(cm.from_step());
       if (from > last_applied_from) {
@@ -227,11 +223,11 @@ int RigApp::run_realtime() {
     rc.apply_step = k;
     sim::to_msg(sim::to_truth_record(truth, m, rc, e_.rig_id, k), tm);
     const std::int64_t logged_at = dds::monotonic_ns();
-    log_->append<0>(logged_at, [&](amb::msg::RigLogBatch& b, std::size_t i) {
+    log_->batcher().append<0>(logged_at, [&](amb::msg::RigLogBatch& b, std::size_t i) {
       b.sensor()[i] = sm;
       b.truth()[i] = tm;
     });
-    log_->flush_due(logged_at);
+    log_->batcher().flush_due(logged_at);
     const std::int64_t t0 = dds::monotonic_ns();
     const plant::StepStatus st = plant_->step(rc.command_V);
     max_step_s_ = std::max(max_step_s_, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));

@@ -11,8 +11,7 @@
 #include <memory>
 
 #include "core/dds/app.hpp"
-#include "core/dds/batch_publisher.hpp"
-#include "core/dds/log_batcher.hpp"
+#include "core/dds/log_path.hpp"
 #include "core/sim/experiment.hpp"
 
 namespace amb::rig {
@@ -35,9 +34,7 @@ class RigApp {
   std::unique_ptr<plant::PlantBackend> plant_;
   std::unique_ptr<dds::Participant> dp_;
   std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_;
-  std::unique_ptr<dds::Writer<amb::msg::RigLogBatchPubSubType>> log_writer_;
-  std::unique_ptr<dds::BatchPublisher<amb::msg::RigLogBatch>> log_pub_;  // the writes, off the loop
-  std::unique_ptr<dds::LogBatcher<amb::msg::RigLogBatch>> log_;
+  std::unique_ptr<dds::LogPath<amb::msg::RigLogBatchPubSubType>> log_;  // writer, publisher thread, batcher
   std::unique_ptr<dds::Writer<amb::msg::RigStatusPubSubType>> status_;
   std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_;
   std::unique_ptr<dds::ProcessAnnouncer> announcer_;

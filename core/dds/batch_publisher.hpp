@@ -6,12 +6,13 @@
 // batches a slow reader has not acknowledged. So the loop only copies a full batch into
 // a preallocated ring, and a thread of the publisher's own makes the write:
 //
-//   dds::Writer<amb::msg::RigLogBatchPubSubType> w(dp, dds::kRigLogTopic, dds::log_batch_profile(dp));
 //   dds::BatchPublisher<amb::msg::RigLogBatch> pub([&w](const auto& b) { return w.write(b); },
 //                                                  dds::Overflow::kDrop);   // realtime; kWait in lockstep
 //   dds::LogBatcher<amb::msg::RigLogBatch> log(rig_id, [&pub](const auto& b) { return pub.push(b); });
 //   ...                                           // the loop: log.append(), log.flush_due()
 //   log.flush(); pub.drain(30 s); w.wait_acknowledged(...);   // end of the run
+//
+// The producers wire the three together through dds::LogPath (core/dds/log_path.hpp).
 //
 // The ring is single-producer (the loop), single-consumer (the publisher's thread): two atomic indices and
 // a POSIX semaphore to wake the thread (sem_post neither blocks nor allocates). With Overflow::kDrop a push
@@ -20,7 +21,6 @@
 // against a clock) push waits for a slot, and a write that fails is retried until it succeeds or the
 // publisher is stopped.
 #include <semaphore.h>
-#include <spdlog/spdlog.h>
 
 #include <atomic>
 #include <cerrno>
@@ -34,8 +34,6 @@
 #include <thread>
 #include <utility>
 #include <vector>
-
-#include "core/dds/log_batcher.hpp"
 
 namespace amb::dds {
 
@@ -162,25 +160,5 @@ class BatchPublisher {
   sem_t ready_{};
   std::thread thread_;
 };
-
-/// The end of a run's log path: the partial last batch, then every queued batch handed to DDS (the caller
-/// then waits for the writer's acknowledgements). Warns, naming `who`, when batches were lost: refused by a
-/// full ring or failed in DDS. Returns the number lost. Not real-time safe.
-template <typename Batch>
-std::uint64_t finish_log_path(LogBatcher<Batch>& log, BatchPublisher<Batch>& pub, const char* who) {
-  log.flush();
-  if (!pub.drain(std::chrono::seconds(30))) spdlog::warn("{}: log batches still queued after 30 s", who);
-  const std::uint64_t lost = log.write_failures() + pub.write_failures();
-  if (lost > 0) {
-    spdlog::warn("{}: {} of {} log batches lost ({} refused by the full queue, {} failed in DDS)", who, lost,
-                 log.next_seq(), log.write_failures(), pub.write_failures());
-  }
-  return lost;
-}
-
-/// Realtime loops drop a batch rather than wait; lockstep waits and loses nothing.
-inline Overflow overflow_for_mode(const std::string& mode) {
-  return mode == "lockstep" ? Overflow::kWait : Overflow::kDrop;
-}
 
 }  // namespace amb::dds
