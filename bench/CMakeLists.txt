@@ -4,7 +4,7 @@
 
 # Balancing-beam rig and controller cost at 2 kHz (run from the repository top: reads configs/rigs/beam.toml).
 add_executable(beam_bench beam_bench.cpp)
-target_link_libraries(beam_bench PRIVATE amb_control amb_plant benchmark::benchmark amb_warnings)
+target_link_libraries(beam_bench PRIVATE amb_control amb_backend benchmark::benchmark amb_warnings)
 
 # Link emulator's real-time path.
 add_executable(link_bench link_bench.cpp)
@@ -18,7 +18,7 @@ target_link_libraries(monitor_bench PRIVATE amb_monitor CLI11::CLI11 amb_warning
 # Rotor rig: one 12 kHz sample of the nonlinear plant against the exact ZOH of the linear model.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rotor_bench.cpp)
   add_executable(rotor_bench rotor_bench.cpp)
-  target_link_libraries(rotor_bench PRIVATE amb_rotor benchmark::benchmark amb_warnings)
+  target_link_libraries(rotor_bench PRIVATE amb_backend benchmark::benchmark amb_warnings)
 endif()
 
 # One DDS hop (shared memory and UDP-only) against a raw UDP socket ping-pong, two processes.
@@ -29,14 +29,14 @@ target_link_libraries(dds_hop_bench PRIVATE amb_idl fastrtps fastcdr CLI11::CLI1
 # Link: realtime delay accuracy (|experienced - configured| p50/p99/max, 0.2/0.5/1 ms) and CPU use at
 # 12 kHz each way, against the real amb-link process (a plain command; see the file's header).
 add_executable(link_accuracy_bench link_accuracy_bench.cpp)
-target_link_libraries(link_accuracy_bench PRIVATE amb_link_pacing amb_sim amb_dds CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(link_accuracy_bench PRIVATE amb_link_pacing amb_experiment amb_dds CLI11::CLI11 nlohmann_json::nlohmann_json
                       spdlog::spdlog amb_warnings)
 
 # Monitor end to end: the real amb-monitor process receiving every stream over DDS at 12 kHz from a feeder
 # process, with its CPU and VmRSS sampled from /proc, against a take-and-discard DDS subscriber in the same
 # run (a plain command; see the file's header).
 add_executable(monitor_feed_bench monitor_feed_bench.cpp)
-target_link_libraries(monitor_feed_bench PRIVATE amb_sim amb_dds amb_monitor CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(monitor_feed_bench PRIVATE amb_experiment amb_dds amb_monitor CLI11::CLI11 nlohmann_json::nlohmann_json
                       spdlog::spdlog amb_warnings)
 
 # Rotor TPF controller update (both axes) against the same controller as a dense state space and the PID.

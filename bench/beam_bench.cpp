@@ -17,7 +17,7 @@
 
 #include "core/control/beam_design.hpp"
 #include "core/control/state_space_controller.hpp"
-#include "core/plant/beam_backend.hpp"
+#include "core/backend/beam_backend.hpp"
 
 namespace {
 

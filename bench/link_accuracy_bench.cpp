@@ -50,7 +50,7 @@
 
 #include "bench/proc_stats.hpp"
 #include "core/dds/app.hpp"
-#include "core/sim/experiment.hpp"
+#include "core/experiment/experiment.hpp"
 #include "link_emulator/realtime_pacing.hpp"
 
 extern char** environ;
@@ -129,7 +129,7 @@ struct CaseResult {
   std::string link_log_tail;
 };
 
-amb::dds::ParticipantOptions participant_options(const amb::sim::Experiment& e, const std::string& partition,
+amb::dds::ParticipantOptions participant_options(const amb::experiment::Experiment& e, const std::string& partition,
                                                  int domain, const std::string& name) {
   amb::dds::ParticipantOptions o;
   o.qos_file = e.dds.qos_file;
@@ -143,7 +143,7 @@ std::string g_qos_file;  // --qos-file: the [dds] qos_file of every generated ex
 
 std::string write_experiment(const fs::path& dir, const std::string& label, double rate_hz, double delay_s,
                              double seconds, const std::string& partition) {
-  const fs::path root = amb::sim::repo_root();
+  const fs::path root = amb::experiment::repo_root();
   const fs::path rig = root / "configs" / "rigs" / (rate_hz == 2000.0 ? "beam.toml" : "beam_12khz.toml");
   if (rate_hz != 2000.0 && rate_hz != 12000.0)
     throw std::invalid_argument("rates: 2000 or 12000 Hz (the rig files)");
@@ -167,7 +167,7 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   r.delay_s = delay_s;
   const std::string partition = "amb-bench-" + std::to_string(getpid()) + "-" + label;
   const std::string exp_file = write_experiment(dir, label, rate_hz, delay_s, seconds, partition);
-  const amb::sim::Experiment e = amb::sim::load_experiment(exp_file);
+  const amb::experiment::Experiment e = amb::experiment::load_experiment(exp_file);
 
   const std::int64_t delay_ns = std::llround(delay_s * 1e9);
 
@@ -386,7 +386,7 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
 // Scheduled as amb-link schedules itself: with AMB_LINK_SCHED_FIFO=1, Fast DDS's threads SCHED_FIFO 30 and
 // the loop 40; it stamps link_release_ns as the link does, so the egress hop is measured alike.
 int run_forwarder(const std::string& exp_file, const std::string& partition) {
-  const amb::sim::Experiment e = amb::sim::load_experiment(exp_file);
+  const amb::experiment::Experiment e = amb::experiment::load_experiment(exp_file);
   const char* fifo_env = std::getenv("AMB_LINK_SCHED_FIFO");
   const bool fifo = fifo_env != nullptr && std::string(fifo_env) == "1";
   if (fifo) amb::linkemu::raise_realtime_priority(30);

@@ -18,8 +18,8 @@
 #include <numbers>
 #include <vector>
 
-#include "core/rotor/rotor_config.hpp"
-#include "core/rotor/rotor_plant.hpp"
+#include "core/rig/rotor_config.hpp"
+#include "core/backend/rotor_backend.hpp"
 
 namespace {
 

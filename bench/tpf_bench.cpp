@@ -16,7 +16,7 @@
 #include "core/control/pid_controller.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/control/tpf_controller.hpp"
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
 
 namespace {

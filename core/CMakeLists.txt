@@ -1,14 +1,20 @@
 # The shared library folder: one static library per subfolder, each globbing its own .cpp files.
-# Dependencies point downwards only: util <- numerics <- plant/rotor/control/tpf <- sim; link, monitor,
-# config and dds stand beside them.
+# Dependencies point downwards only, and each process links only the rooms it uses (docs/architecture.md):
+#   util <- config <- rig (rig files, pure parsing) <- experiment (the experiment as plain data) ;
+#   numerics ; plant (interfaces, beam ODE) <- rotor (FE model) <- backend (CVODE, simulated plants) ;
+#   control (run-time controllers) <- tpf (LMI design) <- sim (controller factory) ;
+#   link (cable, lockstep resolution) ; monitor (log, metrics, run folder) ; dds (participants, conversions).
 add_subdirectory(util)
 add_subdirectory(numerics)
 add_subdirectory(config)
+add_subdirectory(rig)
+add_subdirectory(link)
+add_subdirectory(experiment)
 add_subdirectory(plant)
 add_subdirectory(rotor)
+add_subdirectory(backend)
 add_subdirectory(control)
 add_subdirectory(tpf)
-add_subdirectory(link)
 add_subdirectory(monitor)
 add_subdirectory(dds)
 add_subdirectory(sim)

@@ -5,7 +5,7 @@
 int main(int argc, char** argv) {
   return amb::dds::process_main(argc, argv, "amb-link: the cable emulator",
                                 [](const amb::dds::ProcessArgs& a) {
-                                  const auto e = amb::sim::load_experiment(a.config);
+                                  const auto e = amb::experiment::load_experiment(a.config);
                                   amb::linkemu::LinkApp app(e, a.partition);
                                   return app.run();
                                 });

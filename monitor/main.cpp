@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
           amb::tools::print_result_table(summary);
           return 0;
         }
-        const auto e = amb::sim::load_experiment(a.config);
+        const auto e = amb::experiment::load_experiment(a.config);
         const std::string out = a.out.empty() ? (std::filesystem::path("runs") / e.name).string() : a.out;
         amb::monitorapp::MonitorApp app(e, a.partition, out);
         return app.run();

@@ -6,7 +6,8 @@
 #include <thread>
 
 #include "core/monitor/run_folder.hpp"
-#include "core/sim/msg_convert.hpp"
+#include "core/dds/convert.hpp"
+#include "core/monitor/log_metadata.hpp"
 #include "tools/run_table.hpp"
 
 namespace amb::monitorapp {
@@ -14,20 +15,12 @@ namespace amb::monitorapp {
 using eprosima::fastdds::dds::ConditionSeq;
 using eprosima::fastdds::dds::WaitSet;
 
-MonitorApp::MonitorApp(const sim::Experiment& e, const std::string& partition, const std::string& out_dir)
+MonitorApp::MonitorApp(const experiment::Experiment& e, const std::string& partition, const std::string& out_dir)
     : e_(e), out_dir_(out_dir) {
-  const std::string part = partition.empty() ? e_.dds.partition : partition;
-  dds::ParticipantOptions o;
-  o.qos_file = e_.dds.qos_file;
-  o.partition = part;
-  o.initial_peers = e_.dds.initial_peers;
-  o.discovery_server = e_.dds.discovery_server;
-  o.domain = e_.dds.subsea_domain;
-  o.name = "amb-monitor-subsea";
-  subsea_ = std::make_unique<dds::Participant>(o);
-  o.domain = e_.dds.shore_domain;
-  o.name = "amb-monitor-shore";
-  shore_ = std::make_unique<dds::Participant>(o);
+  subsea_ = std::make_unique<dds::Participant>(
+      dds::participant_options(e_, e_.dds.subsea_domain, "amb-monitor-subsea", partition));
+  shore_ = std::make_unique<dds::Participant>(
+      dds::participant_options(e_, e_.dds.shore_domain, "amb-monitor-shore", partition));
   // The per-sample streams come in the producers' batches, reliable like the status topics (profile
   // "log_batch", or "log" in a QoS file without it): the monitor reads no control-path topic, which would
   // double every per-sample write of the rig, the link and the shore.
@@ -44,17 +37,16 @@ MonitorApp::MonitorApp(const sim::Experiment& e, const std::string& partition, c
                                                                              "log", false);
   link_log_ = std::make_unique<dds::Reader<amb::msg::LinkSampleBatchPubSubType>>(*shore_, dds::kLinkLogTopic,
                                                                                  batches, false);
-  announcer_ = std::make_unique<dds::ProcessAnnouncer>("monitor", e_.rig_id, *subsea_, shore_.get());
-  control_ = std::make_unique<dds::ControlListener>(*shore_, e_.rig_id);
+  life_ = std::make_unique<dds::ProcessLifecycle>("monitor", e_.rig_id, *shore_, subsea_.get());
 
-  // The log's metadata needs the rig's channel layout.
-  auto plant = sim::make_plant(e_);
+  // The log's metadata takes the rig's channel layout from the rig description.
+  const plant::PlantInfo& info = e_.rig_info;
   std::filesystem::create_directories(out_dir_);
   log_ = std::make_unique<monitor::SampleLogWriter>((std::filesystem::path(out_dir_) / "log.h5").string(),
-                                                    sim::log_metadata(e_, plant->info()));
-  live_ = std::make_unique<monitor::LiveMetrics>(plant->info().sensor_channels, plant->info().clearance_m);
-  channel_names_ = plant->info().sensor_channels;
-  displacement_unit_ = plant->info().displacement_unit;
+                                                    monitor::log_metadata(e_));
+  live_ = std::make_unique<monitor::LiveMetrics>(info.sensor_channels, info.clearance_m);
+  channel_names_ = info.sensor_channels;
+  displacement_unit_ = info.displacement_unit;
 }
 
 void MonitorApp::unpack(const amb::msg::RigLogBatch& b) {
@@ -63,16 +55,16 @@ void MonitorApp::unpack(const amb::msg::RigLogBatch& b) {
   monitor::SensorRecord s;
   monitor::CommandRecord c;
   for (std::size_t i = 0; i < std::min<std::size_t>(b.step_count(), b.sensor().size()); ++i) {
-    sim::to_record(b.sensor()[i], s);
+    dds::to_record(b.sensor()[i], s);
     log_->append(monitor::Stream::kSensorSubsea, s);
     ++sensor_subsea_count_;
-    sim::to_record(b.truth()[i], t);
+    dds::to_record(b.truth()[i], t);
     log_->append(t);
     live_->add(t.time_s, t.displacement_bearing_m.data(), t.speed_rad_s, last_link_delay_s_);
     ++truth_count_;
   }
   for (std::size_t i = 0; i < std::min<std::size_t>(b.command_count(), b.command().size()); ++i) {
-    sim::to_record(b.command()[i], c);
+    dds::to_record(b.command()[i], c);
     log_->append(monitor::Stream::kCommandSubsea, c);
     ++command_subsea_count_;
   }
@@ -83,12 +75,12 @@ void MonitorApp::unpack(const amb::msg::ShoreLogBatch& b) {
   monitor::SensorRecord s;
   monitor::CommandRecord c;
   for (std::size_t i = 0; i < std::min<std::size_t>(b.sensor_count(), b.sensor().size()); ++i) {
-    sim::to_record(b.sensor()[i], s);
+    dds::to_record(b.sensor()[i], s);
     log_->append(monitor::Stream::kSensorShore, s);
     ++sensor_shore_count_;
   }
   for (std::size_t i = 0; i < std::min<std::size_t>(b.command_count(), b.command().size()); ++i) {
-    sim::to_record(b.command()[i], c);
+    dds::to_record(b.command()[i], c);
     log_->append(monitor::Stream::kCommandShore, c);
     ++command_shore_count_;
   }
@@ -98,7 +90,7 @@ void MonitorApp::unpack(const amb::msg::LinkSampleBatch& b) {
   link_batches_.add(b.batch_seq());
   monitor::LinkSampleRecord r;
   for (std::size_t i = 0; i < std::min<std::size_t>(b.event_count(), b.event().size()); ++i) {
-    sim::to_record(b.event()[i], r);
+    dds::to_record(b.event()[i], r);
     log_->append(r);
     if (r.direction == 0) {
       ++uplink_events_;
@@ -131,7 +123,7 @@ bool MonitorApp::drain() {
     amb::msg::RigStatus m;
     monitor::RigStatusRecord r;
     while (rig_status_->take(m)) {
-      sim::to_record(m, r);
+      dds::to_record(m, r);
       log_->append(r);
       any = true;
     }
@@ -140,7 +132,7 @@ bool MonitorApp::drain() {
     amb::msg::ControllerStatus m;
     monitor::ControllerStatusRecord r;
     while (controller_status_->take(m)) {
-      sim::to_record(m, r);
+      dds::to_record(m, r);
       log_->append(r);
       any = true;
     }
@@ -149,7 +141,7 @@ bool MonitorApp::drain() {
     amb::msg::LinkStats m;
     monitor::LinkStatsRecord r;
     while (link_stats_->take(m)) {
-      sim::to_record(m, r);
+      dds::to_record(m, r);
       log_->append(r);
       any = true;
     }
@@ -158,19 +150,15 @@ bool MonitorApp::drain() {
 }
 
 int MonitorApp::run() {
-  announcer_->announce(amb::msg::kStateStarting);
-  const auto timeout = std::chrono::seconds(30);
   // Ready once every producer of a log batch is matched: a batch written before would be lost to us.
-  const bool matched = rig_log_->wait_matched(1, timeout) && shore_log_->wait_matched(1, timeout) &&
-                       link_log_->wait_matched(1, timeout);
-  if (!matched) {
-    spdlog::error(
-        "amb-monitor: discovery timed out (rig log writers {}, shore log writers {}, link log writers {})",
-        rig_log_->matched(), shore_log_->matched(), link_log_->matched());
-    announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
-    return 1;
-  }
-  announcer_->announce(amb::msg::kStateReady);
+  const bool matched = life_->discover(
+      [&] { return rig_log_->matched() >= 1 && shore_log_->matched() >= 1 && link_log_->matched() >= 1; },
+      [&] {
+        return "rig log writers " + std::to_string(rig_log_->matched()) + ", shore log writers " +
+               std::to_string(shore_log_->matched()) + ", link log writers " + std::to_string(link_log_->matched());
+      });
+  if (!matched) return 1;
+  life_->ready();
   WaitSet ws;
   for (eprosima::fastdds::dds::Condition* c :
        {&rig_log_->condition(), &shore_log_->condition(), &link_log_->condition(), &rig_status_->condition(),
@@ -187,7 +175,7 @@ int MonitorApp::run() {
   bool interrupted = false;
   while (true) {
     ws.wait(active, eprosima::fastrtps::Duration_t(0.05));
-    control_->poll();
+    life_->poll_control();
     drain();
     const auto now = std::chrono::steady_clock::now();
     if (now - last_status >= std::chrono::duration<double>(e_.status_period_s)) {
@@ -246,11 +234,8 @@ int MonitorApp::run() {
       {"link", {{"received", link_batches_.received}, {"lost", link_batches_.lost}}}};
   const auto summary =
       monitor::write_run_folder((std::filesystem::path(out_dir_) / "log.h5").string(), out_dir_, extras);
-  announcer_->announce(amb::msg::kStateDone, truth_count_, summary.value("ok", false) ? "ok" : "not ok");
-  while (!dds::stop_requested().load()) {
-    control_->poll();
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  life_->done(0, truth_count_, summary.value("ok", false) ? "ok" : "not ok");
+  life_->linger();
   return interrupted ? 1 : 0;
 }
 

@@ -8,16 +8,17 @@
 #include <memory>
 
 #include "core/dds/app.hpp"
+#include "core/dds/process_lifecycle.hpp"
 #include "core/dds/log_batcher.hpp"
 #include "core/monitor/live_status.hpp"
 #include "core/monitor/sample_log.hpp"
-#include "core/sim/experiment.hpp"
+#include "core/experiment/experiment.hpp"
 
 namespace amb::monitorapp {
 
 class MonitorApp {
  public:
-  MonitorApp(const sim::Experiment& e, const std::string& partition, const std::string& out_dir);
+  MonitorApp(const experiment::Experiment& e, const std::string& partition, const std::string& out_dir);
   int run();
 
  private:
@@ -26,7 +27,7 @@ class MonitorApp {
   void unpack(const amb::msg::ShoreLogBatch& b);
   void unpack(const amb::msg::LinkSampleBatch& b);
 
-  const sim::Experiment& e_;
+  const experiment::Experiment& e_;
   std::string out_dir_;
   std::unique_ptr<dds::Participant> subsea_, shore_;
   std::unique_ptr<dds::Reader<amb::msg::RigLogBatchPubSubType>> rig_log_;
@@ -35,8 +36,7 @@ class MonitorApp {
   std::unique_ptr<dds::Reader<amb::msg::RigStatusPubSubType>> rig_status_;
   std::unique_ptr<dds::Reader<amb::msg::ControllerStatusPubSubType>> controller_status_;
   std::unique_ptr<dds::Reader<amb::msg::LinkStatsPubSubType>> link_stats_;
-  std::unique_ptr<dds::ProcessAnnouncer> announcer_;
-  std::unique_ptr<dds::ControlListener> control_;
+  std::unique_ptr<dds::ProcessLifecycle> life_;
   std::unique_ptr<monitor::SampleLogWriter> log_;
   std::unique_ptr<monitor::LiveMetrics> live_;
   std::uint64_t truth_count_ = 0;

@@ -4,7 +4,7 @@
 
 int main(int argc, char** argv) {
   return amb::dds::process_main(argc, argv, "amb-shore: the shore controller", [](const amb::dds::ProcessArgs& a) {
-    const auto e = amb::sim::load_experiment(a.config);
+    const auto e = amb::experiment::load_experiment(a.config);
     amb::shore::ShoreApp app(e, a.partition);
     return app.run();
   });

@@ -5,26 +5,18 @@
 
 #include <cmath>
 
-#include "core/sim/msg_convert.hpp"
-#include "core/sim/records.hpp"
+#include "core/backend/plant_factory.hpp"
 
 namespace amb::rig {
 
 namespace {
-constexpr auto kDiscoveryTimeout = std::chrono::seconds(30);
 constexpr auto kCommandTimeout = std::chrono::seconds(20);
+constexpr auto kHousekeepingPeriod = std::chrono::milliseconds(100);
 }  // namespace
 
-RigApp::RigApp(const sim::Experiment& e, const std::string& partition) : e_(e) {
-  plant_ = sim::make_plant(e_);
-  dds::ParticipantOptions o;
-  o.domain = e_.dds.subsea_domain;
-  o.qos_file = e_.dds.qos_file;
-  o.name = "amb-rig";
-  o.partition = partition.empty() ? e_.dds.partition : partition;
-  o.initial_peers = e_.dds.initial_peers;
-  o.discovery_server = e_.dds.discovery_server;
-  dp_ = std::make_unique<dds::Participant>(o);
+RigApp::RigApp(const experiment::Experiment& e, const std::string& partition) : e_(e) {
+  plant_ = plant::make_plant(e_);
+  dp_ = std::make_unique<dds::Participant>(dds::participant_options(e_, e_.dds.subsea_domain, "amb-rig", partition));
   const std::string control = dds::control_profile(e_.mode);
   sensor_ = std::make_unique<dds::Writer<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, control);
   command_ =
@@ -32,95 +24,75 @@ RigApp::RigApp(const sim::Experiment& e, const std::string& partition) : e_(e) {
   log_ = std::make_unique<dds::LogPath<amb::msg::RigLogBatchPubSubType>>(*dp_, dds::kRigLogTopic, e_.rig_id,
                                                                          e_.mode);
   status_ = std::make_unique<dds::Writer<amb::msg::RigStatusPubSubType>>(*dp_, dds::kRigStatusTopic, "log");
-  announcer_ = std::make_unique<dds::ProcessAnnouncer>("rig", e_.rig_id, *dp_);
-  control_ = std::make_unique<dds::ControlListener>(*dp_, e_.rig_id);
+  life_ = std::make_unique<dds::ProcessLifecycle>("rig", e_.rig_id, *dp_);
+  loop_ = std::make_unique<RigLoop>(e_, *plant_, *sensor_, *command_, log_->batcher());
   status_msg_.rig_id(e_.rig_id);
 }
 
 void RigApp::publish_status(std::uint32_t state) {
+  RigCounters c;
+  loop_->counters_box().read(c);
+  status_msg_.step(static_cast<std::uint64_t>(c.step));
   status_msg_.state(state);
-  status_msg_.max_step_compute_s(max_step_s_);
+  status_msg_.late_commands(c.late_steps);
+  status_msg_.missing_commands(c.missing_commands);
+  status_msg_.held_commands(c.held_commands);
+  status_msg_.touchdown_events(c.touchdown_events);
+  status_msg_.max_step_compute_s(c.max_step_compute_s);
   status_->write(status_msg_);
 }
 
 int RigApp::run() {
-  announcer_->announce(amb::msg::kStateStarting);
   // Ready once the reader of our samples (the link) is matched, the link sends commands and the monitor
   // reads our log batches: a sample written before a reader matched would be lost to it.
-  const bool matched = sensor_->wait_matched(1, kDiscoveryTimeout) &&
-                       command_->wait_matched(1, kDiscoveryTimeout) &&
-                       log_->writer().wait_matched(1, kDiscoveryTimeout);
-  if (!matched) {
-    announcer_->announce(amb::msg::kStateFailed, 0, "discovery timed out");
-    spdlog::error("amb-rig: discovery timed out (sensor readers {}, command writers {}, log readers {})",
-                  sensor_->matched(), command_->matched(), log_->writer().matched());
-    return 1;
-  }
-  announcer_->announce(amb::msg::kStateReady);
+  const bool matched = life_->discover(
+      [&] { return sensor_->matched() >= 1 && command_->matched() >= 1 && log_->writer().matched() >= 1; },
+      [&] {
+        return "sensor readers " + std::to_string(sensor_->matched()) + ", command writers " +
+               std::to_string(command_->matched()) + ", log readers " + std::to_string(log_->writer().matched());
+      });
+  if (!matched) return 1;
+  life_->ready();
   spdlog::info("amb-rig: {} backend ready, {} steps of {:.6g} s, mode {}", plant_->info().rig, e_.steps,
                e_.sample_time_s, e_.mode);
-  if (!control_->wait_start(std::chrono::seconds(60))) {
-    spdlog::error("amb-rig: no START from amb-run");
-    announcer_->announce(amb::msg::kStateFailed, 0, "no start");
-    return 1;
+  if (!life_->wait_start()) return 1;
+  int rc = 0;
+  {
+    // The 10 Hz side: status from the loop's counters, amb-run's STOP.
+    dds::Housekeeping hk(kHousekeepingPeriod, [this] {
+      life_->poll_control();
+      publish_status(amb::msg::kStateRunning);
+    });
+    hk.start();
+    rc = e_.mode == "lockstep" ? run_lockstep() : run_realtime();
+    hk.stop();
   }
-  announcer_->announce(amb::msg::kStateRunning);
-  const int rc = e_.mode == "lockstep" ? run_lockstep() : run_realtime();
   if (e_.mode != "lockstep") log_trailing_commands();
   // The partial last batch, then let the monitor acknowledge every batch before we say we are done.
   log_->finish("amb-rig");
   publish_status(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed);
   log_->writer().wait_acknowledged(std::chrono::seconds(30));
   status_->wait_acknowledged(std::chrono::seconds(5));
-  announcer_->announce(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed, status_msg_.step());
-  // Stay until amb-run says stop, so that late readers still see our state.
-  while (!dds::stop_requested().load()) {
-    control_->poll();
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  life_->done(rc, static_cast<std::uint64_t>(loop_->counters().step));
+  life_->linger();
   return rc;
 }
 
 int RigApp::run_lockstep() {
-  plant::Measurement m;
-  plant::Truth truth;
-  sim::RigCommand rc;
-  amb::msg::SensorSample sm;
-  amb::msg::ActuatorCommand cm;
-  amb::msg::RigTruth tm;
-  const std::int64_t status_every = std::max<std::int64_t>(1, std::llround(0.1 / e_.sample_time_s));
-  std::uint64_t held = 0;
-  auto log_command = [&] {
-    log_->batcher().append<1>(dds::monotonic_ns(),
-                              [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
-  };
   for (std::int64_t k = 0; k < e_.steps; ++k) {
-    plant_->measure(m);
-    const std::int64_t stamp = std::llround(static_cast<double>(k) * e_.sample_time_s * 1e9);
-    monitor::SensorRecord sr = sim::to_sensor_record(m, e_.rig_id, stamp);
-    if (k + 1 == e_.steps) sr.status_flags |= amb::msg::kSensorFinal;
-    sim::to_msg(sr, sm);
-    if (!sensor_->write(sm)) {
+    if (!loop_->publish_sample(k)) {
       spdlog::error("amb-rig: sensor write failed at step {}", k);
       return 1;
     }
     // Wait for the command that applies at step k.
     const auto deadline = std::chrono::steady_clock::now() + kCommandTimeout;
-    bool have = false;
-    while (!have) {
-      while (command_->take(cm)) {
-        log_command();
-        if (static_cast<std::int64_t>(cm.apply_step()) == k) {
-          sim::to_rig_command(cm, rc);
-          have = true;
-          break;
-        }
-        if (static_cast<std::int64_t>(cm.apply_step()) > k) {
-          spdlog::error("amb-rig: command for step {} arrived while waiting for step {}", cm.apply_step(), k);
-          return 1;
-        }
+    for (;;) {
+      const RigLoop::Take t = loop_->take_command_for(k);
+      if (t == RigLoop::Take::kHave) break;
+      if (t == RigLoop::Take::kOutOfOrder) {
+        spdlog::error("amb-rig: command for step {} arrived while waiting for step {}", loop_->out_of_order_step(), k);
+        return 1;
       }
-      if (have) break;
       if (dds::stop_requested().load()) {
         spdlog::warn("amb-rig: stopped at step {}", k);
         return 1;
@@ -132,31 +104,11 @@ int RigApp::run_lockstep() {
       }
       command_->wait(std::chrono::milliseconds(100));
     }
-    if ((rc.flags & amb::msg::kCommandLinkDropped) != 0) ++held;
-    plant_->truth(truth);
-    sim::to_msg(sim::to_truth_record(truth, m, rc, e_.rig_id, k), tm);
-    const std::int64_t logged_at = dds::monotonic_ns();
-    log_->batcher().append<0>(logged_at, [&](amb::msg::RigLogBatch& b, std::size_t i) {
-      b.sensor()[i] = sm;
-      b.truth()[i] = tm;
-    });
-    log_->batcher().flush_due(logged_at);
-    const std::int64_t t0 = dds::monotonic_ns();
-    const plant::StepStatus st = plant_->step(rc.command_V);
-    max_step_s_ = std::max(max_step_s_, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));
-    if (st != plant::StepStatus::kOk) {
+    if (loop_->apply_and_step(k) != RigStep::kOk) {
       spdlog::error("amb-rig: plant step {} failed: {}", k, plant_->last_error());
       return 1;
     }
-    if (k % status_every == 0) {
-      status_msg_.step(static_cast<std::uint64_t>(k));
-      status_msg_.held_commands(held);
-      status_msg_.touchdown_events(truth.touchdown_events);
-      publish_status(amb::msg::kStateRunning);
-    }
   }
-  status_msg_.step(static_cast<std::uint64_t>(e_.steps));
-  status_msg_.held_commands(held);
   return 0;
 }
 
@@ -166,72 +118,24 @@ void RigApp::log_trailing_commands() {
   const auto limit = std::chrono::steady_clock::now() + std::chrono::seconds(2) +
                      std::chrono::nanoseconds(std::llround(e_.loop_steps * e_.sample_time_s * 1e9));
   auto last = std::chrono::steady_clock::now();
-  amb::msg::ActuatorCommand cm;
   while (std::chrono::steady_clock::now() - last < quiet && std::chrono::steady_clock::now() < limit &&
          !dds::stop_requested().load()) {
     command_->wait(std::chrono::milliseconds(20));
-    while (command_->take(cm)) {
-      log_->batcher().append<1>(dds::monotonic_ns(),
-                                [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
-      last = std::chrono::steady_clock::now();
-    }
+    if (loop_->take_trailing_commands() > 0) last = std::chrono::steady_clock::now();
   }
 }
 
 int RigApp::run_realtime() {
-  plant::Measurement m;
-  plant::Truth truth;
-  sim::RigCommand rc;
-  rc.command_V.size = plant_->info().command_channels.size();
-  amb::msg::SensorSample sm;
-  amb::msg::ActuatorCommand cm;
-  amb::msg::RigTruth tm;
   const std::int64_t period_ns = std::llround(e_.sample_time_s * 1e9);
-  const std::int64_t status_every = std::max<std::int64_t>(1, std::llround(0.1 / e_.sample_time_s));
-  std::uint64_t late = 0, missing = 0;
-  std::int64_t last_applied_from = -1;
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
-  const std::int64_t epoch =
-      static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + 2 * period_ns;
+  const std::int64_t epoch = static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + 2 * period_ns;
   for (std::int64_t k = 0; k < e_.steps; ++k) {
     const std::int64_t deadline = epoch + k * period_ns;
     next.tv_sec = deadline / 1000000000LL;
     next.tv_nsec = deadline % 1000000000LL;
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
-    if (dds::monotonic_ns() > deadline + period_ns) ++late;  // we are behind our own schedule
-    // Newest command received before this step: zero-order hold.
-    bool fresh = false;
-    while (command_->take(cm)) {
-      log_->batcher().append<1>(deadline,
-                                [&](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm; });
-      const std::int64_t from =
-          cm.from_step() == sim::kNoCommand ? -1 : static_cast<std::int64_t>(cm.from_step());
-      if (from > last_applied_from) {
-        sim::to_rig_command(cm, rc);
-        last_applied_from = from;
-        fresh = true;
-      }
-    }
-    if (!fresh && k > e_.loop_steps) ++missing;
-    plant_->measure(m);
-    monitor::SensorRecord sr = sim::to_sensor_record(m, e_.rig_id, dds::monotonic_ns());
-    if (k + 1 == e_.steps) sr.status_flags |= amb::msg::kSensorFinal;
-    sim::to_msg(sr, sm);
-    sensor_->write(sm);
-    plant_->truth(truth);
-    rc.apply_step = k;
-    sim::to_msg(sim::to_truth_record(truth, m, rc, e_.rig_id, k), tm);
-    const std::int64_t logged_at = dds::monotonic_ns();
-    log_->batcher().append<0>(logged_at, [&](amb::msg::RigLogBatch& b, std::size_t i) {
-      b.sensor()[i] = sm;
-      b.truth()[i] = tm;
-    });
-    log_->batcher().flush_due(logged_at);
-    const std::int64_t t0 = dds::monotonic_ns();
-    const plant::StepStatus st = plant_->step(rc.command_V);
-    max_step_s_ = std::max(max_step_s_, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));
-    if (st != plant::StepStatus::kOk) {
+    if (loop_->realtime_step(k, deadline) != RigStep::kOk) {
       spdlog::error("amb-rig: plant step {} failed: {}", k, plant_->last_error());
       return 1;
     }
@@ -239,18 +143,10 @@ int RigApp::run_realtime() {
       spdlog::warn("amb-rig: stopped at step {}", k);
       return 1;
     }
-    if (k % status_every == 0) {
-      status_msg_.step(static_cast<std::uint64_t>(k));
-      status_msg_.late_commands(late);
-      status_msg_.missing_commands(missing);
-      status_msg_.touchdown_events(truth.touchdown_events);
-      publish_status(amb::msg::kStateRunning);
-    }
   }
-  status_msg_.step(static_cast<std::uint64_t>(e_.steps));
-  status_msg_.late_commands(late);
-  status_msg_.missing_commands(missing);
-  spdlog::info("amb-rig: realtime run done: {} late steps, {} steps without a new command", late, missing);
+  const RigCounters& c = loop_->counters();
+  spdlog::info("amb-rig: realtime run done: {} late steps, {} steps without a new command", c.late_steps,
+               c.missing_commands);
   return 0;
 }
 

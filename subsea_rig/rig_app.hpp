@@ -2,7 +2,8 @@
 // amb-rig: owns the plant (simulated or hardware, behind plant::PlantBackend), publishes one
 // SensorSample per sampling instant, applies commands under zero-order hold, and publishes for the monitor
 // its status and, batched (RigLogBatch, dds::LogBatcher), the samples it sent, the truth and the commands
-// it took.
+// it took. The per-sample body is RigLoop (rig_loop.hpp); this is its lifecycle and the 10 Hz housekeeping
+// thread (RigStatus, experiment control) beside it.
 //
 // lockstep:  step k waits for the command the link stamped with apply_step = k (the link emits exactly
 //            one per step), so the run is independent of machine load.
@@ -10,37 +11,39 @@
 //            before a step is applied (zero-order hold) and late or missing commands are counted.
 #include <memory>
 
-#include "core/dds/app.hpp"
+#include "core/dds/housekeeping.hpp"
 #include "core/dds/log_path.hpp"
-#include "core/sim/experiment.hpp"
+#include "core/dds/process_lifecycle.hpp"
+#include "core/experiment/experiment.hpp"
+#include "subsea_rig/rig_loop.hpp"
 
 namespace amb::rig {
 
 class RigApp {
  public:
-  RigApp(const sim::Experiment& e, const std::string& partition);
+  RigApp(const experiment::Experiment& e, const std::string& partition);
   /// Runs the experiment; returns the exit status.
   int run();
 
  private:
   int run_lockstep();
   int run_realtime();
+  /// Housekeeping: the loop's counters as RigStatus (a reliable write, off the sample path).
   void publish_status(std::uint32_t state);
   /// Realtime, after the last step: logs the commands still arriving (the link releases the answers to the
   /// last samples up to a loop delay later) until the line has been quiet for a while.
   void log_trailing_commands();
 
-  const sim::Experiment& e_;
+  const experiment::Experiment& e_;
   std::unique_ptr<plant::PlantBackend> plant_;
   std::unique_ptr<dds::Participant> dp_;
   std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_;
   std::unique_ptr<dds::LogPath<amb::msg::RigLogBatchPubSubType>> log_;  // writer, publisher thread, batcher
   std::unique_ptr<dds::Writer<amb::msg::RigStatusPubSubType>> status_;
   std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_;
-  std::unique_ptr<dds::ProcessAnnouncer> announcer_;
-  std::unique_ptr<dds::ControlListener> control_;
-  amb::msg::RigStatus status_msg_;
-  double max_step_s_ = 0.0;
+  std::unique_ptr<dds::ProcessLifecycle> life_;
+  std::unique_ptr<RigLoop> loop_;
+  amb::msg::RigStatus status_msg_;  // housekeeping thread only
 };
 
 }  // namespace amb::rig

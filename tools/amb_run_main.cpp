@@ -21,7 +21,7 @@
 #include <thread>
 
 #include "core/dds/app.hpp"
-#include "core/sim/experiment.hpp"
+#include "core/experiment/experiment.hpp"
 #include "core/util/error.hpp"
 #include "tools/run_table.hpp"
 
@@ -95,9 +95,9 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : amb::kExitBadInput;
   }
   spdlog::set_pattern("[%H:%M:%S.%e] [amb-run] [%l] %v");
-  amb::sim::Experiment exp;
+  amb::experiment::Experiment exp;
   try {
-    exp = amb::sim::load_experiment(experiment_file);
+    exp = amb::experiment::load_experiment(experiment_file);
   } catch (const amb::ConfigError& e) {
     spdlog::error("{}", e.what());
     return amb::kExitBadInput;
@@ -126,7 +126,7 @@ int main(int argc, char** argv) {
   const fs::path out = out_dir.empty() ? fs::path("runs") / exp.name : fs::path(out_dir);
   fs::create_directories(out);
   const fs::path resolved = fs::absolute(out / "config.resolved.toml");
-  std::ofstream(resolved) << amb::sim::resolved_toml(exp);
+  std::ofstream(resolved) << amb::experiment::resolved_toml(exp);
   std::remove((out / "summary.json").c_str());
   const std::string partition =
       exp.dds.partition.empty() ? "amb-" + std::to_string(getpid()) + "-" + std::to_string(amb::dds::monotonic_ns() % 1000000007)

@@ -5,7 +5,7 @@
 //   amb-sim EXPERIMENT.toml --sweep-loop-delays 1:20 [--velocity-factor 0.67] [--out DIR]
 //
 // The sweep runs the experiment once per loop delay d (the cable replaced by fixed delays, see
-// sim::with_loop_delay) into DIR/loop_<d>, and reports per d whether the rotor levitated (the run
+// experiment::with_loop_delay) into DIR/loop_<d>, and reports per d whether the rotor levitated (the run
 // completed, stable, and in every judged window the oscillation (half the pk-pk vibration, so that a
 // static gravity sag does not count) below --settled-um, default 25 um = 0.1 Cmin: a loop that only holds a
 // limit cycle has not levitated) and the longest cable (km of
@@ -21,18 +21,18 @@
 #include <sstream>
 
 #include "core/monitor/run_folder.hpp"
-#include "core/sim/experiment.hpp"
-#include "core/sim/sim_runner.hpp"
+#include "core/experiment/experiment.hpp"
+#include "tools/sim_runner.hpp"
 #include "core/util/error.hpp"
 #include "tools/run_table.hpp"
 
 namespace {
 
 /// One lockstep run into `out`; returns the summary (with "failure" when the plant failed).
-nlohmann::json run_one(const amb::sim::Experiment& exp, const std::filesystem::path& out, bool plots,
+nlohmann::json run_one(const amb::experiment::Experiment& exp, const std::filesystem::path& out, bool plots,
                        bool progress) {
   std::filesystem::create_directories(out);
-  std::ofstream(out / "config.resolved.toml") << amb::sim::resolved_toml(exp);
+  std::ofstream(out / "config.resolved.toml") << amb::experiment::resolved_toml(exp);
   const auto outcome = amb::sim::run_lockstep_sim(exp, out / "log.h5", [progress](double f) {
     if (progress) spdlog::info("progress {:3.0f}%", 100.0 * f);
   });
@@ -63,7 +63,7 @@ int run_sweep(const std::string& file, const std::string& range, const std::stri
     throw amb::ConfigError("--settled-um = " + std::to_string(settled_m * 1e6) + ": must be > 0");
   if (!(vf > 0.0 && vf <= 1.0))
     throw amb::ConfigError("--velocity-factor = " + std::to_string(vf) + ": must be in (0, 1]");
-  const auto base = amb::sim::load_experiment(file);
+  const auto base = amb::experiment::load_experiment(file);
   const std::filesystem::path out = out_dir.empty() ? std::filesystem::path("runs") / (base.name + "_sweep")
                                                     : std::filesystem::path(out_dir);
   constexpr double kLight_km_s = 299792.458;
@@ -78,7 +78,7 @@ int run_sweep(const std::string& file, const std::string& range, const std::stri
   std::printf("%-6s %-10s %-12s %-10s %-8s %s\n", "d", "delay_us", "cable_km", "levitated", "stable",
               "0-pk_um");
   for (int d = from; d <= to; ++d) {
-    const auto e = amb::sim::with_loop_delay(base, d);
+    const auto e = amb::experiment::with_loop_delay(base, d);
     const nlohmann::json s = run_one(e, out / ("loop_" + std::to_string(d)), false, false);
     double max0pk = 0.0, max_osc = 0.0;  // 0-pk from the centre; oscillation = half the pk-pk
     const nlohmann::json windows = s.value("windows", nlohmann::json::array());
@@ -162,7 +162,7 @@ int main(int argc, char** argv) {
   try {
     if (!sweep.empty())
       return run_sweep(experiment_file, sweep, out_dir, velocity_factor, stop_after, settled_um * 1e-6);
-    const auto exp = amb::sim::load_experiment(experiment_file);
+    const auto exp = amb::experiment::load_experiment(experiment_file);
     if (exp.mode != "lockstep")
       spdlog::warn("amb-sim always runs lockstep; mode = \"{}\" is ignored", exp.mode);
     const std::filesystem::path out =

@@ -17,9 +17,10 @@
 #include "core/monitor/standards.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/plant/beam_model.hpp"
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
-#include "core/sim/experiment.hpp"
+#include "core/experiment/experiment.hpp"
+#include "core/sim/controller_factory.hpp"
 #include "core/util/error.hpp"
 
 namespace amb::tools {
@@ -48,7 +49,7 @@ const char* zone_of(double peak) {
 }
 
 /// The rig's linear plant at the sample time: rotor full model (3.10), beam design model (6.8).
-numerics::StateSpace linear_plant(const sim::Experiment& e, double speed_rad_s, std::string& description) {
+numerics::StateSpace linear_plant(const experiment::Experiment& e, double speed_rad_s, std::string& description) {
   numerics::StateSpace continuous;
   if (e.rig == "rotor") {
     const rotor::RotorModels models = rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table));
@@ -63,8 +64,8 @@ numerics::StateSpace linear_plant(const sim::Experiment& e, double speed_rad_s, 
   return numerics::c2d_zoh(continuous, e.sample_time_s);
 }
 
-numerics::StateSpace controller_model(const sim::Experiment& e, const plant::PlantInfo& info) {
-  const auto c = sim::make_controller(e, info);
+numerics::StateSpace controller_model(const experiment::Experiment& e) {
+  const auto c = control::make_controller(e);
   auto model = c->linear_model();
   if (!model) {
     throw ConfigError("controller.kind = \"" + e.controller.kind + "\": the controller \"" + c->name() +
@@ -129,12 +130,12 @@ void print_margin_table(const char* mode, const control::LoopDelayMargin& m, dou
 }
 
 int experiment_margin(const MarginOptions& o) {
-  const sim::Experiment e = sim::load_experiment(o.experiment);
+  const experiment::Experiment e = experiment::load_experiment(o.experiment);
   const double ts = e.sample_time_s;
   const double speed_rad_s = o.speed_rpm * std::numbers::pi / 30.0;
   std::string plant_text;
   const numerics::StateSpace P = linear_plant(e, speed_rad_s, plant_text);
-  const plant::PlantInfo info = sim::make_plant(e)->info();
+  const plant::PlantInfo& info = e.rig_info;
   const int design_delay =
       e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
   std::printf("amb-design margin: %s (%s rig, Ts = %.6g s, experiment loop delay %d sample(s)); plant: %s\n",
@@ -162,7 +163,7 @@ int experiment_margin(const MarginOptions& o) {
             {"zones", "ISO 14839-3 on 20 log10 |S|max: A < 9.5 dB <= B < 12 dB <= C < 14 dB <= D"}};
   const auto t0 = std::chrono::steady_clock::now();
   if (o.mode == "fixed" || o.mode == "both") {
-    const numerics::StateSpace K = controller_model(e, info);
+    const numerics::StateSpace K = controller_model(e);
     std::printf("fixed: controller \"%s\" built once for a loop delay of %d sample(s) (%d states)\n",
                 e.controller.kind.c_str(), design_delay, K.states());
     const auto m = control::loop_delay_margin(
@@ -177,9 +178,9 @@ int experiment_margin(const MarginOptions& o) {
     const auto m = control::loop_delay_margin(
         P,
         [&](int d) {
-          sim::Experiment ed = e;
+          experiment::Experiment ed = e;
           ed.controller.design_loop_delay_steps = d;
-          return controller_model(ed, info);
+          return controller_model(ed);
         },
         lo, progress("matched"));
     print_margin_table("matched", m, ts, o.velocity_factor);

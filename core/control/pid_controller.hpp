@@ -42,7 +42,24 @@ struct PidGains {
 };
 
 /// Gains tuned for the flexible rotor rig (configs/rigs/rotor.toml) at 12 kHz.
-PidGains default_rotor_pid_gains();
+inline PidGains default_rotor_pid_gains() {
+  // Tuned on the 92-state linear model of the rotor loop (amb-design full.mat: FE rotor, AMBs, Copley
+  // amplifiers, Kaman probes with their anti-aliasing filter) closed through one sample of loop delay:
+  // kd, tau_d and the low-pass minimise the spectral radius of the discrete closed loop (ki fixed at
+  // 15 1/s); kp was then raised from 0.49 to 0.7 for a stiffer pull-in on the nonlinear plant. Spectral
+  // radius 0.99928 at L = 1 (slowest mode 252 Hz), unstable (1.0009) at L = 2: these gains hold one
+  // sample of delay only. The notch at the second bending mode is essential (without it no PID gains
+  // stabilise the loop: that mode's node lies between the outboard sensors and the AMBs).
+  PidGains g;
+  g.kp = 0.7;
+  g.ki = 15.0;
+  g.kd = 1.9e-3;
+  g.derivative_filter_s = 16e-6;
+  g.lowpass_hz = 1200.0;
+  g.notch_hz = 546.0;
+  g.notch_quality = 3.0;
+  return g;
+}
 
 struct PidControllerOptions {
   std::string name = "pid";

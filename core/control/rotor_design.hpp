@@ -26,7 +26,7 @@
 // Different weights on the NDE and DE outputs were tried and make |S| much worse.
 #include "core/control/observer_feedback.hpp"
 #include "core/numerics/state_space.hpp"
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
 
 namespace amb::control {

@@ -175,6 +175,7 @@ class Reader {
     if (own_waitset_) {
       waitset_.attach_condition(reader_->get_statuscondition());
       waitset_.attach_condition(wake_);
+      active_.reserve(4);  // every condition the wait set holds, and room to spare
     }
   }
   ~Reader() {
@@ -196,12 +197,12 @@ class Reader {
     }
     return false;
   }
-  /// Blocks until data may be available, wake() is called, or the timeout passes. Not real-time safe
-  /// (it blocks by design: lockstep waits here).
-  void wait(std::chrono::nanoseconds timeout) {
-    eprosima::fastdds::dds::ConditionSeq active;
+  /// Blocks until data may be available, wake() is called, or the timeout passes. It blocks by design
+  /// (lockstep waits here) but allocates nothing: the list of triggered conditions is a member, sized once.
+  void wait(std::chrono::nanoseconds timeout) noexcept {
     const double s = static_cast<double>(timeout.count()) * 1e-9;
-    waitset_.wait(active, eprosima::fastrtps::Duration_t(s));
+    active_.clear();
+    waitset_.wait(active_, eprosima::fastrtps::Duration_t(s));
     wake_.set_trigger_value(false);
   }
   /// Interrupts a wait() from another thread (for shutdown).
@@ -219,6 +220,7 @@ class Reader {
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
   eprosima::fastdds::dds::WaitSet waitset_;
   eprosima::fastdds::dds::GuardCondition wake_;
+  eprosima::fastdds::dds::ConditionSeq active_;
 };
 
 }  // namespace amb::dds

@@ -4,7 +4,7 @@
 // Use (amb-monitor; amb-sim the same without DDS):
 //   amb::monitor::SampleLogWriter log(run_dir + "/log.h5", meta);      // meta: LogMetadata of the run
 //   // for each DDS sample taken (one thread, or one mutex shared by all listeners):
-//   sim::to_record(sample, record); log.append(Stream::kSensorShore, record);  // core/sim/msg_convert.hpp
+//   dds::to_record(sample, record); log.append(Stream::kSensorShore, record);  // core/dds/convert.hpp
 //   // once per second: log.flush();
 //   log.close();
 //   amb::monitor::write_run_folder(run_dir + "/log.h5", run_dir, extras);   // core/monitor/run_folder.hpp
@@ -56,6 +56,7 @@
 #include <string>
 #include <vector>
 
+#include "core/experiment/phase_window.hpp"
 #include "core/monitor/records.hpp"
 
 namespace amb::monitor {
@@ -77,15 +78,7 @@ inline constexpr int kStreamCount = 10;
 /// The dataset name of a stream ("sensor_shore", ...).
 const char* stream_name(Stream s);
 
-/// One phase of the experiment, in simulated time (seconds since the start of the run).
-struct PhaseWindow {
-  std::string label;  // at most 63 characters in the file
-  double t0_s = 0.0;
-  double t1_s = 0.0;
-  /// Counts towards the run's verdicts (ISO zone, API 617, the 0-pk limit). false for a transient such
-  /// as the lift-off from the touchdown bearings, which is reported but not judged.
-  bool judged = true;
-};
+using PhaseWindow = experiment::PhaseWindow;
 
 /// The run's description, stored as attributes of the root group (layout above).
 struct LogMetadata {

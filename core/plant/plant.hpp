@@ -13,23 +13,10 @@
 #include <string>
 #include <vector>
 
+#include "core/rig/rig_description.hpp"
 #include "core/util/channels.hpp"
 
 namespace amb::plant {
-
-/// Static description of a plant, filled by configure().
-struct PlantInfo {
-  std::string rig;  // "beam" or "rotor"
-  double sample_time_s = 0.0;
-  std::vector<std::string> sensor_channels;  // e.g. {"THETA"} or {"NDEX","NDEY","DEX","DEY"}
-  std::vector<std::string> command_channels;
-  std::vector<std::string> coil_names;   // entries of Truth::current_A
-  std::vector<std::string> force_names;  // entries of Truth::force_N
-  double command_limit_V = 0.0;          // amplifier input range: |u| <= limit
-  double clearance_m = 0.0;              // Cmin of ISO 14839-2 (beam: rail angle in rad)
-  std::string displacement_unit = "m";   // "m" for the rotor, "rad" for the beam
-  double sensor_gain_V_per_unit = 1.0;   // sensor volts per displacement_unit
-};
 
 /// What the rig publishes at a sampling instant.
 struct Measurement {

@@ -14,7 +14,7 @@
 #include <complex>
 
 #include "core/numerics/state_space.hpp"
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 
 namespace amb::rotor {
 

@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 
 namespace amb::rotor {
 

@@ -17,12 +17,11 @@
 #include <vector>
 
 #include "core/numerics/state_space.hpp"
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_fe.hpp"
 
 namespace amb::rotor {
 
-inline const std::array<std::string, 4> kRotorChannels = {"NDEX", "NDEY", "DEX", "DEY"};
 inline constexpr int kRotorModalStates = 20;
 
 struct RotorModels {
@@ -75,8 +74,6 @@ numerics::StateSpace design_model(const RotorModels& m, double speed_rad_s = 0.0
 /// and y planes decouple): the x-plane states of design_model(m, 0), 18 states [eta_x (5), eta_x' (5),
 /// delay NDEX (4), delay DEX (4)], inputs and outputs NDEX, DEX. The y plane is identical.
 numerics::StateSpace axis_design_model(const RotorModels& m);
-/// The channels of each axis in the 4-channel order NDEX, NDEY, DEX, DEY: x = {0, 2}, y = {1, 3}.
-inline constexpr std::array<std::array<int, 2>, 2> kAxisChannels = {{{0, 2}, {1, 3}}};
 
 /// SISO model of all the electronics of one channel with DC gain 1 (amplifier / dc gain, sensor / gain,
 /// sampling filters, computational delay): what the gain + delay model replaces.

@@ -1,1 +1,2 @@
-amb_add_library(amb_sim DEPS amb_plant amb_rotor amb_control amb_link amb_monitor amb_config amb_numerics amb_idl)
+# The controller factory: an experiment's [controller] designed and configured (amb-shore, amb-sim).
+amb_add_library(amb_sim DEPS amb_control amb_tpf amb_rotor amb_experiment amb_numerics amb_config)

@@ -19,7 +19,7 @@
 #include "core/control/observer_feedback.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/numerics/discretize.hpp"
-#include "core/plant/beam_backend.hpp"
+#include "core/backend/beam_backend.hpp"
 #include "tests/support/alloc_counter.hpp"
 
 namespace amb::control {

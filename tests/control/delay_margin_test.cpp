@@ -34,9 +34,10 @@
 #include "core/link/delay_profile.hpp"
 #include "core/monitor/standards.hpp"
 #include "core/numerics/discretize.hpp"
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
-#include "core/sim/experiment.hpp"
+#include "core/experiment/experiment.hpp"
+#include "core/sim/controller_factory.hpp"
 
 namespace amb::control {
 namespace {
@@ -359,12 +360,12 @@ TEST(DdeRoots, RejectsBadArguments) {
 // The rotor PID and linear_model()
 
 TEST(RotorPid, StableAtOneSampleOnTheFullModelAndNotAtTwo) {
-  const sim::Experiment e = sim::load_experiment("configs/experiments/rotor_levitation_pid_1ts.toml");
+  const experiment::Experiment e = experiment::load_experiment("configs/experiments/rotor_levitation_pid_1ts.toml");
   ASSERT_EQ(e.loop_steps, 1);
   const rotor::RotorModels models = rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table));
   const numerics::StateSpace P = numerics::c2d_zoh(rotor::full_model(models, 0.0), e.sample_time_s);
   ASSERT_EQ(P.states(), 92);
-  const auto controller = sim::make_controller(e, sim::make_plant(e)->info());
+  const auto controller = control::make_controller(e);
   const auto K = controller->linear_model();
   ASSERT_TRUE(K.has_value());
   LoopDelayOptions o;

@@ -28,7 +28,7 @@
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/hinf.hpp"
 #include "core/numerics/mat_file.hpp"
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
 
 namespace amb::control {

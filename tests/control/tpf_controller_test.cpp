@@ -16,7 +16,7 @@
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/numerics/model_reduction.hpp"
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
 #include "core/tpf/tpf_conditions.hpp"
 #include "core/util/error.hpp"

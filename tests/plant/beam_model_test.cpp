@@ -10,8 +10,8 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
-#include "core/plant/beam_backend.hpp"
-#include "core/plant/cvode_integrator.hpp"
+#include "core/backend/beam_backend.hpp"
+#include "core/backend/cvode_integrator.hpp"
 
 namespace amb::plant {
 namespace {

@@ -1,6 +1,6 @@
 // Motor speed profiles: constant, ramp, piecewise and CSV file; the rotation angle is the exact integral
 // of the piecewise-linear speed; bad profiles are refused with a ConfigError naming the key and value.
-#include "core/plant/speed_profile.hpp"
+#include "core/rig/speed_profile.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

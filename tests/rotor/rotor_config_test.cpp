@@ -1,6 +1,6 @@
 // Strict reading of the rotor rig file: the shipped file parses; bad values are rejected with a message
 // naming the key and the value.
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 
 #include <gtest/gtest.h>
 

@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-#include "core/rotor/rotor_config.hpp"
+#include "core/rig/rotor_config.hpp"
 
 namespace amb::rotor {
 namespace {

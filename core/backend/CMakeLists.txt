@@ -1,0 +1,1 @@
+amb_add_library(amb_backend DEPS amb_plant amb_rotor amb_experiment amb_numerics amb_sundials)

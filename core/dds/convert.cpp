@@ -1,0 +1,215 @@
+#include "core/dds/convert.hpp"
+
+#include <algorithm>
+
+namespace amb::dds {
+
+namespace {
+
+template <typename Dst>
+void copy_channels(Dst& dst, const ChannelVector& src) noexcept {
+  for (std::size_t i = 0; i < dst.size(); ++i) dst[i] = i < src.size ? src[i] : 0.0;
+}
+
+std::uint64_t wire_step(std::int64_t step) noexcept {
+  return step < 0 ? kNoCommand : static_cast<std::uint64_t>(step);
+}
+
+}  // namespace
+
+// --- the rig ------------------------------------------------------------------------------------------
+
+void to_msg(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stamp_ns, bool final_sample,
+            amb::msg::SensorSample& out) noexcept {
+  out.rig_id(rig_id);
+  out.step(static_cast<std::uint64_t>(m.step));
+  out.stamp_ns(stamp_ns);
+  out.channel_count(static_cast<std::uint32_t>(m.sensor_V.size));
+  copy_channels(out.sensor_V(), m.sensor_V);
+  out.speed_rad_s(m.speed_rad_s);
+  out.rotor_angle_rad(m.rotor_angle_rad);
+  out.status_flags((m.saturated ? amb::msg::kSensorSaturated : 0u) | (m.contact ? amb::msg::kSensorTouchdown : 0u) |
+                   (final_sample ? amb::msg::kSensorFinal : 0u));
+  out.link_delay_ns(0);
+  out.link_release_ns(0);
+}
+
+void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigCommand& applied,
+            std::uint32_t rig_id, std::int64_t step, amb::msg::RigTruth& out) noexcept {
+  out.rig_id(rig_id);
+  out.step(static_cast<std::uint64_t>(step));
+  out.time_s(t.time_s);
+  out.channel_count(static_cast<std::uint32_t>(m.sensor_V.size));
+  copy_channels(out.sensor_V(), m.sensor_V);
+  copy_channels(out.displacement_sensor_m(), t.displacement_sensor_m);
+  copy_channels(out.displacement_bearing_m(), t.displacement_bearing_m);
+  out.coil_count(static_cast<std::uint32_t>(t.current_A.size));
+  copy_channels(out.current_A(), t.current_A);
+  out.force_count(static_cast<std::uint32_t>(t.force_N.size));
+  copy_channels(out.force_N(), t.force_N);
+  copy_channels(out.applied_command_V(), applied.command_V);
+  out.applied_from_step(wire_step(applied.from_step));
+  out.speed_rad_s(t.speed_rad_s);
+  out.rotor_angle_rad(t.rotor_angle_rad);
+  out.contact(t.contact);
+  out.touchdown_events(t.touchdown_events);
+}
+
+// --- the shore ----------------------------------------------------------------------------------------
+
+void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, double reference_V,
+                         control::ControllerInput& in) noexcept {
+  in.step = static_cast<std::int64_t>(m.step());
+  const std::size_t n = std::min<std::size_t>(m.channel_count(), kMaxChannels);
+  in.sensor_V.size = std::min(inputs, kMaxChannels);
+  for (std::size_t i = 0; i < in.sensor_V.size; ++i) in.sensor_V[i] = i < n ? m.sensor_V()[i] - reference_V : kNoValue;
+  in.speed_rad_s = m.speed_rad_s();
+  in.rotor_angle_rad = m.rotor_angle_rad();
+}
+
+void to_msg(const control::ControllerOutput& out, std::uint32_t rig_id, std::uint64_t from_step,
+            std::int64_t stamp_ns, amb::msg::ActuatorCommand& m) noexcept {
+  m.rig_id(rig_id);
+  m.from_step(from_step);
+  m.apply_step(0);
+  m.stamp_ns(stamp_ns);
+  m.channel_count(static_cast<std::uint32_t>(out.command_V.size));
+  copy_channels(m.command_V(), out.command_V);
+  m.controller_mode(0);
+  m.status_flags(out.saturated ? amb::msg::kCommandSaturated : 0u);
+  m.link_delay_ns(0);
+  m.link_release_ns(0);
+}
+
+// --- the link (lockstep) ------------------------------------------------------------------------------
+
+void to_rig_command(const amb::msg::ActuatorCommand& m, link::RigCommand& rc) noexcept {
+  rc.apply_step = static_cast<std::int64_t>(m.apply_step());
+  rc.from_step = m.from_step() == kNoCommand ? -1 : static_cast<std::int64_t>(m.from_step());
+  rc.command_V.size = std::min<std::size_t>(m.channel_count(), kMaxChannels);
+  for (std::size_t i = 0; i < kMaxChannels; ++i) rc.command_V[i] = m.command_V()[i];
+  rc.flags = m.status_flags();
+  rc.held = false;
+  rc.link_delay_ns = m.link_delay_ns();
+}
+
+void to_msg(const link::RigCommand& rc, std::uint32_t rig_id, std::int64_t stamp_ns,
+            amb::msg::ActuatorCommand& m) noexcept {
+  m.rig_id(rig_id);
+  m.from_step(wire_step(rc.from_step));
+  m.apply_step(static_cast<std::uint64_t>(rc.apply_step));
+  m.stamp_ns(stamp_ns);
+  m.channel_count(static_cast<std::uint32_t>(rc.command_V.size));
+  copy_channels(m.command_V(), rc.command_V);
+  m.controller_mode(0);
+  m.status_flags(rc.flags);
+  m.link_delay_ns(rc.link_delay_ns);
+  m.link_release_ns(0);
+}
+
+void to_msg(std::uint32_t rig_id, std::uint32_t direction, std::uint64_t step, const link::HopFate& fate,
+            amb::msg::LinkSampleEvent& m) noexcept {
+  m.rig_id(rig_id);
+  m.direction(direction);
+  m.step(step);
+  m.delay_ns(fate.delay_ns);
+  m.dropped(!fate.delivered);
+  m.duplicated(fate.duplicated);
+}
+
+// --- the monitor's log --------------------------------------------------------------------------------
+
+void to_record(const amb::msg::SensorSample& m, monitor::SensorRecord& r) noexcept {
+  r.rig_id = m.rig_id();
+  r.step = m.step();
+  r.stamp_ns = m.stamp_ns();
+  r.channel_count = m.channel_count();
+  std::copy(m.sensor_V().begin(), m.sensor_V().end(), r.sensor_V.begin());
+  r.speed_rad_s = m.speed_rad_s();
+  r.rotor_angle_rad = m.rotor_angle_rad();
+  r.status_flags = m.status_flags();
+  r.link_delay_ns = m.link_delay_ns();
+  r.link_release_ns = m.link_release_ns();
+}
+
+void to_record(const amb::msg::ActuatorCommand& m, monitor::CommandRecord& r) noexcept {
+  r.rig_id = m.rig_id();
+  r.from_step = m.from_step();
+  r.apply_step = m.apply_step();
+  r.stamp_ns = m.stamp_ns();
+  r.channel_count = m.channel_count();
+  std::copy(m.command_V().begin(), m.command_V().end(), r.command_V.begin());
+  r.controller_mode = m.controller_mode();
+  r.status_flags = m.status_flags();
+  r.link_delay_ns = m.link_delay_ns();
+  r.link_release_ns = m.link_release_ns();
+}
+
+void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept {
+  r.rig_id = m.rig_id();
+  r.step = m.step();
+  r.time_s = m.time_s();
+  r.channel_count = m.channel_count();
+  std::copy(m.sensor_V().begin(), m.sensor_V().end(), r.sensor_V.begin());
+  std::copy(m.displacement_sensor_m().begin(), m.displacement_sensor_m().end(),
+            r.displacement_sensor_m.begin());
+  std::copy(m.displacement_bearing_m().begin(), m.displacement_bearing_m().end(),
+            r.displacement_bearing_m.begin());
+  r.coil_count = m.coil_count();
+  std::copy(m.current_A().begin(), m.current_A().end(), r.current_A.begin());
+  r.force_count = m.force_count();
+  std::copy(m.force_N().begin(), m.force_N().end(), r.force_N.begin());
+  std::copy(m.applied_command_V().begin(), m.applied_command_V().end(), r.applied_command_V.begin());
+  r.applied_from_step = m.applied_from_step();
+  r.speed_rad_s = m.speed_rad_s();
+  r.rotor_angle_rad = m.rotor_angle_rad();
+  r.contact = m.contact() ? 1 : 0;
+  r.touchdown_events = m.touchdown_events();
+}
+
+void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexcept {
+  r.rig_id = m.rig_id();
+  r.step = m.step();
+  r.state = m.state();
+  r.late_commands = m.late_commands();
+  r.missing_commands = m.missing_commands();
+  r.held_commands = m.held_commands();
+  r.touchdown_events = m.touchdown_events();
+  r.max_step_compute_s = m.max_step_compute_s();
+}
+
+void to_record(const amb::msg::ControllerStatus& m, monitor::ControllerStatusRecord& r) noexcept {
+  r.rig_id = m.rig_id();
+  r.step = m.step();
+  r.mode = m.mode();
+  r.loop_delay_steps = m.loop_delay_steps();
+  r.updates = m.updates();
+  r.rejected_samples = m.rejected_samples();
+  r.saturated_updates = m.saturated_updates();
+  r.max_update_s = m.max_update_s();
+  r.median_update_s = m.median_update_s();
+}
+
+void to_record(const amb::msg::LinkStats& m, monitor::LinkStatsRecord& r) noexcept {
+  r.rig_id = m.rig_id();
+  r.direction = m.direction();
+  r.received = m.received();
+  r.forwarded = m.forwarded();
+  r.dropped = m.dropped();
+  r.duplicated = m.duplicated();
+  r.delay_p50_s = m.delay_p50_s();
+  r.delay_p99_s = m.delay_p99_s();
+  r.delay_max_s = m.delay_max_s();
+  r.configured_delay_s = m.configured_delay_s();
+}
+
+void to_record(const amb::msg::LinkSampleEvent& m, monitor::LinkSampleRecord& r) noexcept {
+  r.rig_id = m.rig_id();
+  r.direction = m.direction();
+  r.step = m.step();
+  r.delay_ns = m.delay_ns();
+  r.dropped = m.dropped() ? 1 : 0;
+  r.duplicated = m.duplicated() ? 1 : 0;
+}
+
+}  // namespace amb::dds

@@ -1,0 +1,287 @@
+#include "core/experiment/experiment.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "core/config/toml_reader.hpp"
+#include "core/control/pid_controller.hpp"
+#include "core/control/rotor_design.hpp"
+#include "core/control/tpf_controller.hpp"
+#include "core/link/lockstep_channel.hpp"
+#include "core/rig/beam_rig.hpp"
+#include "core/rig/rotor_config.hpp"
+#include "core/util/error.hpp"
+
+// The controller headers above are read for their option structs' defaults only (the keys' defaults
+// are the controllers' own); nothing of the controllers is linked into the loader.
+
+namespace amb::experiment {
+
+using config::TableReader;
+
+std::filesystem::path repo_root() {
+  // The binaries live in <build>/bin; the build folder is normally <repo>/build. Look upwards from
+  // the executable and from the working directory for the folder that holds configs/dds/qos.xml.
+  std::vector<std::filesystem::path> starts;
+  char buf[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+  if (n > 0)
+    starts.emplace_back(std::filesystem::path(std::string(buf, static_cast<std::size_t>(n))).parent_path());
+  starts.push_back(std::filesystem::current_path());
+  if (const char* env = std::getenv("AMB_ROOT")) starts.insert(starts.begin(), env);
+  for (auto p : starts) {
+    for (int i = 0; i < 6 && !p.empty(); ++i) {
+      if (std::filesystem::exists(p / "configs" / "dds" / "qos.xml")) return p;
+      // A build folder outside the repository: CMake records the source folder in CMakeCache.txt.
+      if (std::filesystem::exists(p / "CMakeCache.txt")) {
+        std::ifstream cache(p / "CMakeCache.txt");
+        std::string line;
+        while (std::getline(cache, line)) {
+          const std::string key = "amb_remote_SOURCE_DIR:STATIC=";
+          if (line.rfind(key, 0) == 0) return line.substr(key.size());
+        }
+      }
+      p = p.parent_path();
+    }
+  }
+  return std::filesystem::current_path();
+}
+
+namespace {
+
+std::filesystem::path resolve_path(const std::filesystem::path& base, const std::string& p) {
+  std::filesystem::path q(p);
+  if (q.is_relative()) q = base / q;
+  return q.lexically_normal();
+}
+
+bool deterministic(const link::DirectionConfig& d) {
+  return d.jitter.distribution == link::JitterDistribution::kNone &&
+         d.profile.kind == link::ProfileKind::kConstant;
+}
+
+/// The whole-sample delays of the cable and the loop (lockstep pipelining needs the smallest one).
+void derive_loop_steps(Experiment& e) {
+  const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
+  e.uplink_steps = static_cast<int>(link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s).steps);
+  e.downlink_steps = static_cast<int>(link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s).steps);
+  e.loop_steps = e.uplink_steps + e.downlink_steps + 1;
+  e.min_loop_steps = (deterministic(e.link.uplink) && deterministic(e.link.downlink)) ? e.loop_steps : 1;
+}
+
+}  // namespace
+
+Experiment with_loop_delay(const Experiment& e, int loop_steps) {
+  if (loop_steps < 1)
+    throw ConfigError("loop delay = " + std::to_string(loop_steps) + " samples: must be >= 1");
+  Experiment s = e;
+  const int cable = loop_steps - 1, up = (cable + 1) / 2, dn = cable - up;
+  toml::table link{{"uplink", toml::table{{"delay_s", up * e.sample_time_s}}},
+                   {"downlink", toml::table{{"delay_s", dn * e.sample_time_s}}}};
+  s.link = link::parse_link_config(&link, e.sample_time_s, e.base_dir);
+  derive_loop_steps(s);
+  s.name = e.name + "_loop" + std::to_string(loop_steps);
+  s.resolved.insert_or_assign("link", link::link_config_to_toml(s.link));
+  s.resolved.insert_or_assign("name", s.name);
+  return s;
+}
+
+Experiment load_experiment(const std::filesystem::path& file) {
+  Experiment e;
+  e.file = file;
+  e.base_dir = std::filesystem::absolute(file).parent_path();
+  const toml::table root_table = config::parse_file(file.string());
+  TableReader root(&root_table, "");
+  e.name = root.string("name", std::nullopt);
+  if (e.name.empty() || e.name.find('/') != std::string::npos)
+    root.fail("name", '"' + e.name + '"', "must be a non-empty name without '/'");
+  e.rig = root.string("rig", std::nullopt, {"beam", "rotor"});
+  e.rig_file = resolve_path(e.base_dir, root.string("rig_file", "../rigs/" + e.rig + ".toml"));
+  root.put_table("rig_file_resolved", toml::table{});  // placeholder, replaced below
+  e.mode = root.string("mode", "lockstep", {"lockstep", "realtime"});
+  e.duration_s = root.number("duration_s", std::nullopt, config::positive());
+  e.rig_id = static_cast<std::uint32_t>(root.integer("rig_id", 1, config::in_range(0, 4294967295.0)));
+
+  if (!std::filesystem::exists(e.rig_file)) {
+    root.fail("rig_file", '"' + e.rig_file.string() + '"', "file not found");
+  }
+  e.rig_table = config::parse_file(e.rig_file.string());
+
+  // The plant: parse fully now so that errors surface before anything starts.
+  if (const toml::table* p = root.table("plant")) e.plant_table = *p;
+  if (e.rig == "beam") {
+    e.rig_info = plant::describe_beam(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()));
+    e.sample_time_s = e.rig_info.sample_time_s;
+    TableReader pr(&e.plant_table, "plant");
+    (void)plant::parse_beam_scenario(pr, e.base_dir.string());
+    pr.finish();
+    toml::table resolved_plant = pr.resolved();
+    root.put_table("plant", std::move(resolved_plant));
+  } else {
+    e.rig_info = plant::describe_rotor(rotor::parse_rotor_rig(e.rig_table));
+    e.sample_time_s = e.rig_info.sample_time_s;
+    (void)rotor::parse_rotor_scenario(&e.plant_table, e.base_dir.string());
+    // The rotor scenario reader checks every key; the table is recorded as given.
+    root.put_table("plant", e.plant_table);
+  }
+  e.steps = static_cast<std::int64_t>(std::llround(e.duration_s / e.sample_time_s));
+  if (e.steps < 1) root.fail("duration_s", config::format_number(e.duration_s), "shorter than one sample");
+
+  {
+    TableReader c(root.table("controller"), "controller");
+    e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace", "pid", "tpf", "hinf"});
+    if (e.controller.kind == "hinf" && e.rig != "rotor")
+      c.fail("kind", "\"hinf\"", "available for rig = \"rotor\" only");
+    e.controller.design_loop_delay_steps =
+        static_cast<int>(c.integer("design_loop_delay_steps", 0, config::in_range(0, 1000)));
+    if (e.controller.kind == "statespace") {
+      e.controller.file = resolve_path(e.base_dir, c.string("file", std::nullopt)).string();
+      if (!std::filesystem::exists(e.controller.file))
+        c.fail("file", '"' + e.controller.file + '"', "file not found");
+    }
+    if (e.controller.kind == "pid") {
+      const control::PidGains g = control::default_rotor_pid_gains();
+      e.controller.kp = c.number("kp", g.kp, config::positive());
+      e.controller.ki = c.number("ki", g.ki, config::non_negative());
+      e.controller.kd = c.number("kd", g.kd, config::non_negative());
+      e.controller.derivative_filter_s =
+          c.number("derivative_filter_s", g.derivative_filter_s, config::positive());
+      e.controller.lowpass_hz =
+          c.number("lowpass_hz", g.lowpass_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
+      e.controller.notch_hz =
+          c.number("notch_hz", g.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
+      e.controller.notch_quality = c.number("notch_quality", g.notch_quality, config::positive());
+    }
+    e.controller.reference_step = c.number("reference_step", 0.0, config::in_range(-1.0, 1.0));
+    e.controller.reference_step_time_s = c.number("reference_step_time_s", 0.0, config::non_negative());
+    if (e.controller.kind == "lqg" && e.rig == "rotor") {
+      // The rotor LQG baseline's weights (core/control/rotor_design.hpp); defaults are its tuned values.
+      const control::RotorLqgTuning t;
+      e.controller.lqg_output_weight = c.number("output_weight", t.output_weight, config::positive());
+      e.controller.lqg_input_weight = c.number("input_weight", t.input_weight, config::positive());
+      e.controller.lqg_integral_weight =
+          c.number("integral_weight", t.integral_weight, config::non_negative());
+      e.controller.process_noise = c.number("process_noise", t.process_noise, config::positive());
+      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, config::positive());
+    }
+    if (e.controller.kind == "tpf") {
+      if (e.rig != "rotor") c.fail("kind", "\"tpf\"", "available for rig = \"rotor\" only");
+      e.controller.tpf_file =
+          resolve_path(
+              e.base_dir,
+              c.string("tpf_file", (repo_root() / "configs/controllers/rotor_tpf_axis.mat").string()))
+              .string();
+      if (!std::filesystem::exists(e.controller.tpf_file)) {
+        c.fail("tpf_file", '"' + e.controller.tpf_file + '"', "file not found");
+      }
+      const control::TpfOptions t;
+      e.controller.process_noise = c.number("process_noise", t.process_noise, config::positive());
+      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, config::positive());
+      e.controller.integral_gain = c.number("integral_gain", t.integral_gain, config::non_negative());
+      e.controller.notch_hz =
+          c.number("notch_hz", t.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
+      e.controller.notch_quality = c.number("notch_quality", t.notch_quality, config::positive());
+      e.controller.reduced_order_per_axis =
+          static_cast<int>(c.integer("reduced_order_per_axis", 0, config::in_range(0, 10000)));
+      e.controller.predictor = c.string("predictor", "truncated", {"truncated", "full"});
+      e.controller.disturbance_noise =
+          c.number("disturbance_noise", t.disturbance_noise, config::non_negative());
+    }
+    c.finish();
+    root.put_table("controller", c.resolved());
+  }
+
+  e.link = link::parse_link_config(root.table("link"), e.sample_time_s, e.base_dir);
+  root.put_table("link", link::link_config_to_toml(e.link));
+  derive_loop_steps(e);
+
+  {
+    TableReader d(root.table("dds"), "dds");
+    e.dds.shore_domain = static_cast<int>(d.integer("shore_domain", 10, config::in_range(0, 232)));
+    e.dds.subsea_domain = static_cast<int>(d.integer("subsea_domain", 11, config::in_range(0, 232)));
+    if (e.dds.shore_domain == e.dds.subsea_domain) {
+      d.fail("subsea_domain", std::to_string(e.dds.subsea_domain), "must differ from dds.shore_domain");
+    }
+    const std::string qos = d.string("qos_file", "");
+    e.dds.qos_file = qos.empty() ? (repo_root() / "configs" / "dds" / "qos.xml").string()
+                                 : resolve_path(e.base_dir, qos).string();
+    if (!std::filesystem::exists(e.dds.qos_file))
+      d.fail("qos_file", '"' + e.dds.qos_file + '"', "file not found");
+    e.dds.partition = d.string("partition", "");
+    e.dds.initial_peers = d.string_array("initial_peers", std::vector<std::string>{});
+    e.dds.discovery_server = d.string("discovery_server", "");
+    if (const std::string& ds = e.dds.discovery_server; !ds.empty()) {
+      const auto colon = ds.rfind(':');
+      if (colon == std::string::npos || colon == 0 || colon + 1 == ds.size() || ds.size() - colon - 1 > 5 ||
+          ds.find_first_not_of("0123456789", colon + 1) != std::string::npos ||
+          ds.find_first_not_of("0123456789.", 0) < colon || std::stoul(ds.substr(colon + 1)) > 65535) {
+        d.fail("discovery_server", '"' + ds + '"', "must be \"IPv4:port\" of a Fast DDS discovery server");
+      }
+    }
+    d.finish();
+    toml::table dds_resolved = d.resolved();
+    // The absolute path: config.resolved.toml is read again from the run folder.
+    dds_resolved.insert_or_assign("qos_file", e.dds.qos_file);
+    root.put_table("dds", std::move(dds_resolved));
+  }
+  for (const toml::table* w : root.table_array("windows")) {
+    TableReader wr(w, "windows");
+    PhaseWindow pw;
+    pw.label = wr.string("label", std::nullopt);
+    pw.t0_s = wr.number("t0_s", std::nullopt, config::non_negative());
+    pw.t1_s = wr.number("t1_s", std::nullopt, config::positive());
+    pw.judged = wr.boolean("judged", true);
+    if (pw.t1_s <= pw.t0_s) wr.fail("t1_s", config::format_number(pw.t1_s), "must be > t0_s");
+    if (pw.t1_s > e.duration_s + 1e-12) {
+      wr.fail("t1_s", config::format_number(pw.t1_s),
+              "beyond duration_s = " + config::format_number(e.duration_s));
+    }
+    wr.finish();
+    e.windows.push_back(pw);
+  }
+  if (e.windows.empty()) e.windows.push_back({"run", 0.0, e.duration_s});
+  {
+    toml::array wa;
+    for (const auto& w : e.windows)
+      wa.push_back(toml::table{{"label", w.label}, {"t0_s", w.t0_s}, {"t1_s", w.t1_s}, {"judged", w.judged}});
+    root.put_table("__windows", {});
+    e.resolved.insert_or_assign("windows", std::move(wa));
+  }
+  {
+    TableReader m(root.table("monitor"), "monitor");
+    e.status_period_s = m.number("status_period_s", 1.0, config::positive());
+    m.finish();
+    root.put_table("monitor", m.resolved());
+  }
+  root.finish();
+  toml::table resolved = root.resolved();
+  resolved.erase("rig_file_resolved");
+  resolved.erase("__windows");
+  resolved.insert_or_assign("rig_file", e.rig_file.string());
+  resolved.insert_or_assign("windows", *e.resolved.get_as<toml::array>("windows"));
+  e.resolved = std::move(resolved);
+  return e;
+}
+
+std::string resolved_toml(const Experiment& e) {
+  std::ostringstream s;
+  s << "# Resolved experiment: every default filled in. Rig file: " << e.rig_file.string() << "\n";
+  s << "# loop delay: " << e.uplink_steps << " + " << e.downlink_steps << " + 1 = " << e.loop_steps
+    << " samples\n";
+  {
+    const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
+    const auto u = link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s);
+    const auto d = link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s);
+    s << "# lockstep rounding: uplink " << config::format_number(up.nominal_delay_s()) << " s -> " << u.steps
+      << " samples (remainder " << config::format_number(u.remainder_s) << " s), downlink "
+      << config::format_number(dn.nominal_delay_s()) << " s -> " << d.steps << " samples (remainder "
+      << config::format_number(d.remainder_s) << " s)\n";
+  }
+  s << e.resolved << "\n";
+  return s.str();
+}
+
+}  // namespace amb::experiment

@@ -1,0 +1,129 @@
+#pragma once
+// One experiment file (configs/experiments/*.toml), read strictly and resolved: every default filled in,
+// every sub-table checked by the component that owns it, so that a bad value fails before any process
+// starts. Every process of a distributed run reads the same resolved file.
+//
+//   name = "demo"                      # run folder runs/<name> by default
+//   rig = "beam"                       # "beam" | "rotor"
+//   rig_file = "../rigs/beam.toml"     # relative to this file
+//   mode = "lockstep"                  # "lockstep" | "realtime"
+//   duration_s = 4.0
+//   rig_id = 1
+//   [plant]       backend scenario: initial state, speed profile ([plant.speed]), noise
+//   [controller]  kind = "lqg" | "statespace" | "pid" | "tpf" | "hinf"; design_loop_delay_steps; file (statespace);
+//                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
+//                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
+//                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
+//                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
+//   [link]        the cable (core/link/link_config.hpp)
+//   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
+//   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
+//   [monitor]     status_period_s
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <toml++/toml.h>
+
+#include "core/experiment/phase_window.hpp"
+#include "core/link/link_config.hpp"
+#include "core/rig/rig_description.hpp"
+
+namespace amb::experiment {
+
+struct DdsSettings {
+  int shore_domain = 10;
+  int subsea_domain = 11;
+  std::string qos_file;                    // resolved absolute path ("" = built-in defaults)
+  std::string partition;                   // isolates concurrent runs; amb-run sets a unique one
+  std::vector<std::string> initial_peers;  // multi-host: unicast locators "IP" or "IP:port"
+  std::string discovery_server;            // multi-host option: "IP:port" of a Fast DDS discovery server
+};
+
+struct ControllerSettings {
+  std::string kind = "lqg";         // "lqg" | "statespace" | "pid" | "tpf" | "hinf"
+  int design_loop_delay_steps = 0;  // 0: the experiment's loop delay
+  std::string file;                 // statespace: .mat with A, B, C, D, Ts
+  // pid: decentralized PID on every sensor voltage (core/control/pid_controller.hpp); defaults are the
+  // rotor's tuned gains.
+  double kp = 0.0;                   // V/V
+  double ki = 0.0;                   // 1/s
+  double kd = 0.0;                   // s
+  double derivative_filter_s = 0.0;  // tau_d of the derivative filter
+  double lowpass_hz = 0.0;           // 0: no output low-pass
+  double notch_hz = 0.0;             // 0: no notch
+  double notch_quality = 0.0;
+  // tpf: output-feedback truncated predictor feedback (core/control/tpf_controller.hpp), rotor only.
+  std::string tpf_file;         // TPF design .mat from `amb-design tpf` on axis_design.mat
+  double process_noise = 5e-2;  // Kalman input noise covariance (V^2)
+  double sensor_noise = 1e-5;   // Kalman output noise covariance (V^2)
+  double integral_gain = 50.0;  // V per V s
+  int reduced_order_per_axis =
+      0;  // tpf: > 0 runs a Hankel-reduced (AB09ND) controller of this order per axis
+  // lqg (rotor): the weights of core/control/rotor_design.hpp (process_noise, sensor_noise shared with
+  // tpf, with the LQG's defaults 3.0 and 1e-5 there).
+  double lqg_output_weight = 9.8;       // 1/V^2 on C'C
+  double lqg_input_weight = 1.0;        // 1/V^2
+  double lqg_integral_weight = 0.0;     // 1/(V s)^2; 0: no integrators
+  std::string predictor = "truncated";  // tpf: "truncated" (5.5b) or "full" (with the commands in flight)
+  double disturbance_noise = 0.0;       // tpf: > 0 estimates an input disturbance (V^2 per sample)
+  // Every controller: a step of the position reference on every channel (the controller regulates
+  // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.
+  double reference_step = 0.0;
+  double reference_step_time_s = 0.0;
+};
+
+struct Experiment {
+  std::filesystem::path file;  // the experiment file as given
+  std::filesystem::path base_dir;
+  std::string name;
+  std::string rig;  // "beam" | "rotor"
+  std::filesystem::path rig_file;
+  std::string mode;  // "lockstep" | "realtime"
+  double duration_s = 0.0;
+  std::uint32_t rig_id = 1;
+  double sample_time_s = 0.0;  // from the rig file
+  std::int64_t steps = 0;      // round(duration / Ts)
+  toml::table rig_table;       // the parsed rig file
+  plant::PlantInfo rig_info;   // the rig described from its file: channels, limits, clearance
+  toml::table plant_table;     // [plant] as given
+  ControllerSettings controller;
+  link::LinkConfig link;
+  DdsSettings dds;
+  std::vector<PhaseWindow> windows;
+  double status_period_s = 1.0;
+
+  int uplink_steps = 0;  // nominal whole-sample delays
+  int downlink_steps = 0;
+  int loop_steps = 0;      // uplink + downlink + 1 computation sample
+  int min_loop_steps = 1;  // the smallest loop delay any command can see (lockstep pipelining)
+
+  toml::table resolved;  // every default filled in (written as config.resolved.toml)
+};
+
+/// Loads and validates. Throws ConfigError naming the key and the value.
+Experiment load_experiment(const std::filesystem::path& file);
+
+/// The resolved experiment as TOML text.
+std::string resolved_toml(const Experiment& e);
+
+/// The experiment with its cable replaced by fixed delays that make a loop delay of `loop_steps` samples
+/// (uplink ceil((loop_steps - 1) / 2) samples, downlink the rest; no impairments), for delay sweeps. The
+/// controller settings are kept: a controller designed for "the experiment's loop delay" follows it,
+/// one with design_loop_delay_steps set does not. Throws ConfigError for loop_steps < 1.
+Experiment with_loop_delay(const Experiment& e, int loop_steps);
+
+/// The position reference in sensor volts at `step` (the same on every channel). REAL-TIME SAFE.
+inline double reference_V(const Experiment& e, std::int64_t step) noexcept {
+  // The first sample at or after the step time, counted in whole samples (step * Ts may round below it).
+  return step >= std::llround(e.controller.reference_step_time_s / e.sample_time_s)
+             ? e.controller.reference_step * e.rig_info.sensor_gain_V_per_unit
+             : 0.0;
+}
+
+/// The repository's top folder (found from the executable's location or the working directory), for
+/// default file locations such as configs/dds/qos.xml.
+std::filesystem::path repo_root();
+
+}  // namespace amb::experiment

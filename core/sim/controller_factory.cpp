@@ -1,0 +1,139 @@
+#include "core/sim/controller_factory.hpp"
+
+#include <cmath>
+
+#include "core/config/toml_reader.hpp"
+#include "core/control/axis_controller.hpp"
+#include "core/control/beam_design.hpp"
+#include "core/control/observer_feedback.hpp"
+#include "core/control/pid_controller.hpp"
+#include "core/control/rotor_design.hpp"
+#include "core/control/rotor_hinf.hpp"
+#include "core/control/state_space_controller.hpp"
+#include "core/control/tpf_controller.hpp"
+#include "core/numerics/mat_file.hpp"
+#include "core/numerics/model_reduction.hpp"
+#include "core/rig/beam_rig.hpp"
+#include "core/rig/rotor_config.hpp"
+#include "core/rotor/rotor_models.hpp"
+#include "core/util/error.hpp"
+
+namespace amb::control {
+
+std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
+  const plant::PlantInfo& info = e.rig_info;
+  const int design_delay =
+      e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
+  std::unique_ptr<Controller> c;
+  if (e.controller.kind == "statespace") {
+    auto model = numerics::load_state_space(e.controller.file);
+    if (std::abs(model.Ts - e.sample_time_s) > 1e-9 * e.sample_time_s) {
+      throw ConfigError(e.controller.file + ": Ts = " + config::format_number(model.Ts) +
+                        " does not match the rig's sample time " + config::format_number(e.sample_time_s));
+    }
+    StateSpaceControllerOptions o;
+    o.name = "statespace";
+    o.loop_delay_steps = design_delay;
+    o.command_limit_V = info.command_limit_V;
+    c = std::make_unique<StateSpaceController>(std::move(model), o);
+  } else if (e.controller.kind == "pid") {
+    PidGains g;
+    g.kp = e.controller.kp;
+    g.ki = e.controller.ki;
+    g.kd = e.controller.kd;
+    g.derivative_filter_s = e.controller.derivative_filter_s;
+    g.lowpass_hz = e.controller.lowpass_hz;
+    g.notch_hz = e.controller.notch_hz;
+    g.notch_quality = e.controller.notch_quality;
+    PidControllerOptions o;
+    o.channels = static_cast<int>(info.sensor_channels.size());
+    o.sample_time_s = e.sample_time_s;
+    o.loop_delay_steps = design_delay;
+    o.command_limit_V = info.command_limit_V;
+    c = std::make_unique<PidController>(g, o);
+  } else if (e.controller.kind == "tpf") {
+    const auto rig = rotor::parse_rotor_rig(e.rig_table);
+    const auto models = rotor::build_rotor_models(rig);
+    const numerics::StateSpace axis = rotor::axis_design_model(models);
+    const TpfGain gain = load_tpf_gain(e.controller.tpf_file);
+    // The gain belongs to a model; a rig file changed since the design would make it meaningless.
+    if (gain.A.rows() != axis.A.rows() || gain.B.cols() != axis.B.cols() ||
+        (gain.A - axis.A).norm() > 1e-6 * axis.A.norm() || (gain.B - axis.B).norm() > 1e-6 * axis.B.norm()) {
+      throw ConfigError("controller.tpf_file = \"" + e.controller.tpf_file +
+                        "\": designed for another model than this rig's axis design model; rerun `amb-design "
+                        "model` and `amb-design tpf --model axis_design.mat`");
+    }
+    TpfOptions o;
+    o.loop_delay_steps = design_delay;
+    o.sample_time_s = e.sample_time_s;
+    o.process_noise = e.controller.process_noise;
+    o.sensor_noise = e.controller.sensor_noise;
+    o.integral_gain = e.controller.integral_gain;
+    o.notch_hz = e.controller.notch_hz;
+    o.notch_quality = e.controller.notch_quality;
+    o.predictor = parse_tpf_predictor(e.controller.predictor);
+    o.disturbance_noise = e.controller.disturbance_noise;
+    std::vector<std::vector<int>> axes;
+    for (const auto& a : rotor::kAxisChannels) axes.push_back({a[0], a[1]});
+    TpfAxisDesign design = design_tpf_axis(axis, gain.K, o);
+    if (e.controller.reduced_order_per_axis > 0) {
+      // The optional Hankel reduction of section 5.1.4: the axis controller as one LTI system, its
+      // unstable part (the integrators) kept, the rest reduced by singular-perturbation balancing.
+      const numerics::StateSpace full_axis = to_state_space(design);
+      if (e.controller.reduced_order_per_axis >= full_axis.states()) {
+        throw ConfigError(
+            "controller.reduced_order_per_axis = " + std::to_string(e.controller.reduced_order_per_axis) +
+            ": the axis controller has only " + std::to_string(full_axis.states()) + " states");
+      }
+      StateSpaceControllerOptions so;
+      so.name = "tpf_reduced";
+      so.loop_delay_steps = design_delay;
+      so.command_limit_V = info.command_limit_V;
+      c = std::make_unique<StateSpaceController>(
+          replicate_axes(
+              numerics::balanced_reduction_unstable(full_axis, e.controller.reduced_order_per_axis)),
+          so);
+    } else {
+      c = std::make_unique<TpfController>(std::move(design), std::move(axes),
+                                                   static_cast<int>(info.sensor_channels.size()),
+                                                   info.command_limit_V, info.sensor_limit_V);
+    }
+  } else if (e.controller.kind == "hinf") {
+    // The delay-unaware H-infinity baseline (core/control/rotor_hinf.hpp): designed for the computation
+    // sample only, whatever the cable.
+    RotorHinfDesign d =
+        design_rotor_hinf(rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table)));
+    StateSpaceControllerOptions o;
+    o.name = "hinf";
+    o.loop_delay_steps = 1;
+    o.command_limit_V = info.command_limit_V;
+    c = std::make_unique<StateSpaceController>(std::move(d.controller), o);
+  } else if (e.rig == "beam") {
+    const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
+    auto design = design_beam_lqg(params, design_delay, default_beam_weights());
+    c = std::make_unique<ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V,
+                                                              info.sensor_limit_V);
+  } else {
+    const auto rig = rotor::parse_rotor_rig(e.rig_table);
+    RotorLqgTuning t;
+    t.output_weight = e.controller.lqg_output_weight;
+    t.input_weight = e.controller.lqg_input_weight;
+    t.integral_weight = e.controller.lqg_integral_weight;
+    t.process_noise = e.controller.process_noise;
+    t.sensor_noise = e.controller.sensor_noise;
+    auto design = design_rotor_lqg(rig, design_delay, t);
+    c = std::make_unique<ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V,
+                                                              info.sensor_limit_V);
+  }
+  if (c->input_size() != static_cast<int>(info.sensor_channels.size()) ||
+      c->output_size() != static_cast<int>(info.command_channels.size())) {
+    throw ConfigError("controller: has " + std::to_string(c->input_size()) + " inputs and " +
+                      std::to_string(c->output_size()) + " outputs; the " + e.rig + " rig has " +
+                      std::to_string(info.sensor_channels.size()) + " sensors and " +
+                      std::to_string(info.command_channels.size()) + " commands");
+  }
+  c->configure();
+  return c;
+}
+
+}  // namespace amb::control

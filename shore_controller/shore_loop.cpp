@@ -1,0 +1,65 @@
+#include "shore_controller/shore_loop.hpp"
+
+#include <algorithm>
+
+#include "core/dds/app.hpp"
+#include "core/dds/convert.hpp"
+
+namespace amb::shore {
+
+ShoreLoop::ShoreLoop(const experiment::Experiment& e, control::Controller& controller, SensorReader& sensor,
+                     CommandWriter& command, Log& log)
+    : e_(e), controller_(controller), sensor_(sensor), command_(command), log_(log), lockstep_(e.mode == "lockstep") {}
+
+int ShoreLoop::serve() noexcept {
+  int n = 0;
+  while (sensor_.take(sm_)) {
+    if (sm_.rig_id() != e_.rig_id) continue;
+    answer(sm_);
+    ++n;
+  }
+  log_.flush_due(dds::monotonic_ns());
+  return n;
+}
+
+void ShoreLoop::answer(const amb::msg::SensorSample& sm) noexcept {
+  dds::to_controller_input(sm, static_cast<std::size_t>(controller_.input_size()),
+                           experiment::reference_V(e_, static_cast<std::int64_t>(sm.step())), in_);
+  const std::int64_t t0 = dds::monotonic_ns();
+  controller_.update(in_, out_);
+  const double dt = 1e-9 * static_cast<double>(dds::monotonic_ns() - t0);
+  counters_.max_update_s = std::max(counters_.max_update_s, dt);
+  const std::uint64_t slot = recent_count_.load(std::memory_order_relaxed);
+  recent_update_s_[slot % kUpdateWindow].store(static_cast<float>(dt), std::memory_order_relaxed);
+  recent_count_.store(slot + 1, std::memory_order_release);
+  ++counters_.updates;
+  if (out_.input_rejected) ++counters_.rejected_samples;
+  if (out_.saturated) ++counters_.saturated_updates;
+  dds::to_msg(out_, e_.rig_id, sm.step(), lockstep_ ? sm.stamp_ns() : dds::monotonic_ns(), cm_);
+  const bool sent = command_.write(cm_);
+  // The log after the command has gone: what was taken and what was sent, then a due batch.
+  const std::int64_t now = dds::monotonic_ns();
+  log_.append<0>(now, [&sm](amb::msg::ShoreLogBatch& b, std::size_t i) { b.sensor()[i] = sm; });
+  if (sent) {
+    log_.append<1>(now, [this](amb::msg::ShoreLogBatch& b, std::size_t i) { b.command()[i] = cm_; });
+  } else {
+    ++counters_.failed_command_writes;
+  }
+  log_.flush_due(now);
+  counters_.step = sm.step();
+  if ((sm.status_flags() & amb::msg::kSensorFinal) != 0) counters_.final_answered = true;
+  box_.write(counters_);
+}
+
+double ShoreLoop::median_update_s() const noexcept {
+  const std::uint64_t count = recent_count_.load(std::memory_order_acquire);
+  const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(count, kUpdateWindow));
+  if (n == 0) return 0.0;
+  std::array<float, kUpdateWindow> scratch;
+  for (std::size_t i = 0; i < n; ++i) scratch[i] = recent_update_s_[i].load(std::memory_order_relaxed);
+  std::nth_element(scratch.begin(), scratch.begin() + static_cast<std::ptrdiff_t>(n / 2),
+                   scratch.begin() + static_cast<std::ptrdiff_t>(n));
+  return static_cast<double>(scratch[n / 2]);
+}
+
+}  // namespace amb::shore

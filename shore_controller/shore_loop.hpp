@@ -1,0 +1,70 @@
+#pragma once
+// The shore's per-sample body, apart from its lifecycle (shore_app.hpp): one controller update per sensor
+// sample, the command back through the cable, the log, the counters. REAL-TIME SAFE throughout (no
+// allocation, lock, exception or log line; tests/loops/shore_loop_test.cpp counts allocations around it).
+// The housekeeping thread reads the counters and the recent update times without stopping the loop.
+#include <array>
+#include <atomic>
+#include <cstdint>
+
+#include "amb/idl/amb_types.h"
+#include "amb/idl/amb_typesPubSubTypes.h"
+#include "core/control/controller.hpp"
+#include "core/dds/log_batcher.hpp"
+#include "core/dds/participant.hpp"
+#include "core/experiment/experiment.hpp"
+#include "core/util/triple_buffer.hpp"
+
+namespace amb::shore {
+
+/// What the loop counts; the housekeeping thread publishes it as ControllerStatus at 10 Hz.
+struct ShoreCounters {
+  std::uint64_t step = 0;  // the step of the last sample answered
+  std::uint64_t updates = 0;
+  std::uint64_t rejected_samples = 0;
+  std::uint64_t saturated_updates = 0;
+  std::uint64_t failed_command_writes = 0;
+  double max_update_s = 0.0;
+  bool final_answered = false;  // the experiment's last sample has been answered
+};
+
+class ShoreLoop {
+ public:
+  using SensorReader = dds::Reader<amb::msg::SensorSamplePubSubType>;
+  using CommandWriter = dds::Writer<amb::msg::ActuatorCommandPubSubType>;
+  using Log = dds::LogBatcher<amb::msg::ShoreLogBatch>;
+  static constexpr std::size_t kUpdateWindow = 1024;
+
+  /// Not real-time safe (configure step). The controller must be active before serve() is called.
+  ShoreLoop(const experiment::Experiment& e, control::Controller& controller, SensorReader& sensor,
+            CommandWriter& command, Log& log);
+
+  /// Answers every sample that has arrived (the caller waits on the reader in between). Returns the
+  /// number answered.
+  int serve() noexcept;
+  /// One sample: the controller's update and the command it gives.
+  void answer(const amb::msg::SensorSample& sm) noexcept;
+
+  const ShoreCounters& counters() const noexcept { return counters_; }
+  TripleBuffer<ShoreCounters>& counters_box() noexcept { return box_; }
+  /// The median of the last kUpdateWindow update times; any thread (a relaxed read of the loop's window).
+  double median_update_s() const noexcept;
+
+ private:
+  const experiment::Experiment& e_;
+  control::Controller& controller_;
+  SensorReader& sensor_;
+  CommandWriter& command_;
+  Log& log_;
+  bool lockstep_;
+  amb::msg::SensorSample sm_;
+  amb::msg::ActuatorCommand cm_;
+  control::ControllerInput in_;
+  control::ControllerOutput out_;
+  ShoreCounters counters_;
+  TripleBuffer<ShoreCounters> box_;
+  std::array<std::atomic<float>, kUpdateWindow> recent_update_s_{};
+  std::atomic<std::uint64_t> recent_count_{0};
+};
+
+}  // namespace amb::shore

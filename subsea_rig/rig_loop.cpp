@@ -1,0 +1,97 @@
+#include "subsea_rig/rig_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/dds/app.hpp"
+#include "core/dds/convert.hpp"
+
+namespace amb::rig {
+
+RigLoop::RigLoop(const experiment::Experiment& e, plant::PlantBackend& plant, SensorWriter& sensor,
+                 CommandReader& commands, Log& log)
+    : e_(e), plant_(plant), sensor_(sensor), commands_(commands), log_(log) {
+  rc_.command_V.size = plant_.info().command_channels.size();
+  period_ns_ = std::llround(e_.sample_time_s * 1e9);
+}
+
+void RigLoop::log_command(std::int64_t now_ns) noexcept {
+  log_.append<1>(now_ns, [this](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm_; });
+}
+
+bool RigLoop::publish_sample(std::int64_t k) noexcept {
+  plant_.measure(m_);
+  const std::int64_t stamp = std::llround(static_cast<double>(k) * e_.sample_time_s * 1e9);
+  dds::to_msg(m_, e_.rig_id, stamp, k + 1 == e_.steps, sm_);
+  return sensor_.write(sm_);
+}
+
+RigLoop::Take RigLoop::take_command_for(std::int64_t k) noexcept {
+  while (commands_.take(cm_)) {
+    log_command(dds::monotonic_ns());
+    const auto apply = static_cast<std::int64_t>(cm_.apply_step());
+    if (apply == k) {
+      dds::to_rig_command(cm_, rc_);
+      if ((rc_.flags & amb::msg::kCommandLinkDropped) != 0) ++counters_.held_commands;
+      return Take::kHave;
+    }
+    if (apply > k) {
+      out_of_order_step_ = cm_.apply_step();
+      return Take::kOutOfOrder;
+    }
+  }
+  return Take::kNotYet;
+}
+
+RigStep RigLoop::log_and_step(std::int64_t k) noexcept {
+  plant_.truth(truth_);
+  dds::to_msg(truth_, m_, rc_, e_.rig_id, k, tm_);
+  const std::int64_t logged_at = dds::monotonic_ns();
+  log_.append<0>(logged_at, [this](amb::msg::RigLogBatch& b, std::size_t i) {
+    b.sensor()[i] = sm_;
+    b.truth()[i] = tm_;
+  });
+  log_.flush_due(logged_at);
+  const std::int64_t t0 = dds::monotonic_ns();
+  const plant::StepStatus st = plant_.step(rc_.command_V);
+  counters_.max_step_compute_s =
+      std::max(counters_.max_step_compute_s, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));
+  counters_.step = k + 1;
+  counters_.touchdown_events = truth_.touchdown_events;
+  box_.write(counters_);
+  return st == plant::StepStatus::kOk ? RigStep::kOk : RigStep::kPlantFailed;
+}
+
+RigStep RigLoop::apply_and_step(std::int64_t k) noexcept { return log_and_step(k); }
+
+RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcept {
+  if (dds::monotonic_ns() > deadline_ns + period_ns_) ++counters_.late_steps;  // behind our own schedule
+  // The newest command received before this step: zero-order hold.
+  bool fresh = false;
+  while (commands_.take(cm_)) {
+    log_command(deadline_ns);
+    const std::int64_t from = cm_.from_step() == dds::kNoCommand ? -1 : static_cast<std::int64_t>(cm_.from_step());
+    if (from > last_applied_from_) {
+      dds::to_rig_command(cm_, rc_);
+      last_applied_from_ = from;
+      fresh = true;
+    }
+  }
+  if (!fresh && k > e_.loop_steps) ++counters_.missing_commands;
+  plant_.measure(m_);
+  dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, sm_);
+  sensor_.write(sm_);  // best effort: a sample the transport refuses is a sample lost on the cable
+  rc_.apply_step = k;
+  return log_and_step(k);
+}
+
+int RigLoop::take_trailing_commands() noexcept {
+  int n = 0;
+  while (commands_.take(cm_)) {
+    log_command(dds::monotonic_ns());
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace amb::rig

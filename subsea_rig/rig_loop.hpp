@@ -1,0 +1,92 @@
+#pragma once
+// The rig's per-sample body, apart from its lifecycle (rig_app.hpp): what amb-rig does at each sampling
+// instant, as functions a test drives in-process with real DDS endpoints and an allocation counter
+// (tests/loops/rig_loop_test.cpp). Every method is REAL-TIME SAFE: it measures, converts
+// (core/dds/convert.hpp), writes best-effort (realtime) samples, appends to the log batcher (whose ring
+// hands batches to a writer thread), steps the plant, and hands its counters to the housekeeping thread
+// through a wait-free box. Nothing here allocates, locks, throws or formats a log line.
+//
+// lockstep, step k:  publish_sample(k); take_command_for(k) until kHave (the caller waits on the reader
+//                    in between: lockstep waits for its command by design); apply_and_step(k).
+// realtime, step k:  the caller sleeps to the step's deadline, then realtime_step(k, deadline): the newest
+//                    command received (zero-order hold), the sample, the log, the plant step.
+#include <cstdint>
+
+#include "amb/idl/amb_types.h"
+#include "amb/idl/amb_typesPubSubTypes.h"
+#include "core/dds/log_batcher.hpp"
+#include "core/dds/participant.hpp"
+#include "core/experiment/experiment.hpp"
+#include "core/link/lockstep_link.hpp"
+#include "core/plant/plant.hpp"
+#include "core/util/triple_buffer.hpp"
+
+namespace amb::rig {
+
+/// What the loop counts; the housekeeping thread publishes it as RigStatus at 10 Hz.
+struct RigCounters {
+  std::int64_t step = 0;               // steps done
+  std::uint64_t late_steps = 0;        // realtime: steps that began more than a period after their deadline
+  std::uint64_t missing_commands = 0;  // realtime: steps after the loop delay without a new command
+  std::uint64_t held_commands = 0;     // lockstep: steps holding the last command (the link lost the new one)
+  std::uint32_t touchdown_events = 0;
+  double max_step_compute_s = 0.0;  // the plant step alone
+};
+
+enum class RigStep { kOk, kPlantFailed };
+
+class RigLoop {
+ public:
+  using SensorWriter = dds::Writer<amb::msg::SensorSamplePubSubType>;
+  using CommandReader = dds::Reader<amb::msg::ActuatorCommandPubSubType>;
+  using Log = dds::LogBatcher<amb::msg::RigLogBatch>;
+
+  /// Not real-time safe (configure step). Every reference must outlive the loop.
+  RigLoop(const experiment::Experiment& e, plant::PlantBackend& plant, SensorWriter& sensor, CommandReader& commands,
+          Log& log);
+
+  // Lockstep.
+  /// Measures step k and publishes its sample (stamped k Ts). False if the write failed.
+  bool publish_sample(std::int64_t k) noexcept;
+  enum class Take { kHave, kNotYet, kOutOfOrder };
+  /// Takes arrived commands (each is logged) until the one the link stamped apply_step = k.
+  /// kOutOfOrder: a command for a later step came first (out_of_order_step() says which).
+  Take take_command_for(std::int64_t k) noexcept;
+  /// Logs the sample and the truth, applies the command taken for step k and steps the plant.
+  RigStep apply_and_step(std::int64_t k) noexcept;
+
+  // Realtime.
+  /// One whole step k whose deadline (CLOCK_MONOTONIC ns) has come.
+  RigStep realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcept;
+  /// Takes and logs whatever commands arrive after the last step (the answers to the last samples).
+  /// Returns how many were taken.
+  int take_trailing_commands() noexcept;
+
+  const RigCounters& counters() const noexcept { return counters_; }
+  /// The counters as the loop last published them, for another thread.
+  TripleBuffer<RigCounters>& counters_box() noexcept { return box_; }
+  std::uint64_t out_of_order_step() const noexcept { return out_of_order_step_; }
+
+ private:
+  void log_command(std::int64_t now_ns) noexcept;
+  RigStep log_and_step(std::int64_t k) noexcept;
+
+  const experiment::Experiment& e_;
+  plant::PlantBackend& plant_;
+  SensorWriter& sensor_;
+  CommandReader& commands_;
+  Log& log_;
+  plant::Measurement m_;
+  plant::Truth truth_;
+  link::RigCommand rc_;
+  amb::msg::SensorSample sm_;
+  amb::msg::ActuatorCommand cm_;
+  amb::msg::RigTruth tm_;
+  RigCounters counters_;
+  TripleBuffer<RigCounters> box_;
+  std::int64_t last_applied_from_ = -1;
+  std::uint64_t out_of_order_step_ = 0;
+  std::int64_t period_ns_ = 0;
+};
+
+}  // namespace amb::rig

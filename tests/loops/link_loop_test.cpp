@@ -1,0 +1,151 @@
+// The link's per-sample body (link_emulator/link_loop.hpp) allocates nothing, driven in-process with its
+// four real DDS endpoints on the default profiles against a rig and a shore played by another process:
+// realtime iterations (the wait set, scheduling, paced releases, events into the log ring, statistics
+// snapshots) and lockstep serving (LockstepLink, one command per rig step).
+#include "link_emulator/link_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "core/dds/app.hpp"
+#include "core/dds/log_path.hpp"
+#include "tests/loops/loop_peer.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+namespace amb::linkemu {
+namespace {
+
+using namespace std::chrono_literals;
+
+// The rig (a sample every 500 us in the subsea domain, commands taken) and the shore (every sample
+// answered in the shore domain). Lockstep: the rig sends sample k once the command for step k - L came.
+void play_rig_and_shore(const experiment::Experiment& e) {
+  dds::Participant subsea(test::peer_options(e, e.dds.subsea_domain, "rig-peer"));
+  dds::Participant shore(test::peer_options(e, e.dds.shore_domain, "shore-peer"));
+  const std::string profile = dds::control_profile(e.mode);
+  dds::Writer<amb::msg::SensorSamplePubSubType> rig_sensor(subsea, dds::kSensorTopic, profile);
+  dds::Reader<amb::msg::ActuatorCommandPubSubType> rig_command(subsea, dds::kCommandTopic, profile);
+  dds::Reader<amb::msg::SensorSamplePubSubType> shore_sensor(shore, dds::kSensorTopic, profile);
+  dds::Writer<amb::msg::ActuatorCommandPubSubType> shore_command(shore, dds::kCommandTopic, profile);
+  while (rig_sensor.matched() < 1 || shore_command.matched() < 1) std::this_thread::sleep_for(10ms);
+  std::this_thread::sleep_for(200ms);
+  amb::msg::SensorSample s, in;
+  amb::msg::ActuatorCommand c, out;
+  s.rig_id(e.rig_id);
+  s.channel_count(1);
+  c.rig_id(e.rig_id);
+  c.channel_count(1);
+  std::int64_t applied = -1;
+  for (std::uint64_t k = 0;; ++k) {
+    if (e.mode == "lockstep") {
+      // Step k waits for its command (the link resolves steps below the loop delay at once).
+      while (applied < static_cast<std::int64_t>(k) - 1) {
+        rig_command.wait(5ms);
+        while (rig_command.take(out)) applied = static_cast<std::int64_t>(out.apply_step());
+        while (shore_sensor.take(in)) {
+          c.from_step(in.step());
+          c.stamp_ns(in.stamp_ns());
+          shore_command.write(c);
+        }
+      }
+    }
+    s.step(k);
+    s.stamp_ns(e.mode == "lockstep" ? static_cast<std::int64_t>(k) * 83333 : dds::monotonic_ns());
+    rig_sensor.write(s);
+    if (e.mode != "lockstep") {
+      std::this_thread::sleep_for(500us);
+      while (shore_sensor.take(in)) {
+        c.from_step(in.step());
+        c.stamp_ns(dds::monotonic_ns());
+        shore_command.write(c);
+      }
+      while (rig_command.take(out)) {
+      }
+    }
+  }
+}
+
+struct LinkUnderTest {
+  explicit LinkUnderTest(const experiment::Experiment& e)
+      : exp(e),
+        subsea(test::peer_options(e, e.dds.subsea_domain, "link-subsea")),
+        shore(test::peer_options(e, e.dds.shore_domain, "link-shore")),
+        sensor_in(subsea, dds::kSensorTopic, dds::control_profile(e.mode), false),
+        command_out(subsea, dds::kCommandTopic, dds::control_profile(e.mode)),
+        sensor_out(shore, dds::kSensorTopic, dds::control_profile(e.mode)),
+        command_in(shore, dds::kCommandTopic, dds::control_profile(e.mode), false),
+        log(shore, dds::kLinkLogTopic, e.rig_id, e.mode),
+        loop(exp, sensor_in, sensor_out, command_in, command_out, log.batcher()) {}
+  bool matched() {
+    return sensor_in.wait_matched(1, 20s) && command_out.wait_matched(1, 20s) && sensor_out.wait_matched(1, 20s) &&
+           command_in.wait_matched(1, 20s);
+  }
+  experiment::Experiment exp;
+  dds::Participant subsea, shore;
+  dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in;
+  dds::Writer<amb::msg::ActuatorCommandPubSubType> command_out;
+  dds::Writer<amb::msg::SensorSamplePubSubType> sensor_out;
+  dds::Reader<amb::msg::ActuatorCommandPubSubType> command_in;
+  dds::LogPath<amb::msg::LinkSampleBatchPubSubType> log;
+  LinkLoop loop;
+};
+
+TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
+  const experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 46);
+  test::PeerProcess peers([&] { play_rig_and_shore(e); });
+  LinkUnderTest link(e);
+  ASSERT_TRUE(link.matched());
+  link.loop.realtime_start(dds::monotonic_ns());
+  auto iterate = [&](std::chrono::milliseconds how_long, std::size_t& allocations) {
+    const auto until = std::chrono::steady_clock::now() + how_long;
+    while (std::chrono::steady_clock::now() < until) {
+      test::AllocationCounter counter;
+      ASSERT_TRUE(link.loop.realtime_iteration());
+      allocations += counter.count();
+    }
+  };
+  std::size_t warmup = 0, allocations = 0;
+  iterate(300ms, warmup);
+  const std::uint64_t released_before = link.loop.pacing().released;
+  iterate(2000ms, allocations);
+  const std::uint64_t released = link.loop.pacing().released - released_before;
+  std::printf("realtime link loop: %zu allocations while releasing %llu messages (%zu while warming up)\n",
+              allocations, static_cast<unsigned long long>(released), warmup);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(released, 2000u);  // both directions carried traffic
+  LinkSnapshot s;
+  link.loop.stats_box().read(s);
+  EXPECT_GT(s.seq, 10u);  // the 100 ms snapshots reached the box
+  EXPECT_GT(s.direction[1].forwarded, 100u);
+}
+
+TEST(LinkLoop, LockstepServingAllocatesNothing) {
+  experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 48);
+  e.steps = 1000000;
+  test::PeerProcess peers([&] { play_rig_and_shore(e); });
+  LinkUnderTest link(e);
+  ASSERT_TRUE(link.matched());
+  auto serve = [&](std::int64_t steps, std::size_t& allocations) {
+    const std::int64_t until = link.loop.resolved_steps() + steps;
+    const auto give_up = std::chrono::steady_clock::now() + 60s;
+    while (link.loop.resolved_steps() < until) {
+      ASSERT_LT(std::chrono::steady_clock::now(), give_up) << "the lockstep loop stopped at step "
+                                                           << link.loop.resolved_steps();
+      test::AllocationCounter counter;
+      link.loop.lockstep_serve(10000000);
+      allocations += counter.count();
+    }
+  };
+  std::size_t warmup = 0, allocations = 0;
+  serve(200, warmup);
+  serve(1000, allocations);
+  std::printf("lockstep link loop: %zu allocations in 1000 resolved steps (%zu while warming up)\n", allocations,
+              warmup);
+  EXPECT_EQ(allocations, 0u);
+}
+
+}  // namespace
+}  // namespace amb::linkemu

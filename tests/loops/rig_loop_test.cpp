@@ -1,0 +1,128 @@
+// The rig's per-sample body (subsea_rig/rig_loop.hpp) allocates nothing, driven in-process with its real
+// DDS endpoints on the default profiles (configs/dds/qos.xml) against a link played by another process:
+// realtime steps (best-effort writes, newest-command hold, the log ring) and lockstep steps (the reliable
+// control path, waiting for each step's command).
+#include "subsea_rig/rig_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "core/backend/plant_factory.hpp"
+#include "core/dds/app.hpp"
+#include "core/dds/log_path.hpp"
+#include "tests/loops/loop_peer.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+namespace amb::rig {
+namespace {
+
+using namespace std::chrono_literals;
+
+// The link's side: answers every sensor sample with a command for it (realtime: apply_step 0; lockstep:
+// stamped to apply at the sample's own step, as a one-sample loop delay would).
+void play_link(const experiment::Experiment& e) {
+  dds::Participant p(test::peer_options(e, e.dds.subsea_domain, "link-peer"));
+  const std::string profile = dds::control_profile(e.mode);
+  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, profile);
+  dds::Writer<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, profile);
+  amb::msg::SensorSample s;
+  amb::msg::ActuatorCommand c;
+  c.rig_id(e.rig_id);
+  c.channel_count(1);
+  for (;;) {
+    sensor.wait(50ms);
+    while (sensor.take(s)) {
+      c.from_step(s.step());
+      c.apply_step(e.mode == "lockstep" ? s.step() : 0);
+      c.command_V()[0] = 0.01;
+      command.write(c);
+    }
+  }
+}
+
+struct RigUnderTest {
+  explicit RigUnderTest(const experiment::Experiment& e)
+      : exp(e),
+        plant(plant::make_plant(e)),
+        dp(test::peer_options(e, e.dds.subsea_domain, "rig-under-test")),
+        sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode)),
+        command(dp, dds::kCommandTopic, dds::control_profile(e.mode)),
+        log(dp, dds::kRigLogTopic, e.rig_id, e.mode),
+        loop(exp, *plant, sensor, command, log.batcher()) {}
+  experiment::Experiment exp;
+  std::unique_ptr<plant::PlantBackend> plant;
+  dds::Participant dp;
+  dds::Writer<amb::msg::SensorSamplePubSubType> sensor;
+  dds::Reader<amb::msg::ActuatorCommandPubSubType> command;
+  dds::LogPath<amb::msg::RigLogBatchPubSubType> log;
+  RigLoop loop;
+};
+
+TEST(RigLoop, RealtimeStepsAllocateNothing) {
+  experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 40);
+  e.steps = 100000;
+  test::PeerProcess link([&] { play_link(e); });
+  RigUnderTest rig(e);
+  ASSERT_TRUE(rig.sensor.wait_matched(1, 20s));
+  ASSERT_TRUE(rig.command.wait_matched(1, 20s));
+  const std::int64_t period_ns = 500000;  // 2 kHz: the peer keeps up on a loaded host
+  std::int64_t deadline = dds::monotonic_ns();
+  std::int64_t k = 0;
+  auto run = [&](int steps, std::size_t& allocations) {
+    for (int i = 0; i < steps; ++i, ++k) {
+      deadline += period_ns;
+      while (dds::monotonic_ns() < deadline) std::this_thread::sleep_for(50us);
+      test::AllocationCounter counter;
+      ASSERT_EQ(rig.loop.realtime_step(k, deadline), RigStep::kOk);
+      allocations += counter.count();
+    }
+  };
+  std::size_t warmup = 0, allocations = 0;
+  run(200, warmup);
+  const std::uint64_t commands_before = rig.log.batcher().records(1);
+  run(2000, allocations);
+  std::printf("realtime rig loop: %zu allocations in 2000 steps (%zu in the 200 warm-up steps)\n", allocations,
+              warmup);
+  EXPECT_EQ(allocations, 0u);
+  // The steps did the real work: commands came back and were taken, samples and truth were logged.
+  EXPECT_GT(rig.log.batcher().records(1) - commands_before, 1000u);
+  EXPECT_EQ(rig.loop.counters().step, k);
+  EXPECT_GE(rig.log.batcher().records(0), static_cast<std::uint64_t>(k));
+}
+
+TEST(RigLoop, LockstepStepsAllocateNothing) {
+  experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 42);
+  e.steps = 100000;
+  test::PeerProcess link([&] { play_link(e); });
+  RigUnderTest rig(e);
+  ASSERT_TRUE(rig.sensor.wait_matched(1, 20s));
+  ASSERT_TRUE(rig.command.wait_matched(1, 20s));
+  std::int64_t k = 0;
+  auto run = [&](int steps, std::size_t& allocations) {
+    for (int i = 0; i < steps; ++i, ++k) {
+      test::AllocationCounter counter;
+      ASSERT_TRUE(rig.loop.publish_sample(k));
+      const auto give_up = std::chrono::steady_clock::now() + 10s;
+      RigLoop::Take t;
+      while ((t = rig.loop.take_command_for(k)) == RigLoop::Take::kNotYet) {
+        ASSERT_LT(std::chrono::steady_clock::now(), give_up) << "no command for step " << k;
+        rig.command.wait(10ms);
+      }
+      ASSERT_EQ(t, RigLoop::Take::kHave);
+      ASSERT_EQ(rig.loop.apply_and_step(k), RigStep::kOk);
+      allocations += counter.count();
+    }
+  };
+  std::size_t warmup = 0, allocations = 0;
+  run(200, warmup);
+  run(1000, allocations);
+  std::printf("lockstep rig loop: %zu allocations in 1000 steps (%zu in the 200 warm-up steps)\n", allocations,
+              warmup);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(rig.loop.counters().step, k);
+}
+
+}  // namespace
+}  // namespace amb::rig

@@ -1,0 +1,80 @@
+// The shore's per-sample body (shore_controller/shore_loop.hpp) allocates nothing, driven in-process with
+// its real DDS endpoints on the default profiles against a link played by another process that sends
+// sensor samples and takes the commands.
+#include "shore_controller/shore_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "core/dds/app.hpp"
+#include "core/dds/log_path.hpp"
+#include "core/sim/controller_factory.hpp"
+#include "tests/loops/loop_peer.hpp"
+#include "tests/support/alloc_counter.hpp"
+
+namespace amb::shore {
+namespace {
+
+using namespace std::chrono_literals;
+
+// The link's side in the shore domain: a sample every 500 us (the beam hanging still), commands taken.
+void play_link(const experiment::Experiment& e) {
+  dds::Participant p(test::peer_options(e, e.dds.shore_domain, "link-peer"));
+  const std::string profile = dds::control_profile(e.mode);
+  dds::Writer<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, profile);
+  dds::Reader<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, profile);
+  amb::msg::SensorSample s;
+  amb::msg::ActuatorCommand c;
+  s.rig_id(e.rig_id);
+  s.channel_count(1);
+  for (std::uint64_t k = 0;; ++k) {
+    s.step(k);
+    s.stamp_ns(dds::monotonic_ns());
+    s.sensor_V()[0] = 1e-3 * std::sin(1e-2 * static_cast<double>(k));
+    sensor.write(s);
+    while (command.take(c)) {
+    }
+    std::this_thread::sleep_for(500us);
+  }
+}
+
+TEST(ShoreLoop, ServingSamplesAllocatesNothing) {
+  const experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 44);
+  test::PeerProcess link([&] { play_link(e); });
+  auto controller = control::make_controller(e);
+  dds::Participant dp(test::peer_options(e, e.dds.shore_domain, "shore-under-test"));
+  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode));
+  dds::Writer<amb::msg::ActuatorCommandPubSubType> command(dp, dds::kCommandTopic, dds::control_profile(e.mode));
+  dds::LogPath<amb::msg::ShoreLogBatchPubSubType> log(dp, dds::kShoreLogTopic, e.rig_id, e.mode);
+  ShoreLoop loop(e, *controller, sensor, command, log.batcher());
+  ASSERT_TRUE(sensor.wait_matched(1, 20s));
+  ASSERT_TRUE(command.wait_matched(1, 20s));
+  controller->activate();
+  auto serve = [&](std::uint64_t samples, std::size_t& allocations) {
+    const std::uint64_t until = loop.counters().updates + samples;
+    const auto give_up = std::chrono::steady_clock::now() + 60s;
+    while (loop.counters().updates < until) {
+      ASSERT_LT(std::chrono::steady_clock::now(), give_up) << "the peer's samples stopped coming";
+      test::AllocationCounter counter;
+      sensor.wait(20ms);
+      loop.serve();
+      allocations += counter.count();
+    }
+  };
+  std::size_t warmup = 0, allocations = 0;
+  serve(200, warmup);
+  serve(2000, allocations);
+  std::printf("shore loop: %zu allocations in %llu updates (%zu while warming up)\n", allocations,
+              static_cast<unsigned long long>(loop.counters().updates), warmup);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(loop.counters().failed_command_writes, 0u);
+  EXPECT_GT(log.batcher().records(1), 2000u);  // the commands it sent were logged
+  EXPECT_GT(loop.median_update_s(), 0.0);
+}
+
+}  // namespace
+}  // namespace amb::shore

@@ -1,0 +1,104 @@
+#include "tools/sim_runner.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "core/backend/plant_factory.hpp"
+#include "core/dds/convert.hpp"
+#include "core/link/lockstep_link.hpp"
+#include "core/monitor/log_metadata.hpp"
+#include "core/monitor/sample_log.hpp"
+#include "core/sim/controller_factory.hpp"
+
+namespace amb::sim {
+
+namespace {
+std::int64_t sim_stamp_ns(std::int64_t step, double ts) {
+  return static_cast<std::int64_t>(std::llround(static_cast<double>(step) * ts * 1e9));
+}
+}  // namespace
+
+SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesystem::path& log_h5,
+                            const std::function<void(double)>& progress) {
+  const auto t_start = std::chrono::steady_clock::now();
+  auto plant = plant::make_plant(e);
+  const plant::PlantInfo& info = plant->info();
+  auto controller = control::make_controller(e);
+  controller->activate();
+  link::LockstepLink link(e.link, e.sample_time_s, e.min_loop_steps, info.command_channels.size());
+  monitor::SampleLogWriter log(log_h5.string(), monitor::log_metadata(e));
+
+  // Every value takes the distributed run's path: plant -> message -> (link) -> controller -> message,
+  // and each logged record is made from the message, as amb-monitor makes it (core/dds/convert.hpp).
+  SimOutcome out;
+  plant::Measurement m;
+  plant::Truth truth;
+  control::ControllerInput cin;
+  control::ControllerOutput cout;
+  link::RigCommand rc;
+  amb::msg::SensorSample sm;
+  amb::msg::ActuatorCommand cm;
+  amb::msg::RigTruth tm;
+  amb::msg::LinkSampleEvent ev;
+  monitor::SensorRecord sr;
+  monitor::CommandRecord cr;
+  monitor::TruthRecord tr;
+  monitor::LinkSampleRecord lr;
+  const std::uint32_t id = e.rig_id;
+  const std::int64_t tenth = std::max<std::int64_t>(1, e.steps / 10);
+  for (std::int64_t k = 0; k < e.steps; ++k) {
+    plant->measure(m);
+    const std::int64_t stamp = sim_stamp_ns(k, e.sample_time_s);
+    dds::to_msg(m, id, stamp, k + 1 == e.steps, sm);
+    dds::to_record(sm, sr);
+    log.append(monitor::Stream::kSensorSubsea, sr);
+
+    const link::HopFate up = link.on_sensor(k);
+    dds::to_msg(id, 0, static_cast<std::uint64_t>(k), up, ev);
+    dds::to_record(ev, lr);
+    log.append(lr);
+    if (up.delivered) {
+      sm.link_delay_ns(up.delay_ns);
+      dds::to_record(sm, sr);
+      log.append(monitor::Stream::kSensorShore, sr);
+      dds::to_controller_input(sm, static_cast<std::size_t>(controller->input_size()),
+                               experiment::reference_V(e, k), cin);
+      controller->update(cin, cout);
+      dds::to_msg(cout, id, sm.step(), sm.stamp_ns(), cm);
+      dds::to_record(cm, cr);
+      log.append(monitor::Stream::kCommandShore, cr);
+      dds::to_rig_command(cm, rc);
+      const link::HopFate dn = link.on_command(k, rc.command_V, cm.status_flags());
+      dds::to_msg(id, 1, static_cast<std::uint64_t>(k), dn, ev);
+      dds::to_record(ev, lr);
+      log.append(lr);
+    }
+    // The command for this step is resolved now (min_loop_steps >= 1).
+    if (!link.next_rig_command(rc)) {
+      out.solver_failed = true;
+      out.solver_error = "lockstep link did not resolve step " + std::to_string(k);
+      break;
+    }
+    dds::to_msg(rc, id, stamp, cm);
+    dds::to_record(cm, cr);
+    log.append(monitor::Stream::kCommandSubsea, cr);
+    // Truth at t_k with the command held over [t_k, t_k+1), then the step.
+    plant->truth(truth);
+    dds::to_msg(truth, m, rc, id, k, tm);
+    dds::to_record(tm, tr);
+    log.append(tr);
+    const plant::StepStatus st = plant->step(rc.command_V);
+    out.steps = k + 1;
+    if (st != plant::StepStatus::kOk) {
+      out.solver_failed = true;
+      out.solver_error = "plant step " + std::to_string(k) + " failed: " + plant->last_error();
+      break;
+    }
+    if (progress && (k + 1) % tenth == 0) progress(static_cast<double>(k + 1) / static_cast<double>(e.steps));
+  }
+  log.close();
+  out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  return out;
+}
+
+}  // namespace amb::sim
