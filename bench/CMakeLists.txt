@@ -4,7 +4,7 @@
 
 # Balancing-beam rig and controller cost at 2 kHz (run from the repository top: reads configs/rigs/beam.toml).
 add_executable(beam_bench beam_bench.cpp)
-target_link_libraries(beam_bench PRIVATE amb_control amb_plant benchmark::benchmark amb_warnings)
+target_link_libraries(beam_bench PRIVATE amb_design amb_control amb_plant benchmark::benchmark amb_warnings)
 
 # Link emulator's real-time path.
 add_executable(link_bench link_bench.cpp)
@@ -41,4 +41,4 @@ target_link_libraries(monitor_feed_bench PRIVATE amb_sim amb_dds amb_monitor CLI
 
 # Rotor TPF controller update (both axes) against the same controller as a dense state space and the PID.
 add_executable(tpf_bench tpf_bench.cpp)
-target_link_libraries(tpf_bench PRIVATE amb_control benchmark::benchmark amb_warnings)
+target_link_libraries(tpf_bench PRIVATE amb_control amb_rotor benchmark::benchmark amb_warnings)

@@ -15,7 +15,7 @@
 #include <memory>
 #include <vector>
 
-#include "core/control/beam_design.hpp"
+#include "core/design/beam_design.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/plant/beam_backend.hpp"
 

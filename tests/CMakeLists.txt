@@ -8,7 +8,7 @@ amb_add_tests(numerics LIBS amb_numerics)
 amb_add_tests(config LIBS amb_config)
 amb_add_tests(plant LIBS amb_plant)
 amb_add_tests(rotor LIBS amb_rotor)
-amb_add_tests(control LIBS amb_control amb_tpf)
+amb_add_tests(control LIBS amb_control amb_design amb_tpf)
 # The delay-margin test analyses experiment files (load_experiment, make_controller) and ISO 14839-3 zones.
 target_link_libraries(delay_margin_test PRIVATE amb_sim)
 amb_add_tests(tpf LIBS amb_tpf)

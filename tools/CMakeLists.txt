@@ -12,4 +12,4 @@ add_executable(amb-discovery-server amb_discovery_server_main.cpp)
 target_link_libraries(amb-discovery-server PRIVATE amb_dds CLI11::CLI11 spdlog::spdlog amb_warnings)
 
 add_executable(amb-design amb_design_main.cpp design_model.cpp design_tpf.cpp design_margin.cpp)
-target_link_libraries(amb-design PRIVATE amb_rotor amb_tpf amb_sim amb_tools_common CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(amb-design PRIVATE amb_rotor amb_design amb_tpf amb_sim amb_tools_common CLI11::CLI11 spdlog::spdlog)

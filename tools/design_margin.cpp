@@ -11,8 +11,8 @@
 #include <sstream>
 
 #include "core/config/toml_reader.hpp"
-#include "core/control/beam_design.hpp"
-#include "core/control/delay_margin.hpp"
+#include "core/design/beam_design.hpp"
+#include "core/design/delay_margin.hpp"
 #include "core/control/tpf_controller.hpp"
 #include "core/monitor/standards.hpp"
 #include "core/numerics/discretize.hpp"

@@ -1,1 +1,1 @@
-amb_add_library(amb_control DEPS amb_util amb_numerics amb_config amb_plant amb_rotor)
+amb_add_library(amb_control DEPS amb_util amb_numerics amb_config)

@@ -6,12 +6,12 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/control/axis_controller.hpp"
-#include "core/control/beam_design.hpp"
+#include "core/design/axis_controller.hpp"
+#include "core/design/beam_design.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
-#include "core/control/rotor_design.hpp"
-#include "core/control/rotor_hinf.hpp"
+#include "core/design/rotor_design.hpp"
+#include "core/design/rotor_hinf.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/control/tpf_controller.hpp"
 #include "core/link/lockstep_channel.hpp"

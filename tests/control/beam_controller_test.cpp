@@ -14,8 +14,8 @@
 #include <random>
 #include <vector>
 
-#include "core/control/beam_design.hpp"
-#include "core/control/closed_loop.hpp"
+#include "core/design/beam_design.hpp"
+#include "core/design/closed_loop.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/numerics/discretize.hpp"

@@ -15,7 +15,7 @@
 //   - the decentralized PID of configs/experiments/rotor_levitation_pid_1ts.toml on the 92-state full model
 //     is stable at a loop delay of 1 sample (its margin) and not at 2;
 //   - linear_model() of the PID, state-space and observer-feedback controllers.
-#include "core/control/delay_margin.hpp"
+#include "core/design/delay_margin.hpp"
 
 #include <gtest/gtest.h>
 
@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include "core/control/closed_loop.hpp"
+#include "core/design/closed_loop.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
 #include "core/control/state_space_controller.hpp"

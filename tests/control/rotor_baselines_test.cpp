@@ -18,13 +18,13 @@
 #include <string>
 #include <vector>
 
-#include "core/control/axis_controller.hpp"
-#include "core/control/closed_loop.hpp"
-#include "core/control/delay_margin.hpp"
+#include "core/design/axis_controller.hpp"
+#include "core/design/closed_loop.hpp"
+#include "core/design/delay_margin.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
-#include "core/control/rotor_design.hpp"
-#include "core/control/rotor_hinf.hpp"
+#include "core/design/rotor_design.hpp"
+#include "core/design/rotor_hinf.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/hinf.hpp"
 #include "core/numerics/mat_file.hpp"

@@ -10,9 +10,9 @@
 #include <numbers>
 #include <random>
 
-#include "core/control/axis_controller.hpp"
-#include "core/control/closed_loop.hpp"
-#include "core/control/delay_margin.hpp"
+#include "core/design/axis_controller.hpp"
+#include "core/design/closed_loop.hpp"
+#include "core/design/delay_margin.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/numerics/model_reduction.hpp"

@@ -1,4 +1,4 @@
-#include "core/control/closed_loop.hpp"
+#include "core/design/closed_loop.hpp"
 
 #include <cmath>
 #include <stdexcept>

@@ -1,4 +1,4 @@
-#include "core/control/delay_margin.hpp"
+#include "core/design/delay_margin.hpp"
 
 #include <algorithm>
 #include <array>
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "core/control/closed_loop.hpp"
+#include "core/design/closed_loop.hpp"
 #include "core/link/link_config.hpp"
 #include "core/numerics/discretize.hpp"
 

@@ -1,4 +1,4 @@
-#include "core/control/rotor_hinf.hpp"
+#include "core/design/rotor_hinf.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "core/control/axis_controller.hpp"
+#include "core/design/axis_controller.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/model_reduction.hpp"
 

@@ -1,4 +1,4 @@
-#include "core/control/beam_design.hpp"
+#include "core/design/beam_design.hpp"
 
 namespace amb::control {
 

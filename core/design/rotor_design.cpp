@@ -1,9 +1,9 @@
-#include "core/control/rotor_design.hpp"
+#include "core/design/rotor_design.hpp"
 
 #include <stdexcept>
 #include <string>
 
-#include "core/control/axis_controller.hpp"
+#include "core/design/axis_controller.hpp"
 
 namespace amb::control {
 namespace {

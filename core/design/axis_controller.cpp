@@ -1,4 +1,4 @@
-#include "core/control/axis_controller.hpp"
+#include "core/design/axis_controller.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "core/control/closed_loop.hpp"
+#include "core/design/closed_loop.hpp"
 #include "core/rotor/rotor_models.hpp"
 
 extern "C" {
