@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <stdexcept>
 
 #include "core/config/toml_reader.hpp"
@@ -27,13 +26,6 @@ PidGains default_rotor_pid_gains() {
   g.notch_hz = 546.0;
   g.notch_quality = 3.0;
   return g;
-}
-
-double PidController::advance(const Biquad& f, BiquadState& z, double v) noexcept {
-  const double y = f.b0 * v + z.z1;
-  z.z1 = f.b1 * v - f.a1 * y + z.z2;
-  z.z2 = f.b2 * v - f.a2 * y;
-  return y;
 }
 
 PidController::PidController(PidGains gains, PidControllerOptions options)
@@ -68,30 +60,8 @@ void PidController::configure() {
     bad("notch_quality", gains_.notch_quality, "must be > 0");
   }
   const double ts = options_.sample_time_s;
-  lowpass_ = Biquad{};
-  if (gains_.lowpass_hz > 0.0) {
-    // Butterworth (Q = 1/sqrt 2): H(s) = w^2 / (s^2 + w/Q s + w^2).
-    const double k = std::tan(std::numbers::pi * gains_.lowpass_hz * ts);
-    const double q = 1.0 / std::numbers::sqrt2;
-    const double norm = 1.0 / (1.0 + k / q + k * k);
-    lowpass_.b0 = k * k * norm;
-    lowpass_.b1 = 2.0 * lowpass_.b0;
-    lowpass_.b2 = lowpass_.b0;
-    lowpass_.a1 = 2.0 * (k * k - 1.0) * norm;
-    lowpass_.a2 = (1.0 - k / q + k * k) * norm;
-  }
-  notch_ = Biquad{};
-  if (gains_.notch_hz > 0.0) {
-    // H(s) = (s^2 + w^2) / (s^2 + w/Q s + w^2).
-    const double k = std::tan(std::numbers::pi * gains_.notch_hz * ts);
-    const double q = gains_.notch_quality;
-    const double norm = 1.0 / (1.0 + k / q + k * k);
-    notch_.b0 = (1.0 + k * k) * norm;
-    notch_.b1 = 2.0 * (k * k - 1.0) * norm;
-    notch_.b2 = notch_.b0;
-    notch_.a1 = notch_.b1;
-    notch_.a2 = (1.0 - k / q + k * k) * norm;
-  }
+  lowpass_ = gains_.lowpass_hz > 0.0 ? butterworth_lowpass_biquad(gains_.lowpass_hz, ts) : Biquad{};
+  notch_ = gains_.notch_hz > 0.0 ? notch_biquad(gains_.notch_hz, gains_.notch_quality, ts) : Biquad{};
   configured_ = true;
 }
 

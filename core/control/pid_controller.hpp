@@ -10,7 +10,8 @@
 //   D[k] = tau_d/(tau_d+Ts) D[k-1] + (y[k]-y[k-1])/(tau_d+Ts)
 //   v[k] = -( kp y[k] + I[k] + kd D[k] )
 //
-// Two optional biquads follow on the output, both by the bilinear transform prewarped to their centre:
+// Two optional biquads (biquad.hpp) follow on the output, both by the bilinear transform prewarped to
+// their centre:
 // a notch (notch_hz > 0, quality notch_quality) and a Butterworth low-pass (lowpass_hz > 0). The notch is
 // what lets a decentralized PID levitate the flexible rotor: its sensors sit outboard of the AMBs, and the
 // second bending mode (about 550 Hz) has its node between sensor and actuator, so that any phase-lead
@@ -26,6 +27,7 @@
 #include <array>
 #include <string>
 
+#include "core/control/biquad.hpp"
 #include "core/control/controller.hpp"
 #include "core/numerics/state_space.hpp"
 
@@ -80,13 +82,6 @@ class PidController final : public Controller {
   std::optional<numerics::StateSpace> linear_model() const override;
 
  private:
-  /// y[k] = b0 v[k] + z1;  z1 <- b1 v - a1 y + z2;  z2 <- b2 v - a2 y  (transposed direct form II, a0 = 1).
-  struct Biquad {
-    double b0 = 1.0, b1 = 0.0, b2 = 0.0, a1 = 0.0, a2 = 0.0;
-  };
-  struct BiquadState {
-    double z1 = 0.0, z2 = 0.0;
-  };
   struct Channel {
     double integral = 0.0;
     double derivative = 0.0;
@@ -94,8 +89,6 @@ class PidController final : public Controller {
     double last_good_y = 0.0;
     BiquadState notch, lowpass;
   };
-  static double advance(const Biquad& f, BiquadState& z, double v) noexcept;
-
   PidGains gains_;
   PidControllerOptions options_;
   std::array<Channel, kMaxChannels> ch_{};

@@ -1,7 +1,6 @@
 #include "core/control/tpf_controller.hpp"
 
 #include <cmath>
-#include <numbers>
 #include <stdexcept>
 
 #include "core/config/toml_reader.hpp"
@@ -15,14 +14,6 @@ namespace {
 
 [[noreturn]] void bad_option(const std::string& field, double value, const std::string& why) {
   throw ConfigError("controller." + field + " = " + config::format_number(value) + ": " + why);
-}
-
-/// Notch by the bilinear transform prewarped to its centre: H(s) = (s^2 + w0^2) / (s^2 + s w0 / Q + w0^2).
-std::array<double, 5> notch_biquad(double hz, double quality, double Ts) {
-  const double k = std::tan(std::numbers::pi * hz * Ts);
-  const double norm = 1.0 / (1.0 + k / quality + k * k);
-  const double b0 = (1.0 + k * k) * norm, b1 = 2.0 * (k * k - 1.0) * norm;
-  return {b0, b1, b0, b1, (1.0 - k / quality + k * k) * norm};
 }
 
 }  // namespace
@@ -148,7 +139,7 @@ numerics::StateSpace to_state_space(const TpfAxisDesign& d) {
   const int n = static_cast<int>(d.Phi.rows()), m = static_cast<int>(d.Gamma.cols()),
             p = static_cast<int>(d.C.rows());
   const int L = d.L, nb = L * m, nq = d.ki > 0.0 ? p : 0;
-  const bool notch = !(d.notch[0] == 1.0 && d.notch[1] == 0.0 && d.notch[2] == 0.0);
+  const bool notch = !d.notch.is_identity();
   const int nn = notch ? 2 * p : 0;
   const int ib = n, iq = n + nb, in = n + nb + nq, N = n + nb + nq + nn;
   // Notch per channel (transposed direct form II): y_n = b0 y + z1; z1' = b1 y - a1 y_n + z2;
@@ -157,7 +148,7 @@ numerics::StateSpace to_state_space(const TpfAxisDesign& d) {
   Eigen::MatrixXd Cn = Eigen::MatrixXd::Zero(p, nn), Dn = Eigen::MatrixXd::Identity(p, p);
   if (notch) {
     const auto& [b0, b1, b2, a1, a2] = d.notch;
-    for (int c = 0; c < p; ++c) {
+    for (int c = 0; c < p; ++c) {  // the realisation of biquad.hpp per channel
       const int z1 = 2 * c, z2 = 2 * c + 1;
       Cn(c, z1) = 1.0;
       Dn(c, c) = b0;
@@ -246,7 +237,7 @@ void TpfController::configure() {
     s.q = Eigen::VectorXd::Zero(p);
     s.y = Eigen::VectorXd::Zero(p);
     s.buffer = Eigen::MatrixXd::Zero(m, d_.L);
-    s.notch_z.assign(static_cast<std::size_t>(p), {0.0, 0.0});
+    s.notch_z.assign(static_cast<std::size_t>(p), BiquadState{});
   }
 }
 
@@ -255,7 +246,7 @@ void TpfController::activate() {
     s.xp.setZero();
     s.q.setZero();
     s.buffer.setZero();
-    for (auto& z : s.notch_z) z = {0.0, 0.0};
+    for (auto& z : s.notch_z) z = BiquadState{};
     s.head = 0;
   }
   last_good_y_ = ChannelVector{};
@@ -268,7 +259,6 @@ void TpfController::update(const ControllerInput& in, ControllerOutput& out) noe
   out.input_rejected = false;
   for (int c = 0; c < channels_; ++c) out.command_V[static_cast<std::size_t>(c)] = 0.0;
   if (!active_) return;
-  const auto& [b0, b1, b2, a1, a2] = d_.notch;
   for (std::size_t a = 0; a < axes_.size(); ++a) {
     Axis& s = state_[a];
     const auto& ch = axes_[a];
@@ -277,11 +267,7 @@ void TpfController::update(const ControllerInput& in, ControllerOutput& out) noe
       const auto c = static_cast<std::size_t>(ch[static_cast<std::size_t>(i)]);
       const double raw = c < in.sensor_V.size ? in.sensor_V[c] : kNoValue;
       const double y = accept_sensor_value(raw, sensor_limit_V_, last_good_y_[c], out.input_rejected);
-      auto& z = s.notch_z[static_cast<std::size_t>(i)];
-      const double yn = b0 * y + z[0];
-      z[0] = b1 * y - a1 * yn + z[1];
-      z[1] = b2 * y - a2 * yn;
-      s.y[i] = yn;
+      s.y[i] = advance(d_.notch, s.notch_z[static_cast<std::size_t>(i)], y);
     }
     s.e.noalias() = s.y - d_.C * s.xp;
     s.xf = s.xp;

@@ -40,6 +40,7 @@
 #include <string>
 #include <vector>
 
+#include "core/control/biquad.hpp"
 #include "core/control/controller.hpp"
 #include "core/numerics/state_space.hpp"
 
@@ -87,8 +88,7 @@ struct TpfAxisDesign {
   double ki = 0.0;
   double Ts = 0.0;
   int L = 1;
-  /// Notch biquad (transposed direct form II, a0 = 1): b0, b1, b2, a1, a2; identity when off.
-  std::array<double, 5> notch = {1.0, 0.0, 0.0, 0.0, 0.0};
+  Biquad notch;  ///< the sensor notch (biquad.hpp); identity when off
 };
 
 /// Designs one axis from the continuous model (A, B, C) and the TPF gain K (m x n). Throws
@@ -124,7 +124,7 @@ class TpfController final : public Controller {
     Eigen::VectorXd xp, xf, e, u, q;
     Eigen::MatrixXd buffer;  ///< m x L ring: column `head` holds u[k-L]
     Eigen::VectorXd y;
-    std::vector<std::array<double, 2>> notch_z;
+    std::vector<BiquadState> notch_z;
     int head = 0;
   };
   TpfAxisDesign d_;
