@@ -15,8 +15,8 @@
 #include <memory>
 #include <vector>
 
-#include "core/design/beam_design.hpp"
 #include "core/control/state_space_controller.hpp"
+#include "core/design/beam_design.hpp"
 #include "core/plant/beam_backend.hpp"
 
 namespace {

@@ -11,9 +11,9 @@
 #include <sstream>
 
 #include "core/config/toml_reader.hpp"
+#include "core/control/tpf_controller.hpp"
 #include "core/design/beam_design.hpp"
 #include "core/design/delay_margin.hpp"
-#include "core/control/tpf_controller.hpp"
 #include "core/monitor/standards.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/plant/beam_model.hpp"
@@ -193,7 +193,7 @@ int experiment_margin(const MarginOptions& o) {
 int tpf_margin(const MarginOptions& o) {
   const control::TpfGain g = control::load_tpf_gain(o.tpf_mat);
   const std::vector<double> delays = parse_delays(o.delays_s);
-  control::DdeOptions dopt;
+  numerics::DdeOptions dopt;
   dopt.nodes = o.nodes;
   std::printf(
       "amb-design margin: TPF state feedback x' = A x + B K e^{AD} x(t - D) from %s (%d states, %d inputs); "
@@ -202,13 +202,14 @@ int tpf_margin(const MarginOptions& o) {
       delays.size(), o.nodes);
   const auto t0 = std::chrono::steady_clock::now();
   std::size_t done = 0;
-  const auto scan = control::scan_tpf_delays(g.A, g.B, g.K, delays, dopt, [&](const control::DdeSpectrum& s) {
-    ++done;
-    if (done % 20 == 0 || done == delays.size()) {
-      spdlog::info("margin tpf: {}/{} delays, D = {:.4g} s, rightmost Re = {:.4g} 1/s", done, delays.size(),
-                   s.delay_s, s.rightmost_real());
-    }
-  });
+  const auto scan =
+      control::scan_tpf_delays(g.A, g.B, g.K, delays, dopt, [&](const numerics::DdeSpectrum& s) {
+        ++done;
+        if (done % 20 == 0 || done == delays.size()) {
+          spdlog::info("margin tpf: {}/{} delays, D = {:.4g} s, rightmost Re = {:.4g} 1/s", done,
+                       delays.size(), s.delay_s, s.rightmost_real());
+        }
+      });
   std::printf("  %12s  %14s  %12s  %10s\n", "D_s", "max_Re_s_1/s", "Im_s_Hz", "residual");
   json points = json::array();
   for (const auto& p : scan.points) {

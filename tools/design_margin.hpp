@@ -1,5 +1,5 @@
 #pragma once
-// `amb-design margin`: the exact delay margins of a controller (core/control/delay_margin.hpp).
+// `amb-design margin`: the exact delay margins of a controller (core/design/delay_margin.hpp).
 //
 //   amb-design margin --experiment configs/experiments/X.toml [--max-delay 40] [--mode fixed|matched|both]
 //                     [--velocity-factor 0.67] [--speed-rpm 0] [--json out.json]

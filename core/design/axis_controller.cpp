@@ -9,15 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "core/design/closed_loop.hpp"
 #include "core/rotor/rotor_models.hpp"
-
-extern "C" {
-// SLICOT TB01ID: balancing of [A B; C 0] by a diagonal state similarity transformation.
-void tb01id_(const char* job, const int* n, const int* m, const int* p, double* maxred, double* a,
-             const int* lda, double* b, const int* ldb, double* c, const int* ldc, double* scale, int* info,
-             std::size_t job_len);
-}
 
 namespace amb::control {
 namespace {
@@ -82,23 +74,6 @@ numerics::StateSpace replicate_axes(const numerics::StateSpace& K) {
   return R;
 }
 
-numerics::StateSpace balance_states(const numerics::StateSpace& sys) {
-  sys.validate();
-  numerics::StateSpace s = sys;
-  const int n = s.states(), m = s.inputs(), p = s.outputs();
-  if (n == 0) return s;
-  double maxred = 0.0;  // SLICOT default: 10
-  Eigen::VectorXd scale(n);
-  int info = 0;
-  const int lda = n, ldc = std::max(1, p);
-  tb01id_("A", &n, &m, &p, &maxred, s.A.data(), &lda, s.B.data(), &lda, s.C.data(), &ldc, scale.data(), &info,
-          1);
-  if (info != 0)
-    throw std::runtime_error("balance_states: SLICOT TB01ID failed with INFO = " + std::to_string(info));
-  s.state_names.clear();
-  return s;
-}
-
 ObserverFeedbackDesign replicate_axes(const ObserverFeedbackDesign& a) {
   const int n = static_cast<int>(a.Phi.rows()), m = static_cast<int>(a.Gamma.cols());
   const int p = static_cast<int>(a.C.rows()), L = a.loop_delay_steps, nq = static_cast<int>(a.Kq.cols());
@@ -134,9 +109,10 @@ ObserverFeedbackDesign replicate_axes(const ObserverFeedbackDesign& a) {
   return r;
 }
 
-LoopSensitivity output_sensitivity(const numerics::StateSpace& plant, const numerics::StateSpace& controller,
-                                   int loop_delay_steps, int grid_points, double f_min_hz) {
-  constexpr const char* fn = "output_sensitivity";
+LoopSensitivity sensitivity_peak_and_bandwidth(const numerics::StateSpace& plant,
+                                               const numerics::StateSpace& controller, int loop_delay_steps,
+                                               int grid_points, double f_min_hz) {
+  constexpr const char* fn = "sensitivity_peak_and_bandwidth";
   plant.validate();
   controller.validate();
   if (!plant.is_discrete() || !controller.is_discrete() ||
@@ -198,22 +174,6 @@ LoopSensitivity output_sensitivity(const numerics::StateSpace& plant, const nume
     r.peak_frequency_hz = sc > sd ? c : d;
   }
   return r;
-}
-
-DelayMargin delay_margin(const numerics::StateSpace& plant, const numerics::StateSpace& controller,
-                         int max_steps) {
-  if (max_steps < 1) throw std::invalid_argument("delay_margin: max_steps must be >= 1");
-  DelayMargin m;
-  for (int d = 1; d <= max_steps; ++d) {
-    const double rho = closed_loop_spectral_radius(plant, controller, d);
-    if (!(rho < 1.0)) {
-      m.first_unstable_steps = d;
-      m.radius_at_first_unstable = rho;
-      return m;
-    }
-    m.stable_up_to_steps = d;
-  }
-  return m;
 }
 
 }  // namespace amb::control

@@ -25,7 +25,7 @@
 //   bandwidth           lowest f where sigma_max(S) exceeds 1/sqrt(2) (-3 dB): the frequency below which
 //                       the loop rejects disturbances, the AMB's stiffness requirement
 //   delay margin        largest D such that the loop is stable for every delay 1..D samples
-//                       (closed_loop_spectral_radius < 1)
+//                       (loop_delay_margin, delay_margin.hpp)
 #include "core/control/observer_feedback.hpp"
 #include "core/numerics/state_space.hpp"
 
@@ -44,13 +44,6 @@ numerics::StateSpace replicate_axes(const numerics::StateSpace& axis_controller)
 /// design that is not 2x2.
 ObserverFeedbackDesign replicate_axes(const ObserverFeedbackDesign& axis_design);
 
-/// The same system in diagonally scaled state coordinates x = T x_b (SLICOT TB01ID, JOB = 'A': [A B; C 0]
-/// balanced so that rows and columns have comparable norms); the input-output behaviour is unchanged and
-/// state names are dropped. The rotor models mix modal states (metres) with electronics states (volts);
-/// the Riccati equations of LQG and H-infinity synthesis are ill-conditioned (cond(X) ~ 1e22) in the raw
-/// coordinates and well-conditioned in these. Throws std::runtime_error naming TB01ID on failure.
-numerics::StateSpace balance_states(const numerics::StateSpace& sys);
-
 struct LoopSensitivity {
   double peak = 0.0;               ///< max sigma_max(S) over the frequency grid, refined locally
   double peak_frequency_hz = 0.0;  ///< where it occurs
@@ -58,25 +51,16 @@ struct LoopSensitivity {
 };
 
 /// A dense complex LU per frequency: O(n^3) each, slow and simple, with the bandwidth that the tuning of the
-/// baselines needs. amb-design margin uses the Schur-based search of delay_margin.hpp instead; the tests
+/// baselines needs. amb-design margin uses the Schur-based output_sensitivity_peak of delay_margin.hpp
+/// instead; the tests
 /// hold the two to each other.
 /// S on a logarithmic grid of `grid_points` frequencies from f_min_hz to just below Nyquist, then the peak
 /// refined by golden section between the neighbours of the grid maximum and the bandwidth by bisection.
 /// The closed loop must be stable for the figures to mean anything (the function does not check it).
 /// Throws std::invalid_argument for continuous or mismatched systems, grid_points < 16 or f_min_hz <= 0;
 /// std::runtime_error if sigma_max(S) never exceeds 1/sqrt(2) below Nyquist.
-LoopSensitivity output_sensitivity(const numerics::StateSpace& plant, const numerics::StateSpace& controller,
-                                   int loop_delay_steps, int grid_points = 500, double f_min_hz = 1.0);
-
-struct DelayMargin {
-  int stable_up_to_steps = 0;    ///< D: stable for every delay 1..D (0 if unstable already at 1)
-  int first_unstable_steps = 0;  ///< D + 1, or 0 when stable up to max_steps
-  double radius_at_first_unstable = 0.0;
-};
-
-/// Scans d = 1..max_steps with closed_loop_spectral_radius (closed_loop.hpp). Throws as it does, and
-/// std::invalid_argument for max_steps < 1.
-DelayMargin delay_margin(const numerics::StateSpace& plant, const numerics::StateSpace& controller,
-                         int max_steps);
+LoopSensitivity sensitivity_peak_and_bandwidth(const numerics::StateSpace& plant,
+                                               const numerics::StateSpace& controller, int loop_delay_steps,
+                                               int grid_points = 500, double f_min_hz = 1.0);
 
 }  // namespace amb::control

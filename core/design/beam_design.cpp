@@ -27,7 +27,8 @@ LqgWeights default_beam_weights() {
   return w;
 }
 
-ObserverFeedbackDesign design_beam_lqg(const plant::BeamParameters& p, int loop_delay_steps, const LqgWeights& w) {
+ObserverFeedbackDesign design_beam_lqg(const plant::BeamParameters& p, int loop_delay_steps,
+                                       const LqgWeights& w) {
   return design_delay_lqg(beam_design_plant(p), 1.0 / p.sample_rate_hz, loop_delay_steps, w);
 }
 

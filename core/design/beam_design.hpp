@@ -13,6 +13,7 @@ numerics::StateSpace beam_design_plant(const plant::BeamParameters& p);
 /// integrator on the sensor voltage; Kalman noise: 1e-2 V^2 entering with the input, 1e-4 V^2 on the sensor.
 LqgWeights default_beam_weights();
 
-ObserverFeedbackDesign design_beam_lqg(const plant::BeamParameters& p, int loop_delay_steps, const LqgWeights& w);
+ObserverFeedbackDesign design_beam_lqg(const plant::BeamParameters& p, int loop_delay_steps,
+                                       const LqgWeights& w);
 
 }  // namespace amb::control

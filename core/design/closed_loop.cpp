@@ -6,12 +6,14 @@
 namespace amb::control {
 
 Eigen::MatrixXd discrete_closed_loop(const numerics::StateSpace& P, const numerics::StateSpace& K, int L) {
-  if (!P.is_discrete() || !K.is_discrete()) throw std::invalid_argument("discrete_closed_loop: both systems must be discrete");
-  if (std::abs(P.Ts - K.Ts) > 1e-12 * P.Ts) throw std::invalid_argument("discrete_closed_loop: sample times differ");
+  if (!P.is_discrete() || !K.is_discrete())
+    throw std::invalid_argument("discrete_closed_loop: both systems must be discrete");
+  if (std::abs(P.Ts - K.Ts) > 1e-12 * P.Ts)
+    throw std::invalid_argument("discrete_closed_loop: sample times differ");
   if (K.inputs() != P.outputs() || K.outputs() != P.inputs()) {
     throw std::invalid_argument("discrete_closed_loop: controller is " + std::to_string(K.outputs()) + "x" +
-                                std::to_string(K.inputs()) + ", plant is " + std::to_string(P.outputs()) + "x" +
-                                std::to_string(P.inputs()));
+                                std::to_string(K.inputs()) + ", plant is " + std::to_string(P.outputs()) +
+                                "x" + std::to_string(P.inputs()));
   }
   if (L < 0) throw std::invalid_argument("discrete_closed_loop: negative delay");
   if (P.D.size() > 0 && P.D.cwiseAbs().maxCoeff() > 0) {

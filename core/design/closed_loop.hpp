@@ -14,8 +14,8 @@
 namespace amb::control {
 
 /// plant: discrete (Ts > 0), controller: discrete with the same Ts (checked). Throws std::invalid_argument.
-Eigen::MatrixXd discrete_closed_loop(const numerics::StateSpace& plant, const numerics::StateSpace& controller,
-                                     int loop_delay_steps);
+Eigen::MatrixXd discrete_closed_loop(const numerics::StateSpace& plant,
+                                     const numerics::StateSpace& controller, int loop_delay_steps);
 
 /// Spectral radius of discrete_closed_loop().
 double closed_loop_spectral_radius(const numerics::StateSpace& plant, const numerics::StateSpace& controller,

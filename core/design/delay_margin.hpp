@@ -20,11 +20,9 @@
 // 2. The continuous state-feedback delay system of the truncated predictor feedback (TPF): the input-delay
 //    plant (4.1) x'(t) = A x(t) + B u(t - D) under the TPF law (4.5) / (5.5b) u(t) = K e^{AD} x(t):
 //        x'(t) = A x(t) + B K e^{AD} x(t - D),     det(s I - A - B K e^{AD} e^{-sD}) = 0.
-//    Its rightmost characteristic roots are found by the pseudospectral (Chebyshev collocation)
-//    discretisation of the infinitesimal generator (D. Breda, S. Maset, R. Vermiglio, "Pseudospectral
-//    differencing methods for characteristic roots of delay differential equations", SIAM J. Sci. Comput.
-//    27 (2005) 482-495), whose eigenvalues (Eigen) approximate the rightmost roots, and each is refined by
-//    Newton's method on the determinant, s <- s - 1 / tr(M(s)^-1 M'(s)) with M(s) = s I - A0 - A1 e^{-s tau}.
+//    Its rightmost characteristic roots, and the first delay where they cross the imaginary axis, come from
+//    numerics::scan_dde_delays (core/numerics/dde_roots.hpp: Chebyshev collocation of the infinitesimal
+//    generator, then Newton on the determinant) with A0 = A, A1(D) = B K e^{AD}.
 //    The first delay where the rightmost real part reaches 0 is the exact delay margin of the
 //    state-feedback TPF, to compare with the LMI bound Dbar of (4.9).
 //
@@ -39,6 +37,7 @@
 #include <span>
 #include <vector>
 
+#include "core/numerics/dde_roots.hpp"
 #include "core/numerics/state_space.hpp"
 
 namespace amb::control {
@@ -62,8 +61,9 @@ struct SensitivityPeak {
 /// S_o(e^{j 2 pi f Ts}) = (I - e^{-j 2 pi f d Ts} P K)^-1 for the discrete plant and controller (same Ts,
 /// plant D = 0; std::invalid_argument otherwise). Throws std::runtime_error where e^{j 2 pi f Ts} is a
 /// pole of P or K (the loop gain is infinite there and S_o = 0 in the limit).
-Eigen::MatrixXcd output_sensitivity(const numerics::StateSpace& plant, const numerics::StateSpace& controller,
-                                    int loop_delay_steps, double frequency_hz);
+Eigen::MatrixXcd output_sensitivity_matrix(const numerics::StateSpace& plant,
+                                           const numerics::StateSpace& controller, int loop_delay_steps,
+                                           double frequency_hz);
 
 /// |S|max over [0, Nyquist]: the dense log grid of `options`, the frequencies `extra_hz` (for example
 /// the angles of lightly damped closed-loop poles, where narrow peaks sit), then golden-section search
@@ -84,7 +84,7 @@ struct LoopDelayPoint {
 };
 
 struct LoopDelayMargin {
-  std::vector<LoopDelayPoint> points;  ///< d = 1 .. max_delay_steps
+  std::vector<LoopDelayPoint> points;  ///< d = 1 .. max_delay_steps (.. first unstable, if stopped there)
   int margin_steps = 0;                ///< largest d with every delay 1..d stable (0: unstable at d = 1)
   int first_unstable_steps = 0;        ///< smallest unstable d; 0 if every scanned delay is stable
 };
@@ -92,6 +92,7 @@ struct LoopDelayMargin {
 struct LoopDelayOptions {
   int max_delay_steps = 40;  ///< >= 1
   bool compute_sensitivity = true;
+  bool stop_at_first_unstable = false;  ///< end the scan at the first unstable delay
   SensitivityOptions sensitivity;
 };
 
@@ -100,8 +101,8 @@ struct LoopDelayOptions {
 using ControllerForDelay = std::function<numerics::StateSpace(int loop_delay_steps)>;
 using LoopDelayProgress = std::function<void(const LoopDelayPoint&)>;
 
-/// Scans d = 1 .. options.max_delay_steps. `plant` discrete with D = 0. Throws std::invalid_argument for
-/// bad sizes or options (max_delay_steps < 1).
+/// Scans d = 1 .. options.max_delay_steps (the one delay-margin scanner of the project). `plant` discrete
+/// with D = 0. Throws std::invalid_argument for bad sizes or options (max_delay_steps < 1).
 LoopDelayMargin loop_delay_margin(const numerics::StateSpace& plant, const ControllerForDelay& controller,
                                   const LoopDelayOptions& options = {},
                                   const LoopDelayProgress& progress = {});
@@ -114,86 +115,15 @@ double cable_length_km_for_loop_delay(int loop_delay_steps, double sample_time_s
 double cable_length_km_for_delay(double delay_s, double velocity_factor);
 
 // ------------------------------------------------------------------------------------------------------
-// Continuous delay system x'(t) = A0 x(t) + A1 x(t - tau)
-
-struct DdeOptions {
-  int nodes = 12;      ///< Chebyshev nodes N of the collocation (matrix size n (N + 1)); >= 2
-  int candidates = 8;  ///< rightmost collocation eigenvalues (Im >= 0) refined by Newton
-  int newton_iterations = 60;
-  double newton_tolerance = 1e-13;  ///< relative step |ds| / (1 + |s|)
-  /// The crossing found by scan_dde_delays is checked with a collocation of check_nodes nodes
-  /// (0: 2 * nodes): its rightmost root must lie on the imaginary axis.
-  int check_nodes = 0;
-};
-
-struct DdeRoot {
-  std::complex<double> s;            ///< Im s >= 0 (the conjugate is a root as well)
-  std::complex<double> collocation;  ///< the collocation eigenvalue (or start) Newton began from
-  double residual =
-      std::numeric_limits<double>::quiet_NaN();  ///< sigma_min(M(s)) / (|s| + |A0| + |A1| |e^{-s tau}|)
-  bool converged = false;
-};
-
-struct DdeSpectrum {
-  double delay_s = 0.0;
-  std::vector<DdeRoot> roots;  ///< distinct, rightmost first; converged ones only (if any converged)
-  double rightmost_real() const {
-    return roots.empty() ? std::numeric_limits<double>::quiet_NaN() : roots.front().s.real();
-  }
-};
-
-/// Newton's method on det(s I - A0 - A1 e^{-s tau}) = 0 from s0.
-DdeRoot refine_dde_root(const Eigen::Ref<const Eigen::MatrixXd>& A0,
-                        const Eigen::Ref<const Eigen::MatrixXd>& A1, double delay_s, std::complex<double> s0,
-                        const DdeOptions& options = {});
-
-/// The collocation eigenvalues (all n (N + 1) of them, unsorted) for tau > 0; for tau = 0 the eigenvalues
-/// of A0 + A1.
-Eigen::VectorXcd dde_collocation_eigenvalues(const Eigen::Ref<const Eigen::MatrixXd>& A0,
-                                             const Eigen::Ref<const Eigen::MatrixXd>& A1, double delay_s,
-                                             int nodes);
-
-/// The rightmost characteristic roots at delay tau >= 0: collocation, then Newton from the `candidates`
-/// rightmost eigenvalues and from `guesses` (e.g. the roots at a neighbouring delay). tau = 0: the
-/// eigenvalues of A0 + A1. Throws std::invalid_argument for bad sizes, tau < 0 or bad options.
-DdeSpectrum rightmost_dde_roots(const Eigen::Ref<const Eigen::MatrixXd>& A0,
-                                const Eigen::Ref<const Eigen::MatrixXd>& A1, double delay_s,
-                                const DdeOptions& options = {},
-                                std::span<const std::complex<double>> guesses = {});
-
-struct DdeCrossing {
-  double delay_s =
-      std::numeric_limits<double>::quiet_NaN();  ///< the first delay where the rightmost real part reaches 0
-  std::complex<double> root;                     ///< the root on the imaginary axis there (j omega)
-  double bracket_low_s =
-      std::numeric_limits<double>::quiet_NaN();  ///< grid delays around it (stable, unstable)
-  double bracket_high_s = std::numeric_limits<double>::quiet_NaN();
-  double check_rightmost_real =
-      std::numeric_limits<double>::quiet_NaN();  ///< rightmost real part at delay_s with options.check_nodes
-  int check_nodes = 0;
-};
-
-struct DdeDelayScan {
-  std::vector<DdeSpectrum> points;                    ///< one per delay, in the order given
-  std::optional<double> first_unstable_grid_delay_s;  ///< first grid delay with rightmost real part >= 0
-  std::optional<DdeCrossing> crossing;                ///< refined, when a stable grid delay precedes it
-};
-
-/// A1 as a function of the delay (the TPF's B K e^{AD} changes with D).
-using DelayedMatrix = std::function<Eigen::MatrixXd(double delay_s)>;
-using DdeProgress = std::function<void(const DdeSpectrum&)>;
-
-/// Rightmost roots over `delays_s` (increasing, >= 0), each seeded with the previous delay's roots, and
-/// the first crossing of the imaginary axis refined by regula falsi (Illinois) on the real part of the
-/// tracked root, then checked by a finer collocation.
-DdeDelayScan scan_dde_delays(const Eigen::Ref<const Eigen::MatrixXd>& A0, const DelayedMatrix& A1,
-                             const std::vector<double>& delays_s, const DdeOptions& options = {},
-                             const DdeProgress& progress = {});
+// The TPF's continuous delay system (the root finder is numerics::scan_dde_delays,
+// core/numerics/dde_roots.hpp)
 
 /// scan_dde_delays for the TPF closed loop: A0 = A, A1(D) = B K e^{AD}. A n x n, B n x m, K m x n.
-DdeDelayScan scan_tpf_delays(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                             const Eigen::Ref<const Eigen::MatrixXd>& B,
-                             const Eigen::Ref<const Eigen::MatrixXd>& K, const std::vector<double>& delays_s,
-                             const DdeOptions& options = {}, const DdeProgress& progress = {});
+numerics::DdeDelayScan scan_tpf_delays(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                       const Eigen::Ref<const Eigen::MatrixXd>& B,
+                                       const Eigen::Ref<const Eigen::MatrixXd>& K,
+                                       const std::vector<double>& delays_s,
+                                       const numerics::DdeOptions& options = {},
+                                       const numerics::DdeProgress& progress = {});
 
 }  // namespace amb::control

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/design/axis_controller.hpp"
+#include "core/numerics/balancing.hpp"
 
 namespace amb::control {
 namespace {
@@ -18,7 +19,7 @@ void require_positive(const char* field, double v) {
 }  // namespace
 
 numerics::StateSpace axis_lqg_plant(const rotor::RotorModels& models) {
-  return balance_states(rotor::axis_design_model(models));
+  return numerics::balance_states(rotor::axis_design_model(models));
 }
 
 ObserverFeedbackDesign design_axis_lqg(const rotor::RotorModels& models, int loop_delay_steps,

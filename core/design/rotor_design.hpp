@@ -8,8 +8,8 @@
 //
 // (The former design on the coupled 36-state model (3.12) in its raw modal coordinates met an
 // ill-conditioned DARE, cond(X) ~ 1e22, and a loop that did not stabilise the full model. Here the axis
-// model is first put into balanced coordinates (balance_states, SLICOT TB01ID); SB02OD then agrees with
-// SciPy, the test's golden check.)
+// model is first put into balanced coordinates (numerics::balance_states, SLICOT TB01ID); SB02OD then agrees
+// with SciPy, the test's golden check.)
 //
 // Weights (LqgWeights of observer_feedback.hpp):
 //   Q = output_weight C' C (on the sensor volts),   R = input_weight I (on the command volts),
@@ -39,9 +39,10 @@ struct RotorLqgTuning {
   double sensor_noise = 1e-5;    ///< V^2
 };
 
-/// The design plant: rotor::axis_design_model(models) in balanced state coordinates (balance_states(),
-/// axis_controller.hpp), so that the DAREs are well conditioned; the LQG's Phi, Gamma, C, M and Kx are in
-/// these coordinates (the controller's input-output behaviour does not depend on them).
+/// The design plant: rotor::axis_design_model(models) in balanced state coordinates
+/// (numerics::balance_states, core/numerics/balancing.hpp), so that the DAREs are well conditioned; the LQG's
+/// Phi, Gamma, C, M and Kx are in these coordinates (the controller's input-output behaviour does not depend
+/// on them).
 numerics::StateSpace axis_lqg_plant(const rotor::RotorModels& models);
 
 /// The LQG of one axis on axis_lqg_plant(models) (2 inputs, 2 outputs, 18 plant states).

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/design/axis_controller.hpp"
+#include "core/numerics/balancing.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/model_reduction.hpp"
 
@@ -117,7 +118,7 @@ numerics::StateSpace rotor_hinf_weighted_plant(const rotor::RotorModels& models,
   // Measurement y = e.
   P.C.block(nz, 0, 2, ng) = G.C;
   P.D.block(nz, 0, 2, 2).setIdentity();
-  return balance_states(P);
+  return numerics::balance_states(P);
 }
 
 RotorHinfDesign design_rotor_hinf(const rotor::RotorModels& models, const RotorHinfWeights& w) {

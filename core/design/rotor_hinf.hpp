@@ -70,10 +70,10 @@ struct RotorHinfDesign {
 };
 
 /// The weighted axis plant P (inputs [w (2); u (2)]; outputs [z1 (2); z2 (2); z3 (0 or 2); y (2)]) in
-/// balanced state coordinates (balance_states, axis_controller.hpp: SB10DD fails near the optimum in the raw
-/// modal coordinates). Throws std::invalid_argument naming the field for sensitivity_bandwidth_hz <= 0,
-/// sensitivity_peak <= 1, sensitivity_dc outside (0, 1), control_* <= 0, complementary_hf < 0, or (with
-/// W3) complementary_dc < 0 or complementary_corner_hz <= 0.
+/// balanced state coordinates (numerics::balance_states, core/numerics/balancing.hpp: SB10DD fails near the
+/// optimum in the raw modal coordinates). Throws std::invalid_argument naming the field for
+/// sensitivity_bandwidth_hz <= 0, sensitivity_peak <= 1, sensitivity_dc outside (0, 1), control_* <= 0,
+/// complementary_hf < 0, or (with W3) complementary_dc < 0 or complementary_corner_hz <= 0.
 numerics::StateSpace rotor_hinf_weighted_plant(const rotor::RotorModels& models, const RotorHinfWeights& w);
 
 /// Designs the controller. Throws std::invalid_argument for bad weights (above) or bad options

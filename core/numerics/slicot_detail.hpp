@@ -1,6 +1,7 @@
 #pragma once
-// Internal to amb_numerics: Fortran prototypes of the SLICOT routines used here, and the shared
-// argument checks. Not for use outside core/numerics/*.cpp.
+// Internal to amb_numerics: Fortran prototypes of the SLICOT and LAPACK routines used here (the only place
+// in the tree that declares them), and the shared argument checks. Not for use outside core/numerics/*.cpp:
+// other rooms call the wrappers (riccati.hpp, hinf.hpp, balancing.hpp, frequency_response.hpp, ...).
 //
 // Calling convention (gfortran >= 8): every argument by reference, integers as int (LP64 build of
 // libslicot), LOGICAL as int, and one trailing size_t per CHARACTER argument with its length.
@@ -74,6 +75,21 @@ void ab13dd_(const char* dico, const char* jobe, const char* equil, const char* 
              double* b, const int* ldb, double* c, const int* ldc, double* d, const int* ldd, double* gpeak,
              const double* tol, int* iwork, double* dwork, const int* ldwork, std::complex<double>* cwork,
              const int* lcwork, int* info, std::size_t, std::size_t, std::size_t, std::size_t);
+
+// State-space balancing: TB01ID ([A B; C 0] scaled by a diagonal state similarity).
+void tb01id_(const char* job, const int* n, const int* m, const int* p, double* maxred, double* a,
+             const int* lda, double* b, const int* ldb, double* c, const int* ldc, double* scale, int* info,
+             std::size_t);
+
+// LAPACK DGEBAL: permutation and / or diagonal scaling of a general matrix (JOB = 'S': scaling only).
+void dgebal_(const char* job, const int* n, double* a, const int* lda, int* ilo, int* ihi, double* scale,
+             int* info, std::size_t);
+
+// LAPACK ZGEES: complex Schur factorisation A = Q T Q^H.
+void zgees_(const char* jobvs, const char* sort, void* select, const int* n, std::complex<double>* a,
+            const int* lda, int* sdim, std::complex<double>* w, std::complex<double>* vs, const int* ldvs,
+            std::complex<double>* work, const int* lwork, double* rwork, int* bwork, int* info, std::size_t,
+            std::size_t);
 
 }  // extern "C"
 

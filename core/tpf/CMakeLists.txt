@@ -8,4 +8,4 @@ add_library(amb_sdpa INTERFACE)
 target_link_libraries(amb_sdpa INTERFACE ${SDPA_LIB} ${DMUMPS_SEQ_LIB} ${MUMPS_COMMON_SEQ_LIB} ${PORD_SEQ_LIB}
                       ${MPISEQ_LIB} LAPACK::LAPACK BLAS::BLAS gfortran Threads::Threads)
 
-amb_add_library(amb_tpf DEPS amb_numerics amb_control amb_sdpa)
+amb_add_library(amb_tpf DEPS amb_numerics amb_config amb_util amb_sdpa)

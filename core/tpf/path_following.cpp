@@ -9,16 +9,11 @@
 #include <vector>
 
 #include "core/config/toml_reader.hpp"
+#include "core/numerics/balancing.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/numerics/state_space.hpp"
 #include "core/tpf/tpf_conditions.hpp"
 #include "core/util/error.hpp"
-
-extern "C" {
-// LAPACK: balance a general matrix by a diagonal similarity (JOB = 'S': scaling only).
-void dgebal_(const char* job, const int* n, double* A, const int* lda, int* ilo, int* ihi, double* scale,
-             int* info, std::size_t job_len);
-}
 
 namespace amb::tpf {
 namespace {
@@ -52,18 +47,6 @@ void check_model(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const Mat
     }
   }
   if (B.norm() == 0.0) throw ConfigError("tpf design model: B is zero: the model has no input");
-}
-
-// Diagonal similarity that balances A (LAPACK DGEBAL, JOB = 'S'): A_bal = T^-1 A T.
-VectorXd balancing_scale(const Eigen::Ref<const MatrixXd>& A) {
-  MatrixXd Ab = A;
-  const int n = static_cast<int>(A.rows());
-  int ilo = 0, ihi = 0, info = 0;
-  VectorXd scale(n);
-  dgebal_("S", &n, Ab.data(), &n, &ilo, &ihi, scale.data(), &info, 1);
-  if (info != 0)
-    throw std::runtime_error("find_initial_tpf_w: DGEBAL failed, INFO = " + std::to_string(info));
-  return scale;
 }
 
 MatrixXd identity(Eigen::Index n) { return MatrixXd::Identity(n, n); }
@@ -240,7 +223,7 @@ MatrixXd find_initial_tpf_w(const Eigen::Ref<const MatrixXd>& A, const Eigen::Re
                       number(abscissa) + " >= omega0 / 2 (4.9b)");
   }
   // Balanced coordinates x = T z with a unit-norm input matrix; W = beta^2 T Wz T'.
-  const VectorXd t = balancing_scale(A);
+  const VectorXd t = numerics::balance_matrix(A).scale;
   const MatrixXd Az = t.cwiseInverse().asDiagonal() * A * t.asDiagonal();
   MatrixXd Bz = t.cwiseInverse().asDiagonal() * B;
   const double beta = Bz.norm();

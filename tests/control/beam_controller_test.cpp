@@ -14,10 +14,11 @@
 #include <random>
 #include <vector>
 
-#include "core/design/beam_design.hpp"
-#include "core/design/closed_loop.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/state_space_controller.hpp"
+#include "core/design/beam_design.hpp"
+#include "core/design/closed_loop.hpp"
+#include "core/design/delay_margin.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/plant/beam_backend.hpp"
 #include "tests/support/alloc_counter.hpp"
@@ -97,12 +98,16 @@ TEST(BeamLqg, GainsMatchAnIndependentSciPyDesign) {
 TEST(BeamLqg, TheDelayUnawareDesignLosesStabilityAtALargeDelay) {
   const numerics::StateSpace P = discrete_beam();
   const numerics::StateSpace K1 = to_state_space(design(1));
-  int first_unstable = -1;
-  for (int L = 1; L <= 20 && first_unstable < 0; ++L) {
-    const double rho = closed_loop_spectral_radius(P, K1, L);
-    std::printf("design L = 1 run at L = %2d: spectral radius %.6f\n", L, rho);
-    if (rho >= 1.0) first_unstable = L;
+  LoopDelayOptions o;
+  o.max_delay_steps = 20;
+  o.compute_sensitivity = false;
+  o.stop_at_first_unstable = true;
+  const LoopDelayMargin m = loop_delay_margin(
+      P, [&K1](int) { return K1; }, o);
+  for (const LoopDelayPoint& p : m.points) {
+    std::printf("design L = 1 run at L = %2d: spectral radius %.6f\n", p.delay_steps, p.spectral_radius);
   }
+  const int first_unstable = m.first_unstable_steps;
   ASSERT_GT(first_unstable, 1) << "the delay-unaware design is not stable even for its own delay";
   ASSERT_LE(first_unstable, 12) << "no loss of stability up to 12 samples: the delay would not matter";
   // The design that knows the delay is stable there.

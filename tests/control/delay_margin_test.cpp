@@ -1,11 +1,11 @@
-// Exact delay margins (core/control/delay_margin.hpp) and Controller::linear_model().
+// Exact delay margins (core/design/delay_margin.hpp) and Controller::linear_model().
 //
 // Checks, each against an independent computation:
 //   - a scalar sampled loop x[k+1] = a x[k] + b u[k-d], u = -k x: spectral radius per d, the margin and the
 //     first unstable delay match the roots of z^{d+1} - a z^d + b k (numpy.roots by /usr/bin/python3), for
 //     a fixed gain and for a gain that depends on d (the "matched" path);
 //   - |S|max of a known loop against a dense SciPy evaluation of S(z) = z (z - a) / (z^2 - a z + k b), and
-//     output_sensitivity() against the closed loop's own state-space model with an output disturbance;
+//     output_sensitivity_matrix() against the closed loop's own state-space model with an output disturbance;
 //   - the ISO 14839-3 zone boundaries on 20 log10 |S|max (9.5, 12, 14 dB);
 //   - the rightmost roots of x' = a x + b x(t - tau) against the Lambert-W formula
 //     s = a + W_0(b tau e^{-a tau}) / tau (scipy.special.lambertw); the crossing of x' = -x(t - tau) at
@@ -27,10 +27,10 @@
 #include <string>
 #include <vector>
 
-#include "core/design/closed_loop.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
 #include "core/control/state_space_controller.hpp"
+#include "core/design/closed_loop.hpp"
 #include "core/link/delay_profile.hpp"
 #include "core/monitor/standards.hpp"
 #include "core/numerics/discretize.hpp"
@@ -42,6 +42,12 @@ namespace amb::control {
 namespace {
 
 using cd = std::complex<double>;
+using numerics::DdeDelayScan;
+using numerics::DdeOptions;
+using numerics::DdeRoot;
+using numerics::DdeSpectrum;
+using numerics::rightmost_dde_roots;
+using numerics::scan_dde_delays;
 
 std::string run_python(const std::string& code) {
   const std::string cmd = "/usr/bin/python3 -c \"" + code + "\"";
@@ -209,14 +215,14 @@ TEST(Sensitivity, EqualsTheClosedLoopTransferFromAnOutputDisturbance) {
         Ccl.cast<cd>() * (z * Eigen::MatrixXcd::Identity(Acl.rows(), Acl.rows()) - Acl.cast<cd>())
                              .partialPivLu()
                              .solve(Bw.cast<cd>());
-    const Eigen::MatrixXcd S = output_sensitivity(P, K, L, f);
+    const Eigen::MatrixXcd S = output_sensitivity_matrix(P, K, L, f);
     EXPECT_LT((S - Sref).norm(), 1e-10 * Sref.norm()) << "f = " << f;
   }
   // The peak is at least the largest singular value seen at those frequencies.
   const SensitivityPeak pk = output_sensitivity_peak(P, K, L);
   for (const double f : {3.0, 47.0, 160.0}) {
     EXPECT_GE(pk.peak,
-              Eigen::JacobiSVD<Eigen::MatrixXcd>(output_sensitivity(P, K, L, f)).singularValues()(0));
+              Eigen::JacobiSVD<Eigen::MatrixXcd>(output_sensitivity_matrix(P, K, L, f)).singularValues()(0));
   }
 }
 

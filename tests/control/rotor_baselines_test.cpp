@@ -18,11 +18,11 @@
 #include <string>
 #include <vector>
 
+#include "core/control/observer_feedback.hpp"
+#include "core/control/pid_controller.hpp"
 #include "core/design/axis_controller.hpp"
 #include "core/design/closed_loop.hpp"
 #include "core/design/delay_margin.hpp"
-#include "core/control/observer_feedback.hpp"
-#include "core/control/pid_controller.hpp"
 #include "core/design/rotor_design.hpp"
 #include "core/design/rotor_hinf.hpp"
 #include "core/numerics/discretize.hpp"
@@ -62,6 +62,17 @@ const RotorHinfDesign& hinf_design() {
   return d;
 }
 
+/// The fixed controller's loop delay margin, scanned up to 16 samples and stopped at the first unstable
+/// delay.
+LoopDelayMargin fixed_delay_margin(const numerics::StateSpace& K) {
+  LoopDelayOptions o;
+  o.max_delay_steps = 16;
+  o.compute_sensitivity = false;
+  o.stop_at_first_unstable = true;
+  return loop_delay_margin(
+      full_plant(), [&K](int) { return K; }, o);
+}
+
 Eigen::MatrixXcd response(const numerics::StateSpace& s, Complex z) {
   Eigen::MatrixXcd zA = -s.A.cast<Complex>();
   zA.diagonal().array() += z;
@@ -71,7 +82,7 @@ Eigen::MatrixXcd response(const numerics::StateSpace& s, Complex z) {
 void expect_requirement(const numerics::StateSpace& K, const char* name) {
   SCOPED_TRACE(name);
   ASSERT_LT(closed_loop_spectral_radius(full_plant(), K, 1), 1.0);
-  const LoopSensitivity s = output_sensitivity(full_plant(), K, 1);
+  const LoopSensitivity s = sensitivity_peak_and_bandwidth(full_plant(), K, 1);
   EXPECT_LT(s.peak, 3.0) << "at " << s.peak_frequency_hz << " Hz";
   EXPECT_GE(s.bandwidth_hz, 50.0);
   // The -3 dB point is a crossing: just below it S is under the threshold, just above over it.
@@ -101,7 +112,7 @@ TEST(RotorBaselines, SensitivityPeakAgreesWithADenseSolve) {
   for (const auto& [name, K] : controllers) {
     SCOPED_TRACE(name);
     const SensitivityPeak peak = output_sensitivity_peak(full_plant(), K, 1);
-    const LoopSensitivity dense = output_sensitivity(full_plant(), K, 1, 4000);
+    const LoopSensitivity dense = sensitivity_peak_and_bandwidth(full_plant(), K, 1, 4000);
     EXPECT_NEAR(peak.peak, dense.peak, 2e-3 * dense.peak)
         << peak.frequency_hz << " / " << dense.peak_frequency_hz;
     for (double f : {10.0, dense.peak_frequency_hz, 421.814, 1005.0, 4000.0}) {
@@ -109,7 +120,7 @@ TEST(RotorBaselines, SensitivityPeakAgreesWithADenseSolve) {
       const Eigen::MatrixXcd S =
           (Eigen::MatrixXcd::Identity(4, 4) - response(full_plant(), z) * (1.0 / z) * response(K, z))
               .inverse();
-      EXPECT_LT((output_sensitivity(full_plant(), K, 1, f) - S).norm(), 1e-8 * S.norm()) << f << " Hz";
+      EXPECT_LT((output_sensitivity_matrix(full_plant(), K, 1, f) - S).norm(), 1e-8 * S.norm()) << f << " Hz";
     }
   }
 }
@@ -117,10 +128,11 @@ TEST(RotorBaselines, SensitivityPeakAgreesWithADenseSolve) {
 TEST(RotorLqgBaseline, MeetsTheRequirementOnTheFullModel) { expect_requirement(lqg_controller(), "lqg"); }
 
 TEST(RotorLqgBaseline, DelayMarginIsTheMeasuredOne) {
-  const DelayMargin m = delay_margin(full_plant(), lqg_controller(), 16);
-  EXPECT_EQ(m.stable_up_to_steps, kLqgDelayMargin);
+  const LoopDelayMargin m = fixed_delay_margin(lqg_controller());
+  EXPECT_EQ(m.margin_steps, kLqgDelayMargin);
   EXPECT_EQ(m.first_unstable_steps, kLqgDelayMargin + 1);
-  EXPECT_GT(m.radius_at_first_unstable, 1.0);
+  ASSERT_EQ(m.points.size(), static_cast<std::size_t>(kLqgDelayMargin + 1));
+  EXPECT_GT(m.points.back().spectral_radius, 1.0);
 }
 
 TEST(RotorLqgBaseline, ObserverDesignOnBothAxesIsTheReplicatedController) {
@@ -231,8 +243,8 @@ TEST(RotorHinfBaseline, MeetsTheRequirementOnTheFullModel) {
 }
 
 TEST(RotorHinfBaseline, DelayMarginIsTheMeasuredOne) {
-  const DelayMargin m = delay_margin(full_plant(), hinf_design().controller, 16);
-  EXPECT_EQ(m.stable_up_to_steps, kHinfDelayMargin);
+  const LoopDelayMargin m = fixed_delay_margin(hinf_design().controller);
+  EXPECT_EQ(m.margin_steps, kHinfDelayMargin);
   EXPECT_EQ(m.first_unstable_steps, kHinfDelayMargin + 1);
 }
 
@@ -243,7 +255,7 @@ TEST(RotorHinfBaseline, ReducedToEighteenStatesPerAxisKeepsTheRequirementAndTheM
   ASSERT_EQ(d.axis_controller.states(), 18);
   ASSERT_EQ(d.controller.states(), 36);
   expect_requirement(d.controller, "hinf reduced to 18");
-  EXPECT_EQ(delay_margin(full_plant(), d.controller, 16).stable_up_to_steps, kHinfDelayMargin);
+  EXPECT_EQ(fixed_delay_margin(d.controller).margin_steps, kHinfDelayMargin);
 }
 
 TEST(RotorHinfBaseline, BadWeightsThrow) {

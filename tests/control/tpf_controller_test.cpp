@@ -300,7 +300,7 @@ TEST_F(TpfControllerTest, SensitivityOfTheFullPredictorMatchesADirectSolve) {
       const Eigen::MatrixXcd direct =
           (Eigen::MatrixXcd::Identity(4, 4) - std::pow(z, -L) * response(*full_, z) * response(k, z))
               .inverse();
-      const Eigen::MatrixXcd schur = output_sensitivity(*full_, k, L, f);
+      const Eigen::MatrixXcd schur = output_sensitivity_matrix(*full_, k, L, f);
       EXPECT_LT((schur - direct).norm(), 1e-6 * direct.norm()) << "L = " << L << ", f = " << f << " Hz";
     }
   }

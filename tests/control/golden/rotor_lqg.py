@@ -1,4 +1,4 @@
-# Independent (SciPy) check of the rotor LQG baseline (core/control/rotor_design.hpp), run by
+# Independent (SciPy) check of the rotor LQG baseline (core/design/rotor_design.hpp), run by
 # tests/control/rotor_baselines_test.cpp:  /usr/bin/python3 tests/control/golden/rotor_lqg.py in.mat out.txt
 # in.mat: the continuous axis design model (A, B, C), Ts, the weights (qy, r, qn, rn) and the sampled full
 # model (Pf, Gf, Cf). Writes: the LQR gain [Kx Kb] and Kalman gain M of one axis (flattened, row-major),
