@@ -405,9 +405,7 @@ std::vector<std::string> MatReader::strings(const std::string& name) const {
 
 // ---------------------------------------------------------------------------------------------- models
 
-void save_state_space(const std::string& path, const StateSpace& sys) {
-  sys.validate();
-  MatWriter w(path);
+void put_state_space(MatWriter& w, const StateSpace& sys) {
   w.put("A", sys.A);
   w.put("B", sys.B);
   w.put("C", sys.C);
@@ -416,6 +414,12 @@ void save_state_space(const std::string& path, const StateSpace& sys) {
   if (!sys.input_names.empty()) w.put_strings("input_names", sys.input_names);
   if (!sys.output_names.empty()) w.put_strings("output_names", sys.output_names);
   if (!sys.state_names.empty()) w.put_strings("state_names", sys.state_names);
+}
+
+void save_state_space(const std::string& path, const StateSpace& sys) {
+  sys.validate();
+  MatWriter w(path);
+  put_state_space(w, sys);
   w.close();
 }
 

@@ -68,8 +68,10 @@ class MatReader {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Variables A, B, C, D, Ts (0 = continuous), input_names, output_names, state_names (names omitted
-/// when empty).
+/// Writes the variables A, B, C, D, Ts (0 = continuous), input_names, output_names, state_names (names
+/// omitted when empty) into an open file, beside any others the caller adds. Does not validate sys.
+void put_state_space(MatWriter& w, const StateSpace& sys);
+/// A file of put_state_space(sys) alone, after sys.validate().
 void save_state_space(const std::string& path, const StateSpace& sys);
 /// A, B, C required; D optional (omitted or [] = zeros); Ts optional (omitted or 0 = continuous, must be
 /// >= 0); names optional (cell array of char, or a char matrix with one blank-padded name per row). Every

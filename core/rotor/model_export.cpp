@@ -44,17 +44,6 @@ double bandwidth_hz(const numerics::StateSpace& s) {
   return 0.5 * (lo + hi);
 }
 
-void put_state_space(numerics::MatWriter& w, const numerics::StateSpace& s) {
-  w.put("A", s.A);
-  w.put("B", s.B);
-  w.put("C", s.C);
-  w.put("D", s.D);
-  w.put("Ts", s.Ts);
-  if (!s.input_names.empty()) w.put_strings("input_names", s.input_names);
-  if (!s.output_names.empty()) w.put_strings("output_names", s.output_names);
-  if (!s.state_names.empty()) w.put_strings("state_names", s.state_names);
-}
-
 numerics::StateSpace named(numerics::StateSpace s, const std::string& state_prefix,
                            const std::vector<std::string>& in, const std::vector<std::string>& out,
                            int per_channel) {
@@ -174,7 +163,7 @@ std::string export_design_models(const std::string& rig_toml, const std::string&
   // --- files
   {
     numerics::MatWriter w(path("full.mat"));
-    put_state_space(w, full);
+    numerics::put_state_space(w, full);
     w.put("Bw", full_disturbance_input(m));
     w.put_strings("disturbance_names", m.exciter_names);
   }
