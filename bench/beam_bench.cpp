@@ -15,9 +15,9 @@
 #include <memory>
 #include <vector>
 
-#include "core/control/beam_design.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/backend/beam_backend.hpp"
+#include "core/design/beam_design.hpp"
 
 namespace {
 

@@ -2,7 +2,8 @@
 # Dependencies point downwards only, and each process links only the rooms it uses (docs/architecture.md):
 #   util <- config <- rig (rig files, pure parsing) <- experiment (the experiment as plain data) ;
 #   numerics ; plant (interfaces, beam ODE) <- rotor (FE model) <- backend (CVODE, simulated plants) ;
-#   control (run-time controllers) <- tpf (LMI design) <- sim (controller factory) ;
+#   control (run-time controllers) <- design (rig-specific design, loop analysis, the controller factory);
+#   tpf (the LMI synthesis of the TPF gain) ;
 #   link (cable, lockstep resolution) ; monitor (log, metrics, run folder) ; dds (participants, conversions).
 add_subdirectory(util)
 add_subdirectory(numerics)
@@ -15,6 +16,6 @@ add_subdirectory(rotor)
 add_subdirectory(backend)
 add_subdirectory(control)
 add_subdirectory(tpf)
+add_subdirectory(design)
 add_subdirectory(monitor)
 add_subdirectory(dds)
-add_subdirectory(sim)

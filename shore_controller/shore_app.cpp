@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "core/sim/controller_factory.hpp"
+#include "core/design/controller_factory.hpp"
 
 namespace amb::shore {
 

@@ -8,7 +8,7 @@
 #include "core/link/lockstep_link.hpp"
 #include "core/monitor/log_metadata.hpp"
 #include "core/monitor/sample_log.hpp"
-#include "core/sim/controller_factory.hpp"
+#include "core/design/controller_factory.hpp"
 
 namespace amb::sim {
 

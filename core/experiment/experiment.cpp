@@ -8,7 +8,7 @@
 
 #include "core/config/toml_reader.hpp"
 #include "core/control/pid_controller.hpp"
-#include "core/control/rotor_design.hpp"
+#include "core/design/rotor_design.hpp"
 #include "core/control/tpf_controller.hpp"
 #include "core/link/lockstep_channel.hpp"
 #include "core/rig/beam_rig.hpp"
@@ -158,7 +158,7 @@ Experiment load_experiment(const std::filesystem::path& file) {
     e.controller.reference_step = c.number("reference_step", 0.0, config::in_range(-1.0, 1.0));
     e.controller.reference_step_time_s = c.number("reference_step_time_s", 0.0, config::non_negative());
     if (e.controller.kind == "lqg" && e.rig == "rotor") {
-      // The rotor LQG baseline's weights (core/control/rotor_design.hpp); defaults are its tuned values.
+      // The rotor LQG baseline's weights (core/design/rotor_design.hpp); defaults are its tuned values.
       const control::RotorLqgTuning t;
       e.controller.lqg_output_weight = c.number("output_weight", t.output_weight, config::positive());
       e.controller.lqg_input_weight = c.number("input_weight", t.input_weight, config::positive());

@@ -61,7 +61,7 @@ struct ControllerSettings {
   double integral_gain = 50.0;  // V per V s
   int reduced_order_per_axis =
       0;  // tpf: > 0 runs a Hankel-reduced (AB09ND) controller of this order per axis
-  // lqg (rotor): the weights of core/control/rotor_design.hpp (process_noise, sensor_noise shared with
+  // lqg (rotor): the weights of core/design/rotor_design.hpp (process_noise, sensor_noise shared with
   // tpf, with the LQG's defaults 3.0 and 1e-5 there).
   double lqg_output_weight = 9.8;       // 1/V^2 on C'C
   double lqg_input_weight = 1.0;        // 1/V^2

@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "core/control/tpf_controller.hpp"
-#include "core/sim/controller_factory.hpp"
+#include "core/design/controller_factory.hpp"
 #include "core/util/error.hpp"
 
 namespace amb::experiment {

@@ -11,7 +11,7 @@
 
 #include "core/dds/app.hpp"
 #include "core/dds/log_path.hpp"
-#include "core/sim/controller_factory.hpp"
+#include "core/design/controller_factory.hpp"
 #include "tests/loops/loop_peer.hpp"
 #include "tests/support/alloc_counter.hpp"
 

@@ -1,14 +1,14 @@
-#include "core/sim/controller_factory.hpp"
+#include "core/design/controller_factory.hpp"
 
 #include <cmath>
 
 #include "core/config/toml_reader.hpp"
-#include "core/control/axis_controller.hpp"
-#include "core/control/beam_design.hpp"
+#include "core/design/axis_controller.hpp"
+#include "core/design/beam_design.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
-#include "core/control/rotor_design.hpp"
-#include "core/control/rotor_hinf.hpp"
+#include "core/design/rotor_design.hpp"
+#include "core/design/rotor_hinf.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/control/tpf_controller.hpp"
 #include "core/numerics/mat_file.hpp"
@@ -99,7 +99,7 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
                                                    info.command_limit_V, info.sensor_limit_V);
     }
   } else if (e.controller.kind == "hinf") {
-    // The delay-unaware H-infinity baseline (core/control/rotor_hinf.hpp): designed for the computation
+    // The delay-unaware H-infinity baseline (core/design/rotor_hinf.hpp): designed for the computation
     // sample only, whatever the cable.
     RotorHinfDesign d =
         design_rotor_hinf(rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table)));

@@ -1,9 +1,10 @@
-#include "core/control/rotor_design.hpp"
+#include "core/design/rotor_design.hpp"
 
 #include <stdexcept>
 #include <string>
 
-#include "core/control/axis_controller.hpp"
+#include "core/design/axis_controller.hpp"
+#include "core/numerics/balancing.hpp"
 
 namespace amb::control {
 namespace {
@@ -18,7 +19,7 @@ void require_positive(const char* field, double v) {
 }  // namespace
 
 numerics::StateSpace axis_lqg_plant(const rotor::RotorModels& models) {
-  return balance_states(rotor::axis_design_model(models));
+  return numerics::balance_states(rotor::axis_design_model(models));
 }
 
 ObserverFeedbackDesign design_axis_lqg(const rotor::RotorModels& models, int loop_delay_steps,
