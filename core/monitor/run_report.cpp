@@ -1,0 +1,133 @@
+// The run folder's report.md (see run_report.hpp).
+#include "core/monitor/run_report.hpp"
+
+#include <sstream>
+
+namespace amb::monitor {
+
+using nlohmann::json;
+
+std::string format_report(const RunDescription& run, const RunSummary& rs, const nlohmann::json& summary,
+                          const Plots& plots) {
+  const LogMetadata& meta = run.meta;
+  const std::size_t n = run.channels;
+  const bool metres = run.metres;
+  const bool is_rotor = run.is_rotor;
+  std::ostringstream r;
+  const double vs = metres ? 1e6 : 1.0;
+  const std::string vu = metres ? "um" : "rad";
+  r << "# Run `" << meta.name << "`\n\n";
+  r << "| | |\n|---|---|\n";
+  r << "| rig / mode | " << meta.rig << " / " << meta.mode << " |\n";
+  r << "| duration | " << format_g(summary["duration_s"].get<double>()) << " s at "
+    << format_g(meta.sample_rate_hz) << " Hz |\n";
+  r << "| ok (all streams complete) | " << (rs.complete ? "yes" : "**no**") << " |\n";
+  r << "| stable | " << (rs.stable ? "yes" : "**no**") << " |\n";
+  r << "| samples expected / logged / gaps | " << rs.total.expected << " / " << rs.total.logged << " / "
+    << rs.total.gaps << " |\n";
+  r << "| loop delay configured | " << format_g(meta.configured_delay_s * 1e3) << " ms (" << meta.loop_steps
+    << " steps) |\n";
+  r << "| loop delay measured p50 / p99 / max | " << format_g(rs.loop_delay_s(0.5) * 1e3) << " / "
+    << format_g(rs.loop_delay_s(0.99) * 1e3) << " / "
+    << format_g(summary["delay"]["measured_max_s"].get<double>() * 1e3) << " ms (" << rs.loop_delay.count()
+    << " steps) |\n";
+  r << "| touchdown events | " << rs.touchdowns << " |\n";
+  r << "| speed | " << format_g(rs.speed_min_rpm) << " .. " << format_g(rs.speed_max_rpm) << " rpm |\n";
+  r << "| samples from | " << rs.sample_source << " |\n\n";
+
+  r << "## Standards\n\n";
+  r << "- ISO 14839-2 zone (max orbit radius against Cmin = " << format_g(meta.clearance_m * vs) << " " << vu
+    << "; A/B 0.3, B/C 0.4, C/D 0.5 Cmin): **" << zone_name(rs.worst_zone) << "**\n";
+  if (metres && is_rotor) {
+    r << "- API 617 pk-pk limit min(25.4, 25.4 sqrt(12000/N)) um: **" << (rs.api617_ok ? "met" : "exceeded")
+      << "**\n";
+    r << "- 0.075 mm zero-to-peak (ch. 5.1.4): **" << (rs.vib_0pk_ok ? "met" : "exceeded") << "**\n";
+  } else {
+    r << "- API 617 and the 0.075 mm limit apply to rotor displacements only.\n";
+  }
+  r << "\n## Windows\n\nVibration in " << vu << " (0-pk = max |x| about the bearing centre; 1X = 0-pk of the "
+    << "synchronous component, keyphasor-referenced least squares over whole revolutions).\n\n";
+  auto table = [&](const std::string& title, const std::vector<std::pair<std::string, std::string>>& cols,
+                   double scale_factor) {
+    r << "### " << title << "\n\n| window | t (s) |";
+    for (std::size_t k = 0; k < n; ++k) {
+      for (const auto& c : cols) r << ' ' << meta.channel_names[k] << ' ' << c.second << " |";
+    }
+    r << "\n|---|---|";
+    for (std::size_t k = 0; k < n * cols.size(); ++k) r << "---|";
+    r << "\n";
+    for (const json& jw : rs.windows) {
+      r << "| " << jw["label"].get<std::string>() << " | " << format_g(jw["t0_s"].get<double>()) << " - "
+        << format_g(jw["t1_s"].get<double>()) << " |";
+      for (std::size_t k = 0; k < n; ++k) {
+        for (const auto& c : cols) {
+          r << ' ' << format_g(jw["channels"][meta.channel_names[k]][c.first].get<double>() * scale_factor)
+            << " |";
+        }
+      }
+      r << "\n";
+    }
+    r << "\n";
+  };
+  table("Vibration (" + vu + ")", {{"vib_0pk_m", "0-pk"}, {"vib_pkpk_m", "pk-pk"}, {"vib_1x_m", "1X"}}, vs);
+  table("Control voltage (V)", {{"ctl_pkpk_V", "pk-pk"}, {"ctl_1x_V", "1X"}}, 1.0);
+  table(std::string("AMB force 1X (") + (is_rotor ? "N" : "N m") + ")", {{"force_1x_N", "1X"}}, 1.0);
+  r << "### Orbits and verdicts per window\n\n| window | speed (rpm) | revolutions | max radius (" << vu
+    << ") | radius / Cmin | ISO 14839-2 | API 617 |";
+  for (const auto& p : run.planes) {
+    if (p.y >= 0) r << ' ' << p.name << " major / minor (" << vu << ") |";
+  }
+  r << "\n|---|---|---|---|---|---|---|";
+  for (const auto& p : run.planes) {
+    if (p.y >= 0) r << "---|";
+  }
+  r << "\n";
+  for (const json& jw : rs.windows) {
+    r << "| " << jw["label"].get<std::string>() << " | " << format_g(jw["speed_mean_rpm"].get<double>())
+      << " | " << format_g(jw["revolutions"].get<double>()) << " | "
+      << format_g(jw["max_radius_m"].get<double>() * vs) << " | "
+      << format_g(jw["radius_over_cmin"].get<double>(), 3) << " | "
+      << jw["iso14839_2_zone"].get<std::string>() << " | "
+      << (metres && is_rotor ? (jw["api617_ok"].get<bool>() ? "ok" : "exceeded") : "n/a") << " |";
+    for (const auto& p : run.planes) {
+      if (p.y < 0) continue;
+      const json& o = jw["orbits"][p.name];
+      r << ' ' << format_g(o["major_m"].get<double>() * vs) << " / "
+        << format_g(o["minor_m"].get<double>() * vs) << " |";
+    }
+    r << "\n";
+  }
+  r << "\n## Streams\n\n| stream | expected | logged | gaps | duplicates |\n|---|---|---|---|---|\n";
+  for (const auto& [name, j] : rs.streams.items()) {
+    if (!j.contains("expected")) {
+      r << "| " << name << " | | " << j["logged"] << " | | |\n";
+    } else {
+      r << "| " << name << " | " << j["expected"] << " | " << j["logged"] << " | " << j["gaps"] << " | "
+        << j["duplicates"] << " |\n";
+    }
+  }
+  r << "\n## Events\n\n";
+  if (rs.events.empty()) {
+    r << "None.\n";
+  } else {
+    r << "| t (s) | kind | value | text |\n|---|---|---|---|\n";
+    constexpr std::size_t kMaxEventsInReport = 100;
+    for (std::size_t i = 0; i < rs.events.size() && i < kMaxEventsInReport; ++i) {
+      const EventRecord& e = rs.events[i];
+      r << "| " << format_g(e.time_s, 6) << " | " << e.kind_view() << " | " << format_g(e.value) << " | "
+        << e.text_view() << " |\n";
+    }
+    if (rs.events.size() > kMaxEventsInReport)
+      r << "\n(" << rs.events.size() - kMaxEventsInReport << " more in summary.json)\n";
+  }
+  r << "\n## Plots\n\n";
+  if (!plots.ok)
+    r << "Plots were not rendered: " << (plots.note.empty() ? "disabled" : plots.note)
+      << ". The gnuplot scripts and data are in plots/.\n\n";
+  for (std::size_t i = 0; i < plots.scripts.size(); ++i) {
+    r << "![" << plots.scripts[i].title << "](" << plots.files[i] << ")\n\n";
+  }
+  return r.str();
+}
+
+}  // namespace amb::monitor
