@@ -1,5 +1,5 @@
 #pragma once
-// The run folder: summary.json, report.md and plots/ computed from a sample log (DESIGN.md section 5).
+// The run folder: summary.json, report.md and plots/ computed from a sample log.
 //
 // The same function serves the live monitor at the end of a run and `amb-monitor --replay LOG.h5`. It
 // streams through the log in blocks, so memory does not grow with the run's length (except one bit per
@@ -22,7 +22,7 @@
 //   - stable = samples were logged, no NaN / Inf in displacement or control voltage, and in the last
 //     window every plane's max radius (single channel: |x|) below the clearance Cmin (when Cmin is known).
 //   - delay.measured_*: the loop delay per step = uplink delay of sensor step k + downlink delay of the
-//     command computed from step k + one sample period (the computation sample, DESIGN.md section 3),
+//     command computed from step k + one sample period (the computation sample),
 //     from the link_sample stream (dropped and duplicated entries left out); p50 / p99 are nearest-rank
 //     percentiles; all 0 when no step has both directions (delay.measured_steps = 0).
 //   - touchdown_events: from the last truth record, else the last rig_status record, else 0.
@@ -34,7 +34,7 @@
 //     are dropped and found again, so they are not reported twice.
 //   - plots_ok: false when gnuplot is missing or failed; the .gp and .dat files are written anyway.
 //
-// Keys beyond DESIGN.md section 5: streams{<stream>: {expected, logged, gaps, missing, duplicates}},
+// Keys besides those above: streams{<stream>: {expected, logged, gaps, missing, duplicates}},
 // samples.{missing, duplicates}, delay.{measured_steps, uplink_p50_s, downlink_p50_s, definition},
 // api617_applicable, vib_0pk_limit_m, vib_0pk_limit_ok, clearance_m, displacement_unit, channels,
 // sample_source, speed_min_rpm, speed_max_rpm, order_tracking[{speed_lo_rpm, speed_hi_rpm,

@@ -38,9 +38,10 @@
 //
 // append() copies the record into the stream's in-memory buffer (capacity = one chunk); a full buffer
 // is written to the file as one extension of the dataset. HDF5's chunk cache is off (we write whole
-// chunks) and its metadata cache is capped at 4 MiB, so memory stays flat however long the run: the
-// buffers take one chunk of every stream (1440 bytes of records x 4096 = 5.9 MB), and monitor_bench
-// measures VmRSS 23 MiB at 10 % and 27 MiB at the end of 10 minutes at 12 kHz.
+// chunks) and its metadata cache is fixed at 128 KiB (SampleLogOptions::metadata_cache_bytes; why in
+// sample_log.cpp), so memory stays flat however long the run: the buffers take one chunk of every
+// stream (1440 bytes of records x 4096 = 5.9 MB), and monitor_bench measures VmRSS 23 MiB at 10 % and
+// 27 MiB at the end of 10 minutes at 12 kHz.
 // flush() writes every partly filled buffer and calls H5Fflush: a file whose writer is killed afterwards
 // reads back complete up to that flush, as long as no chunk was written after it (flush once per second,
 // and always after the last append). Chunks written after the last flush are not promised: HDF5 1.10

@@ -1,5 +1,5 @@
 #pragma once
-// Vibration standards the monitor applies (DESIGN.md section 6, dissertation ch. 5.1.4).
+// Vibration standards the monitor applies (dissertation ch. 5.1.4).
 //
 //   ISO 14839-2 (AMB rotor vibration): zones of the displacement relative to the minimum touchdown
 //     clearance Cmin: A below 0.3 Cmin, B in [0.3, 0.4) Cmin, C in [0.4, 0.5) Cmin, D from 0.5 Cmin. The
