@@ -22,9 +22,7 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/socket.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -59,6 +57,7 @@
 
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
+#include "core/util/subprocess.hpp"
 
 namespace {
 
@@ -401,7 +400,7 @@ int mapped_shm_segments() {
   return static_cast<int>(seen.size());
 }
 
-pid_t start_echo(const Options& o, int udp_port) {
+amb::Subprocess start_echo(const Options& o, int udp_port) {
   const std::string self = std::filesystem::canonical("/proc/self/exe").string();
   std::vector<std::string> args{self,
                                 "--role",
@@ -417,30 +416,18 @@ pid_t start_echo(const Options& o, int udp_port) {
                                 "--budget-s",
                                 std::to_string(o.budget_s)};
   if (!o.udp_only_cases) args.push_back("--no-udp-only");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t parent = getpid();
-  const pid_t pid = fork();
-  if (pid < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
-  if (pid == 0) {
-    prctl(PR_SET_PDEATHSIG, SIGTERM);  // never outlive the pinger
-    if (getppid() != parent) _exit(1);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
+  amb::SpawnOptions spawn_options;
+  spawn_options.null_stdin = false;
+  spawn_options.terminate_with_parent = true;  // never outlive the pinger
+  return amb::Subprocess::spawn(args, spawn_options);
 }
 
-void stop_echo(pid_t pid) {
-  for (int i = 0; i < 250; ++i) {
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  std::fprintf(stderr, "dds_hop_bench: the echo process (pid %d) did not stop; sending SIGTERM\n", pid);
-  kill(pid, SIGTERM);
-  waitpid(pid, nullptr, 0);
+void stop_echo(amb::Subprocess& echo) {
+  if (echo.wait_for(std::chrono::seconds(5))) return;
+  std::fprintf(stderr, "dds_hop_bench: the echo process (pid %d) did not stop; sending SIGTERM\n",
+               echo.pid());
+  echo.kill(SIGTERM);
+  echo.wait();
 }
 
 int run_pinger(Options o) {
@@ -452,7 +439,7 @@ int run_pinger(Options o) {
   if (o.partition.empty()) o.partition = "dds_hop_bench_" + std::to_string(getpid());
   // The echo process first: fork before this process creates any DDS entity.
   UdpChannel udp;
-  const pid_t echo_pid = start_echo(o, udp.port());
+  amb::Subprocess echo = start_echo(o, udp.port());
   int rc = 0;
   std::vector<Result> results;
   try {
@@ -573,10 +560,10 @@ int run_pinger(Options o) {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "dds_hop_bench: %s\n", e.what());
     udp.send(kStopSeq);
-    kill(echo_pid, SIGTERM);
+    echo.kill(SIGTERM);
     rc = 1;
   }
-  stop_echo(echo_pid);
+  stop_echo(echo);
   return rc;
 }
 

@@ -32,8 +32,6 @@
 // Prints one row per case and "p99 <= bound: yes/no"; the link CPU% column is the link's utime+stime from
 // /proc/PID/stat over the streaming period, as a percentage of one core (the cpu case: 12 kHz each way).
 // Exit status 0 whatever the outcome (it is a measurement), 1 if a run could not be made.
-#include <fcntl.h>
-#include <spawn.h>
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -51,9 +49,8 @@
 #include "bench/proc_stats.hpp"
 #include "core/dds/app.hpp"
 #include "core/sim/experiment.hpp"
+#include "core/util/subprocess.hpp"
 #include "link_emulator/realtime_pacing.hpp"
-
-extern char** environ;
 
 namespace {
 
@@ -188,22 +185,14 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
                                                                     "state");
 
   const fs::path log = dir / ("amb-link_" + label + ".log");
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
   const fs::path self = fs::canonical("/proc/self/exe");
   std::vector<std::string> args{link_bin.string(), "--config", exp_file, "--partition", partition};
   if (forwarder) args = {self.string(), "--role", "forward", "--config", exp_file, "--partition", partition};
-  const fs::path& spawned = forwarder ? self : link_bin;
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, spawned.c_str(), &fa, nullptr, argv.data(), environ) != 0) {
-    throw std::runtime_error("cannot start " + spawned.string());
-  }
-  posix_spawn_file_actions_destroy(&fa);
+  amb::SpawnOptions spawn_options;
+  spawn_options.output_file = log.string();
+  spawn_options.null_stdin = false;
+  amb::Subprocess child = amb::Subprocess::spawn(args, spawn_options);
+  const pid_t pid = child.pid();
 
   std::uint32_t link_state = amb::msg::kStateStarting;
   auto read_state = [&] {
@@ -219,8 +208,8 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
                          command_out.wait_matched(1, std::chrono::seconds(30)) &&
                          command_in.wait_matched(1, std::chrono::seconds(30));
     if (!matched) {
-      kill(pid, SIGTERM);
-      waitpid(pid, nullptr, 0);
+      child.kill(SIGTERM);
+      child.wait();
       throw std::runtime_error("the forwarder did not match; see " + log.string());
     }
     link_state = amb::msg::kStateReady;
@@ -233,8 +222,8 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   if (link_state != amb::msg::kStateReady) {
-    kill(pid, SIGTERM);
-    waitpid(pid, nullptr, 0);
+    child.kill(SIGTERM);
+    child.wait();
     throw std::runtime_error("amb-link did not become ready; see " + log.string());
   }
   amb::msg::ExperimentControl start;
@@ -340,17 +329,13 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   stop.command(amb::msg::kControlStop);
   stop.seq(2);
   if (forwarder) {
-    kill(pid, SIGTERM);
+    child.kill(SIGTERM);
   } else {
     control_w.write(stop);
   }
-  int status = 0;
-  for (int i = 0; i < 500 && waitpid(pid, &status, WNOHANG) == 0; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  if (waitpid(pid, &status, WNOHANG) == 0) {
-    kill(pid, SIGTERM);
-    waitpid(pid, &status, 0);
+  if (!child.wait_for(std::chrono::seconds(10))) {
+    child.kill(SIGTERM);
+    child.wait();
   }
   r.up = percentiles(up_err);
   r.down = percentiles(down_err);

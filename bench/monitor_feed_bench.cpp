@@ -29,9 +29,7 @@
 // Exit status: 0 when the run was measured and nothing was lost (every stream's logged rows = published),
 // 1 when records were lost or a process failed, 2 for bad input. The CPU figure is a measurement: it
 // does not change the exit status (the summary says whether it meets the 25 % target).
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -56,8 +54,7 @@
 #include "core/dds/log_batcher.hpp"
 #include "core/monitor/sample_log.hpp"
 #include "core/sim/experiment.hpp"
-
-extern char** environ;
+#include "core/util/subprocess.hpp"
 
 namespace {
 
@@ -121,39 +118,10 @@ std::vector<double> window_percent(const std::vector<ProcSample>& s) {
   return out;
 }
 
-pid_t spawn(const std::vector<std::string>& args, const fs::path& log_file) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  std::vector<std::string> all = args;
-  std::vector<char*> argv;
-  for (auto& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, all[0].c_str(), &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw std::runtime_error("cannot start " + all[0] + ": " + std::strerror(rc));
-  return pid;
-}
-
-/// Waits for `pid` up to `timeout`, then SIGTERM, then SIGKILL. Returns the wait status.
-int stop_child(pid_t pid, std::chrono::seconds timeout) {
-  int st = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (waitpid(pid, &st, WNOHANG) != pid) {
-    if (std::chrono::steady_clock::now() - t0 > timeout) {
-      kill(pid, SIGTERM);
-      std::this_thread::sleep_for(std::chrono::seconds(5));
-      if (waitpid(pid, &st, WNOHANG) == pid) return st;
-      kill(pid, SIGKILL);
-      waitpid(pid, &st, 0);
-      return st;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return st;
+amb::Subprocess spawn(const std::vector<std::string>& args, const fs::path& log_file) {
+  amb::SpawnOptions o;
+  o.output_file = log_file.string();
+  return amb::Subprocess::spawn(args, o);
 }
 
 // ---- the experiment ------------------------------------------------------------------------------------
@@ -406,14 +374,16 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
                                                                  "state");
 
   const fs::path run_dir = opt.dir / "run";
-  const pid_t monitor_pid = spawn({opt.monitor.string(), "--config", exp_file, "--partition", partition,
+  amb::Subprocess monitor = spawn({opt.monitor.string(), "--config", exp_file, "--partition", partition,
                                    "--out", fs::absolute(run_dir).string()},
                                   opt.dir / "amb-monitor.log");
+  const pid_t monitor_pid = monitor.pid();
   const fs::path sink_counts = opt.dir / "sink_counts.json";
-  const pid_t sink_pid = opt.sink ? spawn({self_exe, "--sink", "--config", exp_file, "--partition", partition,
+  amb::Subprocess sink = opt.sink ? spawn({self_exe, "--sink", "--config", exp_file, "--partition", partition,
                                            "--sink-out", sink_counts.string()},
                                           opt.dir / "bench_sink.log")
-                                  : -1;
+                                  : amb::Subprocess();
+  const pid_t sink_pid = sink.pid();  // -1: no baseline
   std::uint32_t monitor_state = amb::msg::kStateStarting, sink_state = amb::msg::kStateStarting;
   std::string monitor_message;
   auto read_states = [&] {
@@ -441,10 +411,10 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
   auto fail = [&](const std::string& why) {
     spdlog::error("{}", why);
     send(amb::msg::kControlStop);
-    kill(monitor_pid, SIGTERM);
-    if (sink_pid > 0) kill(sink_pid, SIGTERM);
-    stop_child(monitor_pid, std::chrono::seconds(10));
-    if (sink_pid > 0) stop_child(sink_pid, std::chrono::seconds(10));
+    monitor.kill(SIGTERM);
+    sink.kill(SIGTERM);
+    monitor.stop(std::chrono::seconds(10), std::chrono::seconds(5));
+    if (sink_pid > 0) sink.stop(std::chrono::seconds(10), std::chrono::seconds(5));
     return 1;
   };
 
@@ -460,7 +430,7 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
                     link_stats.matched() >= readers && control_w.matched() >= readers;
     if (ok) break;
     if (monitor_state == amb::msg::kStateFailed) return fail("amb-monitor failed: " + monitor_message);
-    if (waitpid(monitor_pid, nullptr, WNOHANG) == monitor_pid) {
+    if (monitor.poll().has_value()) {
       return fail("amb-monitor exited during discovery; see " + (opt.dir / "amb-monitor.log").string());
     }
     if (std::chrono::steady_clock::now() - t_disc > std::chrono::seconds(90)) {
@@ -648,7 +618,7 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
     if (std::isnan(drained_s) && fs::exists(run_dir / "summary.json")) {
       drained_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_end).count();
     }
-    if (waitpid(monitor_pid, nullptr, WNOHANG) == monitor_pid) return fail("amb-monitor exited before DONE");
+    if (monitor.poll().has_value()) return fail("amb-monitor exited before DONE");
     if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t_end).count() > limit_s) {
       return fail("amb-monitor did not report DONE within " + std::to_string(static_cast<int>(limit_s)) +
                   " s");
@@ -658,8 +628,8 @@ int run_feeder(const Options& opt, const std::string& self_exe) {
   const double done_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_end).count();
   const ProcSample mon_done = sample_process(monitor_pid, stream_wall_s + done_s, static_cast<double>(sent));
   send(amb::msg::kControlStop);
-  const int mon_status = stop_child(monitor_pid, std::chrono::seconds(20));
-  const int sink_status = sink_pid > 0 ? stop_child(sink_pid, std::chrono::seconds(20)) : 0;
+  const int mon_status = monitor.stop(std::chrono::seconds(20), std::chrono::seconds(5));
+  const int sink_status = sink_pid > 0 ? sink.stop(std::chrono::seconds(20), std::chrono::seconds(5)) : 0;
 
   // 4. Completeness: rows of the monitor's log against what was published.
   Counts logged{};

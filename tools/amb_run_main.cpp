@@ -6,9 +6,7 @@
 // Exit status: 0 when the run completed and summary.json says ok; 1 when a process failed or the
 // outcome cannot be determined (the message names the process); 2 for bad input.
 #include <signal.h>
-#include <spawn.h>
 #include <spdlog/spdlog.h>
-#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -23,9 +21,8 @@
 #include "core/dds/app.hpp"
 #include "core/sim/experiment.hpp"
 #include "core/util/error.hpp"
+#include "core/util/subprocess.hpp"
 #include "tools/run_table.hpp"
-
-extern char** environ;
 
 namespace {
 
@@ -34,48 +31,26 @@ namespace fs = std::filesystem;
 struct Child {
   std::string name;     // "rig", "link", "shore", "monitor"
   std::string binary;   // "amb-rig", ...
-  pid_t pid = -1;
-  bool exited = false;
-  int status = 0;
+  amb::Subprocess process;
   std::uint32_t state = amb::msg::kStateStarting;
   std::string message;
+  bool exited() const { return process.status().has_value(); }
+  int status() const { return process.status().value_or(0); }
 };
 
-std::string describe_exit(int status) {
-  if (WIFEXITED(status)) return "exit status " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status)) return std::string("killed by signal ") + strsignal(WTERMSIG(status));
-  return "unknown status";
-}
+bool exited_ok(const Child& c) { return c.exited() && WIFEXITED(c.status()) && WEXITSTATUS(c.status()) == 0; }
 
-bool exited_ok(const Child& c) { return c.exited && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0; }
-
-pid_t spawn(const fs::path& binary, const std::vector<std::string>& args, const fs::path& log_file) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+amb::Subprocess spawn(const fs::path& binary, const std::vector<std::string>& args,
+                      const fs::path& log_file) {
   std::vector<std::string> all{binary.string()};
   all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, binary.c_str(), &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw std::runtime_error("cannot start " + binary.string() + ": " + std::strerror(rc));
-  return pid;
+  amb::SpawnOptions o;
+  o.output_file = log_file.string();
+  return amb::Subprocess::spawn(all, o);
 }
 
 void reap(std::vector<Child>& children) {
-  for (auto& c : children) {
-    if (c.exited || c.pid <= 0) continue;
-    int st = 0;
-    if (waitpid(c.pid, &st, WNOHANG) == c.pid) {
-      c.exited = true;
-      c.status = st;
-    }
-  }
+  for (auto& c : children) c.process.poll();
 }
 
 }  // namespace
@@ -119,7 +94,7 @@ int main(int argc, char** argv) {
       Child c;
       c.name = item;
       c.binary = binaries.at(item);
-      children.push_back(c);
+      children.push_back(std::move(c));
     }
   }
   amb::dds::install_stop_signals();
@@ -155,8 +130,9 @@ int main(int argc, char** argv) {
     for (auto& c : children) {
       std::vector<std::string> args{"--config", resolved.string(), "--partition", partition};
       if (c.name == "monitor") args.insert(args.end(), {"--out", fs::absolute(out).string()});
-      c.pid = spawn(bin_dir / c.binary, args, out / (c.binary + ".log"));
-      spdlog::info("started {} (pid {}), log {}", c.binary, c.pid, (out / (c.binary + ".log")).string());
+      c.process = spawn(bin_dir / c.binary, args, out / (c.binary + ".log"));
+      spdlog::info("started {} (pid {}), log {}", c.binary, c.process.pid(),
+                   (out / (c.binary + ".log")).string());
     }
     auto read_states = [&] {
       amb::msg::ProcessState s;
@@ -182,9 +158,12 @@ int main(int argc, char** argv) {
     };
     auto first_failure = [&]() -> std::string {
       for (auto& c : children) {
-        if (c.exited && !exited_ok(c)) return c.binary + " failed (" + describe_exit(c.status) + "); see " + (out / (c.binary + ".log")).string();
+        if (c.exited() && !exited_ok(c))
+          return c.binary + " failed (" + amb::describe_wait_status(c.status()) + "); see " +
+                 (out / (c.binary + ".log")).string();
         if (c.state == amb::msg::kStateFailed) return c.binary + " reported failure: " + c.message;
-        if (c.exited && c.state != amb::msg::kStateDone) return c.binary + " exited before finishing (" + describe_exit(c.status) + ")";
+        if (c.exited() && c.state != amb::msg::kStateDone)
+          return c.binary + " exited before finishing (" + amb::describe_wait_status(c.status()) + ")";
       }
       return "";
     };
@@ -246,26 +225,25 @@ int main(int argc, char** argv) {
       if (!stop_here && amb::dds::stop_requested().load()) break;
       read_states();  // a process that reports done just before it stops has finished
       reap(children);
-      if (std::all_of(children.begin(), children.end(), [](const Child& c) { return c.exited; })) break;
+      if (std::all_of(children.begin(), children.end(), [](const Child& c) { return c.exited(); })) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     for (auto& c : children) {
-      if (!c.exited) {
+      if (!c.exited()) {
         spdlog::warn("{} did not stop; sending SIGTERM", c.binary);
-        kill(c.pid, SIGTERM);
+        c.process.kill(SIGTERM);
       }
     }
     const auto t_term = std::chrono::steady_clock::now();
     while (std::chrono::steady_clock::now() - t_term < std::chrono::seconds(10)) {
       reap(children);
-      if (std::all_of(children.begin(), children.end(), [](const Child& c) { return c.exited; })) break;
+      if (std::all_of(children.begin(), children.end(), [](const Child& c) { return c.exited(); })) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     for (auto& c : children) {
-      if (!c.exited) {
-        kill(c.pid, SIGKILL);
-        waitpid(c.pid, &c.status, 0);
-        c.exited = true;
+      if (!c.exited()) {
+        c.process.kill(SIGKILL);
+        c.process.wait();
         if (failure.empty()) failure = c.binary + " had to be killed";
       }
     }
@@ -273,13 +251,14 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     failure = std::string("amb-run: ") + e.what();
     for (auto& c : children) {
-      if (c.pid > 0 && !c.exited) kill(c.pid, SIGTERM);
+      c.process.kill(SIGTERM);
     }
     for (auto& c : children) {
-      if (c.pid > 0 && !c.exited) waitpid(c.pid, &c.status, 0);
+      c.process.wait();
     }
   }
-  for (auto& c : children) spdlog::info("{}: {}", c.binary, c.exited ? describe_exit(c.status) : "not started");
+  for (auto& c : children)
+    spdlog::info("{}: {}", c.binary, c.exited() ? amb::describe_wait_status(c.status()) : "not started");
 
   const fs::path summary_file = out / "summary.json";
   if (!fs::exists(summary_file)) {

@@ -195,6 +195,7 @@ std::optional<int> Subprocess::poll() {
 }
 
 std::optional<int> Subprocess::wait_for(std::chrono::milliseconds timeout) {
+  if (pid_ <= 0) return std::nullopt;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (!poll().has_value()) {
     const auto now = std::chrono::steady_clock::now();
@@ -221,6 +222,7 @@ void Subprocess::kill(int signal) {
 }
 
 int Subprocess::stop(std::chrono::milliseconds grace, std::chrono::milliseconds term_grace) {
+  if (pid_ <= 0) return -1;
   if (const auto st = wait_for(grace)) return *st;
   kill(SIGTERM);
   if (const auto st = wait_for(term_grace)) return *st;

@@ -60,14 +60,15 @@ class Subprocess {
 
   /// Does not block: the wait status if the child has exited (it is reaped then), else nullopt.
   std::optional<int> poll();
-  /// Waits up to `timeout` for the child to exit: its wait status, or nullopt when it still runs.
+  /// Waits up to `timeout` for the child to exit: its wait status, or nullopt when it still runs (at once
+  /// when no process was started).
   std::optional<int> wait_for(std::chrono::milliseconds timeout);
-  /// Waits until the child exits: its wait status.
+  /// Waits until the child exits: its wait status (-1 when no process was started).
   int wait();
   /// Sends `signal` to the child; nothing once it has been reaped.
   void kill(int signal);
   /// Waits up to `grace` for the child to exit, then sends SIGTERM and waits up to `term_grace`, then
-  /// sends SIGKILL. Returns the wait status.
+  /// sends SIGKILL. Returns the wait status (-1 when no process was started).
   int stop(std::chrono::milliseconds grace, std::chrono::milliseconds term_grace);
 
  private:

@@ -6,7 +6,6 @@
 // (SharedMemTransport::copy_to_shared_buffer); the test prints that count and asserts nothing about it.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -17,6 +16,7 @@
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
 #include "core/dds/participant.hpp"
+#include "core/util/subprocess.hpp"
 #include "tests/support/alloc_counter.hpp"
 
 namespace amb::dds {
@@ -39,9 +39,7 @@ ParticipantOptions options(const std::string& qos_file, const std::string& parti
 // Forks before this process has any DDS participant: call it once per test binary.
 std::size_t allocations_per_1000_writes(const std::string& qos_file) {
   const std::string partition = "control-alloc-" + std::to_string(getpid());
-  const pid_t child = fork();
-  if (child < 0) throw std::runtime_error("fork failed");
-  if (child == 0) {
+  amb::Subprocess child = amb::Subprocess::fork_function([&]() -> int {
     Participant p(options(qos_file, partition, "shore-like"));
     Reader<amb::msg::SensorSamplePubSubType> reader(p, kTopic, "control_realtime");
     amb::msg::SensorSample s;
@@ -50,7 +48,7 @@ std::size_t allocations_per_1000_writes(const std::string& qos_file) {
       while (reader.take(s)) {
       }
     }
-  }
+  });
   std::size_t allocations = 0;
   {
     Participant p(options(qos_file, partition, "rig-like"));
@@ -68,8 +66,8 @@ std::size_t allocations_per_1000_writes(const std::string& qos_file) {
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
   }
-  kill(child, SIGKILL);
-  waitpid(child, nullptr, 0);
+  child.kill(SIGKILL);
+  child.wait();
   return allocations;
 }
 

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "core/util/error.hpp"
+#include "core/util/subprocess.hpp"
 #include "tests/monitor/test_files.hpp"
 #include "tests/support/alloc_counter.hpp"
 
@@ -179,9 +180,7 @@ TEST(SampleLog, KilledWriterLeavesAFileReadableUpToTheLastFlush) {
   const std::string path = (dir / "log.h5").string();
   int pipefd[2];
   ASSERT_EQ(::pipe(pipefd), 0);
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
+  amb::Subprocess writer = amb::Subprocess::fork_function([&]() -> int {
     // Child: 10000 records (several chunks of 4096), flush, 1000 more that stay in the buffer, then
     // wait to be killed.
     ::close(pipefd[0]);
@@ -191,16 +190,15 @@ TEST(SampleLog, KilledWriterLeavesAFileReadableUpToTheLastFlush) {
     w.flush();
     for (std::uint64_t k = 10000; k < 11000; ++k) w.append(Stream::kSensorShore, sensor(k));
     const char c = 'x';
-    if (::write(pipefd[1], &c, 1) != 1) ::_exit(3);
+    if (::write(pipefd[1], &c, 1) != 1) return 3;
     for (;;) ::pause();
-  }
+  });
   ::close(pipefd[1]);
   char c = 0;
   ASSERT_EQ(::read(pipefd[0], &c, 1), 1);
   ::close(pipefd[0]);
-  ASSERT_EQ(::kill(pid, SIGKILL), 0);
-  int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  writer.kill(SIGKILL);
+  const int status = writer.wait();
   ASSERT_TRUE(WIFSIGNALED(status));
 
   SampleLogReader r(path);
