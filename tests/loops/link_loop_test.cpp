@@ -95,7 +95,7 @@ struct LinkUnderTest {
 TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
   const experiment::Experiment e =
       test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 46);
-  test::PeerProcess peers([&] { play_rig_and_shore(e); });
+  const Subprocess peers = test::start_peer([&] { play_rig_and_shore(e); });
   LinkUnderTest link(e);
   ASSERT_TRUE(link.matched());
   link.loop.realtime_start(dds::monotonic_ns());
@@ -125,7 +125,7 @@ TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
 TEST(LinkLoop, LockstepServingAllocatesNothing) {
   experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 48);
   e.steps = 1000000;
-  test::PeerProcess peers([&] { play_rig_and_shore(e); });
+  const Subprocess peers = test::start_peer([&] { play_rig_and_shore(e); });
   LinkUnderTest link(e);
   ASSERT_TRUE(link.matched());
   auto serve = [&](std::int64_t steps, std::size_t& allocations) {

@@ -2,40 +2,25 @@
 // What the loop tests share: a peer process forked before the test process creates any DDS participant
 // (Fast DDS does not survive a fork), that plays the loop's neighbours over real DDS until it is killed;
 // and the participant options of the test domain.
-#include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <functional>
-#include <stdexcept>
 #include <string>
 
 #include "core/dds/participant.hpp"
 #include "core/experiment/experiment.hpp"
+#include "core/util/subprocess.hpp"
 
 namespace amb::test {
 
-class PeerProcess {
- public:
-  /// Forks; the child runs `body` (which should loop until killed) and exits.
-  explicit PeerProcess(const std::function<void()>& body) {
-    pid_ = fork();
-    if (pid_ < 0) throw std::runtime_error("fork failed");
-    if (pid_ == 0) {
-      body();
-      _exit(0);
-    }
-  }
-  ~PeerProcess() {
-    kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-  }
-  PeerProcess(const PeerProcess&) = delete;
-  PeerProcess& operator=(const PeerProcess&) = delete;
-
- private:
-  pid_t pid_ = -1;
-};
+/// Forks the peer before the test process creates any participant; the peer runs `body` (a loop) until
+/// the returned Subprocess is destroyed, which kills and reaps it.
+inline Subprocess start_peer(const std::function<void()>& body) {
+  return Subprocess::fork_function([body] {
+    body();
+    return 0;
+  });
+}
 
 /// The experiment with its DDS domains and partition moved to the test's own (so that concurrent tests
 /// and runs never meet), in `mode`.

@@ -63,7 +63,7 @@ struct RigUnderTest {
 TEST(RigLoop, RealtimeStepsAllocateNothing) {
   experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 40);
   e.steps = 100000;
-  test::PeerProcess link([&] { play_link(e); });
+  const Subprocess link = test::start_peer([&] { play_link(e); });
   RigUnderTest rig(e);
   ASSERT_TRUE(rig.sensor.wait_matched(1, 20s));
   ASSERT_TRUE(rig.command.wait_matched(1, 20s));
@@ -95,7 +95,7 @@ TEST(RigLoop, RealtimeStepsAllocateNothing) {
 TEST(RigLoop, LockstepStepsAllocateNothing) {
   experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 42);
   e.steps = 100000;
-  test::PeerProcess link([&] { play_link(e); });
+  const Subprocess link = test::start_peer([&] { play_link(e); });
   RigUnderTest rig(e);
   ASSERT_TRUE(rig.sensor.wait_matched(1, 20s));
   ASSERT_TRUE(rig.command.wait_matched(1, 20s));

@@ -44,7 +44,7 @@ void play_link(const experiment::Experiment& e) {
 TEST(ShoreLoop, ServingSamplesAllocatesNothing) {
   const experiment::Experiment e =
       test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 44);
-  test::PeerProcess link([&] { play_link(e); });
+  const Subprocess link = test::start_peer([&] { play_link(e); });
   auto controller = control::make_controller(e);
   dds::Participant dp(test::peer_options(e, e.dds.shore_domain, "shore-under-test"));
   dds::Reader<amb::msg::SensorSamplePubSubType> sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode));
