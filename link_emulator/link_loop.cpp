@@ -180,7 +180,7 @@ void LinkLoop::realtime_start(std::int64_t epoch_ns) noexcept {
 std::int64_t LinkLoop::hop_compensation_ns(int d) const noexcept { return compensation(hop_app_[d], hop_rx_[d]); }
 std::int64_t LinkLoop::hop_reception_ns(int d) const noexcept { return hop_rx_[d].estimate_ns(); }
 
-// One pass of the realtime loop, one thread for both directions (DESIGN.md section 3):
+// One pass of the realtime loop, one thread for both directions (docs/architecture.md section 4):
 //
 //   1. If the next release (or the 100 ms statistics snapshot) is further away than the pacer's lead,
 //      block on the WaitSet of both readers with a timeout of exactly that time minus the lead: an

@@ -1,5 +1,5 @@
 #pragma once
-// Timing helpers of the link's realtime loop (DESIGN.md section 3, realtime mode): waking at absolute
+// Timing helpers of the link's realtime loop (docs/architecture.md section 4, realtime mode): waking at absolute
 // deadlines on CLOCK_MONOTONIC, and estimating the DDS transport latency of one hop so that the link can
 // release a sample that much early and the delay it experiences end to end (rig stamp to shore reception)
 // is the configured one.

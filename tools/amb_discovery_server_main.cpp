@@ -1,5 +1,5 @@
 // amb-discovery-server: a Fast DDS discovery server for multi-host runs where multicast does not reach
-// (DESIGN.md section 2; configs/deploy/). It is a participant with discovery protocol SERVER and nothing
+// (docs/architecture.md section 1; configs/deploy/). It is a participant with discovery protocol SERVER and nothing
 // else: the clients ([dds] discovery_server = "IP:port") send it their discovery data and it passes each
 // one what it needs. Equivalent to `fastdds discovery -i ID -l IP -p PORT` of Debian's fastdds-tools.
 //

@@ -135,7 +135,6 @@ int experiment_margin(const MarginOptions& o) {
   const double speed_rad_s = o.speed_rpm * std::numbers::pi / 30.0;
   std::string plant_text;
   const numerics::StateSpace P = linear_plant(e, speed_rad_s, plant_text);
-  const plant::PlantInfo& info = e.rig_info;
   const int design_delay =
       e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
   std::printf("amb-design margin: %s (%s rig, Ts = %.6g s, experiment loop delay %d sample(s)); plant: %s\n",

@@ -1,5 +1,5 @@
 #pragma once
-// `amb-design model --rig RIG.toml --out DIR` (DESIGN.md sec. 7): writes the rotor models as .mat files
+// `amb-design model --rig RIG.toml --out DIR` (docs/architecture.md section 8): writes the rotor models as .mat files
 // and prints the model report. The work is done by amb::rotor::export_design_models
 // (core/rotor/model_export.hpp), which returns the report for tests.
 #include <string>

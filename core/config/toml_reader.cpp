@@ -84,19 +84,21 @@ double TableReader::number(const std::string& key, std::optional<double> fallbac
   return v;
 }
 
-std::int64_t TableReader::integer(const std::string& key, std::optional<std::int64_t> fallback,
-                                  const NumberCheck& check) {
+template <typename T>
+T TableReader::scalar(const std::string& key, const std::optional<T>& fallback, const char* wrong_type) {
   read_.insert(key);
-  std::int64_t v = 0;
   const toml::node* n = table_ ? table_->get(key) : nullptr;
   if (n == nullptr) {
     if (!fallback) throw ConfigError(key_path(key) + ": required key is missing");
-    v = *fallback;
-  } else if (n->is_integer()) {
-    v = n->as_integer()->get();
-  } else {
-    fail(key, describe(*n), "must be an integer");
+    return *fallback;
   }
+  if (const auto* v = n->as<T>()) return v->get();
+  fail(key, describe(*n), wrong_type);
+}
+
+std::int64_t TableReader::integer(const std::string& key, std::optional<std::int64_t> fallback,
+                                  const NumberCheck& check) {
+  const std::int64_t v = scalar<std::int64_t>(key, fallback, "must be an integer");
   if (check) {
     const std::string why = check(static_cast<double>(v));
     if (!why.empty()) fail(key, std::to_string(v), why);
@@ -106,17 +108,7 @@ std::int64_t TableReader::integer(const std::string& key, std::optional<std::int
 }
 
 bool TableReader::boolean(const std::string& key, std::optional<bool> fallback) {
-  read_.insert(key);
-  bool v = false;
-  const toml::node* n = table_ ? table_->get(key) : nullptr;
-  if (n == nullptr) {
-    if (!fallback) throw ConfigError(key_path(key) + ": required key is missing");
-    v = *fallback;
-  } else if (n->is_boolean()) {
-    v = n->as_boolean()->get();
-  } else {
-    fail(key, describe(*n), "must be true or false");
-  }
+  const bool v = scalar<bool>(key, fallback, "must be true or false");
   resolved_.insert_or_assign(key, v);
   return v;
 }

@@ -63,6 +63,11 @@ class TableReader {
   [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& reason) const;
 
  private:
+  /// The integer or boolean at `key` (T = std::int64_t or bool), or `fallback` when absent; a missing
+  /// required key or a value of another type fails with `wrong_type`.
+  template <typename T>
+  T scalar(const std::string& key, const std::optional<T>& fallback, const char* wrong_type);
+
   const toml::table* table_;
   std::string path_;
   std::set<std::string> read_;

@@ -33,7 +33,7 @@
 
 namespace amb::dds {
 
-// Topic names (DESIGN.md section 4).
+// Topic names (docs/architecture.md section 3).
 inline constexpr const char* kSensorTopic = "amb_sensor";
 inline constexpr const char* kCommandTopic = "amb_command";
 inline constexpr const char* kRigStatusTopic = "amb_rig_status";

@@ -32,7 +32,7 @@ RealtimeChannel<Msg> make_realtime_channel(const LinkConfig& config, Direction w
                               config.sample_time_s);
 }
 
-/// Delays around the control loop (DESIGN.md section 3): the cable part is uplink + downlink (66 km at
+/// Delays around the control loop (docs/architecture.md section 4): the cable part is uplink + downlink (66 km at
 /// 0.66c each way: 8 samples at 12 kHz); the loop the controller must tolerate adds one sample of
 /// computation. Deterministic parts only (nominal, and the Dbar of time-varying profiles), jitter
 /// excluded. Steps round each direction on its own, as the lockstep channels do.

@@ -1,5 +1,5 @@
 #pragma once
-// Lockstep timing (DESIGN.md section 3): the link delays by whole samples. For each message sent at step
+// Lockstep timing (docs/architecture.md section 4): the link delays by whole samples. For each message sent at step
 // k, deliver(k) says at which step it is delivered, or that it is lost, and whether a copy follows:
 //
 //   delay_s        = the message's delay (profile at send time k * Ts, plus jitter, clamped at 0)

@@ -35,13 +35,18 @@ void LockstepLink::mark_processed(std::int64_t f) noexcept {
   }
 }
 
-HopFate LockstepLink::on_sensor(std::int64_t f) noexcept {
-  const link::LockstepDelivery d = up_.deliver(f);
+HopFate LockstepLink::fate_of(const link::LockstepDelivery& d) const noexcept {
   HopFate h;
   h.delivered = d.delivered();
   h.duplicated = d.duplicated;
   h.delay_steps = d.delay_steps;
   h.delay_ns = static_cast<std::int64_t>(static_cast<double>(d.delay_steps) * ts_ * 1e9 + 0.5);
+  return h;
+}
+
+HopFate LockstepLink::on_sensor(std::int64_t f) noexcept {
+  const link::LockstepDelivery d = up_.deliver(f);
+  const HopFate h = fate_of(d);
   if (h.delivered) {
     shore_step_[static_cast<std::size_t>(f) % ring_] = d.delivery_step;
   } else {
@@ -53,11 +58,7 @@ HopFate LockstepLink::on_sensor(std::int64_t f) noexcept {
 HopFate LockstepLink::on_command(std::int64_t f, const ChannelVector& u, std::uint32_t flags) noexcept {
   const std::int64_t send = shore_step_[static_cast<std::size_t>(f) % ring_];
   const link::LockstepDelivery d = dn_.deliver(send);
-  HopFate h;
-  h.delivered = d.delivered();
-  h.duplicated = d.duplicated;
-  h.delay_steps = d.delay_steps;
-  h.delay_ns = static_cast<std::int64_t>(static_cast<double>(d.delay_steps) * ts_ * 1e9 + 0.5);
+  const HopFate h = fate_of(d);
   auto push = [&](std::int64_t apply, std::uint32_t extra) {
     if (pending_count_ >= pending_.size()) return;  // bounded: beyond capacity the command is lost
     pending_[pending_count_++] = Pending{apply, f, u, flags | extra, h.delay_ns};

@@ -1,6 +1,6 @@
 #pragma once
 // The cable in lockstep mode, shared by amb-link and amb-sim so that both resolve exactly the same
-// command for every rig step (the bit-identical contract of DESIGN.md section 3).
+// command for every rig step (the bit-identical contract of docs/architecture.md section 4).
 //
 // Time is the sample index. Sensor sample f leaves the rig at step f and reaches the shore at step
 // f + up(f) (or is lost); the command computed from it leaves the shore then and reaches the rig at
@@ -64,6 +64,8 @@ class LockstepLink {
     std::int64_t delay_ns;
   };
   void mark_processed(std::int64_t f) noexcept;
+  /// One hop's fate from its channel's delivery (the delay in ns of its whole samples).
+  HopFate fate_of(const link::LockstepDelivery& d) const noexcept;
 
   link::LockstepChannel up_;
   link::LockstepChannel dn_;

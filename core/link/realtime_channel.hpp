@@ -1,5 +1,5 @@
 #pragma once
-// Realtime timing (DESIGN.md section 3): a delay line keyed by absolute release time in ns on
+// Realtime timing (docs/architecture.md section 4): a delay line keyed by absolute release time in ns on
 // CLOCK_MONOTONIC. The caller owns the clock: every method takes the time as an argument, so the logic is
 // tested with synthetic clocks and the process sleeps until next_release_ns() (clock_nanosleep with
 // TIMER_ABSTIME).

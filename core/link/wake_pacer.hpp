@@ -1,6 +1,6 @@
 #pragma once
 // How the realtime loop of amb-link meets an absolute release deadline without spinning away a core
-// (DESIGN.md section 3, realtime mode). A blocking wait (a WaitSet with a timeout, clock_nanosleep) returns
+// (docs/architecture.md section 4, realtime mode). A blocking wait (a WaitSet with a timeout, clock_nanosleep) returns
 // late by the wakeup latency of the host; spinning on the clock does not, but burns CPU. So the loop blocks
 // until lead_ns() before the deadline and spins only the rest. The lead adapts to what the host does:
 //

@@ -1,6 +1,6 @@
 #pragma once
 // `amb-design model`: builds every model of the rotor rig from its rig file and writes them as .mat
-// files (DESIGN.md sec. 7), returning the model report (frequencies against table 3.2, state counts,
+// files (docs/architecture.md section 8), returning the model report (frequencies against table 3.2, state counts,
 // open-loop unstable poles, electronics figures, Hankel singular values).
 //
 // Files written into out_dir (created if missing):

@@ -7,7 +7,7 @@
 //   output: V gain + delay (3.11)     16 states  input: sensor-plane displacement (m), output: V design model
 //   (3.12)     36 states  [x_m (20), x_d (16)], input: control V, output: V
 //
-// Channels are always in the order NDEX, NDEY, DEX, DEY (DESIGN.md sec. 5). The AMB force per axis is
+// Channels are always in the order NDEX, NDEY, DEX, DEY (docs/architecture.md section 8). The AMB force per axis is
 // f = k_x x + k_i i (3.4b) with k_x > 0 the negative stiffness, so A_m^ = A_m + B_m K_x C_b (3.5) has
 // unstable poles (the open loop is unstable).
 #include <Eigen/Dense>

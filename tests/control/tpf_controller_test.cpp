@@ -190,8 +190,9 @@ TEST_F(TpfControllerTest, ClosedLoopOnTheFullPlantMatchesScipy) {
   // L is a nearly repeated pair of the plant, sensitive to rounding at the 1e-7 level.
   EXPECT_NEAR(rho(plain(3)), 0.9973066968, 1e-6);
   EXPECT_NEAR(rho(plain(8)), 0.9973091044, 1e-6);
-  EXPECT_NEAR(rho(plain(15)), 0.9985047472, 1e-8);
-  EXPECT_NEAR(rho(plain(16)), 1.0028080843, 1e-8);
+  // 1e-7: two Xeons with different BLAS kernels differ by 1.3e-8 here.
+  EXPECT_NEAR(rho(plain(15)), 0.9985047472, 1e-7);
+  EXPECT_NEAR(rho(plain(16)), 1.0028080843, 1e-7);
   // The same script with "full": the commands in flight fed back too. Where the truncated loop is lost
   // (16 samples and beyond) this one keeps the spectral radius of the delay-free design.
   constexpr auto kFull = TpfOptions::Predictor::kFull;
@@ -231,7 +232,10 @@ TEST_F(TpfControllerTest, ConfiguredFullPredictorHoldsThirtyTwoSamplesAndTolerat
     RecordProperty("rho_full_L" + std::to_string(L), std::to_string(r));
     EXPECT_LT(r, 1.0) << "L = " << L;
   }
-  EXPECT_GT(rho(options(33)), 1.0);
+  // Between 33 and 36 samples the radius is within a few per cent of 1 and which of those delays come out
+  // stable depends on the last bits of the arithmetic: one Xeon gave 1.04 at 33 and stable at 34-36,
+  // another stable at 33-34 and unstable at 35-36. From 37 on the loop is lost on both.
+  for (int L : {37, 38, 40}) EXPECT_GT(rho(options(L)), 1.0) << "L = " << L;
   TpfController c = make(options(20));
   c.configure();
   const numerics::StateSpace k = *c.linear_model();

@@ -11,3 +11,7 @@ set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS int
 add_test(NAME netns_three_hosts_discovery_server
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin discovery_server)
 set_tests_properties(netns_three_hosts_discovery_server PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
+
+# What each process links (ELF NEEDED entries).
+add_test(NAME linkage_of_the_processes COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/linkage_test.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(linkage_of_the_processes PROPERTIES LABELS integration TIMEOUT 60)

@@ -32,7 +32,7 @@ void expect_config_error(F&& f, std::initializer_list<const char*> parts) {
 TEST(NominalDelay, CableLengthAndVelocityFactor) {
   // Golden: /usr/bin/python3 -c "print(repr(20e3/(0.59*299792458.0)))" -> 0.00011307257464344137
   EXPECT_NEAR(nominal_delay_s(cable(20.0, 0.59)), 0.00011307257464344137, 1e-18);
-  // DESIGN.md section 1: 20 km at 0.59c is 0.113 ms.
+  // 20 km at 0.59c is 0.113 ms (docs/architecture.md section 8).
   EXPECT_NEAR(nominal_delay_s(cable(20.0, 0.59)) * 1e3, 0.11307, 5e-6);
   // Fibre at 0.67c: about 4.98 us per km.
   EXPECT_NEAR(nominal_delay_s(cable(1.0, 0.67)), 4.978e-6, 1e-9);
@@ -52,7 +52,7 @@ TEST(NominalDelay, EquipmentAndSerializationAdd) {
 }
 
 TEST(LockstepDelay, SixtySixKilometresBothWaysIsEightSamples) {
-  // DESIGN.md section 6: 66 km at 0.66c through both directions is a loop delay of about 8 samples.
+  // docs/architecture.md section 8: 66 km at 0.66c through both directions is a loop delay of about 8 samples.
   const double one_way = nominal_delay_s(cable(66.0, 0.66));
   const LockstepDelay d = lockstep_delay(one_way, kTs);
   EXPECT_EQ(d.steps, 4);
