@@ -4,84 +4,95 @@
 #include <cmath>
 
 namespace amb::plant {
+namespace {
 
-BeamBackend::BeamBackend(BeamParameters params, BeamScenario scenario, CvodeOptions options)
-    : model_(params, scenario.speed), scenario_(std::move(scenario)), options_(std::move(options)) {}
-
-void BeamBackend::configure() {
-  const BeamParameters& p = model_.parameters();
-  if (std::abs(scenario_.initial_angle_rad) > p.rail_angle_rad) {
-    throw ConfigError("plant.initial_angle_rad = " + config::format_number(scenario_.initial_angle_rad) +
-                      ": must be within the rails, |theta| <= " + config::format_number(p.rail_angle_rad));
+/// The rig's CVODE options: per-state absolute tolerances unless given, at most one step per sample.
+CvodeOptions beam_options(CvodeOptions o, double ts) {
+  if (o.abs_tol_vector.size() == 0) {
+    o.abs_tol_vector = (Eigen::VectorXd(4) << 1e-10, 1e-8, 1e-8, 1e-8).finished();
   }
-  model_.set_initial_angle(scenario_.initial_angle_rad);
-  ts_ = 1.0 / p.sample_rate_hz;
-  noise_std_V_ = scenario_.sensor_noise_std_V >= 0.0 ? scenario_.sensor_noise_std_V : p.sensor_noise_std_V;
-  info_ = describe_beam(p);
-  if (options_.abs_tol_vector.size() == 0) {
-    options_.abs_tol_vector.resize(4);
-    options_.abs_tol_vector << 1e-10, 1e-8, 1e-8, 1e-8;
-  }
-  options_.max_step_s = ts_;
-  integrator_ = std::make_unique<CvodeIntegrator>(model_, options_);
-  reset();
+  o.max_step_s = ts;
+  return o;
 }
 
-void BeamBackend::reset() {
+}  // namespace
+
+BeamPlantModel::BeamPlantModel(BeamParameters params, BeamScenario scenario, CvodeOptions options)
+    : ode_(params, scenario.speed, scenario.initial_angle_rad),
+      scenario_(std::move(scenario)),
+      options_(beam_options(std::move(options), 1.0 / params.sample_rate_hz)),
+      info_(describe_beam(params)),
+      noise_std_V_(scenario_.sensor_noise_std_V >= 0.0 ? scenario_.sensor_noise_std_V
+                                                       : params.sensor_noise_std_V),
+      ts_(1.0 / params.sample_rate_hz) {
+  if (std::abs(scenario_.initial_angle_rad) > params.rail_angle_rad) {
+    throw ConfigError(
+        "plant.initial_angle_rad = " + config::format_number(scenario_.initial_angle_rad) +
+        ": must be within the rails, |theta| <= " + config::format_number(params.rail_angle_rad));
+  }
+}
+
+BeamPlantState BeamPlantModel::make_state() const {
+  return BeamPlantState(std::make_unique<CvodeIntegrator>(ode_, options_));
+}
+
+void BeamPlantModel::reset(BeamPlantState& s) const {
   Eigen::VectorXd x0(4);
-  model_.initial_state(x0);
-  integrator_->reset(0.0, x0);
-  rng_.seed(scenario_.noise_seed);
-  step_ = 0;
-  touchdowns_ = 0;
-  in_contact_ = std::abs(x0[0]) >= model_.parameters().rail_angle_rad;
-  sample_sensor();
+  ode_.initial_state(x0);
+  s.integrator_->reset(0.0, x0);
+  s.rng_.seed(scenario_.noise_seed);
+  s.step_ = 0;
+  s.touchdowns_ = 0;
+  s.in_contact_ = std::abs(x0[0]) >= ode_.parameters().rail_angle_rad;
+  sample_sensor(s);
 }
 
-void BeamBackend::sample_sensor() noexcept {
-  const double theta = integrator_->state()[0];
-  double v = model_.parameters().sensor_gain_V_per_rad * theta;
-  if (noise_std_V_ > 0.0) v += noise_std_V_ * noise_(rng_);
+void BeamPlantModel::sample_sensor(BeamPlantState& s) const noexcept {
+  const double theta = s.integrator_->state()[0];
+  double v = ode_.parameters().sensor_gain_V_per_rad * theta;
+  if (noise_std_V_ > 0.0) v += noise_std_V_ * s.noise_(s.rng_);
   // The rig's ADC range: sensor voltages beyond it clip and are flagged.
-  const double range = model_.parameters().sensor_range_V;
-  saturated_ = std::abs(v) > range;
-  sensor_V_ = std::clamp(v, -range, range);
+  const double range = ode_.parameters().sensor_range_V;
+  s.saturated_ = std::abs(v) > range;
+  s.sensor_V_ = std::clamp(v, -range, range);
 }
 
-void BeamBackend::measure(Measurement& out) noexcept {
-  const double t = integrator_->time();
-  out.step = step_;
+void BeamPlantModel::measure(const BeamPlantState& s, Measurement& out) const noexcept {
+  const double t = s.integrator_->time();
+  out.step = s.step_;
   out.time_s = t;
   out.sensor_V.size = 1;
-  out.sensor_V[0] = sensor_V_;
-  out.speed_rad_s = model_.speed().speed_rad_s(t);
-  out.rotor_angle_rad = std::fmod(model_.speed().angle_rad(t), 2.0 * 3.14159265358979323846);
-  out.saturated = saturated_;
-  out.contact = in_contact_;
+  out.sensor_V[0] = s.sensor_V_;
+  out.speed_rad_s = ode_.speed().speed_rad_s(t);
+  out.rotor_angle_rad = std::fmod(ode_.speed().angle_rad(t), 2.0 * 3.14159265358979323846);
+  out.saturated = s.saturated_;
+  out.contact = s.in_contact_;
 }
 
-StepStatus BeamBackend::step(const ChannelVector& command_V) noexcept {
+StepStatus BeamPlantModel::step(BeamPlantState& s, const ChannelVector& command_V) const noexcept {
   // Untrusted numbers never reach the amplifier: NaN/Inf become 0, the rest is clipped to the range.
   double u = command_V.size > 0 ? command_V[0] : 0.0;
   if (!std::isfinite(u)) u = 0.0;
-  const double lim = model_.parameters().command_limit_V;
+  const double lim = ode_.parameters().command_limit_V;
   u = std::clamp(u, -lim, lim);
-  const long roots_before = integrator_->root_events();
-  const bool ok = integrator_->advance(static_cast<double>(step_ + 1) * ts_, &u);
-  ++step_;
-  const bool contact_now = std::abs(integrator_->state()[0]) >= model_.parameters().rail_angle_rad;
+  CvodeIntegrator& integrator = *s.integrator_;
+  const long roots_before = integrator.root_events();
+  const bool ok = integrator.advance(static_cast<double>(s.step_ + 1) * ts_, &u);
+  ++s.step_;
+  const bool contact_now = std::abs(integrator.state()[0]) >= ode_.parameters().rail_angle_rad;
   // A touchdown is the start of a contact: seen at a sample, or a bounce that began and ended inside one.
-  if ((contact_now && !in_contact_) || (!contact_now && !in_contact_ && integrator_->root_events() > roots_before + 1)) {
-    ++touchdowns_;
+  if ((contact_now && !s.in_contact_) ||
+      (!contact_now && !s.in_contact_ && integrator.root_events() > roots_before + 1)) {
+    ++s.touchdowns_;
   }
-  in_contact_ = contact_now;
-  sample_sensor();
+  s.in_contact_ = contact_now;
+  sample_sensor(s);
   return ok ? StepStatus::kOk : StepStatus::kSolverFailure;
 }
 
-void BeamBackend::truth(Truth& out) const noexcept {
-  const double* x = integrator_->state();
-  const double t = integrator_->time();
+void BeamPlantModel::truth(const BeamPlantState& s, Truth& out) const noexcept {
+  const double* x = s.integrator_->state();
+  const double t = s.integrator_->time();
   out.time_s = t;
   out.displacement_sensor_m.size = 1;
   out.displacement_sensor_m[0] = x[0];
@@ -91,11 +102,18 @@ void BeamBackend::truth(Truth& out) const noexcept {
   out.current_A[0] = x[2];
   out.current_A[1] = x[3];
   out.force_N.size = 1;
-  out.force_N[0] = model_.magnetic_torque(x[0], x[2], x[3]);
-  out.speed_rad_s = model_.speed().speed_rad_s(t);
-  out.rotor_angle_rad = std::fmod(model_.speed().angle_rad(t), 2.0 * 3.14159265358979323846);
-  out.contact = in_contact_;
-  out.touchdown_events = touchdowns_;
+  out.force_N[0] = ode_.magnetic_torque(x[0], x[2], x[3]);
+  out.speed_rad_s = ode_.speed().speed_rad_s(t);
+  out.rotor_angle_rad = std::fmod(ode_.speed().angle_rad(t), 2.0 * 3.14159265358979323846);
+  out.contact = s.in_contact_;
+  out.touchdown_events = s.touchdowns_;
 }
+
+BeamBackend::BeamBackend(BeamParameters params, BeamScenario scenario, CvodeOptions options)
+    : SimulatedBackend([params, scenario = std::move(scenario), options = std::move(options)] {
+        return std::make_shared<const BeamPlantModel>(params, scenario, options);
+      }) {}
+
+BeamBackend::BeamBackend(std::shared_ptr<const BeamPlantModel> model) : SimulatedBackend(std::move(model)) {}
 
 }  // namespace amb::plant

@@ -38,10 +38,12 @@ T* check_ptr(T* p, const char* call) {
 }
 
 // The trampolines never let an exception cross into C: the model's callbacks are noexcept, and a state
-// outside the model's domain is a recoverable failure (CVODE retries with a smaller step).
+// outside the model's domain is a recoverable failure (CVODE retries with a smaller step); its reason is
+// kept in this integrator's violation record.
 extern "C" int rhs_trampoline(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
   auto* self = static_cast<CvodeIntegrator*>(user);
-  const bool ok = self->model().derivatives(t, N_VGetArrayPointer(y), self->held_input(), N_VGetArrayPointer(ydot));
+  const bool ok = self->model().derivatives_or_violation(t, N_VGetArrayPointer(y), self->held_input(),
+                                                         N_VGetArrayPointer(ydot), self->violation_record());
   return ok ? 0 : 1;
 }
 
@@ -51,11 +53,12 @@ extern "C" int root_trampoline(sunrealtype t, N_Vector y, sunrealtype* g, void* 
   return 0;
 }
 
-extern "C" int jac_trampoline(sunrealtype t, N_Vector y, N_Vector /*fy*/, SUNMatrix J, void* user, N_Vector /*t1*/,
-                              N_Vector /*t2*/, N_Vector /*t3*/) {
+extern "C" int jac_trampoline(sunrealtype t, N_Vector y, N_Vector /*fy*/, SUNMatrix J, void* user,
+                              N_Vector /*t1*/, N_Vector /*t2*/, N_Vector /*t3*/) {
   auto* self = static_cast<CvodeIntegrator*>(user);
   // SUNDenseMatrix stores columns contiguously (column-major), as the model's jacobian() expects.
-  const bool ok = self->model().jacobian(t, N_VGetArrayPointer(y), self->held_input(), SUNDenseMatrix_Data(J));
+  const bool ok =
+      self->model().jacobian(t, N_VGetArrayPointer(y), self->held_input(), SUNDenseMatrix_Data(J));
   return ok ? 0 : 1;
 }
 
@@ -85,7 +88,8 @@ CvodeIntegrator::CvodeIntegrator(const ContinuousModel& model, const CvodeOption
   if (model_.has_jacobian()) check_flag(CVodeSetJacFn(mem_, jac_trampoline), "CVodeSetJacFn");
   check_flag(CVodeSetMaxNumSteps(mem_, options_.max_steps_per_sample), "CVodeSetMaxNumSteps");
   if (options_.delta_gamma_max_lsetup > 0) {
-    check_flag(CVodeSetDeltaGammaMaxLSetup(mem_, options_.delta_gamma_max_lsetup), "CVodeSetDeltaGammaMaxLSetup");
+    check_flag(CVodeSetDeltaGammaMaxLSetup(mem_, options_.delta_gamma_max_lsetup),
+               "CVodeSetDeltaGammaMaxLSetup");
   }
   if (options_.lsetup_frequency > 0) {
     check_flag(CVodeSetLSetupFrequency(mem_, options_.lsetup_frequency), "CVodeSetLSetupFrequency");
@@ -114,9 +118,11 @@ CvodeIntegrator::~CvodeIntegrator() {
 }
 
 void CvodeIntegrator::reset(double t0, const Eigen::Ref<const Eigen::VectorXd>& x0) {
-  if (x0.size() != model_.state_size()) throw std::invalid_argument("CvodeIntegrator::reset: wrong state size");
+  if (x0.size() != model_.state_size())
+    throw std::invalid_argument("CvodeIntegrator::reset: wrong state size");
   std::memcpy(N_VGetArrayPointer(y_), x0.data(), sizeof(double) * x0.size());
   t_ = t0;
+  violation_ = DomainViolation{};
   check_flag(CVodeReInit(mem_, t0, y_), "CVodeReInit");
   ++reinit_count_;
 }

@@ -23,9 +23,9 @@ namespace amb::plant {
 
 struct CvodeOptions {
   double rel_tol = 1e-8;
-  double abs_tol = 1e-10;           // scalar absolute tolerance, or see abs_tol_vector
-  Eigen::VectorXd abs_tol_vector;   // per-state absolute tolerances (empty: use abs_tol)
-  double max_step_s = 0.0;          // 0: no limit
+  double abs_tol = 1e-10;          // scalar absolute tolerance, or see abs_tol_vector
+  Eigen::VectorXd abs_tol_vector;  // per-state absolute tolerances (empty: use abs_tol)
+  double max_step_s = 0.0;         // 0: no limit
   long max_steps_per_sample = 50000;
   bool reinit_on_input_change = false;
   int max_error_test_failures = 30;  // CVODE's default of 7 is too few across a large change of input
@@ -40,7 +40,8 @@ struct CvodeOptions {
 
 class CvodeIntegrator {
  public:
-  /// Allocates CVODE memory for `model`, which must outlive the integrator. Throws std::runtime_error
+  /// Allocates CVODE memory for `model`, which must outlive the integrator. Several integrators may
+  /// integrate one model at the same time: the model is const, the state is here. Throws std::runtime_error
   /// naming the failed SUNDIALS call.
   CvodeIntegrator(const ContinuousModel& model, const CvodeOptions& options);
   ~CvodeIntegrator();
@@ -49,8 +50,8 @@ class CvodeIntegrator {
   CvodeIntegrator(CvodeIntegrator&&) = delete;
   CvodeIntegrator& operator=(CvodeIntegrator&&) = delete;
 
-  /// Restarts at (t0, x0). Not real-time safe only in the sense that it touches all solver memory; it
-  /// does not allocate.
+  /// Restarts at (t0, x0) and forgets the recorded domain violation. Not real-time safe only in the sense
+  /// that it touches all solver memory; it does not allocate.
   void reset(double t0, const Eigen::Ref<const Eigen::VectorXd>& x0);
 
   /// Integrates from the current time to `t_next` with input `u` held. Real-time safe: no allocation,
@@ -68,10 +69,14 @@ class CvodeIntegrator {
   long root_events() const noexcept { return root_events_; }
   long total_steps() const noexcept;
   const char* last_error() const noexcept { return last_error_; }
+  /// The last state the model refused since reset(), with its reason (channel -1: none, or the model
+  /// names no reason). CVODE may have recovered from it with a smaller step.
+  const DomainViolation& domain_violation() const noexcept { return violation_; }
 
   // Used by the extern "C" trampolines.
   const ContinuousModel& model() const noexcept { return model_; }
   const double* held_input() const noexcept { return u_.data(); }
+  DomainViolation& violation_record() noexcept { return violation_; }
 
  private:
   const ContinuousModel& model_;
@@ -87,6 +92,7 @@ class CvodeIntegrator {
   double t_ = 0.0;
   long reinit_count_ = 0;
   long root_events_ = 0;
+  DomainViolation violation_;
   char last_error_[160] = {0};
 };
 

@@ -5,7 +5,8 @@
 
 namespace amb::plant {
 
-BeamModel::BeamModel(BeamParameters params, SpeedProfile speed) : p_(params), speed_(std::move(speed)) {}
+BeamModel::BeamModel(BeamParameters params, SpeedProfile speed, double initial_angle_rad)
+    : p_(params), speed_(std::move(speed)), theta0_(initial_angle_rad) {}
 
 void BeamModel::initial_state(Eigen::Ref<Eigen::VectorXd> x0) const {
   x0.setZero();
@@ -34,12 +35,14 @@ double BeamModel::contact_torque(double theta, double theta_dot) const noexcept 
 
 double BeamModel::unbalance_torque(double t) const noexcept {
   const double w = speed_.speed_rad_s(t);
-  return p_.unbalance_mass_kg * w * w * p_.unbalance_radius_m * p_.unbalance_arm_m * std::sin(speed_.angle_rad(t));
+  return p_.unbalance_mass_kg * w * w * p_.unbalance_radius_m * p_.unbalance_arm_m *
+         std::sin(speed_.angle_rad(t));
 }
 
-double BeamModel::acceleration(double t, double theta, double theta_dot, double i1, double i2) const noexcept {
-  const double torque = -p_.damping_N_m_s * theta_dot + magnetic_torque(theta, i1, i2) + p_.motor_mass_torque_N_m() +
-                        unbalance_torque(t) + contact_torque(theta, theta_dot);
+double BeamModel::acceleration(double t, double theta, double theta_dot, double i1,
+                               double i2) const noexcept {
+  const double torque = -p_.damping_N_m_s * theta_dot + magnetic_torque(theta, i1, i2) +
+                        p_.motor_mass_torque_N_m() + unbalance_torque(t) + contact_torque(theta, theta_dot);
   return torque / p_.total_inertia();
 }
 

@@ -33,7 +33,8 @@ struct BeamLinearModel {
 
 class BeamModel final : public ContinuousModel {
  public:
-  BeamModel(BeamParameters params, SpeedProfile speed);
+  /// `initial_angle_rad` is theta at t = 0 (initial_state()); the rate is 0 and both coils carry I_b.
+  BeamModel(BeamParameters params, SpeedProfile speed, double initial_angle_rad = 0.0);
 
   int state_size() const override { return 4; }
   int input_size() const override { return 1; }
@@ -58,12 +59,11 @@ class BeamModel final : public ContinuousModel {
   BeamLinearModel linearized() const;
   const BeamParameters& parameters() const { return p_; }
   const SpeedProfile& speed() const { return speed_; }
-  void set_initial_angle(double theta0_rad) { theta0_ = theta0_rad; }
 
  private:
   BeamParameters p_;
   SpeedProfile speed_;
-  double theta0_ = 0.0;
+  double theta0_;
 };
 
 }  // namespace amb::plant

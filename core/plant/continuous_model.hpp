@@ -3,11 +3,20 @@
 // optional root functions g(t, x) whose sign changes mark discontinuities (a contact opening or
 // closing) where the integrator must stop and reinitialise.
 //
-// A ContinuousModel is const and holds no changing data (Drake's model/state split): the same object
-// can be integrated by the rig, by amb-sim and by a test, and linearised for design.
+// A ContinuousModel is const and holds no changing data (Drake's model/state split): the state lives in
+// whoever integrates it (core/backend/cvode_integrator.hpp), so the same object can be integrated by several
+// integrators at once, and linearised for design meanwhile.
 #include <Eigen/Dense>
 
 namespace amb::plant {
+
+/// Why derivatives() refused a state, for an error message: which of the model's channels left the
+/// model's domain, the value it reached and the bound it crossed. channel = -1: no refusal recorded.
+struct DomainViolation {
+  int channel = -1;
+  double value = 0.0;
+  double bound = 0.0;
+};
 
 class ContinuousModel {
  public:
@@ -23,6 +32,14 @@ class ContinuousModel {
   /// outside the model's domain (the integrator then reports a recoverable failure to CVODE).
   virtual bool derivatives(double t, const double* x, const double* u, double* xdot) const noexcept = 0;
 
+  /// derivatives(), and when it refuses the state, the reason in `why` (left as it was if the model
+  /// names none; this default names none). The integrator keeps `why`, so the model stays const.
+  /// Real-time safe.
+  virtual bool derivatives_or_violation(double t, const double* x, const double* u, double* xdot,
+                                        DomainViolation& /*why*/) const noexcept {
+    return derivatives(t, x, u, xdot);
+  }
+
   /// Number of root functions (0: none).
   virtual int root_count() const { return 0; }
   /// g_i(t, x); the integrator stops where one changes sign and reinitialises there. Real-time safe.
@@ -30,7 +47,8 @@ class ContinuousModel {
 
   /// Optional analytic Jacobian df/dx at (t, x, u), written column-major into J (n x n). Returns false
   /// if the model has none (CVODE then uses difference quotients). Real-time safe.
-  virtual bool jacobian(double /*t*/, const double* /*x*/, const double* /*u*/, double* /*J*/) const noexcept {
+  virtual bool jacobian(double /*t*/, const double* /*x*/, const double* /*u*/,
+                        double* /*J*/) const noexcept {
     return false;
   }
   virtual bool has_jacobian() const { return false; }

@@ -9,6 +9,8 @@
 //         backend.truth(t);        // ground truth at t_k+1, for the monitor  (real-time safe)
 //
 // Real-time safe methods do not allocate, block or throw; a failure is reported in the return value.
+// A simulated backend is one const plant model, which others may share, and one state of it
+// (core/backend/simulated_backend.hpp).
 #include <cstdint>
 #include <string>
 #include <vector>

@@ -202,6 +202,12 @@ void RotorContinuousModel::forces(double t, const double* x, const double* u,
 
 bool RotorContinuousModel::derivatives(double t, const double* x, const double* u,
                                        double* xdot) const noexcept {
+  plant::DomainViolation ignored;
+  return derivatives_or_violation(t, x, u, xdot, ignored);
+}
+
+bool RotorContinuousModel::derivatives_or_violation(double t, const double* x, const double* u, double* xdot,
+                                                    plant::DomainViolation& why) const noexcept {
   const Map<const VectorXd> xv(x, n_);
   Map<VectorXd> xd(xdot, n_);
   xd.noalias() = A_base_ * xv;
@@ -210,7 +216,7 @@ bool RotorContinuousModel::derivatives(double t, const double* x, const double* 
   if (scenario_.force_law == ForceLaw::kNonlinear) {
     for (int c = 0; c < 4; ++c) {
       if (!(std::abs(f.bearing_displacement_m[c]) < 0.98 * gap_[c])) {  // outside the air gap
-        gap_violation_ = {c, f.bearing_displacement_m[c], gap_[c]};
+        why = {c, f.bearing_displacement_m[c], gap_[c]};
         return false;
       }
     }

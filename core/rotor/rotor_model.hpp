@@ -4,7 +4,8 @@
 //   RotorContinuousModel  x' = f(t, x, u): the model (3.10) with the AMB force law (linear (3.4) or
 //                          nonlinear (3.3)), gyroscopics at the profile's speed, unbalance (5.8),
 //                          exciter forces, gravity and touchdown-bearing contact. Const, holds no
-//                          changing data (the state lives in the integrator).
+//                          changing data: the state, and which bearing reached the air gap when
+//                          derivatives() refuses a state, live in the integrator.
 //
 // The amplifiers are linear and driven only by the held command, so their 16 states are advanced
 // exactly across each sample (ZOH) by the backend, and CVODE integrates the other 76 states (rotor 20,
@@ -39,7 +40,8 @@ struct RotorForces {
 
 class RotorContinuousModel final : public plant::ContinuousModel {
  public:
-  /// Throws amb::ConfigError if the scenario refers to planes or exciters the rig does not have.
+  /// Keeps `models` by reference (it must outlive this model) and a copy of `scenario`. Throws
+  /// amb::ConfigError if the scenario refers to planes or exciters the rig does not have.
   RotorContinuousModel(const RotorModels& models, const RotorScenario& scenario);
 
   static constexpr int kInputSize = 4 + 32 + 1;
@@ -49,6 +51,11 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   void initial_state(Eigen::Ref<Eigen::VectorXd> x0) const override;
   /// Real-time safe.
   bool derivatives(double t, const double* x, const double* u, double* xdot) const noexcept override;
+  /// With the nonlinear force law (3.3), singular at the air gap, a state that puts a bearing displacement
+  /// at or beyond 0.98 of its gap is refused: `why` = {the channel (NDEX, NDEY, DEX, DEY: 0..3), its
+  /// displacement (m), the gap (m)}. Real-time safe.
+  bool derivatives_or_violation(double t, const double* x, const double* u, double* xdot,
+                                plant::DomainViolation& why) const noexcept override;
   int root_count() const override { return touchdown_ ? 2 : 0; }
   /// r_b^2 - Cmin^2 at the NDE and DE touchdown bearings. Real-time safe.
   void roots(double t, const double* x, double* g) const noexcept override;
@@ -104,18 +111,6 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   Eigen::VectorXd g_modal_;  ///< nm
   double kappa_[4] = {}, gap_[4] = {}, bias_[4] = {};
   double current_limit_A_ = 10.0;
-
- public:
-  /// The last time derivatives() refused a state because a bearing displacement reached the air gap
-  /// (the nonlinear force law is singular there): the channel (-1: never) and the displacement.
-  struct GapViolation {
-    int channel = -1;
-    double displacement_m = 0.0, gap_m = 0.0;
-  };
-  GapViolation last_gap_violation() const noexcept { return gap_violation_; }
-
- private:
-  mutable GapViolation gap_violation_;
 };
 
 }  // namespace amb::rotor

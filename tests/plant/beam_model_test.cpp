@@ -292,12 +292,13 @@ TEST_F(BeamModelTest, WithZeroCommandTheBeamFallsOntoTheRailAndRestsThere) {
   backend.measure(m);
   backend.truth(tr);
   const double r = p_.rail_angle_rad;
-  const double rest = rest_angle_on_upper_rail(backend.model());
+  const double rest = rest_angle_on_upper_rail(backend.model().ode());
   // The motor weight T_m > 0 tips the beam to the upper rail; it stays within rail + a penetration set by
   // the contact stiffness, about (T_magnetic(rail) + T_m) / k = 5 urad here, far from closing the gap.
   const double i_ss = backend.integrator().state()[2];
   const double pen_estimate =
-      (backend.model().magnetic_torque(r, i_ss, i_ss) + p_.motor_mass_torque_N_m()) / p_.contact_stiffness;
+      (backend.model().ode().magnetic_torque(r, i_ss, i_ss) + p_.motor_mass_torque_N_m()) /
+      p_.contact_stiffness;
   EXPECT_NEAR(rest - r, pen_estimate, 0.1 * pen_estimate);
   EXPECT_GT(tr.displacement_sensor_m[0], r);
   EXPECT_NEAR(tr.displacement_sensor_m[0], rest, 1e-8);
