@@ -1,6 +1,8 @@
 // Exact delay margins (core/control/delay_margin.hpp) and Controller::linear_model().
 //
-// Checks, each against an independent computation:
+// Checks, each against an independent computation (the NumPy/SciPy numbers are committed under
+// tests/control/golden/, each file written by the script beside it; tests/support/golden.hpp reruns the
+// script when SciPy is there and checks the committed numbers still match):
 //   - a scalar sampled loop x[k+1] = a x[k] + b u[k-d], u = -k x: spectral radius per d, the margin and the
 //     first unstable delay match the roots of z^{d+1} - a z^d + b k (numpy.roots by /usr/bin/python3), for
 //     a fixed gain and for a gain that depends on d (the "matched" path);
@@ -21,9 +23,7 @@
 
 #include <cmath>
 #include <complex>
-#include <cstdio>
 #include <numbers>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -37,30 +37,14 @@
 #include "core/rotor/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
 #include "core/sim/experiment.hpp"
+#include "tests/support/golden.hpp"
 
 namespace amb::control {
 namespace {
 
 using cd = std::complex<double>;
 
-std::string run_python(const std::string& code) {
-  const std::string cmd = "/usr/bin/python3 -c \"" + code + "\"";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return {};
-  std::string out;
-  char buf[4096];
-  while (std::fgets(buf, sizeof(buf), p) != nullptr) out += buf;
-  pclose(p);
-  return out;
-}
-
-std::vector<double> numbers(const std::string& text) {
-  std::istringstream in(text);
-  std::vector<double> v;
-  double x;
-  while (in >> x) v.push_back(x);
-  return v;
-}
+using test::committed_golden;
 
 numerics::StateSpace scalar(double a, double b, double c, double d, double ts) {
   numerics::StateSpace s;
@@ -90,10 +74,8 @@ constexpr double kTs = 1e-3;
 TEST(LoopDelayMargin, ScalarLoopMatchesTheRootsOfItsCharacteristicPolynomial) {
   // x[k+1] = 1.03 x + u[k-d], u = -0.2 x:  z^{d+1} - 1.03 z^d + 0.2 = 0.
   const double a = 1.03, b = 1.0, k = 0.2;
-  const auto rho_np = numbers(run_python(
-      "import numpy as np\n"
-      "for d in range(1, 41): print(repr(max(abs(np.roots([1, -1.03] + [0] * (d - 1) + [0.2])))))"));
-  ASSERT_EQ(rho_np.size(), 40u) << "numpy not available?";
+  const auto rho_np = committed_golden("tests/control/golden/scalar_loop_rho", 1e-12);
+  ASSERT_EQ(rho_np.size(), 40u);
   LoopDelayOptions o;
   o.max_delay_steps = 40;
   o.compute_sensitivity = false;
@@ -115,10 +97,7 @@ TEST(LoopDelayMargin, ScalarLoopMatchesTheRootsOfItsCharacteristicPolynomial) {
 
 TEST(LoopDelayMargin, MatchedControllerIsRebuiltForEveryDelay) {
   // The gain shrinks with the delay, k(d) = 0.6 / (d + 1): stable at every delay up to 40.
-  const auto rho_np =
-      numbers(run_python("import numpy as np\n"
-                         "for d in range(1, 41): print(repr(max(abs(np.roots([1, -1.01] + [0] * (d - 1) + "
-                         "[0.6 / (d + 1)])))))"));
+  const auto rho_np = committed_golden("tests/control/golden/matched_loop_rho", 1e-12);
   ASSERT_EQ(rho_np.size(), 40u);
   const numerics::StateSpace P = scalar(1.01, 1.0, 1.0, 0.0, kTs);
   std::vector<int> asked;
@@ -160,18 +139,8 @@ TEST(LoopDelayMargin, RejectsBadArguments) {
 TEST(Sensitivity, PeakOfAKnownLoopMatchesADenseSciPyEvaluation) {
   // P = b / (z - a), K = -k, one sample of delay: S(z) = z (z - a) / (z^2 - a z + k b).
   const double a = 0.95, b = 0.5, k = 0.9;
-  const auto ref = numbers(run_python(
-      "import numpy as np\n"
-      "from scipy.optimize import minimize_scalar\n"
-      "a, b, k, ts = 0.95, 0.5, 0.9, 1e-3\n"
-      "S = lambda f: abs((lambda z: z * (z - a) / (z * z - a * z + k * b))(np.exp(2j * np.pi * f * ts)))\n"
-      "f = np.linspace(0, 500, 2000001)\n"
-      "i = int(np.argmax(S(f)))\n"
-      "r = minimize_scalar(lambda x: -S(x), bounds=(f[max(i - 1, 0)], f[min(i + 1, len(f) - 1)]), "
-      "method='bounded', "
-      "options={'xatol': 1e-10})\n"
-      "print(repr(-r.fun), repr(r.x))"));
-  ASSERT_EQ(ref.size(), 2u) << "scipy not available?";
+  const auto ref = committed_golden("tests/control/golden/sensitivity_peak", 1e-10);
+  ASSERT_EQ(ref.size(), 2u);
   const SensitivityPeak s = output_sensitivity_peak(scalar(a, b, 1.0, 0.0, kTs), static_gain(-k, kTs), 1);
   EXPECT_NEAR(s.peak, ref[0], 1e-9 * ref[0]);
   EXPECT_NEAR(s.frequency_hz, ref[1], 1e-4);
@@ -265,13 +234,8 @@ TEST(CableLength, InvertsThePropagationDelayOfTheLinkAndItsLockstepRounding) {
 
 TEST(DdeRoots, ScalarRightmostRootMatchesLambertW) {
   // x' = a x + b x(t - tau): s = a + W_0(b tau e^{-a tau}) / tau is the rightmost root.
-  const auto ref =
-      numbers(run_python("import numpy as np\n"
-                         "from scipy.special import lambertw\n"
-                         "for a, b, t in [(-1.0, -2.0, 1.0), (0.5, -0.2, 0.5), (200.0, -900.0, 2e-3)]:\n"
-                         "  s = a + lambertw(b * t * np.exp(-a * t), 0) / t\n"
-                         "  print(repr(s.real), repr(abs(s.imag)))"));
-  ASSERT_EQ(ref.size(), 6u) << "scipy not available?";
+  const auto ref = committed_golden("tests/control/golden/dde_lambertw_roots", 1e-12, 1e-12);
+  ASSERT_EQ(ref.size(), 6u);
   const double cases[3][3] = {{-1.0, -2.0, 1.0}, {0.5, -0.2, 0.5}, {200.0, -900.0, 2e-3}};
   for (int i = 0; i < 3; ++i) {
     const Eigen::MatrixXd A0 = Eigen::MatrixXd::Constant(1, 1, cases[i][0]);
@@ -321,17 +285,8 @@ TEST(DdeScan, TpfScalarCrossingMatchesSciPy) {
   // x' = a x + b k e^{aD} x(t - D) with a = 50, b = 1, k = -120: s = j w solves
   //   w^2 + a^2 = (b k)^2 e^{2aD}   and   w D = atan2(w, -a) ... from j w - a = b k e^{aD} e^{-j w D}.
   // SciPy: eliminate w with the modulus condition and solve the phase condition for D by brentq.
-  const auto ref =
-      numbers(run_python("import numpy as np\n"
-                         "from scipy.optimize import brentq\n"
-                         "a, g = 50.0, -120.0\n"
-                         "w = lambda D: np.sqrt((g * np.exp(a * D)) ** 2 - a * a)\n"
-                         "def phase(D):\n"
-                         "  e = (1j * w(D) - a) / (g * np.exp(a * D)) * np.exp(1j * w(D) * D)\n"
-                         "  return np.angle(e)\n"
-                         "D = brentq(phase, 1e-6, 1.2e-2, xtol=1e-15)\n"
-                         "print(repr(D), repr(w(D)))"));
-  ASSERT_EQ(ref.size(), 2u) << "scipy not available?";
+  const auto ref = committed_golden("tests/control/golden/tpf_scalar_crossing", 1e-12);
+  ASSERT_EQ(ref.size(), 2u);
   const Eigen::MatrixXd A = Eigen::MatrixXd::Constant(1, 1, 50.0), B = Eigen::MatrixXd::Constant(1, 1, 1.0),
                         K = Eigen::MatrixXd::Constant(1, 1, -120.0);
   std::vector<double> delays;

@@ -4,17 +4,14 @@
 // sensitivity bandwidth >= 50 Hz; and their delay margins, the figure of the comparison with the TPF
 // controller (dissertation 5.1.4).
 #include <gtest/gtest.h>
-#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <complex>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <numbers>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -30,6 +27,7 @@
 #include "core/numerics/mat_file.hpp"
 #include "core/rotor/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
+#include "tests/support/golden.hpp"
 
 namespace amb::control {
 namespace {
@@ -151,15 +149,16 @@ TEST(RotorLqgBaseline, BadTuningThrows) {
   EXPECT_THROW(rotor_lqg_controller(models(), 0), std::invalid_argument);
 }
 
-// Golden: SciPy (solve_discrete_are, expm, eigvals) redoes the axis LQG from the same model and weights.
+// Golden: SciPy (solve_discrete_are, expm, eigvals) redoes the axis LQG from the same model and weights
+// (tests/control/golden/rotor_lqg.py on the in.mat written here). Its numbers are committed as rotor_lqg.txt,
+// so the comparison holds without SciPy; with SciPy the script runs again and must still agree with them.
 TEST(RotorLqgBaseline, MatchesScipy) {
-  if (!std::filesystem::exists("/usr/bin/python3")) GTEST_SKIP() << "/usr/bin/python3 not found";
   const RotorLqgTuning t;
   const ObserverFeedbackDesign d = design_axis_lqg(models(), 1, t);
   const numerics::StateSpace axis = axis_lqg_plant(models());
   const auto dir = std::filesystem::temp_directory_path() / ("rotor_baselines_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
-  const std::string in = (dir / "in.mat").string(), out = (dir / "out.txt").string();
+  const std::string in = (dir / "in.mat").string();
   {
     numerics::MatWriter w(in);
     w.put("A", axis.A);
@@ -175,24 +174,15 @@ TEST(RotorLqgBaseline, MatchesScipy) {
     w.put("Cf", full_plant().C);
     w.put("d_check", static_cast<double>(kLqgDelayMargin + 1));
   }
-  const int status = std::system(
-      ("/usr/bin/python3 tests/control/golden/rotor_lqg.py " + in + " " + out + " > /dev/null 2>&1").c_str());
-  ASSERT_TRUE(WIFEXITED(status));
-  if (WEXITSTATUS(status) == 77) GTEST_SKIP() << "scipy/numpy not importable by /usr/bin/python3";
-  ASSERT_EQ(WEXITSTATUS(status), 0);
-  std::ifstream f(out);
-  std::string line;
-  auto read_line = [&] {
-    std::getline(f, line);
-    std::istringstream ss(line);
-    return std::vector<double>(std::istream_iterator<double>(ss), std::istream_iterator<double>());
-  };
-  const std::vector<double> K = read_line(), M = read_line(), rho = read_line();
+  // SciPy's own run-to-run agreement is far tighter than its agreement with SLICOT below.
+  const std::vector<double> golden =
+      test::committed_golden("tests/control/golden/rotor_lqg", 1e-9, 1e-12, in);
   std::filesystem::remove_all(dir);
   const int n = static_cast<int>(d.Phi.rows());
-  ASSERT_EQ(K.size(), static_cast<std::size_t>(2 * (n + 2)));
-  ASSERT_EQ(M.size(), static_cast<std::size_t>(2 * n));
-  ASSERT_EQ(rho.size(), 2u);
+  const std::size_t nk = 2 * (n + 2), nm = 2 * n;
+  ASSERT_EQ(golden.size(), nk + nm + 2);
+  const std::vector<double> K(golden.begin(), golden.begin() + nk),
+      M(golden.begin() + nk, golden.begin() + nk + nm), rho(golden.begin() + nk + nm, golden.end());
   Eigen::MatrixXd Kc(2, n + 2);
   Kc << d.Kx, d.Kb;
   const Eigen::MatrixXd Kp =

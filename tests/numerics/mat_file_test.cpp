@@ -4,11 +4,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "core/util/error.hpp"
 #include "tests/numerics/numerics_test_util.hpp"
@@ -122,25 +124,32 @@ TEST_F(MatFileTest, ScipyReadsWhatWeWrite) {
   EXPECT_EQ(python(code), 0);
 }
 
+// The reference file is committed (tests/numerics/golden/scipy_written.mat, written by the script beside it),
+// so the check runs without SciPy; with SciPy the script writes a fresh copy, which must read the same.
 TEST_F(MatFileTest, WeReadWhatScipyWrites) {
-  if (!scipy_available()) GTEST_SKIP() << kPython << " has no scipy; cannot produce a reference file";
-  const std::string code =
-      "import scipy.io, numpy as np\n"
-      "scipy.io.savemat('" +
-      file("py.mat") +
-      "', {'A': np.array([[-1.0, 0.5], [0, -2]]),"
-      " 'B': np.array([[1], [0]], dtype=np.int32), 'C': np.array([[1.0, 1.0]]), 'D': 0.25, 'Ts': 0.001,"
-      " 'input_names': np.array(['u'], dtype=object), 'output_names': np.array(['y'], dtype=object),"
-      " 'state_names': np.array(['x1', 'x2'])})\n";
-  ASSERT_EQ(python(code), 0);
-  const StateSpace s = load_state_space(file("py.mat"));
-  EXPECT_EQ(s.A(0, 1), 0.5);
-  EXPECT_EQ(s.B(0, 0), 1.0);  // int32 converted
-  EXPECT_EQ(s.D(0, 0), 0.25);
-  EXPECT_EQ(s.Ts, 0.001);
-  EXPECT_EQ(s.input_names, std::vector<std::string>{"u"});
-  EXPECT_EQ(s.output_names, std::vector<std::string>{"y"});
-  EXPECT_EQ(s.state_names, (std::vector<std::string>{"x1", "x2"}));  // char matrix, one row per name
+  std::vector<std::string> files = {"tests/numerics/golden/scipy_written.mat"};
+  if (scipy_available()) {
+    ASSERT_EQ(
+        WEXITSTATUS(std::system(
+            (std::string(kPython) + " tests/numerics/golden/scipy_written.py " + file("py.mat")).c_str())),
+        0);
+    files.push_back(file("py.mat"));
+  } else {
+    std::printf("[ golden ] %s has no scipy: the committed scipy_written.mat only\n", kPython);
+  }
+  for (const std::string& f : files) {
+    SCOPED_TRACE(f);
+    const StateSpace s = load_state_space(f);
+    EXPECT_EQ(s.A(0, 1), 0.5);
+    EXPECT_EQ(s.A(1, 1), -2.0);
+    EXPECT_EQ(s.B(0, 0), 1.0);  // int32 converted
+    EXPECT_EQ(s.C(0, 1), 1.0);
+    EXPECT_EQ(s.D(0, 0), 0.25);
+    EXPECT_EQ(s.Ts, 0.001);
+    EXPECT_EQ(s.input_names, std::vector<std::string>{"u"});
+    EXPECT_EQ(s.output_names, std::vector<std::string>{"y"});
+    EXPECT_EQ(s.state_names, (std::vector<std::string>{"x1", "x2"}));  // char matrix, one row per name
+  }
 }
 
 TEST_F(MatFileTest, BadFilesNameFileAndVariable) {

@@ -8,29 +8,18 @@
 
 #include <cmath>
 #include <complex>
-#include <cstdio>
+#include <iterator>
 #include <numbers>
-#include <sstream>
-#include <string>
+#include <vector>
 
 #include "core/numerics/model_reduction.hpp"
 #include "core/rotor/electronics.hpp"
+#include "tests/support/golden.hpp"
 
 namespace amb::rotor {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-
-std::string run_python(const std::string& code) {
-  const std::string cmd = "/usr/bin/python3 -c \"" + code + "\"";
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return {};
-  std::string out;
-  char buf[4096];
-  while (std::fgets(buf, sizeof(buf), p) != nullptr) out += buf;
-  pclose(p);
-  return out;
-}
 
 double db(std::complex<double> h) { return 20.0 * std::log10(std::abs(h)); }
 
@@ -64,17 +53,14 @@ TEST_F(RotorModelsTest, StateCountsOfTheDissertation) {
 TEST_F(RotorModelsTest, ChebyshevTwoMatchesScipy) {
   const double ws = 2 * kPi * 4000.0;
   const auto f = chebyshev2_lowpass(8, 30.0, ws);
-  // Golden values: scipy.signal.cheby2(8, 30, ws, analog=True) evaluated by freqs at the same points.
-  const std::string out = run_python(
-      "import numpy as np, scipy.signal as s; b,a=s.cheby2(8,30,2*np.pi*4000,analog=True);"
-      "w,h=s.freqs(b,a,worN=2*np.pi*np.array([100.,1000.,2000.,3000.,4000.,5000.,8000.]));"
-      "print(' '.join('%.12g'%v for v in np.abs(h)))");
-  std::istringstream in(out);
+  // Golden values: scipy.signal.cheby2(8, 30, ws, analog=True) evaluated by freqs at the same points
+  // (tests/rotor/golden/cheby2_response.py, committed as its .txt).
+  const std::vector<double> ref = test::committed_golden("tests/rotor/golden/cheby2_response", 1e-12);
   const double fr[] = {100., 1000., 2000., 3000., 4000., 5000., 8000.};
-  for (double f_hz : fr) {
-    double ref = 0.0;
-    ASSERT_TRUE(static_cast<bool>(in >> ref)) << "python output: " << out;
-    EXPECT_NEAR(std::abs(frequency_response(f, 2 * kPi * f_hz)), ref, 1e-9 + 1e-7 * ref) << f_hz << " Hz";
+  ASSERT_EQ(ref.size(), std::size(fr));
+  for (std::size_t i = 0; i < std::size(fr); ++i) {
+    EXPECT_NEAR(std::abs(frequency_response(f, 2 * kPi * fr[i])), ref[i], 1e-9 + 1e-7 * ref[i])
+        << fr[i] << " Hz";
   }
   EXPECT_NEAR(std::abs(frequency_response(f, 0.0)), 1.0, 1e-12);
   EXPECT_NEAR(db(frequency_response(f, ws)), -30.0, 1e-6);

@@ -16,6 +16,7 @@
 #include "core/tpf/path_following.hpp"
 #include "core/tpf/tpf_conditions.hpp"
 #include "core/util/error.hpp"
+#include "tests/support/golden.hpp"
 
 namespace amb::tpf {
 namespace {
@@ -209,37 +210,30 @@ TEST(TpfDesignBeam, WritesEveryVariableWithItsShape) {
   EXPECT_TRUE(verify_tpf_conditions(in.matrix("A"), in.matrix("B"), in.matrix("W"), in.scalar("alpha"),
                                     in.scalar("omega"), in.scalar("Dbar")));
 
-  // SciPy reads the same file and, with numpy's own eigenvalues, finds (4.9) met.
-  if (!std::filesystem::exists("/usr/bin/python3")) GTEST_SKIP() << "/usr/bin/python3 not found";
-  const std::string script = (dir / "check.py").string();
-  std::ofstream(script) << R"(import sys
-try:
-    import numpy as np, scipy.io
-except ImportError:
-    sys.exit(77)
-m = scipy.io.loadmat(sys.argv[1])
-shapes = {'W': (2, 2), 'K': (1, 2), 'alpha': (1, 1), 'omega': (1, 1), 'Dbar': (1, 1), 'A': (2, 2),
-          'B': (2, 1), 'path': (int(sys.argv[2]), 3)}
-for k, s in shapes.items():
-    if m[k].shape != s:
-        print(k, m[k].shape, 'expected', s); sys.exit(1)
-A, B, W = m['A'], m['B'], m['W']
-a, w, D = (float(m[k][0, 0]) for k in ('alpha', 'omega', 'Dbar'))
-c = a**3 * D / (2 * w) * np.exp(w * D) * (np.exp(w * D) - 1)
-I = np.eye(2); BB = B @ B.T
-ok = (np.linalg.eigvalsh(W).min() > 0
-      and np.linalg.eigvalsh(a * W - BB).min() > -1e-9 * np.abs(BB).max()
-      and np.linalg.eigvalsh((A - w / 2 * I) @ W + W @ (A - w / 2 * I).T).max() < 0
-      and np.linalg.eigvalsh(W @ (A + c * I).T + (A + c * I) @ W - BB).max() < 0
-      and np.allclose(m['K'], -B.T @ np.linalg.inv(W), rtol=1e-9, atol=0))
-sys.exit(0 if ok else 2)
-)";
-  const int status = std::system(
-      ("/usr/bin/python3 " + script + " " + file + " " + std::to_string(d.accepted) + " > /dev/null 2>&1")
-          .c_str());
-  ASSERT_TRUE(WIFEXITED(status));
-  if (WEXITSTATUS(status) == 77) GTEST_SKIP() << "scipy/numpy not importable by /usr/bin/python3";
-  EXPECT_EQ(WEXITSTATUS(status), 0) << "python check of " << file << " failed";
+  // SciPy reads the same file and, with numpy's own eigenvalues, finds (4.9) met
+  // (tests/tpf/golden/tpf_conditions_check.py). Its margins are committed, so that without SciPy they are
+  // still compared with the same margins computed here from what our reader gives back.
+  const std::vector<double> q = test::committed_golden("tests/tpf/golden/tpf_conditions_check", 1e-9, 1e-12,
+                                                       file + " " + std::to_string(d.accepted));
+  ASSERT_EQ(q.size(), 5u);
+  const MatrixXd A = in.matrix("A"), B = in.matrix("B"), W = in.matrix("W"), K = in.matrix("K");
+  const double a = in.scalar("alpha"), w = in.scalar("omega"), D = in.scalar("Dbar");
+  const double c = a * a * a * D / (2 * w) * std::exp(w * D) * (std::exp(w * D) - 1);
+  const MatrixXd I = MatrixXd::Identity(2, 2), BB = B * B.transpose();
+  const auto eig = [](const MatrixXd& M) { return Eigen::SelfAdjointEigenSolver<MatrixXd>(M).eigenvalues(); };
+  const double ours[5] = {eig(W).minCoeff(), eig(a * W - BB).minCoeff() / BB.cwiseAbs().maxCoeff(),
+                          eig((A - w / 2 * I) * W + W * (A - w / 2 * I).transpose()).maxCoeff(),
+                          eig(W * (A + c * I).transpose() + (A + c * I) * W - BB).maxCoeff(),
+                          (K + B.transpose() * W.inverse()).cwiseAbs().maxCoeff() / K.cwiseAbs().maxCoeff()};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(ours[i], q[i], 1e-7 * std::abs(q[i]) + 1e-12 * W.norm() * (1.0 + A.norm())) << "margin " << i;
+  }
+  EXPECT_LT(ours[4], 1e-9);
+  EXPECT_GT(q[0], 0.0);
+  EXPECT_GT(q[1], -1e-9);
+  EXPECT_LT(q[2], 0.0);
+  EXPECT_LT(q[3], 0.0);
+  EXPECT_LT(q[4], 1e-9);
 }
 
 }  // namespace

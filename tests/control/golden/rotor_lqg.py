@@ -1,8 +1,10 @@
 # Independent (SciPy) check of the rotor LQG baseline (core/control/rotor_design.hpp), run by
-# tests/control/rotor_baselines_test.cpp:  /usr/bin/python3 tests/control/golden/rotor_lqg.py in.mat out.txt
-# in.mat: the continuous axis design model (A, B, C), Ts, the weights (qy, r, qn, rn) and the sampled full
-# model (Pf, Gf, Cf). Writes: the LQR gain [Kx Kb] and Kalman gain M of one axis (flattened, row-major),
-# then the spectral radius of the full-model loop at delay 1 and at delay `d_check`.
+# tests/control/rotor_baselines_test.cpp:  /usr/bin/python3 tests/control/golden/rotor_lqg.py in.mat
+# in.mat (written by the test): the continuous axis design model (A, B, C), Ts, the weights (qy, r, qn, rn)
+# and the sampled full model (Pf, Gf, Cf). Prints three lines: the LQR gain [Kx Kb] and the Kalman gain M of
+# one axis (flattened, row-major), then the spectral radius of the full-model loop at delay 1 and at delay
+# `d_check`. Its output is committed as rotor_lqg.txt; regenerate it with
+#   AMB_GOLDEN_UPDATE=1 ctest --test-dir build -R RotorLqgBaseline.MatchesScipy
 import sys
 try:
     import numpy as np
@@ -46,7 +48,6 @@ def radius(L):
         T[npl + j * mm:npl + (j + 1) * mm, npl + (j - 1) * mm:npl + j * mm] = np.eye(mm)
     T[npl + nd:, :npl] = B2 @ Cf; T[npl + nd:, npl + nd:] = A2
     return max(abs(np.linalg.eigvals(T)))
-with open(sys.argv[2], 'w') as f:
-    f.write(' '.join(repr(v) for v in K.ravel()) + '\n')
-    f.write(' '.join(repr(v) for v in M.ravel()) + '\n')
-    f.write('%r %r\n' % (radius(1), radius(d_check)))
+print(' '.join(repr(v) for v in K.ravel()))
+print(' '.join(repr(v) for v in M.ravel()))
+print('%r %r' % (radius(1), radius(d_check)))
