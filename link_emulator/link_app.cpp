@@ -38,10 +38,10 @@ LinkApp::LinkApp(const experiment::Experiment& e, const std::string& partition) 
   const std::string control = dds::control_profile(e_.mode);
   sensor_in_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*subsea_, dds::kSensorTopic,
                                                                                control, false);
-  command_out_ = std::make_unique<dds::Writer<amb::msg::ActuatorCommandPubSubType>>(
-      *subsea_, dds::kCommandTopic, control);
+  command_out_ = std::make_unique<dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>>(
+      *subsea_, dds::kCommandTopic, e_.mode);
   sensor_out_ =
-      std::make_unique<dds::Writer<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic, control);
+      std::make_unique<dds::ControlWriter<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic, e_.mode);
   command_in_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
       *shore_, dds::kCommandTopic, control, false);
   log_ = std::make_unique<dds::LogPath<amb::msg::LinkSampleBatchPubSubType>>(*shore_, dds::kLinkLogTopic,
@@ -104,7 +104,10 @@ int LinkApp::run() {
     rc = e_.mode == "lockstep" ? run_lockstep() : run_realtime();
     hk.stop();
   }
-  // The partial last batch; the monitor acknowledges every batch before we say we are done.
+  // What is still queued, the partial last batch; the monitor acknowledges every batch before we say we
+  // are done.
+  sensor_out_->drain(std::chrono::seconds(10));
+  command_out_->drain(std::chrono::seconds(10));
   log_->finish("amb-link");
   loop_->snapshot_stats();
   publish_stats(true);

@@ -34,9 +34,9 @@ class LinkApp {
   const experiment::Experiment& e_;
   std::unique_ptr<dds::Participant> subsea_, shore_;
   std::unique_ptr<dds::Reader<amb::msg::SensorSamplePubSubType>> sensor_in_;
-  std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_out_;
+  std::unique_ptr<dds::ControlWriter<amb::msg::SensorSamplePubSubType>> sensor_out_;
   std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_in_;
-  std::unique_ptr<dds::Writer<amb::msg::ActuatorCommandPubSubType>> command_out_;
+  std::unique_ptr<dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>> command_out_;
   std::unique_ptr<dds::LogPath<amb::msg::LinkSampleBatchPubSubType>> log_;  // writer, thread, batcher
   std::unique_ptr<dds::Writer<amb::msg::LinkStatsPubSubType>> stats_;
   std::unique_ptr<dds::ProcessLifecycle> life_;

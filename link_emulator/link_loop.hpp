@@ -16,6 +16,7 @@
 
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
+#include "core/dds/control_writer.hpp"
 #include "core/dds/log_batcher.hpp"
 #include "core/dds/participant.hpp"
 #include "core/experiment/experiment.hpp"
@@ -42,9 +43,9 @@ struct PacingCounters {
 class LinkLoop {
  public:
   using SensorReader = dds::Reader<amb::msg::SensorSamplePubSubType>;
-  using SensorWriter = dds::Writer<amb::msg::SensorSamplePubSubType>;
+  using SensorWriter = dds::ControlWriter<amb::msg::SensorSamplePubSubType>;
   using CommandReader = dds::Reader<amb::msg::ActuatorCommandPubSubType>;
-  using CommandWriter = dds::Writer<amb::msg::ActuatorCommandPubSubType>;
+  using CommandWriter = dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>;
   using Log = dds::LogBatcher<amb::msg::LinkSampleBatch>;
 
   /// Not real-time safe (configure step: builds the channels and the wait set).

@@ -15,7 +15,7 @@ ShoreApp::ShoreApp(const experiment::Experiment& e, const std::string& partition
   const std::string control = dds::control_profile(e_.mode);
   sensor_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, control);
   command_ =
-      std::make_unique<dds::Writer<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
+      std::make_unique<dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, e_.mode);
   status_ = std::make_unique<dds::Writer<amb::msg::ControllerStatusPubSubType>>(
       *dp_, dds::kControllerStatusTopic, "log");
   link_stats_ =
@@ -88,7 +88,8 @@ int ShoreApp::run() {
   }
   // The partial last batch; the monitor acknowledges every batch before we say we are done.
   log_->finish("amb-shore");
-  command_->wait_acknowledged(std::chrono::seconds(10));
+  command_->drain(std::chrono::seconds(10));
+  command_->writer().wait_acknowledged(std::chrono::seconds(10));
   status_->wait_acknowledged(std::chrono::seconds(5));
   log_->writer().wait_acknowledged(std::chrono::seconds(30));
   controller_->deactivate();

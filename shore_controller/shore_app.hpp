@@ -28,7 +28,7 @@ class ShoreApp {
   std::unique_ptr<control::Controller> controller_;
   std::unique_ptr<dds::Participant> dp_;
   std::unique_ptr<dds::Reader<amb::msg::SensorSamplePubSubType>> sensor_;
-  std::unique_ptr<dds::Writer<amb::msg::ActuatorCommandPubSubType>> command_;
+  std::unique_ptr<dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>> command_;
   std::unique_ptr<dds::Writer<amb::msg::ControllerStatusPubSubType>> status_;
   std::unique_ptr<dds::LogPath<amb::msg::ShoreLogBatchPubSubType>> log_;  // writer, publisher thread, batcher
   std::unique_ptr<dds::Reader<amb::msg::LinkStatsPubSubType>> link_stats_;

@@ -10,6 +10,7 @@
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
 #include "core/control/controller.hpp"
+#include "core/dds/control_writer.hpp"
 #include "core/dds/log_batcher.hpp"
 #include "core/dds/participant.hpp"
 #include "core/experiment/experiment.hpp"
@@ -31,7 +32,7 @@ struct ShoreCounters {
 class ShoreLoop {
  public:
   using SensorReader = dds::Reader<amb::msg::SensorSamplePubSubType>;
-  using CommandWriter = dds::Writer<amb::msg::ActuatorCommandPubSubType>;
+  using CommandWriter = dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>;
   using Log = dds::LogBatcher<amb::msg::ShoreLogBatch>;
   static constexpr std::size_t kUpdateWindow = 1024;
 

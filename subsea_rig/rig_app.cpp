@@ -18,7 +18,7 @@ RigApp::RigApp(const experiment::Experiment& e, const std::string& partition) : 
   plant_ = plant::make_plant(e_);
   dp_ = std::make_unique<dds::Participant>(dds::participant_options(e_, e_.dds.subsea_domain, "amb-rig", partition));
   const std::string control = dds::control_profile(e_.mode);
-  sensor_ = std::make_unique<dds::Writer<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, control);
+  sensor_ = std::make_unique<dds::ControlWriter<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, e_.mode);
   command_ =
       std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
   log_ = std::make_unique<dds::LogPath<amb::msg::RigLogBatchPubSubType>>(*dp_, dds::kRigLogTopic, e_.rig_id,
@@ -69,6 +69,7 @@ int RigApp::run() {
   }
   if (e_.mode != "lockstep") log_trailing_commands();
   // The partial last batch, then let the monitor acknowledge every batch before we say we are done.
+  sensor_->drain(std::chrono::seconds(10));
   log_->finish("amb-rig");
   publish_status(rc == 0 ? amb::msg::kStateDone : amb::msg::kStateFailed);
   log_->writer().wait_acknowledged(std::chrono::seconds(30));

@@ -37,7 +37,7 @@ class RigApp {
   const experiment::Experiment& e_;
   std::unique_ptr<plant::PlantBackend> plant_;
   std::unique_ptr<dds::Participant> dp_;
-  std::unique_ptr<dds::Writer<amb::msg::SensorSamplePubSubType>> sensor_;
+  std::unique_ptr<dds::ControlWriter<amb::msg::SensorSamplePubSubType>> sensor_;
   std::unique_ptr<dds::LogPath<amb::msg::RigLogBatchPubSubType>> log_;  // writer, publisher thread, batcher
   std::unique_ptr<dds::Writer<amb::msg::RigStatusPubSubType>> status_;
   std::unique_ptr<dds::Reader<amb::msg::ActuatorCommandPubSubType>> command_;

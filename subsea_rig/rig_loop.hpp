@@ -14,6 +14,7 @@
 
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
+#include "core/dds/control_writer.hpp"
 #include "core/dds/log_batcher.hpp"
 #include "core/dds/participant.hpp"
 #include "core/experiment/experiment.hpp"
@@ -37,7 +38,7 @@ enum class RigStep { kOk, kPlantFailed };
 
 class RigLoop {
  public:
-  using SensorWriter = dds::Writer<amb::msg::SensorSamplePubSubType>;
+  using SensorWriter = dds::ControlWriter<amb::msg::SensorSamplePubSubType>;
   using CommandReader = dds::Reader<amb::msg::ActuatorCommandPubSubType>;
   using Log = dds::LogBatcher<amb::msg::RigLogBatch>;
 

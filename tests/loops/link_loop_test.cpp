@@ -73,8 +73,8 @@ struct LinkUnderTest {
         subsea(test::peer_options(e, e.dds.subsea_domain, "link-subsea")),
         shore(test::peer_options(e, e.dds.shore_domain, "link-shore")),
         sensor_in(subsea, dds::kSensorTopic, dds::control_profile(e.mode), false),
-        command_out(subsea, dds::kCommandTopic, dds::control_profile(e.mode)),
-        sensor_out(shore, dds::kSensorTopic, dds::control_profile(e.mode)),
+        command_out(subsea, dds::kCommandTopic, e.mode),
+        sensor_out(shore, dds::kSensorTopic, e.mode),
         command_in(shore, dds::kCommandTopic, dds::control_profile(e.mode), false),
         log(shore, dds::kLinkLogTopic, e.rig_id, e.mode),
         loop(exp, sensor_in, sensor_out, command_in, command_out, log.batcher()) {}
@@ -85,14 +85,15 @@ struct LinkUnderTest {
   experiment::Experiment exp;
   dds::Participant subsea, shore;
   dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in;
-  dds::Writer<amb::msg::ActuatorCommandPubSubType> command_out;
-  dds::Writer<amb::msg::SensorSamplePubSubType> sensor_out;
+  dds::ControlWriter<amb::msg::ActuatorCommandPubSubType> command_out;
+  dds::ControlWriter<amb::msg::SensorSamplePubSubType> sensor_out;
   dds::Reader<amb::msg::ActuatorCommandPubSubType> command_in;
   dds::LogPath<amb::msg::LinkSampleBatchPubSubType> log;
   LinkLoop loop;
 };
 
 TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
+  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
   const experiment::Experiment e =
       test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 46);
   const Subprocess peers = test::start_peer([&] { play_rig_and_shore(e); });
@@ -123,6 +124,7 @@ TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
 }
 
 TEST(LinkLoop, LockstepServingAllocatesNothing) {
+  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
   experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 48);
   e.steps = 1000000;
   const Subprocess peers = test::start_peer([&] { play_rig_and_shore(e); });

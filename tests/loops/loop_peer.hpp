@@ -13,6 +13,16 @@
 
 namespace amb::test {
 
+/// True the first time it is called in this process. A test that forks a peer must be the first to do so in
+/// its process (Fast DDS threads do not survive a fork): ctest runs each test in its own process, a direct
+/// run of the binary skips all but the first.
+inline bool first_peer_in_process() {
+  static bool first = true;
+  const bool was = first;
+  first = false;
+  return was;
+}
+
 /// Forks the peer before the test process creates any participant; the peer runs `body` (a loop) until
 /// the returned Subprocess is destroyed, which kills and reaps it.
 inline Subprocess start_peer(const std::function<void()>& body) {

@@ -47,20 +47,21 @@ struct RigUnderTest {
       : exp(e),
         plant(plant::make_plant(e)),
         dp(test::peer_options(e, e.dds.subsea_domain, "rig-under-test")),
-        sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode)),
+        sensor(dp, dds::kSensorTopic, e.mode),
         command(dp, dds::kCommandTopic, dds::control_profile(e.mode)),
         log(dp, dds::kRigLogTopic, e.rig_id, e.mode),
         loop(exp, *plant, sensor, command, log.batcher()) {}
   experiment::Experiment exp;
   std::unique_ptr<plant::PlantBackend> plant;
   dds::Participant dp;
-  dds::Writer<amb::msg::SensorSamplePubSubType> sensor;
+  dds::ControlWriter<amb::msg::SensorSamplePubSubType> sensor;
   dds::Reader<amb::msg::ActuatorCommandPubSubType> command;
   dds::LogPath<amb::msg::RigLogBatchPubSubType> log;
   RigLoop loop;
 };
 
 TEST(RigLoop, RealtimeStepsAllocateNothing) {
+  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
   experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 40);
   e.steps = 100000;
   const Subprocess link = test::start_peer([&] { play_link(e); });
@@ -93,6 +94,7 @@ TEST(RigLoop, RealtimeStepsAllocateNothing) {
 }
 
 TEST(RigLoop, LockstepStepsAllocateNothing) {
+  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
   experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 42);
   e.steps = 100000;
   const Subprocess link = test::start_peer([&] { play_link(e); });

@@ -42,13 +42,14 @@ void play_link(const experiment::Experiment& e) {
 }
 
 TEST(ShoreLoop, ServingSamplesAllocatesNothing) {
+  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
   const experiment::Experiment e =
       test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 44);
   const Subprocess link = test::start_peer([&] { play_link(e); });
   auto controller = control::make_controller(e);
   dds::Participant dp(test::peer_options(e, e.dds.shore_domain, "shore-under-test"));
   dds::Reader<amb::msg::SensorSamplePubSubType> sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode));
-  dds::Writer<amb::msg::ActuatorCommandPubSubType> command(dp, dds::kCommandTopic, dds::control_profile(e.mode));
+  dds::ControlWriter<amb::msg::ActuatorCommandPubSubType> command(dp, dds::kCommandTopic, e.mode);
   dds::LogPath<amb::msg::ShoreLogBatchPubSubType> log(dp, dds::kShoreLogTopic, e.rig_id, e.mode);
   ShoreLoop loop(e, *controller, sensor, command, log.batcher());
   ASSERT_TRUE(sensor.wait_matched(1, 20s));
