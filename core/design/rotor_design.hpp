@@ -24,20 +24,13 @@
 // bandwidth needs output_weight >= 18 and the margin drops to 6; a larger input-noise covariance (a
 // faster estimator that trusts the sensors more) reaches 50 Hz with a smaller state-feedback gain.
 // Different weights on the NDE and DE outputs were tried and make |S| much worse.
+#include "core/control/lqg_tuning.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/numerics/state_space.hpp"
 #include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
 
 namespace amb::control {
-
-struct RotorLqgTuning {
-  double output_weight = 9.8;    ///< 1/V^2
-  double input_weight = 1.0;     ///< 1/V^2
-  double integral_weight = 0.0;  ///< 1/(V s)^2; 0: no integrators
-  double process_noise = 3.0;    ///< V^2, entering with the command
-  double sensor_noise = 1e-5;    ///< V^2
-};
 
 /// The design plant: rotor::axis_design_model(models) in balanced state coordinates
 /// (numerics::balance_states, core/numerics/balancing.hpp), so that the DAREs are well conditioned; the LQG's

@@ -7,8 +7,8 @@
 #include <sstream>
 
 #include "core/config/toml_reader.hpp"
+#include "core/control/lqg_tuning.hpp"
 #include "core/control/pid_controller.hpp"
-#include "core/design/rotor_design.hpp"
 #include "core/control/tpf_controller.hpp"
 #include "core/link/lockstep_channel.hpp"
 #include "core/rig/beam_rig.hpp"

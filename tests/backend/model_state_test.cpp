@@ -4,6 +4,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "tests/backend/rotor_pd_loop.hpp"
+
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -160,24 +162,7 @@ const rotor::RotorRigConfig& rotor_rig() {
   return r;
 }
 
-// A decentralised PD loop on the sensor voltages (as in rotor_backend_test.cpp), plus an excitation.
-struct PdLoop {
-  double kp = 0.8, kd_s = 6e-4, ts = 1.0 / 12000.0;
-  double prev[4] = {0, 0, 0, 0};
-  bool first = true;
-  ChannelVector update(const Measurement& m, double excitation_V) {
-    ChannelVector u;
-    u.size = 4;
-    for (int c = 0; c < 4; ++c) {
-      const double y = m.sensor_V[c];
-      const double dy = first ? 0.0 : (y - prev[c]) / ts;
-      u[c] = -kp * y - kd_s * dy + (c == 0 ? excitation_V : 0.0);
-      prev[c] = y;
-    }
-    first = false;
-    return u;
-  }
-};
+using test::PdLoop;
 
 rotor::RotorScenario rotor_scenario() {
   rotor::RotorScenario sc;  // nonlinear force law, touchdown, gravity

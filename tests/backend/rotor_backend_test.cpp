@@ -10,6 +10,7 @@
 #include "core/numerics/state_space.hpp"
 #include "core/rotor/rotor_models.hpp"
 #include "core/backend/rotor_backend.hpp"
+#include "tests/backend/rotor_pd_loop.hpp"
 #include "tests/support/alloc_counter.hpp"
 
 namespace amb::rotor {
@@ -20,25 +21,7 @@ const RotorRigConfig& rig() {
   return r;
 }
 
-/// A decentralised discrete PD loop u = -Kp y - Kd (y_k - y_{k-1}) / Ts on the sensor voltages: enough to
-/// levitate the rotor so that a one-second comparison is meaningful (checked: closed loop is Schur).
-struct PdLoop {
-  double kp = 0.8, kd_s = 6e-4, ts = 1.0 / 12000.0;
-  double prev[4] = {0, 0, 0, 0};
-  bool first = true;
-  ChannelVector update(const plant::Measurement& m, double excitation_V) {
-    ChannelVector u;
-    u.size = 4;
-    for (int c = 0; c < 4; ++c) {
-      const double y = m.sensor_V[c];
-      const double dy = first ? 0.0 : (y - prev[c]) / ts;
-      u[c] = -kp * y - kd_s * dy + (c == 0 ? excitation_V : 0.0);
-      prev[c] = y;
-    }
-    first = false;
-    return u;
-  }
-};
+using test::PdLoop;
 
 TEST(RotorBackendTest, PdLoopStabilisesTheFullModel) {
   const RotorModels models = build_rotor_models(rig());
