@@ -40,15 +40,16 @@ LinkApp::LinkApp(const experiment::Experiment& e, const std::string& partition) 
                                                                                control, false);
   command_out_ = std::make_unique<dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>>(
       *subsea_, dds::kCommandTopic, e_.mode);
-  sensor_out_ =
-      std::make_unique<dds::ControlWriter<amb::msg::SensorSamplePubSubType>>(*shore_, dds::kSensorTopic, e_.mode);
+  sensor_out_ = std::make_unique<dds::ControlWriter<amb::msg::SensorSamplePubSubType>>(
+      *shore_, dds::kSensorTopic, e_.mode);
   command_in_ = std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(
       *shore_, dds::kCommandTopic, control, false);
   log_ = std::make_unique<dds::LogPath<amb::msg::LinkSampleBatchPubSubType>>(*shore_, dds::kLinkLogTopic,
                                                                              e_.rig_id, e_.mode);
   stats_ = std::make_unique<dds::Writer<amb::msg::LinkStatsPubSubType>>(*shore_, dds::kLinkStatsTopic, "log");
   life_ = std::make_unique<dds::ProcessLifecycle>("link", e_.rig_id, *shore_, subsea_.get());
-  loop_ = std::make_unique<LinkLoop>(e_, *sensor_in_, *sensor_out_, *command_in_, *command_out_, log_->batcher());
+  loop_ =
+      std::make_unique<LinkLoop>(e_, *sensor_in_, *sensor_out_, *command_in_, *command_out_, log_->batcher());
 }
 
 void LinkApp::publish_stats(bool final) {

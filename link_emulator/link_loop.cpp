@@ -84,7 +84,8 @@ LinkLoop::LinkLoop(const experiment::Experiment& e, SensorReader& sensor_in, Sen
         link::make_realtime_channel<amb::msg::SensorSample>(e_.link, link::Direction::kUplink));
     rt_dn_ = std::make_unique<link::RealtimeChannel<amb::msg::ActuatorCommand>>(
         link::make_realtime_channel<amb::msg::ActuatorCommand>(e_.link, link::Direction::kDownlink));
-    snapshot_.configured_delay_s = {rt_up_->direction().nominal_delay_s(), rt_dn_->direction().nominal_delay_s()};
+    snapshot_.configured_delay_s = {rt_up_->direction().nominal_delay_s(),
+                                    rt_dn_->direction().nominal_delay_s()};
     compensate_ = e_.link.realtime.time_base == link::TimeBase::kSourceStamp;
   }
 }
@@ -96,13 +97,15 @@ LinkLoop::~LinkLoop() {
 
 void LinkLoop::log_event(std::uint32_t direction, std::uint64_t step, const link::HopFate& fate) noexcept {
   dds::to_msg(e_.rig_id, direction, step, fate, event_);
-  log_.append<0>(dds::monotonic_ns(), [this](amb::msg::LinkSampleBatch& b, std::size_t i) { b.event()[i] = event_; });
+  log_.append<0>(dds::monotonic_ns(),
+                 [this](amb::msg::LinkSampleBatch& b, std::size_t i) { b.event()[i] = event_; });
 }
 
 void LinkLoop::snapshot_stats() noexcept {
   for (int d = 0; d < 2; ++d) {
-    link::DirectionStats& st = lockstep_ ? (d == 0 ? lockstep_->uplink().stats() : lockstep_->downlink().stats())
-                                         : (d == 0 ? rt_up_->stats() : rt_dn_->stats());
+    link::DirectionStats& st = lockstep_
+                                   ? (d == 0 ? lockstep_->uplink().stats() : lockstep_->downlink().stats())
+                                   : (d == 0 ? rt_up_->stats() : rt_dn_->stats());
     snapshot_.direction[static_cast<std::size_t>(d)] = st.snapshot(true);
   }
   ++snapshot_.seq;
@@ -114,7 +117,8 @@ void LinkLoop::snapshot_stats() noexcept {
 void LinkLoop::flush_resolved() noexcept {
   // Resolve only the rig steps of the experiment (the pipeline could resolve a few beyond its end).
   while (resolved_ < e_.steps && lockstep_->next_rig_command(rc_)) {
-    dds::to_msg(rc_, e_.rig_id, std::llround(static_cast<double>(rc_.apply_step) * e_.sample_time_s * 1e9), out_);
+    dds::to_msg(rc_, e_.rig_id, std::llround(static_cast<double>(rc_.apply_step) * e_.sample_time_s * 1e9),
+                out_);
     command_out_.write(out_);
     ++resolved_;
     if (resolved_ % stats_every_ == 0) snapshot_stats();
@@ -139,8 +143,8 @@ void LinkLoop::lockstep_serve(std::int64_t timeout_ns) noexcept {
   }
   while (command_in_.take(cm_)) {
     dds::to_rig_command(cm_, rc_);
-    const link::HopFate h = lockstep_->on_command(static_cast<std::int64_t>(cm_.from_step()), rc_.command_V,
-                                                  cm_.status_flags());
+    const link::HopFate h =
+        lockstep_->on_command(static_cast<std::int64_t>(cm_.from_step()), rc_.command_V, cm_.status_flags());
     log_event(1, cm_.from_step(), h);
     last_command_ = static_cast<std::int64_t>(cm_.from_step());
   }
@@ -156,7 +160,8 @@ bool LinkLoop::lockstep_done() const noexcept {
 
 // --- realtime -----------------------------------------------------------------------------------------
 
-void LinkLoop::add_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns, bool duplicate) noexcept {
+void LinkLoop::add_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns,
+                         bool duplicate) noexcept {
   if (n_pending_ == pending_.size()) flush_events();
   pending_[n_pending_++] = PendingEvent{direction, step, delay_ns, duplicate};
 }
@@ -177,7 +182,9 @@ void LinkLoop::realtime_start(std::int64_t epoch_ns) noexcept {
   next_stats_ns_ = epoch_ns + kStatsPeriod_ns;
 }
 
-std::int64_t LinkLoop::hop_compensation_ns(int d) const noexcept { return compensation(hop_app_[d], hop_rx_[d]); }
+std::int64_t LinkLoop::hop_compensation_ns(int d) const noexcept {
+  return compensation(hop_app_[d], hop_rx_[d]);
+}
 std::int64_t LinkLoop::hop_reception_ns(int d) const noexcept { return hop_rx_[d].estimate_ns(); }
 
 // One pass of the realtime loop, one thread for both directions (docs/architecture.md section 4):
@@ -221,7 +228,9 @@ bool LinkLoop::realtime_iteration() noexcept {
   now = dds::monotonic_ns();
   std::int64_t arrival = 0;
   // A sample that Fast DDS received while the loop was blocked and that woke it gives a clean hop.
-  auto clean = [&](std::int64_t arrival_ns) { return blocked_from != 0 && arrival_ns >= blocked_from && arrival_ns <= woke; };
+  auto clean = [&](std::int64_t arrival_ns) {
+    return blocked_from != 0 && arrival_ns >= blocked_from && arrival_ns <= woke;
+  };
   while (take_received(sensor_in_.get(), sm_, offset, now, arrival)) {
     const std::int64_t stamp = sm_.stamp_ns();
     hop_rx_[0].add(arrival - stamp);
@@ -252,7 +261,8 @@ bool LinkLoop::realtime_iteration() noexcept {
     while (rt_dn_->pop_due(now, rcmd_)) {
       rcmd_.message.link_delay_ns(rcmd_.delay_ns);
       rcmd_.message.link_release_ns(dds::monotonic_ns());
-      if (rcmd_.duplicate) rcmd_.message.status_flags(rcmd_.message.status_flags() | amb::msg::kCommandDuplicate);
+      if (rcmd_.duplicate)
+        rcmd_.message.status_flags(rcmd_.message.status_flags() | amb::msg::kCommandDuplicate);
       command_out_.write(rcmd_.message);
       add_event(1, rcmd_.message.from_step(), rcmd_.delay_ns, rcmd_.duplicate);
       ++pacing_.released;

@@ -8,10 +8,9 @@
 // lockstep:  lockstep_serve() after each wait on the WaitSet: link::LockstepLink (the same code as
 //            amb-sim) decides each hop, one command per rig step goes out as soon as the step is resolved.
 // realtime:  realtime_iteration(), one pass of the loop described at its definition (link_loop.cpp).
-#include <fastdds/dds/core/condition/WaitSet.hpp>
-
 #include <array>
 #include <cstdint>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <memory>
 
 #include "amb/idl/amb_types.h"

@@ -5,9 +5,9 @@
 #include <filesystem>
 #include <thread>
 
-#include "core/monitor/run_folder.hpp"
 #include "core/dds/convert.hpp"
 #include "core/monitor/log_metadata.hpp"
+#include "core/monitor/run_folder.hpp"
 #include "tools/run_table.hpp"
 
 namespace amb::monitorapp {
@@ -15,7 +15,8 @@ namespace amb::monitorapp {
 using eprosima::fastdds::dds::ConditionSeq;
 using eprosima::fastdds::dds::WaitSet;
 
-MonitorApp::MonitorApp(const experiment::Experiment& e, const std::string& partition, const std::string& out_dir)
+MonitorApp::MonitorApp(const experiment::Experiment& e, const std::string& partition,
+                       const std::string& out_dir)
     : e_(e), out_dir_(out_dir) {
   subsea_ = std::make_unique<dds::Participant>(
       dds::participant_options(e_, e_.dds.subsea_domain, "amb-monitor-subsea", partition));
@@ -155,7 +156,8 @@ int MonitorApp::run() {
       [&] { return rig_log_->matched() >= 1 && shore_log_->matched() >= 1 && link_log_->matched() >= 1; },
       [&] {
         return "rig log writers " + std::to_string(rig_log_->matched()) + ", shore log writers " +
-               std::to_string(shore_log_->matched()) + ", link log writers " + std::to_string(link_log_->matched());
+               std::to_string(shore_log_->matched()) + ", link log writers " +
+               std::to_string(link_log_->matched());
       });
   if (!matched) return 1;
   life_->ready();

@@ -11,11 +11,12 @@ namespace amb::shore {
 ShoreApp::ShoreApp(const experiment::Experiment& e, const std::string& partition) : e_(e) {
   // The controller takes the rig's channel layout and limits from the rig description (no plant here).
   controller_ = control::make_controller(e_);
-  dp_ = std::make_unique<dds::Participant>(dds::participant_options(e_, e_.dds.shore_domain, "amb-shore", partition));
+  dp_ = std::make_unique<dds::Participant>(
+      dds::participant_options(e_, e_.dds.shore_domain, "amb-shore", partition));
   const std::string control = dds::control_profile(e_.mode);
   sensor_ = std::make_unique<dds::Reader<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, control);
-  command_ =
-      std::make_unique<dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, e_.mode);
+  command_ = std::make_unique<dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>>(
+      *dp_, dds::kCommandTopic, e_.mode);
   status_ = std::make_unique<dds::Writer<amb::msg::ControllerStatusPubSubType>>(
       *dp_, dds::kControllerStatusTopic, "log");
   link_stats_ =
@@ -65,7 +66,8 @@ int ShoreApp::run() {
       [&] { return sensor_->matched() >= 1 && command_->matched() >= 1 && log_->writer().matched() >= 1; },
       [&] {
         return "sensor writers " + std::to_string(sensor_->matched()) + ", command readers " +
-               std::to_string(command_->matched()) + ", log readers " + std::to_string(log_->writer().matched());
+               std::to_string(command_->matched()) + ", log readers " +
+               std::to_string(log_->writer().matched());
       });
   if (!matched) return 1;
   controller_->activate();

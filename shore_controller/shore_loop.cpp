@@ -9,7 +9,12 @@ namespace amb::shore {
 
 ShoreLoop::ShoreLoop(const experiment::Experiment& e, control::Controller& controller, SensorReader& sensor,
                      CommandWriter& command, Log& log)
-    : e_(e), controller_(controller), sensor_(sensor), command_(command), log_(log), lockstep_(e.mode == "lockstep") {}
+    : e_(e),
+      controller_(controller),
+      sensor_(sensor),
+      command_(command),
+      log_(log),
+      lockstep_(e.mode == "lockstep") {}
 
 int ShoreLoop::serve() noexcept {
   int n = 0;

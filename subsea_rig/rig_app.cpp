@@ -16,9 +16,11 @@ constexpr auto kHousekeepingPeriod = std::chrono::milliseconds(100);
 
 RigApp::RigApp(const experiment::Experiment& e, const std::string& partition) : e_(e) {
   plant_ = plant::make_plant(e_);
-  dp_ = std::make_unique<dds::Participant>(dds::participant_options(e_, e_.dds.subsea_domain, "amb-rig", partition));
+  dp_ = std::make_unique<dds::Participant>(
+      dds::participant_options(e_, e_.dds.subsea_domain, "amb-rig", partition));
   const std::string control = dds::control_profile(e_.mode);
-  sensor_ = std::make_unique<dds::ControlWriter<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic, e_.mode);
+  sensor_ = std::make_unique<dds::ControlWriter<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic,
+                                                                                   e_.mode);
   command_ =
       std::make_unique<dds::Reader<amb::msg::ActuatorCommandPubSubType>>(*dp_, dds::kCommandTopic, control);
   log_ = std::make_unique<dds::LogPath<amb::msg::RigLogBatchPubSubType>>(*dp_, dds::kRigLogTopic, e_.rig_id,
@@ -49,7 +51,8 @@ int RigApp::run() {
       [&] { return sensor_->matched() >= 1 && command_->matched() >= 1 && log_->writer().matched() >= 1; },
       [&] {
         return "sensor readers " + std::to_string(sensor_->matched()) + ", command writers " +
-               std::to_string(command_->matched()) + ", log readers " + std::to_string(log_->writer().matched());
+               std::to_string(command_->matched()) + ", log readers " +
+               std::to_string(log_->writer().matched());
       });
   if (!matched) return 1;
   life_->ready();
@@ -91,7 +94,8 @@ int RigApp::run_lockstep() {
       const RigLoop::Take t = loop_->take_command_for(k);
       if (t == RigLoop::Take::kHave) break;
       if (t == RigLoop::Take::kOutOfOrder) {
-        spdlog::error("amb-rig: command for step {} arrived while waiting for step {}", loop_->out_of_order_step(), k);
+        spdlog::error("amb-rig: command for step {} arrived while waiting for step {}",
+                      loop_->out_of_order_step(), k);
         return 1;
       }
       if (dds::stop_requested().load()) {
@@ -130,7 +134,8 @@ int RigApp::run_realtime() {
   const std::int64_t period_ns = std::llround(e_.sample_time_s * 1e9);
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
-  const std::int64_t epoch = static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + 2 * period_ns;
+  const std::int64_t epoch =
+      static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + 2 * period_ns;
   for (std::int64_t k = 0; k < e_.steps; ++k) {
     const std::int64_t deadline = epoch + k * period_ns;
     next.tv_sec = deadline / 1000000000LL;

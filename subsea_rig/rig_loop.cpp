@@ -70,7 +70,8 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
   bool fresh = false;
   while (commands_.take(cm_)) {
     log_command(deadline_ns);
-    const std::int64_t from = cm_.from_step() == dds::kNoCommand ? -1 : static_cast<std::int64_t>(cm_.from_step());
+    const std::int64_t from =
+        cm_.from_step() == dds::kNoCommand ? -1 : static_cast<std::int64_t>(cm_.from_step());
     if (from > last_applied_from_) {
       dds::to_rig_command(cm_, rc_);
       last_applied_from_ = from;

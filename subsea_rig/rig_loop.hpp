@@ -43,8 +43,8 @@ class RigLoop {
   using Log = dds::LogBatcher<amb::msg::RigLogBatch>;
 
   /// Not real-time safe (configure step). Every reference must outlive the loop.
-  RigLoop(const experiment::Experiment& e, plant::PlantBackend& plant, SensorWriter& sensor, CommandReader& commands,
-          Log& log);
+  RigLoop(const experiment::Experiment& e, plant::PlantBackend& plant, SensorWriter& sensor,
+          CommandReader& commands, Log& log);
 
   // Lockstep.
   /// Measures step k and publishes its sample (stamped k Ts). False if the write failed.

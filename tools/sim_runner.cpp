@@ -5,10 +5,10 @@
 
 #include "core/backend/plant_factory.hpp"
 #include "core/dds/convert.hpp"
+#include "core/design/controller_factory.hpp"
 #include "core/link/lockstep_link.hpp"
 #include "core/monitor/log_metadata.hpp"
 #include "core/monitor/sample_log.hpp"
-#include "core/design/controller_factory.hpp"
 
 namespace amb::sim {
 

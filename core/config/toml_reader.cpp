@@ -53,7 +53,8 @@ std::string describe(const toml::node& n) {
 }
 }  // namespace
 
-TableReader::TableReader(const toml::table* table, std::string path) : table_(table), path_(std::move(path)) {}
+TableReader::TableReader(const toml::table* table, std::string path)
+    : table_(table), path_(std::move(path)) {}
 
 void TableReader::fail(const std::string& key, const std::string& value, const std::string& reason) const {
   throw ConfigError(key_path(key) + " = " + value + ": " + reason);
@@ -139,7 +140,8 @@ std::string TableReader::string(const std::string& key, std::optional<std::strin
   return v;
 }
 
-std::vector<double> TableReader::number_array(const std::string& key, std::optional<std::vector<double>> fallback) {
+std::vector<double> TableReader::number_array(const std::string& key,
+                                              std::optional<std::vector<double>> fallback) {
   read_.insert(key);
   std::vector<double> out;
   const toml::node* n = table_ ? table_->get(key) : nullptr;
@@ -156,7 +158,8 @@ std::vector<double> TableReader::number_array(const std::string& key, std::optio
       } else {
         fail(key + "[" + std::to_string(i) + "]", describe(e), "must be a number");
       }
-      if (!std::isfinite(out.back())) fail(key + "[" + std::to_string(i) + "]", format_number(out.back()), "must be finite");
+      if (!std::isfinite(out.back()))
+        fail(key + "[" + std::to_string(i) + "]", format_number(out.back()), "must be finite");
     }
   } else {
     fail(key, describe(*n), "must be an array of numbers");
@@ -168,7 +171,7 @@ std::vector<double> TableReader::number_array(const std::string& key, std::optio
 }
 
 std::vector<std::string> TableReader::string_array(const std::string& key,
-                                                  std::optional<std::vector<std::string>> fallback) {
+                                                   std::optional<std::vector<std::string>> fallback) {
   read_.insert(key);
   std::vector<std::string> out;
   const toml::node* n = table_ ? table_->get(key) : nullptr;
@@ -206,7 +209,8 @@ std::vector<const toml::table*> TableReader::table_array(const std::string& key)
   const toml::array* a = n->as_array();
   if (a == nullptr) fail(key, describe(*n), "must be an array of tables");
   for (std::size_t i = 0; i < a->size(); ++i) {
-    if (!a->get(i)->is_table()) fail(key + "[" + std::to_string(i) + "]", describe(*a->get(i)), "must be a table");
+    if (!a->get(i)->is_table())
+      fail(key + "[" + std::to_string(i) + "]", describe(*a->get(i)), "must be a table");
     out.push_back(a->get(i)->as_table());
   }
   return out;

@@ -10,11 +10,12 @@
 //   "link.velocity_factor = 1.4: must be in (0, 1]"
 // Values read (and defaults filled in) are recorded in `resolved()`, from which config.resolved.toml
 // is written.
+#include <toml++/toml.h>
+
 #include <functional>
 #include <optional>
 #include <set>
 #include <string>
-#include <toml++/toml.h>
 #include <vector>
 
 #include "core/util/error.hpp"
@@ -24,8 +25,8 @@ namespace amb::config {
 /// A check on a number; returns an empty string if fine, else the reason ("must be > 0").
 using NumberCheck = std::function<std::string(double)>;
 
-NumberCheck positive();                                  // > 0
-NumberCheck non_negative();                              // >= 0
+NumberCheck positive();      // > 0
+NumberCheck non_negative();  // >= 0
 NumberCheck in_range(double lo, double hi, bool lo_open = false, bool hi_open = false);
 
 class TableReader {
@@ -41,7 +42,8 @@ class TableReader {
   std::string string(const std::string& key, std::optional<std::string> fallback,
                      const std::vector<std::string>& allowed = {});
   std::vector<double> number_array(const std::string& key, std::optional<std::vector<double>> fallback);
-  std::vector<std::string> string_array(const std::string& key, std::optional<std::vector<std::string>> fallback);
+  std::vector<std::string> string_array(const std::string& key,
+                                        std::optional<std::vector<std::string>> fallback);
   /// A sub-table (nullptr if absent); the key counts as read.
   const toml::table* table(const std::string& key);
   /// An array of tables (empty if absent); the key counts as read.

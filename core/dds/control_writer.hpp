@@ -50,7 +50,9 @@ class ControlWriter {
   std::uint64_t write_failures() const noexcept { return queue_ ? queue_->write_failures() : 0; }
 
   int matched() const { return writer_.matched(); }
-  bool wait_matched(int n, std::chrono::milliseconds timeout) const { return writer_.wait_matched(n, timeout); }
+  bool wait_matched(int n, std::chrono::milliseconds timeout) const {
+    return writer_.wait_matched(n, timeout);
+  }
   Writer<PubSubType>& writer() noexcept { return writer_; }
 
  private:

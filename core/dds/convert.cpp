@@ -28,7 +28,8 @@ void to_msg(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stam
   copy_channels(out.sensor_V(), m.sensor_V);
   out.speed_rad_s(m.speed_rad_s);
   out.rotor_angle_rad(m.rotor_angle_rad);
-  out.status_flags((m.saturated ? amb::msg::kSensorSaturated : 0u) | (m.contact ? amb::msg::kSensorTouchdown : 0u) |
+  out.status_flags((m.saturated ? amb::msg::kSensorSaturated : 0u) |
+                   (m.contact ? amb::msg::kSensorTouchdown : 0u) |
                    (final_sample ? amb::msg::kSensorFinal : 0u));
   out.link_delay_ns(0);
   out.link_release_ns(0);
@@ -62,7 +63,8 @@ void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, do
   in.step = static_cast<std::int64_t>(m.step());
   const std::size_t n = std::min<std::size_t>(m.channel_count(), kMaxChannels);
   in.sensor_V.size = std::min(inputs, kMaxChannels);
-  for (std::size_t i = 0; i < in.sensor_V.size; ++i) in.sensor_V[i] = i < n ? m.sensor_V()[i] - reference_V : kNoValue;
+  for (std::size_t i = 0; i < in.sensor_V.size; ++i)
+    in.sensor_V[i] = i < n ? m.sensor_V()[i] - reference_V : kNoValue;
   in.speed_rad_s = m.speed_rad_s();
   in.rotor_angle_rad = m.rotor_angle_rad();
 }

@@ -23,8 +23,8 @@ namespace amb::dds {
 
 /// The participant of `name` in `domain`, as the experiment's [dds] table says (a non-empty `partition`
 /// overrides dds.partition: amb-run gives each run its own).
-inline ParticipantOptions participant_options(const experiment::Experiment& e, int domain, const std::string& name,
-                                              const std::string& partition) {
+inline ParticipantOptions participant_options(const experiment::Experiment& e, int domain,
+                                              const std::string& name, const std::string& partition) {
   ParticipantOptions o;
   o.domain = domain;
   o.qos_file = e.dds.qos_file;
@@ -38,8 +38,11 @@ inline ParticipantOptions participant_options(const experiment::Experiment& e, i
 class ProcessLifecycle {
  public:
   /// Announces on `control_domain` (where amb-run's experiment control is read) and on `other` too if given.
-  ProcessLifecycle(std::string process, std::uint32_t rig_id, Participant& control_domain, Participant* other = nullptr)
-      : process_(std::move(process)), announcer_(process_, rig_id, control_domain, other), control_(control_domain, rig_id) {
+  ProcessLifecycle(std::string process, std::uint32_t rig_id, Participant& control_domain,
+                   Participant* other = nullptr)
+      : process_(std::move(process)),
+        announcer_(process_, rig_id, control_domain, other),
+        control_(control_domain, rig_id) {
     announcer_.announce(amb::msg::kStateStarting);
   }
 

@@ -3,14 +3,14 @@
 #include <cmath>
 
 #include "core/config/toml_reader.hpp"
-#include "core/design/axis_controller.hpp"
-#include "core/design/beam_design.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
-#include "core/design/rotor_design.hpp"
-#include "core/design/rotor_hinf.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/control/tpf_controller.hpp"
+#include "core/design/axis_controller.hpp"
+#include "core/design/beam_design.hpp"
+#include "core/design/rotor_design.hpp"
+#include "core/design/rotor_hinf.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/numerics/model_reduction.hpp"
 #include "core/rig/beam_rig.hpp"
@@ -89,20 +89,18 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
       so.name = "tpf_reduced";
       so.loop_delay_steps = design_delay;
       so.command_limit_V = info.command_limit_V;
-      c = std::make_unique<StateSpaceController>(
-          replicate_axes(
-              numerics::balanced_reduction_unstable(full_axis, e.controller.reduced_order_per_axis)),
-          so);
+      c = std::make_unique<StateSpaceController>(replicate_axes(numerics::balanced_reduction_unstable(
+                                                     full_axis, e.controller.reduced_order_per_axis)),
+                                                 so);
     } else {
       c = std::make_unique<TpfController>(std::move(design), std::move(axes),
-                                                   static_cast<int>(info.sensor_channels.size()),
-                                                   info.command_limit_V, info.sensor_limit_V);
+                                          static_cast<int>(info.sensor_channels.size()), info.command_limit_V,
+                                          info.sensor_limit_V);
     }
   } else if (e.controller.kind == "hinf") {
     // The delay-unaware H-infinity baseline (core/design/rotor_hinf.hpp): designed for the computation
     // sample only, whatever the cable.
-    RotorHinfDesign d =
-        design_rotor_hinf(rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table)));
+    RotorHinfDesign d = design_rotor_hinf(rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table)));
     StateSpaceControllerOptions o;
     o.name = "hinf";
     o.loop_delay_steps = 1;
@@ -112,7 +110,7 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
     const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
     auto design = design_beam_lqg(params, design_delay, default_beam_weights());
     c = std::make_unique<ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V,
-                                                              info.sensor_limit_V);
+                                                     info.sensor_limit_V);
   } else {
     const auto rig = rotor::parse_rotor_rig(e.rig_table);
     RotorLqgTuning t;
@@ -123,7 +121,7 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
     t.sensor_noise = e.controller.sensor_noise;
     auto design = design_rotor_lqg(rig, design_delay, t);
     c = std::make_unique<ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V,
-                                                              info.sensor_limit_V);
+                                                     info.sensor_limit_V);
   }
   if (c->input_size() != static_cast<int>(info.sensor_channels.size()) ||
       c->output_size() != static_cast<int>(info.command_channels.size())) {

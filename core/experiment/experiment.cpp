@@ -113,7 +113,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
   // The plant: parse fully now so that errors surface before anything starts.
   if (const toml::table* p = root.table("plant")) e.plant_table = *p;
   if (e.rig == "beam") {
-    e.rig_info = plant::describe_beam(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()));
+    e.rig_info =
+        plant::describe_beam(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()));
     e.sample_time_s = e.rig_info.sample_time_s;
     TableReader pr(&e.plant_table, "plant");
     (void)plant::parse_beam_scenario(pr, e.base_dir.string());

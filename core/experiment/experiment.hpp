@@ -10,7 +10,8 @@
 //   duration_s = 4.0
 //   rig_id = 1
 //   [plant]       backend scenario: initial state, speed profile ([plant.speed]), noise
-//   [controller]  kind = "lqg" | "statespace" | "pid" | "tpf" | "hinf"; design_loop_delay_steps; file (statespace);
+//   [controller]  kind = "lqg" | "statespace" | "pid" | "tpf" | "hinf"; design_loop_delay_steps; file
+//   (statespace);
 //                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
 //                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
@@ -19,12 +20,12 @@
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
 //   [monitor]     status_period_s
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <toml++/toml.h>
 
 #include "core/experiment/phase_window.hpp"
 #include "core/link/link_config.hpp"

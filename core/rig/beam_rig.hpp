@@ -15,10 +15,10 @@ struct BeamParameters {
   double beam_inertia_kg_m2 = 0.0;  // without the motor
   double damping_N_m_s = 0.0;       // D_b
   double rail_angle_rad = 0.0;
-  double gap_angle_rad = 0.0;       // g0
-  double torque_constant = 0.0;     // c_t, N m / A^2
+  double gap_angle_rad = 0.0;    // g0
+  double torque_constant = 0.0;  // c_t, N m / A^2
   double bias_current_A = 0.0;
-  double inductance_H = 0.0;        // L0
+  double inductance_H = 0.0;  // L0
   double resistance_ohm = 0.0;
   double transconductance_A_per_V = 0.0;
   double command_limit_V = 0.0;
@@ -26,14 +26,14 @@ struct BeamParameters {
   double supply_V = 0.0;
   double sensor_gain_V_per_rad = 0.0;
   double sensor_noise_std_V = 0.0;
-  double sensor_range_V = 10.0;     // ADC range: |y| beyond it clips and is flagged
+  double sensor_range_V = 10.0;  // ADC range: |y| beyond it clips and is flagged
   double motor_mass_kg = 0.0;
   double motor_arm_m = 0.0;
   double unbalance_mass_kg = 0.0;
   double unbalance_radius_m = 0.0;
   double unbalance_arm_m = 0.0;
-  double contact_stiffness = 0.0;   // N m / rad
-  double contact_damping = 0.0;     // N m s / rad
+  double contact_stiffness = 0.0;  // N m / rad
+  double contact_damping = 0.0;    // N m s / rad
   double sample_rate_hz = 0.0;
 
   /// J_b of (6.4): beam plus motor.
@@ -47,9 +47,9 @@ BeamParameters parse_beam_parameters(const toml::table& rig, const std::string& 
 
 /// What an experiment sets on top of the rig description (table [plant] of the experiment file).
 struct BeamScenario {
-  SpeedProfile speed;             // motor speed (table [plant.speed])
-  double initial_angle_rad = 0.0; // start angle (on a rail: -beam.rail_angle_rad)
-  double sensor_noise_std_V = -1; // < 0: the rig file's value
+  SpeedProfile speed;              // motor speed (table [plant.speed])
+  double initial_angle_rad = 0.0;  // start angle (on a rail: -beam.rail_angle_rad)
+  double sensor_noise_std_V = -1;  // < 0: the rig file's value
   std::uint64_t noise_seed = 1;
 };
 

@@ -28,7 +28,8 @@ class TripleBuffer {
   /// Publishes `v` as the newest value. One writer thread only. REAL-TIME SAFE (wait-free).
   void write(const T& v) noexcept {
     slot_[back_] = v;
-    const std::uint8_t prev = middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel);
+    const std::uint8_t prev =
+        middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel);
     back_ = prev & kIndex;
   }
 

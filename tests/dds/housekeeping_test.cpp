@@ -24,7 +24,7 @@ TEST(Housekeeping, TicksAtItsPeriodAndOnceMoreOnStop) {
   std::this_thread::sleep_for(210ms);
   const int running = ticks.load();
   hk.stop();
-  EXPECT_GE(running, 5);   // ~10 at 20 ms; a loaded host may skip some
+  EXPECT_GE(running, 5);  // ~10 at 20 ms; a loaded host may skip some
   EXPECT_LE(running, 11);
   EXPECT_EQ(ticks.load(), running + 1);  // the final tick
   EXPECT_NE(tick_thread, std::this_thread::get_id());

@@ -79,8 +79,8 @@ struct LinkUnderTest {
         log(shore, dds::kLinkLogTopic, e.rig_id, e.mode),
         loop(exp, sensor_in, sensor_out, command_in, command_out, log.batcher()) {}
   bool matched() {
-    return sensor_in.wait_matched(1, 20s) && command_out.wait_matched(1, 20s) && sensor_out.wait_matched(1, 20s) &&
-           command_in.wait_matched(1, 20s);
+    return sensor_in.wait_matched(1, 20s) && command_out.wait_matched(1, 20s) &&
+           sensor_out.wait_matched(1, 20s) && command_in.wait_matched(1, 20s);
   }
   experiment::Experiment exp;
   dds::Participant subsea, shore;
@@ -93,7 +93,8 @@ struct LinkUnderTest {
 };
 
 TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
-  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
   const experiment::Experiment e =
       test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 46);
   const Subprocess peers = test::start_peer([&] { play_rig_and_shore(e); });
@@ -124,8 +125,10 @@ TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
 }
 
 TEST(LinkLoop, LockstepServingAllocatesNothing) {
-  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
-  experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 48);
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 48);
   e.steps = 1000000;
   const Subprocess peers = test::start_peer([&] { play_rig_and_shore(e); });
   LinkUnderTest link(e);
@@ -134,8 +137,8 @@ TEST(LinkLoop, LockstepServingAllocatesNothing) {
     const std::int64_t until = link.loop.resolved_steps() + steps;
     const auto give_up = std::chrono::steady_clock::now() + 60s;
     while (link.loop.resolved_steps() < until) {
-      ASSERT_LT(std::chrono::steady_clock::now(), give_up) << "the lockstep loop stopped at step "
-                                                           << link.loop.resolved_steps();
+      ASSERT_LT(std::chrono::steady_clock::now(), give_up)
+          << "the lockstep loop stopped at step " << link.loop.resolved_steps();
       test::AllocationCounter counter;
       link.loop.lockstep_serve(10000000);
       allocations += counter.count();
@@ -144,8 +147,8 @@ TEST(LinkLoop, LockstepServingAllocatesNothing) {
   std::size_t warmup = 0, allocations = 0;
   serve(200, warmup);
   serve(1000, allocations);
-  std::printf("lockstep link loop: %zu allocations in 1000 resolved steps (%zu while warming up)\n", allocations,
-              warmup);
+  std::printf("lockstep link loop: %zu allocations in 1000 resolved steps (%zu while warming up)\n",
+              allocations, warmup);
   EXPECT_EQ(allocations, 0u);
 }
 

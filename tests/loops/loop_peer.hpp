@@ -34,7 +34,8 @@ inline Subprocess start_peer(const std::function<void()>& body) {
 
 /// The experiment with its DDS domains and partition moved to the test's own (so that concurrent tests
 /// and runs never meet), in `mode`.
-inline experiment::Experiment loop_test_experiment(const std::string& file, const std::string& mode, int base_domain) {
+inline experiment::Experiment loop_test_experiment(const std::string& file, const std::string& mode,
+                                                   int base_domain) {
   experiment::Experiment e = experiment::load_experiment(file);
   e.mode = mode;
   e.dds.shore_domain = base_domain;
@@ -43,7 +44,8 @@ inline experiment::Experiment loop_test_experiment(const std::string& file, cons
   return e;
 }
 
-inline dds::ParticipantOptions peer_options(const experiment::Experiment& e, int domain, const std::string& name) {
+inline dds::ParticipantOptions peer_options(const experiment::Experiment& e, int domain,
+                                            const std::string& name) {
   dds::ParticipantOptions o;
   o.domain = domain;
   o.qos_file = e.dds.qos_file;

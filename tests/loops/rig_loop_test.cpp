@@ -61,8 +61,10 @@ struct RigUnderTest {
 };
 
 TEST(RigLoop, RealtimeStepsAllocateNothing) {
-  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
-  experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 40);
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 40);
   e.steps = 100000;
   const Subprocess link = test::start_peer([&] { play_link(e); });
   RigUnderTest rig(e);
@@ -84,8 +86,8 @@ TEST(RigLoop, RealtimeStepsAllocateNothing) {
   run(200, warmup);
   const std::uint64_t commands_before = rig.log.batcher().records(1);
   run(2000, allocations);
-  std::printf("realtime rig loop: %zu allocations in 2000 steps (%zu in the 200 warm-up steps)\n", allocations,
-              warmup);
+  std::printf("realtime rig loop: %zu allocations in 2000 steps (%zu in the 200 warm-up steps)\n",
+              allocations, warmup);
   EXPECT_EQ(allocations, 0u);
   // The steps did the real work: commands came back and were taken, samples and truth were logged.
   EXPECT_GT(rig.log.batcher().records(1) - commands_before, 1000u);
@@ -94,8 +96,10 @@ TEST(RigLoop, RealtimeStepsAllocateNothing) {
 }
 
 TEST(RigLoop, LockstepStepsAllocateNothing) {
-  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
-  experiment::Experiment e = test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 42);
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "lockstep", 42);
   e.steps = 100000;
   const Subprocess link = test::start_peer([&] { play_link(e); });
   RigUnderTest rig(e);
@@ -120,8 +124,8 @@ TEST(RigLoop, LockstepStepsAllocateNothing) {
   std::size_t warmup = 0, allocations = 0;
   run(200, warmup);
   run(1000, allocations);
-  std::printf("lockstep rig loop: %zu allocations in 1000 steps (%zu in the 200 warm-up steps)\n", allocations,
-              warmup);
+  std::printf("lockstep rig loop: %zu allocations in 1000 steps (%zu in the 200 warm-up steps)\n",
+              allocations, warmup);
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(rig.loop.counters().step, k);
 }

@@ -42,7 +42,8 @@ void play_link(const experiment::Experiment& e) {
 }
 
 TEST(ShoreLoop, ServingSamplesAllocatesNothing) {
-  if (!test::first_peer_in_process()) GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
   const experiment::Experiment e =
       test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 44);
   const Subprocess link = test::start_peer([&] { play_link(e); });
