@@ -43,7 +43,7 @@ RigLoop::Take RigLoop::take_command_for(std::int64_t k) noexcept {
   return Take::kNotYet;
 }
 
-RigStep RigLoop::log_and_step(std::int64_t k) noexcept {
+RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   plant_.truth(truth_);
   dds::to_msg(truth_, m_, rc_, e_.rig_id, k, tm_);
   const std::int64_t logged_at = dds::monotonic_ns();
@@ -61,8 +61,6 @@ RigStep RigLoop::log_and_step(std::int64_t k) noexcept {
   box_.write(counters_);
   return st == plant::StepStatus::kOk ? RigStep::kOk : RigStep::kPlantFailed;
 }
-
-RigStep RigLoop::apply_and_step(std::int64_t k) noexcept { return log_and_step(k); }
 
 RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcept {
   if (dds::monotonic_ns() > deadline_ns + period_ns_) ++counters_.late_steps;  // behind our own schedule
@@ -83,7 +81,7 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
   dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, sm_);
   sensor_.write(sm_);  // best effort: a sample the transport refuses is a sample lost on the cable
   rc_.apply_step = k;
-  return log_and_step(k);
+  return apply_and_step(k);
 }
 
 int RigLoop::take_trailing_commands() noexcept {

@@ -70,7 +70,6 @@ class RigLoop {
 
  private:
   void log_command(std::int64_t now_ns) noexcept;
-  RigStep log_and_step(std::int64_t k) noexcept;
 
   const experiment::Experiment& e_;
   plant::PlantBackend& plant_;

@@ -1,9 +1,9 @@
-// The control path's DDS writes (SensorSample from the rig's step, ActuatorCommand from the controller's
-// update, both from the link's release) are made in the real-time loops. With the UDP-only transport
-// (configs/dds/qos_udp_only.xml) a best-effort write of the control_realtime profile allocates nothing;
-// this test holds it to that, against a reader in another process. With Fast DDS's shared-memory
-// transport (configs/dds/qos.xml, two processes on one host) each write allocates inside the transport
-// (SharedMemTransport::copy_to_shared_buffer); the test prints that count and asserts nothing about it.
+// The control path's realtime DDS writes (SensorSample from the rig's step, ActuatorCommand from the
+// controller's update, both from the link's release) are made in the real-time loops. With the default
+// profiles (configs/dds/qos.xml, UDPv4 only) a best-effort write of the control_realtime profile allocates
+// nothing; this test holds it to that, against a reader in another process. (Fast DDS's shared-memory
+// transport, configs/dds/qos_shm.xml, allocates in every write, in SharedMemTransport::copy_to_shared_buffer:
+// that is why it is not the default.)
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>

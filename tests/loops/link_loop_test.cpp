@@ -22,8 +22,8 @@ using namespace std::chrono_literals;
 // The rig (a sample every 500 us in the subsea domain, commands taken) and the shore (every sample
 // answered in the shore domain). Lockstep: the rig sends sample k once the command for step k - L came.
 void play_rig_and_shore(const experiment::Experiment& e) {
-  dds::Participant subsea(test::peer_options(e, e.dds.subsea_domain, "rig-peer"));
-  dds::Participant shore(test::peer_options(e, e.dds.shore_domain, "shore-peer"));
+  dds::Participant subsea(dds::participant_options(e, e.dds.subsea_domain, "rig-peer", ""));
+  dds::Participant shore(dds::participant_options(e, e.dds.shore_domain, "shore-peer", ""));
   const std::string profile = dds::control_profile(e.mode);
   dds::Writer<amb::msg::SensorSamplePubSubType> rig_sensor(subsea, dds::kSensorTopic, profile);
   dds::Reader<amb::msg::ActuatorCommandPubSubType> rig_command(subsea, dds::kCommandTopic, profile);
@@ -70,8 +70,8 @@ void play_rig_and_shore(const experiment::Experiment& e) {
 struct LinkUnderTest {
   explicit LinkUnderTest(const experiment::Experiment& e)
       : exp(e),
-        subsea(test::peer_options(e, e.dds.subsea_domain, "link-subsea")),
-        shore(test::peer_options(e, e.dds.shore_domain, "link-shore")),
+        subsea(dds::participant_options(e, e.dds.subsea_domain, "link-subsea", "")),
+        shore(dds::participant_options(e, e.dds.shore_domain, "link-shore", "")),
         sensor_in(subsea, dds::kSensorTopic, dds::control_profile(e.mode), false),
         command_out(subsea, dds::kCommandTopic, e.mode),
         sensor_out(shore, dds::kSensorTopic, e.mode),

@@ -1,13 +1,14 @@
 #pragma once
 // What the loop tests share: a peer process forked before the test process creates any DDS participant
 // (Fast DDS does not survive a fork), that plays the loop's neighbours over real DDS until it is killed;
-// and the participant options of the test domain.
+// and the experiment moved to the test's own domains (participants come from dds::participant_options).
 #include <unistd.h>
 
 #include <functional>
 #include <string>
 
 #include "core/dds/participant.hpp"
+#include "core/dds/process_lifecycle.hpp"
 #include "core/experiment/experiment.hpp"
 #include "core/util/subprocess.hpp"
 
@@ -42,16 +43,6 @@ inline experiment::Experiment loop_test_experiment(const std::string& file, cons
   e.dds.subsea_domain = base_domain + 1;
   e.dds.partition = "loop-test-" + std::to_string(getpid());
   return e;
-}
-
-inline dds::ParticipantOptions peer_options(const experiment::Experiment& e, int domain,
-                                            const std::string& name) {
-  dds::ParticipantOptions o;
-  o.domain = domain;
-  o.qos_file = e.dds.qos_file;
-  o.name = name;
-  o.partition = e.dds.partition;
-  return o;
 }
 
 }  // namespace amb::test

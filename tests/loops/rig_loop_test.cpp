@@ -23,7 +23,7 @@ using namespace std::chrono_literals;
 // The link's side: answers every sensor sample with a command for it (realtime: apply_step 0; lockstep:
 // stamped to apply at the sample's own step, as a one-sample loop delay would).
 void play_link(const experiment::Experiment& e) {
-  dds::Participant p(test::peer_options(e, e.dds.subsea_domain, "link-peer"));
+  dds::Participant p(dds::participant_options(e, e.dds.subsea_domain, "link-peer", ""));
   const std::string profile = dds::control_profile(e.mode);
   dds::Reader<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, profile);
   dds::Writer<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, profile);
@@ -46,7 +46,7 @@ struct RigUnderTest {
   explicit RigUnderTest(const experiment::Experiment& e)
       : exp(e),
         plant(plant::make_plant(e)),
-        dp(test::peer_options(e, e.dds.subsea_domain, "rig-under-test")),
+        dp(dds::participant_options(e, e.dds.subsea_domain, "rig-under-test", "")),
         sensor(dp, dds::kSensorTopic, e.mode),
         command(dp, dds::kCommandTopic, dds::control_profile(e.mode)),
         log(dp, dds::kRigLogTopic, e.rig_id, e.mode),

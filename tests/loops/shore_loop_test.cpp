@@ -22,7 +22,7 @@ using namespace std::chrono_literals;
 
 // The link's side in the shore domain: a sample every 500 us (the beam hanging still), commands taken.
 void play_link(const experiment::Experiment& e) {
-  dds::Participant p(test::peer_options(e, e.dds.shore_domain, "link-peer"));
+  dds::Participant p(dds::participant_options(e, e.dds.shore_domain, "link-peer", ""));
   const std::string profile = dds::control_profile(e.mode);
   dds::Writer<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, profile);
   dds::Reader<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, profile);
@@ -48,7 +48,7 @@ TEST(ShoreLoop, ServingSamplesAllocatesNothing) {
       test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 44);
   const Subprocess link = test::start_peer([&] { play_link(e); });
   auto controller = control::make_controller(e);
-  dds::Participant dp(test::peer_options(e, e.dds.shore_domain, "shore-under-test"));
+  dds::Participant dp(dds::participant_options(e, e.dds.shore_domain, "shore-under-test", ""));
   dds::Reader<amb::msg::SensorSamplePubSubType> sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode));
   dds::ControlWriter<amb::msg::ActuatorCommandPubSubType> command(dp, dds::kCommandTopic, e.mode);
   dds::LogPath<amb::msg::ShoreLogBatchPubSubType> log(dp, dds::kShoreLogTopic, e.rig_id, e.mode);
