@@ -40,7 +40,8 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm) noexcept {
   ++counters_.updates;
   if (out_.input_rejected) ++counters_.rejected_samples;
   if (out_.saturated) ++counters_.saturated_updates;
-  dds::to_msg(out_, e_.rig_id, sm.step(), lockstep_ ? sm.stamp_ns() : dds::monotonic_ns(), cm_);
+  dds::to_msg(out_, e_.rig_id, sm.step(), sm.step() + static_cast<std::uint64_t>(e_.loop_steps),
+              lockstep_ ? sm.stamp_ns() : dds::monotonic_ns(), cm_);
   const bool sent = command_.write(cm_);
   // The log after the command has gone: what was taken and what was sent, then a due batch.
   const std::int64_t now = dds::monotonic_ns();

@@ -22,7 +22,7 @@ void RigLoop::log_command(std::int64_t now_ns) noexcept {
 bool RigLoop::publish_sample(std::int64_t k) noexcept {
   plant_.measure(m_);
   const std::int64_t stamp = std::llround(static_cast<double>(k) * e_.sample_time_s * 1e9);
-  dds::to_msg(m_, e_.rig_id, stamp, k + 1 == e_.steps, sm_);
+  dds::to_msg(m_, e_.rig_id, stamp, k + 1 == e_.steps, rc_.from_step, sm_);
   return sensor_.write(sm_);
 }
 
@@ -78,7 +78,7 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
   }
   if (!fresh && k > e_.loop_steps) ++counters_.missing_commands;
   plant_.measure(m_);
-  dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, sm_);
+  dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, rc_.from_step, sm_);
   sensor_.write(sm_);  // best effort: a sample the transport refuses is a sample lost on the cable
   rc_.apply_step = k;
   return apply_and_step(k);

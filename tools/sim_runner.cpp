@@ -49,7 +49,7 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
   for (std::int64_t k = 0; k < e.steps; ++k) {
     plant->measure(m);
     const std::int64_t stamp = sim_stamp_ns(k, e.sample_time_s);
-    dds::to_msg(m, id, stamp, k + 1 == e.steps, sm);
+    dds::to_msg(m, id, stamp, k + 1 == e.steps, rc.from_step, sm);
     dds::to_record(sm, sr);
     log.append(monitor::Stream::kSensorSubsea, sr);
 
@@ -64,7 +64,7 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
       dds::to_controller_input(sm, static_cast<std::size_t>(controller->input_size()),
                                experiment::reference_V(e, k), cin);
       controller->update(cin, cout);
-      dds::to_msg(cout, id, sm.step(), sm.stamp_ns(), cm);
+      dds::to_msg(cout, id, sm.step(), sm.step() + static_cast<std::uint64_t>(e.loop_steps), sm.stamp_ns(), cm);
       dds::to_record(cm, cr);
       log.append(monitor::Stream::kCommandShore, cr);
       dds::to_rig_command(cm, rc);

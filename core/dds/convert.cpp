@@ -20,7 +20,7 @@ std::uint64_t wire_step(std::int64_t step) noexcept {
 // --- the rig ------------------------------------------------------------------------------------------
 
 void to_msg(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stamp_ns, bool final_sample,
-            amb::msg::SensorSample& out) noexcept {
+            std::int64_t last_applied_from_step, amb::msg::SensorSample& out) noexcept {
   out.rig_id(rig_id);
   out.step(static_cast<std::uint64_t>(m.step));
   out.stamp_ns(stamp_ns);
@@ -33,6 +33,7 @@ void to_msg(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stam
                    (final_sample ? amb::msg::kSensorFinal : 0u));
   out.link_delay_ns(0);
   out.link_release_ns(0);
+  out.last_applied_from_step(wire_step(last_applied_from_step));
 }
 
 void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigCommand& applied,
@@ -50,6 +51,9 @@ void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigC
   copy_channels(out.force_N(), t.force_N);
   copy_channels(out.applied_command_V(), applied.command_V);
   out.applied_from_step(wire_step(applied.from_step));
+  out.applied_apply_step(wire_step(applied.apply_step));
+  out.newest_from_step(kNoCommand);  // the realtime rig fills these two
+  out.wake_late_ns(0);
   out.speed_rad_s(t.speed_rad_s);
   out.rotor_angle_rad(t.rotor_angle_rad);
   out.contact(t.contact);
@@ -70,10 +74,10 @@ void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, do
 }
 
 void to_msg(const control::ControllerOutput& out, std::uint32_t rig_id, std::uint64_t from_step,
-            std::int64_t stamp_ns, amb::msg::ActuatorCommand& m) noexcept {
+            std::uint64_t apply_step, std::int64_t stamp_ns, amb::msg::ActuatorCommand& m) noexcept {
   m.rig_id(rig_id);
   m.from_step(from_step);
-  m.apply_step(0);
+  m.apply_step(apply_step);
   m.stamp_ns(stamp_ns);
   m.channel_count(static_cast<std::uint32_t>(out.command_V.size));
   copy_channels(m.command_V(), out.command_V);

@@ -25,15 +25,19 @@ namespace amb::dds {
 inline constexpr std::uint64_t kNoCommand = UINT64_MAX;
 
 // The rig.
+/// `last_applied_from_step`: the from_step of the command held over the interval before this measurement
+/// (-1: none yet).
 void to_msg(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stamp_ns, bool final_sample,
-            amb::msg::SensorSample& out) noexcept;
+            std::int64_t last_applied_from_step, amb::msg::SensorSample& out) noexcept;
 void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigCommand& applied,
             std::uint32_t rig_id, std::int64_t step, amb::msg::RigTruth& out) noexcept;
 
 // The shore. `inputs` is the controller's input count; channels the sample lacks are NaN ("no value").
 void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, double reference_V,
                          control::ControllerInput& in) noexcept;
+/// `apply_step`: the step the command is designed for (from_step plus the design loop delay).
 void to_msg(const control::ControllerOutput& out, std::uint32_t rig_id, std::uint64_t from_step,
+            std::uint64_t apply_step,
             std::int64_t stamp_ns, amb::msg::ActuatorCommand& m) noexcept;
 
 // The link.

@@ -27,7 +27,8 @@ plant::Measurement measurement() {
 TEST(Convert, MeasurementToSensorSampleToRecord) {
   const plant::Measurement m = measurement();
   amb::msg::SensorSample s;
-  to_msg(m, 7, 555, true, s);
+  to_msg(m, 7, 555, true, 1225, s);
+  EXPECT_EQ(s.last_applied_from_step(), 1225u);
   EXPECT_EQ(s.rig_id(), 7u);
   EXPECT_EQ(s.step(), 1234u);
   EXPECT_EQ(s.stamp_ns(), 555);
@@ -45,13 +46,14 @@ TEST(Convert, MeasurementToSensorSampleToRecord) {
   plant::Measurement touching = m;
   touching.saturated = false;
   touching.contact = true;
-  to_msg(touching, 7, 0, false, s);
+  to_msg(touching, 7, 0, false, -1, s);
+  EXPECT_EQ(s.last_applied_from_step(), kNoCommand);  // none yet
   EXPECT_EQ(s.status_flags(), amb::msg::kSensorTouchdown);
 }
 
 TEST(Convert, SensorSampleToControllerInputSubtractsTheReference) {
   amb::msg::SensorSample s;
-  to_msg(measurement(), 1, 0, false, s);
+  to_msg(measurement(), 1, 0, false, -1, s);
   control::ControllerInput in;
   to_controller_input(s, 4, 0.125, in);
   EXPECT_EQ(in.step, 1234);
@@ -72,10 +74,10 @@ TEST(Convert, ControllerOutputToCommandToRigCommandAndBack) {
   for (std::size_t i = 0; i < 4; ++i) out.command_V[i] = -1.0 + static_cast<double>(i);
   out.saturated = true;
   amb::msg::ActuatorCommand c;
-  to_msg(out, 3, 99, 777, c);
+  to_msg(out, 3, 99, 107, 777, c);
   EXPECT_EQ(c.rig_id(), 3u);
   EXPECT_EQ(c.from_step(), 99u);
-  EXPECT_EQ(c.apply_step(), 0u);
+  EXPECT_EQ(c.apply_step(), 107u);  // from_step plus the design loop delay
   EXPECT_EQ(c.stamp_ns(), 777);
   EXPECT_EQ(c.status_flags(), amb::msg::kCommandSaturated);
   link::RigCommand rc;
@@ -127,7 +129,9 @@ TEST(Convert, TruthToRigTruthToRecord) {
   applied.command_V.size = 4;
   applied.command_V[2] = 0.75;
   amb::msg::RigTruth w;
+  applied.apply_step = 1234;
   to_msg(t, m, applied, 2, 1234, w);
+  EXPECT_EQ(w.applied_apply_step(), 1234u);
   monitor::TruthRecord r;
   to_record(w, r);
   EXPECT_EQ(r.rig_id, 2u);
@@ -218,9 +222,9 @@ TEST(Convert, TheControlPathConversionsAllocateNothing) {
   plant::Truth t;
   test::AllocationCounter counter;
   for (int i = 0; i < 100; ++i) {
-    to_msg(m, 1, i, false, s);
+    to_msg(m, 1, i, false, -1, s);
     to_controller_input(s, 4, 0.0, in);
-    to_msg(out, 1, s.step(), 0, c);
+    to_msg(out, 1, s.step(), s.step() + 8, 0, c);
     to_rig_command(c, rc);
     to_msg(rc, 1, 0, c);
     to_msg(t, m, rc, 1, i, w);
