@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "core/dds/convert.hpp"
 #include "core/design/controller_factory.hpp"
 
 namespace amb::shore {
@@ -38,7 +39,24 @@ void ShoreApp::housekeeping() {
   status_msg_.saturated_updates(c.saturated_updates);
   status_msg_.max_update_s(c.max_update_s);
   status_msg_.median_update_s(loop_->median_update_s());
+  status_msg_.measured_loop_delay_steps(c.measured_loop_delay_steps);
+  status_msg_.delay_departures(c.delay_departures);
+  loop_->timing_box().read(*timing_);
+  dds::to_msg(summarize(*timing_), status_msg_.timing());
   status_->write(status_msg_);
+  if (c.delay_departures > departures_reported_) {
+    // At most once a second: the loop left its design (late commands held at the rig, a link drop).
+    const auto now = std::chrono::steady_clock::now();
+    if (now - departure_warned_at_ > std::chrono::seconds(1)) {
+      spdlog::warn(
+          "amb-shore: the loop departed from its design delay of {} samples on {} samples (now {}; {} in "
+          "all): the rig held a command because the one designed for its step was late or lost",
+          e_.loop_steps, c.delay_departures - departures_reported_, c.measured_loop_delay_steps,
+          c.delay_departures);
+      departures_reported_ = c.delay_departures;
+      departure_warned_at_ = now;
+    }
+  }
   if (c.failed_command_writes > failed_writes_reported_) {
     spdlog::warn("amb-shore: {} command writes failed (last sample answered: step {})",
                  c.failed_command_writes - failed_writes_reported_, c.step);
@@ -50,7 +68,9 @@ void ShoreApp::housekeeping() {
     if (ls.direction() < 2) link_delay_s_[ls.direction()] = ls.configured_delay_s();
   }
   if (link_delay_s_[0] >= 0.0 && link_delay_s_[1] >= 0.0 && !delay_warned_) {
-    const double link_steps = (link_delay_s_[0] + link_delay_s_[1]) / e_.sample_time_s + 1.0;
+    // The cable's delay plus the computation sample plus the playout buffer's jitter budget (realtime).
+    const double link_steps =
+        (link_delay_s_[0] + link_delay_s_[1]) / e_.sample_time_s + 1.0 + e_.jitter_budget_steps;
     if (std::abs(link_steps - controller_->loop_delay_steps()) > 0.5) {
       spdlog::warn(
           "amb-shore: the controller was designed for a loop delay of {} samples; the link reports {:.2f}",
@@ -86,6 +106,7 @@ int ShoreApp::run() {
       sensor_->wait(std::chrono::milliseconds(100));
       loop_->serve();
     }
+    loop_->publish_timing();
     hk.stop();  // its last tick publishes the final status
   }
   // The partial last batch; the monitor acknowledges every batch before we say we are done.
@@ -98,6 +119,14 @@ int ShoreApp::run() {
   const ShoreCounters& c = loop_->counters();
   spdlog::info("amb-shore: {} updates, {} rejected samples, {} saturated, worst update {:.3g} us", c.updates,
                c.rejected_samples, c.saturated_updates, 1e6 * c.max_update_s);
+  if (e_.mode != "lockstep") {
+    const LoopTimingSummary t = summarize(loop_->timing());
+    spdlog::info(
+        "amb-shore: wake-up after reception p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us; update p50 {:.1f} "
+        "us, p99 {:.1f} us, max {:.1f} us; loop delay departed from its design on {} samples",
+        1e6 * t.wake_p50_s, 1e6 * t.wake_p99_s, 1e6 * t.wake_max_s, 1e6 * t.cost_p50_s, 1e6 * t.cost_p99_s,
+        1e6 * t.cost_max_s, c.delay_departures);
+  }
   life_->done(0, c.step);
   life_->linger();
   return 0;

@@ -4,6 +4,7 @@
 // controller's loop_delay_steps) comes from the configuration; the housekeeping thread checks it against
 // what the link announces in its statistics, and publishes ControllerStatus at 10 Hz. What the loop took
 // and what it sent go to the monitor in batches (ShoreLogBatch, dds::LogBatcher).
+#include <chrono>
 #include <memory>
 
 #include "core/control/controller.hpp"
@@ -39,6 +40,9 @@ class ShoreApp {
   bool delay_warned_ = false;
   std::uint64_t failed_writes_reported_ = 0;
   double link_delay_s_[2] = {-1.0, -1.0};  // latest configured uplink / downlink delay from LinkStats
+  std::uint64_t departures_reported_ = 0;
+  std::chrono::steady_clock::time_point departure_warned_at_{};
+  std::unique_ptr<LoopTimingHistograms> timing_ = std::make_unique<LoopTimingHistograms>();  // its copy
 };
 
 }  // namespace amb::shore

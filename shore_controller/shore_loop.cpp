@@ -18,19 +18,29 @@ ShoreLoop::ShoreLoop(const experiment::Experiment& e, control::Controller& contr
 
 int ShoreLoop::serve() noexcept {
   int n = 0;
-  while (sensor_.take(sm_)) {
+  std::int64_t received = 0;
+  const std::int64_t offset = lockstep_ ? 0 : dds::realtime_minus_monotonic_ns();
+  while (sensor_.take(sm_, received)) {
     if (sm_.rig_id() != e_.rig_id) continue;
-    answer(sm_);
+    answer(sm_, lockstep_ ? 0 : received - offset);
     ++n;
   }
   log_.flush_due(dds::monotonic_ns());
   return n;
 }
 
-void ShoreLoop::answer(const amb::msg::SensorSample& sm) noexcept {
+void ShoreLoop::answer(const amb::msg::SensorSample& sm, std::int64_t received_ns) noexcept {
+  const std::int64_t t0 = dds::monotonic_ns();
+  if (received_ns > 0) timing_.wake.record(t0 - received_ns);
   dds::to_controller_input(sm, static_cast<std::size_t>(controller_.input_size()),
                            experiment::reference_V(e_, static_cast<std::int64_t>(sm.step())), in_);
-  const std::int64_t t0 = dds::monotonic_ns();
+  // The loop delay the plant really has, from step counts alone (no shared clock): the command computed
+  // from sample f acted over [t_k-1, t_k), so it was applied k - 1 - f samples after its sample.
+  if (sm.last_applied_from_step() != dds::kNoCommand && sm.step() > sm.last_applied_from_step()) {
+    counters_.measured_loop_delay_steps =
+        static_cast<std::int64_t>(sm.step() - sm.last_applied_from_step()) - 1;
+    if (counters_.measured_loop_delay_steps != e_.loop_steps) ++counters_.delay_departures;
+  }
   controller_.update(in_, out_);
   const double dt = 1e-9 * static_cast<double>(dds::monotonic_ns() - t0);
   counters_.max_update_s = std::max(counters_.max_update_s, dt);
@@ -55,6 +65,15 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm) noexcept {
   counters_.step = sm.step();
   if ((sm.status_flags() & amb::msg::kSensorFinal) != 0) counters_.final_answered = true;
   box_.write(counters_);
+  if (!lockstep_) {
+    const std::int64_t done = dds::monotonic_ns();
+    timing_.cost.record(done - t0);
+    ++timing_.iterations;
+    if (done >= next_timing_ns_) {
+      timing_box_.write(timing_);
+      next_timing_ns_ = done + 100'000'000LL;
+    }
+  }
 }
 
 double ShoreLoop::median_update_s() const noexcept {

@@ -14,6 +14,7 @@
 #include "core/dds/log_batcher.hpp"
 #include "core/dds/participant.hpp"
 #include "core/experiment/experiment.hpp"
+#include "core/util/latency_histogram.hpp"
 #include "core/util/triple_buffer.hpp"
 
 namespace amb::shore {
@@ -26,6 +27,8 @@ struct ShoreCounters {
   std::uint64_t saturated_updates = 0;
   std::uint64_t failed_command_writes = 0;
   double max_update_s = 0.0;
+  std::int64_t measured_loop_delay_steps = -1;  // the last sample's step - 1 - the from_step that acted
+  std::uint64_t delay_departures = 0;  // samples whose measured loop delay was not the design's
   bool final_answered = false;  // the experiment's last sample has been answered
 };
 
@@ -43,8 +46,13 @@ class ShoreLoop {
   /// Answers every sample that has arrived (the caller waits on the reader in between). Returns the
   /// number answered.
   int serve() noexcept;
-  /// One sample: the controller's update and the command it gives.
-  void answer(const amb::msg::SensorSample& sm) noexcept;
+  /// One sample: the controller's update and the command it gives. `received_ns` (CLOCK_MONOTONIC, 0:
+  /// unknown) is when Fast DDS received it: the loop's wake-up latency is measured from there.
+  void answer(const amb::msg::SensorSample& sm, std::int64_t received_ns = 0) noexcept;
+  /// Hands the timing histograms to the housekeeping thread (every 100 ms from the loop). REAL-TIME SAFE.
+  void publish_timing() noexcept { timing_box_.write(timing_); }
+  TripleBuffer<LoopTimingHistograms>& timing_box() noexcept { return timing_box_; }
+  const LoopTimingHistograms& timing() const noexcept { return timing_; }
 
   const ShoreCounters& counters() const noexcept { return counters_; }
   TripleBuffer<ShoreCounters>& counters_box() noexcept { return box_; }
@@ -64,6 +72,9 @@ class ShoreLoop {
   control::ControllerOutput out_;
   ShoreCounters counters_;
   TripleBuffer<ShoreCounters> box_;
+  LoopTimingHistograms timing_;
+  TripleBuffer<LoopTimingHistograms> timing_box_;
+  std::int64_t next_timing_ns_ = 0;
   std::array<std::atomic<float>, kUpdateWindow> recent_update_s_{};
   std::atomic<std::uint64_t> recent_count_{0};
 };

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "core/backend/plant_factory.hpp"
+#include "core/dds/convert.hpp"
 
 namespace amb::rig {
 
@@ -36,8 +37,12 @@ void RigApp::publish_status(std::uint32_t state) {
   loop_->counters_box().read(c);
   status_msg_.step(static_cast<std::uint64_t>(c.step));
   status_msg_.state(state);
-  status_msg_.late_commands(c.late_steps);
+  status_msg_.late_commands(c.late_commands);
   status_msg_.missing_commands(c.missing_commands);
+  status_msg_.on_time_steps(c.on_time_steps);
+  status_msg_.rejected_commands(c.rejected_commands);
+  loop_->timing_box().read(*timing_);
+  dds::to_msg(summarize(*timing_), status_msg_.timing());
   status_msg_.held_commands(c.held_commands);
   status_msg_.touchdown_events(c.touchdown_events);
   status_msg_.max_step_compute_s(c.max_step_compute_s);
@@ -150,9 +155,16 @@ int RigApp::run_realtime() {
       return 1;
     }
   }
+  loop_->publish_timing();
   const RigCounters& c = loop_->counters();
-  spdlog::info("amb-rig: realtime run done: {} late steps, {} steps without a new command", c.late_steps,
-               c.missing_commands);
+  const LoopTimingSummary t = summarize(loop_->timing());
+  spdlog::info(
+      "amb-rig: realtime run done: {} of {} steps on time (the command designed for them), {} missing, {} "
+      "commands late, {} rejected; {} steps behind schedule; wake-up late p50 {:.1f} us, p99 {:.1f} us, max "
+      "{:.1f} us; step cost p50 {:.1f} us, p99 {:.1f} us, max {:.1f} us",
+      c.on_time_steps, e_.steps, c.missing_commands, c.late_commands, c.rejected_commands, c.late_steps,
+      1e6 * t.wake_p50_s, 1e6 * t.wake_p99_s, 1e6 * t.wake_max_s, 1e6 * t.cost_p50_s, 1e6 * t.cost_p99_s,
+      1e6 * t.cost_max_s);
   return 0;
 }
 

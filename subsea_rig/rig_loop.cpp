@@ -13,6 +13,7 @@ RigLoop::RigLoop(const experiment::Experiment& e, plant::PlantBackend& plant, Se
     : e_(e), plant_(plant), sensor_(sensor), commands_(commands), log_(log) {
   rc_.command_V.size = plant_.info().command_channels.size();
   period_ns_ = std::llround(e_.sample_time_s * 1e9);
+  realtime_ = e_.mode == "realtime";
 }
 
 void RigLoop::log_command(std::int64_t now_ns) noexcept {
@@ -46,6 +47,10 @@ RigLoop::Take RigLoop::take_command_for(std::int64_t k) noexcept {
 RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   plant_.truth(truth_);
   dds::to_msg(truth_, m_, rc_, e_.rig_id, k, tm_);
+  if (realtime_) {
+    tm_.newest_from_step(newest_from_ < 0 ? dds::kNoCommand : static_cast<std::uint64_t>(newest_from_));
+    tm_.wake_late_ns(wake_late_ns_);
+  }
   const std::int64_t logged_at = dds::monotonic_ns();
   log_.append<0>(logged_at, [this](amb::msg::RigLogBatch& b, std::size_t i) {
     b.sensor()[i] = sm_;
@@ -63,25 +68,57 @@ RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
 }
 
 RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcept {
-  if (dds::monotonic_ns() > deadline_ns + period_ns_) ++counters_.late_steps;  // behind our own schedule
-  // The newest command received before this step: zero-order hold.
-  bool fresh = false;
+  const std::int64_t start = dds::monotonic_ns();
+  wake_late_ns_ = start - deadline_ns;
+  timing_.wake.record(wake_late_ns_);
+  ++timing_.iterations;
+  if (wake_late_ns_ > period_ns_) {  // behind our own schedule
+    ++counters_.late_steps;
+    ++timing_.behind_schedule;
+  }
+  // Every command that arrived goes to the slot of the step it is designed for.
+  constexpr auto kSlots = static_cast<std::int64_t>(experiment::kMaxPlayoutSteps);
   while (commands_.take(cm_)) {
     log_command(deadline_ns);
-    const std::int64_t from =
-        cm_.from_step() == dds::kNoCommand ? -1 : static_cast<std::int64_t>(cm_.from_step());
-    if (from > last_applied_from_) {
-      dds::to_rig_command(cm_, rc_);
-      last_applied_from_ = from;
-      fresh = true;
+    if (cm_.from_step() == dds::kNoCommand || cm_.apply_step() == dds::kNoCommand) {
+      ++counters_.rejected_commands;
+      continue;
     }
+    const auto from = static_cast<std::int64_t>(cm_.from_step());
+    const auto apply = static_cast<std::int64_t>(cm_.apply_step());
+    newest_from_ = std::max(newest_from_, from);
+    if (apply <= from || apply - k >= kSlots) {  // not a step after its sample, or beyond the buffer
+      ++counters_.rejected_commands;
+      continue;
+    }
+    if (apply < k) {  // its step has passed: the newest on-time command stays held
+      ++counters_.late_commands;
+      continue;
+    }
+    PlayoutSlot& slot = playout_[static_cast<std::size_t>(apply % kSlots)];
+    slot.apply_step = apply;
+    dds::to_rig_command(cm_, slot.command);
   }
-  if (!fresh && k > e_.loop_steps) ++counters_.missing_commands;
+  // The sample reports the command that acted before it; then this step's command, or the last one held.
+  const std::int64_t acted_from = rc_.from_step;
+  PlayoutSlot& due = playout_[static_cast<std::size_t>(k % kSlots)];
+  if (due.apply_step == k) {
+    rc_ = due.command;
+    due.apply_step = -1;
+    ++counters_.on_time_steps;
+  } else if (k >= e_.loop_steps) {
+    ++counters_.missing_commands;
+  }
   plant_.measure(m_);
-  dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, rc_.from_step, sm_);
+  dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, acted_from, sm_);
   sensor_.write(sm_);  // best effort: a sample the transport refuses is a sample lost on the cable
-  rc_.apply_step = k;
-  return apply_and_step(k);
+  const RigStep st = apply_and_step(k);
+  timing_.cost.record(dds::monotonic_ns() - start);
+  if (deadline_ns >= next_timing_ns_) {
+    timing_box_.write(timing_);
+    next_timing_ns_ = deadline_ns + 100'000'000LL;
+  }
+  return st;
 }
 
 int RigLoop::take_trailing_commands() noexcept {

@@ -8,8 +8,13 @@
 //
 // lockstep, step k:  publish_sample(k); take_command_for(k) until kHave (the caller waits on the reader
 //                    in between: lockstep waits for its command by design); apply_and_step(k).
-// realtime, step k:  the caller sleeps to the step's deadline, then realtime_step(k, deadline): the newest
-//                    command received (zero-order hold), the sample, the log, the plant step.
+// realtime, step k:  the caller sleeps to the step's deadline, then realtime_step(k, deadline): every
+//                    command that arrived goes into the playout buffer at the step it is designed for (its
+//                    apply_step = from_step + the design loop delay, stamped by the shore); the command of
+//                    step k is applied if it is there, else the last one is held (zero-order hold); then
+//                    the sample, the log, the plant step. Host jitter below the jitter budget thus becomes
+//                    the constant loop delay the controller was designed for.
+#include <array>
 #include <cstdint>
 
 #include "amb/idl/amb_types.h"
@@ -20,6 +25,7 @@
 #include "core/experiment/experiment.hpp"
 #include "core/link/lockstep_link.hpp"
 #include "core/plant/plant.hpp"
+#include "core/util/latency_histogram.hpp"
 #include "core/util/triple_buffer.hpp"
 
 namespace amb::rig {
@@ -28,7 +34,10 @@ namespace amb::rig {
 struct RigCounters {
   std::int64_t step = 0;               // steps done
   std::uint64_t late_steps = 0;        // realtime: steps that began more than a period after their deadline
-  std::uint64_t missing_commands = 0;  // realtime: steps after the loop delay without a new command
+  std::uint64_t missing_commands = 0;  // realtime: steps from the loop delay on whose command was not there
+  std::uint64_t on_time_steps = 0;     // realtime: steps that applied the command designed for them
+  std::uint64_t late_commands = 0;     // realtime: commands that arrived after the step they were for
+  std::uint64_t rejected_commands = 0; // realtime: apply_step not after from_step, or beyond the buffer
   std::uint64_t held_commands = 0;     // lockstep: steps holding the last command (the link lost the new one)
   std::uint32_t touchdown_events = 0;
   double max_step_compute_s = 0.0;  // the plant step alone
@@ -63,6 +72,13 @@ class RigLoop {
   /// Returns how many were taken.
   int take_trailing_commands() noexcept;
 
+  /// Hands the loop's timing histograms to the housekeeping thread (the loop does it every 100 ms; the
+  /// app once more at the end). REAL-TIME SAFE.
+  void publish_timing() noexcept { timing_box_.write(timing_); }
+  TripleBuffer<LoopTimingHistograms>& timing_box() noexcept { return timing_box_; }
+  /// The loop's own histograms (the loop's thread only).
+  const LoopTimingHistograms& timing() const noexcept { return timing_; }
+
   const RigCounters& counters() const noexcept { return counters_; }
   /// The counters as the loop last published them, for another thread.
   TripleBuffer<RigCounters>& counters_box() noexcept { return box_; }
@@ -84,9 +100,20 @@ class RigLoop {
   amb::msg::RigTruth tm_;
   RigCounters counters_;
   TripleBuffer<RigCounters> box_;
-  std::int64_t last_applied_from_ = -1;
   std::uint64_t out_of_order_step_ = 0;
   std::int64_t period_ns_ = 0;
+  // realtime
+  struct PlayoutSlot {
+    std::int64_t apply_step = -1;  // the step this slot's command is for (-1: empty)
+    link::RigCommand command;
+  };
+  std::array<PlayoutSlot, experiment::kMaxPlayoutSteps> playout_{};
+  std::int64_t newest_from_ = -1;  // the newest from_step received (-1: none; lockstep: never set)
+  std::int64_t wake_late_ns_ = 0;
+  bool realtime_ = false;
+  LoopTimingHistograms timing_;
+  TripleBuffer<LoopTimingHistograms> timing_box_;
+  std::int64_t next_timing_ns_ = 0;
 };
 
 }  // namespace amb::rig

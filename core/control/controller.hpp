@@ -27,6 +27,10 @@ struct ControllerInput {
   ChannelVector sensor_V;  // NaN entries mean "no value" (lost or rejected)
   double speed_rad_s = 0.0;
   double rotor_angle_rad = 0.0;
+  /// The from_step of the command the plant held over the interval before this sample, as the rig reports
+  /// it (-1: none yet or not known). A controller that models the commands in flight can correct its
+  /// observer with what the plant really got.
+  std::int64_t last_applied_from_step = -1;
 };
 
 struct ControllerOutput {

@@ -1,5 +1,6 @@
 #include "core/control/tpf_controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -238,7 +239,11 @@ void TpfController::configure() {
     s.y = Eigen::VectorXd::Zero(p);
     s.buffer = Eigen::MatrixXd::Zero(m, d_.L);
     s.notch_z.assign(static_cast<std::size_t>(p), BiquadState{});
+    s.history = Eigen::MatrixXd::Zero(m, kHistory);
+    s.assumed = Eigen::VectorXd::Zero(m);
   }
+  buffer_step_.assign(static_cast<std::size_t>(d_.L), -1);
+  history_step_.assign(static_cast<std::size_t>(kHistory), -1);
 }
 
 void TpfController::activate() {
@@ -248,7 +253,12 @@ void TpfController::activate() {
     s.buffer.setZero();
     for (auto& z : s.notch_z) z = BiquadState{};
     s.head = 0;
+    s.history.setZero();
+    s.assumed.setZero();
   }
+  std::fill(buffer_step_.begin(), buffer_step_.end(), -1);
+  std::fill(history_step_.begin(), history_step_.end(), -1);
+  assumed_step_ = -1;
   last_good_y_ = ChannelVector{};
   active_ = true;
 }
@@ -259,8 +269,15 @@ void TpfController::update(const ControllerInput& in, ControllerOutput& out) noe
   out.input_rejected = false;
   for (int c = 0; c < channels_; ++c) out.command_V[static_cast<std::size_t>(c)] = 0.0;
   if (!active_) return;
+  // What the plant really held over the last interval, if the rig says and it is not what the prediction
+  // assumed: the prediction made then is corrected by the difference (exact for the linear model).
+  // (-1 says nothing: no command yet, or a rig that does not report.)
+  const std::int64_t f = in.last_applied_from_step;
+  const bool correct =
+      f >= 0 && f != assumed_step_ && history_step_[static_cast<std::size_t>(f % kHistory)] == f;
   for (std::size_t a = 0; a < axes_.size(); ++a) {
     Axis& s = state_[a];
+    if (correct) s.xp.noalias() += d_.Gamma * (s.history.col(f % kHistory) - s.assumed);
     const auto& ch = axes_[a];
     const int p = static_cast<int>(ch.size());
     for (int i = 0; i < p; ++i) {
@@ -293,7 +310,14 @@ void TpfController::update(const ControllerInput& in, ControllerOutput& out) noe
     // The plant gets u[k-L] over this sample; then that slot takes u[k].
     s.xp.noalias() = d_.Phi * s.xf;
     s.xp.noalias() += d_.Gamma * s.buffer.col(s.head);
+    s.assumed = s.buffer.col(s.head);
     s.buffer.col(s.head) = s.u;
+    s.history.col(in.step % kHistory) = s.u;
+    if (a + 1 == axes_.size()) {
+      assumed_step_ = buffer_step_[static_cast<std::size_t>(s.head)];
+      buffer_step_[static_cast<std::size_t>(s.head)] = in.step;
+      history_step_[static_cast<std::size_t>(in.step % kHistory)] = in.step;
+    }
     s.head = (s.head + 1) % d_.L;
   }
 }

@@ -13,6 +13,9 @@
 //   q    += Ts y_n                                   against the gravity offset (5.1.4)
 //   xp    = Phi xf + Gamma u[k-L]                    prediction with the command the plant really gets now
 //   buffer: u[k-L] <- sat(u[k])                      the L commands in flight (what was really sent)
+//   xp   += Gamma (u[f] - u_assumed)                 when sample k says the plant held the command of sample
+//                                                    f over the last interval, not the one the prediction
+//                                                    assumed (a command late at the rig, one the link lost)
 //
 // The observer (5.5a) is driven by the delayed input u(phi(t)) = u[k-L], which the controller knows
 // exactly because it sent it; the predictor e^{AD} uses D = L Ts. The integral term of the full
@@ -126,7 +129,13 @@ class TpfController final : public Controller {
     Eigen::VectorXd y;
     std::vector<BiquadState> notch_z;
     int head = 0;
+    Eigen::MatrixXd history;  ///< m x kHistory ring of the commands sent, column step % kHistory
+    Eigen::VectorXd assumed;  ///< the command the last prediction assumed the plant held
   };
+  static constexpr std::int64_t kHistory = 512;
+  /// The from_step of each buffer column (-1: the zero command) and of each history column.
+  std::vector<std::int64_t> buffer_step_, history_step_;
+  std::int64_t assumed_step_ = -1;
   TpfAxisDesign d_;
   std::vector<std::vector<int>> axes_;
   int channels_;

@@ -29,6 +29,13 @@ std::int64_t monotonic_ns() noexcept {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
+std::int64_t realtime_minus_monotonic_ns() noexcept {
+  timespec r{}, m{};
+  clock_gettime(CLOCK_MONOTONIC, &m);
+  clock_gettime(CLOCK_REALTIME, &r);
+  return (static_cast<std::int64_t>(r.tv_sec) - m.tv_sec) * 1000000000LL + (r.tv_nsec - m.tv_nsec);
+}
+
 ProcessAnnouncer::ProcessAnnouncer(std::string process, std::uint32_t rig_id, Participant& a, Participant* b)
     : process_(std::move(process)), rig_id_(rig_id) {
   wa_ = std::make_unique<Writer<amb::msg::ProcessStatePubSubType>>(a, kProcessStateTopic, "state");

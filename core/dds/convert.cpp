@@ -60,6 +60,19 @@ void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigC
   out.touchdown_events(t.touchdown_events);
 }
 
+void to_msg(const LoopTimingSummary& s, amb::msg::LoopTiming& out) noexcept {
+  out.iterations(s.iterations);
+  out.behind_schedule(s.behind_schedule);
+  out.wake_p50_s(s.wake_p50_s);
+  out.wake_p99_s(s.wake_p99_s);
+  out.wake_p999_s(s.wake_p999_s);
+  out.wake_max_s(s.wake_max_s);
+  out.cost_p50_s(s.cost_p50_s);
+  out.cost_p99_s(s.cost_p99_s);
+  out.cost_p999_s(s.cost_p999_s);
+  out.cost_max_s(s.cost_max_s);
+}
+
 // --- the shore ----------------------------------------------------------------------------------------
 
 void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, double reference_V,
@@ -71,6 +84,8 @@ void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, do
     in.sensor_V[i] = i < n ? m.sensor_V()[i] - reference_V : kNoValue;
   in.speed_rad_s = m.speed_rad_s();
   in.rotor_angle_rad = m.rotor_angle_rad();
+  in.last_applied_from_step =
+      m.last_applied_from_step() == kNoCommand ? -1 : static_cast<std::int64_t>(m.last_applied_from_step());
 }
 
 void to_msg(const control::ControllerOutput& out, std::uint32_t rig_id, std::uint64_t from_step,

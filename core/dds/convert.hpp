@@ -14,6 +14,7 @@
 #include <cstdint>
 
 #include "amb/idl/amb_types.h"
+#include "core/util/latency_histogram.hpp"
 #include "core/control/controller.hpp"
 #include "core/link/lockstep_link.hpp"
 #include "core/monitor/records.hpp"
@@ -35,6 +36,9 @@ void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigC
 // The shore. `inputs` is the controller's input count; channels the sample lacks are NaN ("no value").
 void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, double reference_V,
                          control::ControllerInput& in) noexcept;
+/// A loop's timing quantiles into the LoopTiming its status carries.
+void to_msg(const LoopTimingSummary& s, amb::msg::LoopTiming& out) noexcept;
+
 /// `apply_step`: the step the command is designed for (from_step plus the design loop delay).
 void to_msg(const control::ControllerOutput& out, std::uint32_t rig_id, std::uint64_t from_step,
             std::uint64_t apply_step,

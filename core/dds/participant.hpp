@@ -197,6 +197,17 @@ class Reader {
     }
     return false;
   }
+  /// Takes the next valid sample into `out` and when Fast DDS received it, in ns on the system clock
+  /// (CLOCK_REALTIME, as Fast DDS stamps receptions). REAL-TIME SAFE for fixed-size types.
+  bool take(Sample& out, std::int64_t& reception_realtime_ns) noexcept {
+    eprosima::fastdds::dds::SampleInfo info;
+    while (reader_->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      reception_realtime_ns = info.reception_timestamp.to_ns();
+      return true;
+    }
+    return false;
+  }
   /// Blocks until data may be available, wake() is called, or the timeout passes. It blocks by design
   /// (lockstep waits here) but allocates nothing: the list of triggered conditions is a member, sized once.
   void wait(std::chrono::nanoseconds timeout) noexcept {

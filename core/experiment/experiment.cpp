@@ -68,7 +68,7 @@ void derive_loop_steps(Experiment& e) {
   const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
   e.uplink_steps = static_cast<int>(link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s).steps);
   e.downlink_steps = static_cast<int>(link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s).steps);
-  e.loop_steps = e.uplink_steps + e.downlink_steps + 1;
+  e.loop_steps = e.uplink_steps + e.downlink_steps + 1 + e.jitter_budget_steps;
   e.min_loop_steps = (deterministic(e.link.uplink) && deterministic(e.link.downlink)) ? e.loop_steps : 1;
 }
 
@@ -197,7 +197,22 @@ Experiment load_experiment(const std::filesystem::path& file) {
 
   e.link = link::parse_link_config(root.table("link"), e.sample_time_s, e.base_dir);
   root.put_table("link", link::link_config_to_toml(e.link));
+  {
+    TableReader r(root.table("realtime"), "realtime");
+    e.jitter_budget_steps = static_cast<int>(r.integer("jitter_budget_steps", 0, config::in_range(0, 200)));
+    if (e.jitter_budget_steps > 0 && e.mode != "realtime")
+      r.fail("jitter_budget_steps", std::to_string(e.jitter_budget_steps),
+             "applies to mode = \"realtime\" only (lockstep applies every command at its step already)");
+    r.finish();
+    root.put_table("realtime", r.resolved());
+  }
   derive_loop_steps(e);
+  if (e.mode == "realtime" && e.loop_steps > kMaxPlayoutSteps)
+    throw ConfigError("loop delay = " + std::to_string(e.loop_steps) + " samples (cable " +
+                      std::to_string(e.uplink_steps) + " + " + std::to_string(e.downlink_steps) +
+                      " + 1, realtime.jitter_budget_steps = " + std::to_string(e.jitter_budget_steps) +
+                      "): must be at most " + std::to_string(kMaxPlayoutSteps) +
+                      ", the rig's playout buffer");
 
   {
     TableReader d(root.table("dds"), "dds");
@@ -256,6 +271,38 @@ Experiment load_experiment(const std::filesystem::path& file) {
     e.status_period_s = m.number("status_period_s", 1.0, config::positive());
     m.finish();
     root.put_table("monitor", m.resolved());
+  }
+  {
+    TableReader run(root.table("run"), "run");
+    TableReader pl(run.table("placement"), "run.placement");
+    toml::table placement_resolved;
+    for (const char* process : {"rig", "shore", "link", "monitor"}) {
+      const toml::table* t = pl.table(process);
+      if (t == nullptr) continue;
+      TableReader p(t, std::string("run.placement.") + process);
+      Placement pc;
+      for (double c : p.number_array("cpus", std::vector<double>{})) {
+        if (c < 0 || c > 1023 || c != std::floor(c))
+          p.fail("cpus", config::format_number(c), "must be CPU numbers (0..1023)");
+        pc.cpus.push_back(static_cast<int>(c));
+      }
+      pc.policy = p.string("policy", "other", {"other", "fifo", "rr"});
+      const bool rt = pc.policy != "other";
+      pc.priority = static_cast<int>(p.integer("priority", rt ? 40 : 0, config::in_range(0, 98)));
+      pc.dds_priority =
+          static_cast<int>(p.integer("dds_priority", rt ? pc.priority - 5 : 0, config::in_range(0, 98)));
+      if (rt && (pc.priority < 1 || pc.dds_priority < 1))
+        p.fail("priority", std::to_string(pc.priority) + " (dds_priority " + std::to_string(pc.dds_priority) + ")",
+               "policy = \"" + pc.policy + "\" needs priorities in 1..98");
+      if (!rt && (pc.priority != 0 || pc.dds_priority != 0))
+        p.fail("priority", std::to_string(pc.priority), "policy = \"other\" takes no priority");
+      p.finish();
+      placement_resolved.insert_or_assign(process, p.resolved());
+      e.run.placement[process] = pc;
+    }
+    pl.finish();
+    run.finish();
+    if (!placement_resolved.empty()) root.put_table("run", toml::table{{"placement", placement_resolved}});
   }
   root.finish();
   toml::table resolved = root.resolved();

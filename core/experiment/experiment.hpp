@@ -20,10 +20,14 @@
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
 //   [monitor]     status_period_s
+//   [realtime]    jitter_budget_steps (realtime only): the rig's playout buffer beyond the cable
+//   [run.placement.<rig|shore|link|monitor>]  cpus = [1], policy = "other" | "fifo" | "rr", priority,
+//                 dds_priority: where amb-run's processes run and at which scheduling
 #include <toml++/toml.h>
 
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -75,6 +79,21 @@ struct ControllerSettings {
   double reference_step_time_s = 0.0;
 };
 
+/// Where amb-run's processes run and at which scheduling (`[run.placement.<process>]`, process one of rig,
+/// shore, link, monitor). Each process applies its own entry at start (dds::apply_placement): the CPU list
+/// for the whole process, Fast DDS's threads and the log publisher at `dds_priority`, the loop thread at
+/// `priority` (SCHED_FIFO / SCHED_RR only; `policy = "other"` leaves both at the default time sharing).
+struct Placement {
+  std::vector<int> cpus;         // empty: every CPU
+  std::string policy = "other";  // "other" | "fifo" | "rr"
+  int priority = 0;              // the loop thread, 1..98 for fifo / rr
+  int dds_priority = 0;          // Fast DDS's threads, the log publisher and housekeeping; below priority
+};
+
+struct RunSettings {
+  std::map<std::string, Placement> placement;  // by process name; absent: default scheduling, every CPU
+};
+
 struct Experiment {
   std::filesystem::path file;  // the experiment file as given
   std::filesystem::path base_dir;
@@ -94,14 +113,22 @@ struct Experiment {
   DdsSettings dds;
   std::vector<PhaseWindow> windows;
   double status_period_s = 1.0;
+  RunSettings run;
 
   int uplink_steps = 0;  // nominal whole-sample delays
   int downlink_steps = 0;
-  int loop_steps = 0;      // uplink + downlink + 1 computation sample
+  int loop_steps = 0;      // uplink + downlink + 1 computation sample (+ jitter_budget_steps in realtime)
+  int jitter_budget_steps = 0;  // realtime ([realtime] jitter_budget_steps): samples of the rig's playout
+                                // buffer beyond the cable, so that host jitter below it becomes a constant
+                                // loop delay the controller is designed for
   int min_loop_steps = 1;  // the smallest loop delay any command can see (lockstep pipelining)
 
   toml::table resolved;  // every default filled in (written as config.resolved.toml)
 };
+
+/// The rig's playout buffer holds commands up to this many samples ahead of their step (the loop delay's
+/// upper bound in realtime).
+inline constexpr int kMaxPlayoutSteps = 256;
 
 /// Loads and validates. Throws ConfigError naming the key and the value.
 Experiment load_experiment(const std::filesystem::path& file);
