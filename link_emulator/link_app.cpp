@@ -50,6 +50,8 @@ LinkApp::LinkApp(const experiment::Experiment& e, const std::string& partition) 
   life_ = std::make_unique<dds::ProcessLifecycle>("link", e_.rig_id, *shore_, subsea_.get());
   loop_ =
       std::make_unique<LinkLoop>(e_, *sensor_in_, *sensor_out_, *command_in_, *command_out_, log_->batcher());
+  // Before READY: locking takes tens of milliseconds, which after START would lose the first samples.
+  if (e_.mode != "lockstep") spdlog::info("amb-link: memory {}", lock_memory());
 }
 
 void LinkApp::publish_stats(bool final) {
@@ -129,7 +131,6 @@ int LinkApp::run_realtime() {
                fifo_requested() ? raise_realtime_priority(kLoopPriority)
                                 : std::string("SCHED_OTHER (AMB_LINK_SCHED_FIFO unset)"),
                dds_threads_scheduling_);
-  spdlog::info("amb-link: memory {}", lock_memory());
   loop_->realtime_start(dds::monotonic_ns());
   while (!dds::stop_requested().load() && loop_->realtime_iteration()) {
   }

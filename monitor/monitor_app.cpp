@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "core/dds/placement.hpp"
 #include "core/dds/convert.hpp"
 #include "core/monitor/log_metadata.hpp"
 #include "core/monitor/run_folder.hpp"
@@ -18,6 +19,7 @@ using eprosima::fastdds::dds::WaitSet;
 MonitorApp::MonitorApp(const experiment::Experiment& e, const std::string& partition,
                        const std::string& out_dir)
     : e_(e), out_dir_(out_dir) {
+  spdlog::info("amb-monitor: placement: {}", dds::place_process(e_, "monitor"));
   subsea_ = std::make_unique<dds::Participant>(
       dds::participant_options(e_, e_.dds.subsea_domain, "amb-monitor-subsea", partition));
   shore_ = std::make_unique<dds::Participant>(

@@ -5,11 +5,13 @@
 #include <cmath>
 
 #include "core/dds/convert.hpp"
+#include "core/dds/placement.hpp"
 #include "core/design/controller_factory.hpp"
 
 namespace amb::shore {
 
 ShoreApp::ShoreApp(const experiment::Experiment& e, const std::string& partition) : e_(e) {
+  spdlog::info("amb-shore: placement: {}", dds::place_process(e_, "shore"));
   // The controller takes the rig's channel layout and limits from the rig description (no plant here).
   controller_ = control::make_controller(e_);
   dp_ = std::make_unique<dds::Participant>(
@@ -102,6 +104,7 @@ int ShoreApp::run() {
       housekeeping();
     });
     hk.start();
+    if (e_.mode != "lockstep") spdlog::info("amb-shore: loop scheduling {}", dds::enter_loop_priority(e_, "shore"));
     while (!dds::stop_requested().load() && !loop_->counters().final_answered) {
       sensor_->wait(std::chrono::milliseconds(100));
       loop_->serve();

@@ -7,6 +7,7 @@
 
 #include "core/backend/plant_factory.hpp"
 #include "core/dds/convert.hpp"
+#include "core/dds/placement.hpp"
 
 namespace amb::rig {
 
@@ -16,6 +17,7 @@ constexpr auto kHousekeepingPeriod = std::chrono::milliseconds(100);
 }  // namespace
 
 RigApp::RigApp(const experiment::Experiment& e, const std::string& partition) : e_(e) {
+  spdlog::info("amb-rig: placement: {}", dds::place_process(e_, "rig"));
   plant_ = plant::make_plant(e_);
   dp_ = std::make_unique<dds::Participant>(
       dds::participant_options(e_, e_.dds.subsea_domain, "amb-rig", partition));
@@ -136,6 +138,7 @@ void RigApp::log_trailing_commands() {
 }
 
 int RigApp::run_realtime() {
+  spdlog::info("amb-rig: loop scheduling {}", dds::enter_loop_priority(e_, "rig"));
   const std::int64_t period_ns = std::llround(e_.sample_time_s * 1e9);
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);

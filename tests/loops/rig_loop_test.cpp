@@ -20,8 +20,9 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// The link's side: answers every sensor sample with a command for it (realtime: apply_step 0; lockstep:
-// stamped to apply at the sample's own step, as a one-sample loop delay would).
+// The link's side: answers every sensor sample with a command for it (realtime: stamped with the step it
+// is designed for, as the shore stamps it; lockstep: to apply at the sample's own step, as a one-sample
+// loop delay would).
 void play_link(const experiment::Experiment& e) {
   dds::Participant p(dds::participant_options(e, e.dds.subsea_domain, "link-peer", ""));
   const std::string profile = dds::control_profile(e.mode);
@@ -35,7 +36,7 @@ void play_link(const experiment::Experiment& e) {
     sensor.wait(50ms);
     while (sensor.take(s)) {
       c.from_step(s.step());
-      c.apply_step(e.mode == "lockstep" ? s.step() : 0);
+      c.apply_step(e.mode == "lockstep" ? s.step() : s.step() + static_cast<std::uint64_t>(e.loop_steps));
       c.command_V()[0] = 0.01;
       command.write(c);
     }
@@ -93,6 +94,87 @@ TEST(RigLoop, RealtimeStepsAllocateNothing) {
   EXPECT_GT(rig.log.batcher().records(1) - commands_before, 1000u);
   EXPECT_EQ(rig.loop.counters().step, k);
   EXPECT_GE(rig.log.batcher().records(0), static_cast<std::uint64_t>(k));
+}
+
+// The link's side for the playout test: for sample s, by s mod 10,
+//   3: no command (step s + L finds its slot empty: missing, the last command held),
+//   5: a command that claims to apply at its own sample (refused: not after its from_step),
+//   7: the right command, and a stale one (sample s - 6 for step s - 5, long past: late),
+//   otherwise: the command for step s + L, which arrives well before its step.
+void play_scripted_link(const experiment::Experiment& e) {
+  dds::Participant p(dds::participant_options(e, e.dds.subsea_domain, "link-peer", ""));
+  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, "control_realtime");
+  dds::Writer<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, "control_realtime");
+  amb::msg::SensorSample s;
+  amb::msg::ActuatorCommand c;
+  c.rig_id(e.rig_id);
+  c.channel_count(1);
+  const auto L = static_cast<std::uint64_t>(e.loop_steps);
+  for (;;) {
+    sensor.wait(50ms);
+    while (sensor.take(s)) {
+      const std::uint64_t k = s.step();
+      c.from_step(k);
+      c.command_V()[0] = 1e-4 * static_cast<double>(k % 100);
+      switch (k % 10) {
+        case 3: continue;
+        case 5: c.apply_step(k); break;
+        default: c.apply_step(k + L);
+      }
+      command.write(c);
+      if (k % 10 == 7) {  // as if the command of sample k - 6 had come round again
+        c.from_step(k - 6);
+        c.apply_step(k - 5);
+        command.write(c);
+      }
+    }
+  }
+}
+
+TEST(RigLoop, PlayoutAppliesEachCommandAtItsStep) {
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 44);
+  e.steps = 100000;
+  e.loop_steps = 40;  // 20 ms at 2 kHz: far beyond the peer's answer time even on a loaded host
+  const Subprocess link = test::start_peer([&] { play_scripted_link(e); });
+  RigUnderTest rig(e);
+  ASSERT_TRUE(rig.sensor.wait_matched(1, 20s));
+  ASSERT_TRUE(rig.command.wait_matched(1, 20s));
+  const std::int64_t period_ns = 500000;
+  std::int64_t deadline = dds::monotonic_ns();
+  std::int64_t k = 0;
+  auto run = [&](int steps) {
+    for (int i = 0; i < steps; ++i, ++k) {
+      deadline += period_ns;
+      while (dds::monotonic_ns() < deadline) std::this_thread::sleep_for(50us);
+      ASSERT_EQ(rig.loop.realtime_step(k, deadline), RigStep::kOk);
+    }
+  };
+  run(400);  // discovery settles both ways; every later step has a designed command
+  const RigCounters before = rig.loop.counters();
+  const std::uint64_t n = 2000;
+  run(static_cast<int>(n));
+  const RigCounters& c = rig.loop.counters();
+  const std::uint64_t on_time = c.on_time_steps - before.on_time_steps;
+  const std::uint64_t missing = c.missing_commands - before.missing_commands;
+  const std::uint64_t rejected = c.rejected_commands - before.rejected_commands;
+  const std::uint64_t late = c.late_commands - before.late_commands;
+  std::printf("playout: %llu on time, %llu missing, %llu rejected, %llu late of %llu steps\n",
+              static_cast<unsigned long long>(on_time), static_cast<unsigned long long>(missing),
+              static_cast<unsigned long long>(rejected), static_cast<unsigned long long>(late),
+              static_cast<unsigned long long>(n));
+  // Two steps in ten (3 and 5 mod 10) never had a valid command; the rest were on time, up to 1 % lost
+  // or late on the loaded host; one refused and one late command per ten samples.
+  EXPECT_EQ(on_time + missing, n);
+  EXPECT_GE(missing, n / 10 * 2);
+  EXPECT_LE(missing, n / 10 * 2 + n / 100);
+  EXPECT_GE(rejected + n / 100, n / 10);
+  EXPECT_LE(rejected, n / 10 + 1);
+  EXPECT_GE(late + n / 100, n / 10);
+  EXPECT_LE(late, n / 10 + n / 100);
+  EXPECT_EQ(rig.loop.timing().iterations, static_cast<std::uint64_t>(k));
 }
 
 TEST(RigLoop, LockstepStepsAllocateNothing) {
