@@ -6,6 +6,7 @@
 // Exit status: 0 when the run completed and summary.json says ok; 1 when a process failed or the
 // outcome cannot be determined (the message names the process); 2 for bad input.
 #include <signal.h>
+#include <sched.h>
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -95,6 +96,30 @@ int main(int argc, char** argv) {
       c.name = item;
       c.binary = binaries.at(item);
       children.push_back(std::move(c));
+    }
+  }
+  // The placement of the processes started here: CPUs this host has (each process applies its own entry).
+  {
+    cpu_set_t allowed;
+    CPU_ZERO(&allowed);
+    sched_getaffinity(0, sizeof(allowed), &allowed);
+    for (const Child& c : children) {
+      const auto it = exp.run.placement.find(c.name);
+      if (it == exp.run.placement.end()) continue;
+      for (int cpu : it->second.cpus) {
+        if (!CPU_ISSET(cpu, &allowed)) {
+          spdlog::error("run.placement.{}.cpus = {}: CPU {} is not available on this host (it has {})", c.name,
+                        cpu, cpu, CPU_COUNT(&allowed));
+          return amb::kExitBadInput;
+        }
+      }
+      const amb::experiment::Placement& p = it->second;
+      std::string cpus;
+      for (int cpu : p.cpus) cpus += (cpus.empty() ? "" : ",") + std::to_string(cpu);
+      spdlog::info("placement of {}: CPUs {}, {}{}", c.binary, cpus.empty() ? "all" : cpus, p.policy,
+                   p.policy == "other" ? ""
+                                       : " loop " + std::to_string(p.priority) + ", Fast DDS threads " +
+                                             std::to_string(p.dds_priority));
     }
   }
   amb::dds::install_stop_signals();

@@ -199,7 +199,7 @@ Experiment load_experiment(const std::filesystem::path& file) {
   root.put_table("link", link::link_config_to_toml(e.link));
   {
     TableReader r(root.table("realtime"), "realtime");
-    e.jitter_budget_steps = static_cast<int>(r.integer("jitter_budget_steps", 0, config::in_range(0, 200)));
+    e.jitter_budget_steps = static_cast<int>(r.integer("jitter_budget_steps", 0, config::in_range(0, kMaxPlayoutSteps - 1)));
     if (e.jitter_budget_steps > 0 && e.mode != "realtime")
       r.fail("jitter_budget_steps", std::to_string(e.jitter_budget_steps),
              "applies to mode = \"realtime\" only (lockstep applies every command at its step already)");

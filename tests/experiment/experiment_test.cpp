@@ -82,6 +82,61 @@ TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
   std::filesystem::remove(bad);
 }
 
+// demo_realtime.toml with one edit (`from` replaced by `to`), loaded; its error message, or "" if it loads.
+std::string load_edited_demo_realtime(const std::string& from, const std::string& to, Experiment* out = nullptr) {
+  std::ifstream in("configs/experiments/demo_realtime.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string toml = text.str();
+  if (!from.empty()) {
+    const auto at = toml.find(from);
+    if (at == std::string::npos) return "edit not found: " + from;
+    toml.replace(at, from.size(), to);
+  }
+  const std::filesystem::path f = std::filesystem::absolute("configs/experiments") /
+                                  ("edited_realtime_" + std::to_string(::getpid()) + ".toml");
+  std::ofstream(f) << toml;
+  std::string what;
+  try {
+    const Experiment e = load_experiment(f);
+    if (out != nullptr) *out = e;
+  } catch (const ConfigError& err) {
+    what = err.what();
+  }
+  std::filesystem::remove(f);
+  return what;
+}
+
+TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
+  Experiment e;
+  ASSERT_EQ(load_edited_demo_realtime("", "", &e), "");
+  EXPECT_EQ(e.uplink_steps + e.downlink_steps + 1, 8);  // the demo's 117 km
+  EXPECT_EQ(e.jitter_budget_steps, 24);
+  EXPECT_EQ(e.loop_steps, 32);  // what the controller is designed for and the rig's playout applies
+  ASSERT_EQ(e.run.placement.count("rig"), 1u);
+  EXPECT_EQ(e.run.placement.at("rig").cpus, std::vector<int>{1});
+  EXPECT_EQ(e.run.placement.at("rig").policy, "fifo");
+  EXPECT_EQ(e.run.placement.at("rig").priority, 50);
+  EXPECT_EQ(e.run.placement.at("monitor").policy, "other");
+
+  auto refused = [](const std::string& what, const std::string& key, const std::string& value) {
+    EXPECT_NE(what.find(key), std::string::npos) << what;
+    EXPECT_NE(what.find(value), std::string::npos) << what;
+  };
+  refused(load_edited_demo_realtime("mode = \"realtime\"", "mode = \"lockstep\""), "realtime.jitter_budget_steps",
+          "24");
+  refused(load_edited_demo_realtime("jitter_budget_steps = 24", "jitter_budget_steps = 250"), "loop delay", "256");
+  refused(load_edited_demo_realtime("jitter_budget_steps = 24", "jitter_budget_steps = -1"),
+          "realtime.jitter_budget_steps", "-1");
+  refused(load_edited_demo_realtime("cpus = [1]", "cpus = [-1]"), "run.placement.rig.cpus", "-1");
+  refused(load_edited_demo_realtime("policy = \"fifo\"", "policy = \"deadline\""), "run.placement.rig.policy",
+          "deadline");
+  refused(load_edited_demo_realtime("priority = 50", "priority = 99"), "run.placement.rig.priority", "99");
+  refused(load_edited_demo_realtime("[run.placement.monitor]\ncpus = [0]\npolicy = \"other\"",
+                                    "[run.placement.monitor]\ncpus = [0]\npolicy = \"other\"\npriority = 3"),
+          "run.placement.monitor.priority", "3");
+}
+
 TEST(LqgWeights, TheRotorLqgTakesItsWeightsFromTheConfig) {
   // integral_weight > 0 adds one integrator per channel to the delay-unaware LQG (4 more states).
   Experiment e = load_experiment("configs/experiments/rotor_levitation_lqg_3ts.toml");
