@@ -199,7 +199,12 @@ Experiment load_experiment(const std::filesystem::path& file) {
   root.put_table("link", link::link_config_to_toml(e.link));
   {
     TableReader r(root.table("realtime"), "realtime");
-    e.jitter_budget_steps = static_cast<int>(r.integer("jitter_budget_steps", 0, config::in_range(0, kMaxPlayoutSteps - 1)));
+    // Default: 2 ms of samples in realtime (what a loaded 2-core host needs at p99.9 with default
+    // scheduling; the report of every realtime run says what this host needed), none in lockstep.
+    const std::int64_t fallback =
+        e.mode == "realtime" ? static_cast<std::int64_t>(std::ceil(kDefaultJitterBudget_s / e.sample_time_s - 1e-9)) : 0;
+    e.jitter_budget_steps =
+        static_cast<int>(r.integer("jitter_budget_steps", fallback, config::in_range(0, kMaxPlayoutSteps - 1)));
     if (e.jitter_budget_steps > 0 && e.mode != "realtime")
       r.fail("jitter_budget_steps", std::to_string(e.jitter_budget_steps),
              "applies to mode = \"realtime\" only (lockstep applies every command at its step already)");

@@ -20,7 +20,8 @@
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
 //   [monitor]     status_period_s
-//   [realtime]    jitter_budget_steps (realtime only): the rig's playout buffer beyond the cable
+//   [realtime]    jitter_budget_steps (realtime only; default 2 ms of samples): the rig's playout buffer
+//                 beyond the cable
 //   [run.placement.<rig|shore|link|monitor>]  cpus = [1], policy = "other" | "fifo" | "rr", priority,
 //                 dds_priority: where amb-run's processes run and at which scheduling
 #include <toml++/toml.h>
@@ -129,6 +130,8 @@ struct Experiment {
 /// The rig's playout buffer holds commands up to this many samples ahead of their step (the loop delay's
 /// upper bound in realtime).
 inline constexpr int kMaxPlayoutSteps = 256;
+/// The jitter budget of a realtime run that does not set [realtime] jitter_budget_steps, in seconds.
+inline constexpr double kDefaultJitterBudget_s = 2e-3;
 
 /// Loads and validates. Throws ConfigError naming the key and the value.
 Experiment load_experiment(const std::filesystem::path& file);
