@@ -236,7 +236,19 @@ int MonitorApp::run() {
       {"link", {{"received", link_batches_.received}, {"lost", link_batches_.lost}}}};
   const auto summary =
       monitor::write_run_folder((std::filesystem::path(out_dir_) / "log.h5").string(), out_dir_, extras);
-  life_->done(0, truth_count_, summary.value("ok", false) ? "ok" : "not ok");
+  // The final line says whether the run passed, and why not: a realtime run the host could not keep
+  // up with must not look like a pass.
+  const bool ok = summary.value("ok", false);
+  std::string why;
+  for (const auto& r : summary.value("not_ok_reasons", nlohmann::json::array())) {
+    why += (why.empty() ? "" : "; ") + r.get<std::string>();
+  }
+  if (ok) {
+    spdlog::info("amb-monitor: run folder written: ok");
+  } else {
+    spdlog::warn("amb-monitor: run folder written: NOT ok: {}", why.empty() ? "see summary.json" : why);
+  }
+  life_->done(0, truth_count_, ok ? "ok" : "not ok");
   life_->linger();
   return interrupted ? 1 : 0;
 }

@@ -136,6 +136,7 @@ void to_record(const amb::msg::SensorSample& m, monitor::SensorRecord& r) noexce
   r.status_flags = m.status_flags();
   r.link_delay_ns = m.link_delay_ns();
   r.link_release_ns = m.link_release_ns();
+  r.last_applied_from_step = m.last_applied_from_step();
 }
 
 void to_record(const amb::msg::ActuatorCommand& m, monitor::CommandRecord& r) noexcept {
@@ -167,10 +168,26 @@ void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept {
   std::copy(m.force_N().begin(), m.force_N().end(), r.force_N.begin());
   std::copy(m.applied_command_V().begin(), m.applied_command_V().end(), r.applied_command_V.begin());
   r.applied_from_step = m.applied_from_step();
+  r.applied_apply_step = m.applied_apply_step();
+  r.newest_from_step = m.newest_from_step();
+  r.wake_late_ns = m.wake_late_ns();
   r.speed_rad_s = m.speed_rad_s();
   r.rotor_angle_rad = m.rotor_angle_rad();
   r.contact = m.contact() ? 1 : 0;
   r.touchdown_events = m.touchdown_events();
+}
+
+void to_record(const amb::msg::LoopTiming& m, monitor::LoopTimingRecord& r) noexcept {
+  r.iterations = m.iterations();
+  r.behind_schedule = m.behind_schedule();
+  r.wake_p50_s = m.wake_p50_s();
+  r.wake_p99_s = m.wake_p99_s();
+  r.wake_p999_s = m.wake_p999_s();
+  r.wake_max_s = m.wake_max_s();
+  r.cost_p50_s = m.cost_p50_s();
+  r.cost_p99_s = m.cost_p99_s();
+  r.cost_p999_s = m.cost_p999_s();
+  r.cost_max_s = m.cost_max_s();
 }
 
 void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexcept {
@@ -182,6 +199,9 @@ void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexce
   r.held_commands = m.held_commands();
   r.touchdown_events = m.touchdown_events();
   r.max_step_compute_s = m.max_step_compute_s();
+  r.on_time_steps = m.on_time_steps();
+  r.rejected_commands = m.rejected_commands();
+  to_record(m.timing(), r.timing);
 }
 
 void to_record(const amb::msg::ControllerStatus& m, monitor::ControllerStatusRecord& r) noexcept {
@@ -194,6 +214,9 @@ void to_record(const amb::msg::ControllerStatus& m, monitor::ControllerStatusRec
   r.saturated_updates = m.saturated_updates();
   r.max_update_s = m.max_update_s();
   r.median_update_s = m.median_update_s();
+  r.measured_loop_delay_steps = m.measured_loop_delay_steps();
+  r.delay_departures = m.delay_departures();
+  to_record(m.timing(), r.timing);
 }
 
 void to_record(const amb::msg::LinkStats& m, monitor::LinkStatsRecord& r) noexcept {
@@ -207,6 +230,7 @@ void to_record(const amb::msg::LinkStats& m, monitor::LinkStatsRecord& r) noexce
   r.delay_p99_s = m.delay_p99_s();
   r.delay_max_s = m.delay_max_s();
   r.configured_delay_s = m.configured_delay_s();
+  to_record(m.timing(), r.timing);
 }
 
 void to_record(const amb::msg::LinkSampleEvent& m, monitor::LinkSampleRecord& r) noexcept {

@@ -37,8 +37,7 @@ void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, do
                          control::ControllerInput& in) noexcept;
 /// `apply_step`: the step the command is designed for (from_step plus the design loop delay).
 void to_msg(const control::ControllerOutput& out, std::uint32_t rig_id, std::uint64_t from_step,
-            std::uint64_t apply_step,
-            std::int64_t stamp_ns, amb::msg::ActuatorCommand& m) noexcept;
+            std::uint64_t apply_step, std::int64_t stamp_ns, amb::msg::ActuatorCommand& m) noexcept;
 
 // The link.
 void to_rig_command(const amb::msg::ActuatorCommand& m, link::RigCommand& rc) noexcept;
@@ -51,6 +50,7 @@ void to_msg(std::uint32_t rig_id, std::uint32_t direction, std::uint64_t step, c
 void to_record(const amb::msg::SensorSample& m, monitor::SensorRecord& r) noexcept;
 void to_record(const amb::msg::ActuatorCommand& m, monitor::CommandRecord& r) noexcept;
 void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept;
+void to_record(const amb::msg::LoopTiming& m, monitor::LoopTimingRecord& r) noexcept;
 void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexcept;
 void to_record(const amb::msg::ControllerStatus& m, monitor::ControllerStatusRecord& r) noexcept;
 void to_record(const amb::msg::LinkStats& m, monitor::LinkStatsRecord& r) noexcept;

@@ -74,6 +74,28 @@ H5Handle new_compound() {
 #define AMB_H5_MEMBER(type, Record, field) \
   insert_member<decltype(Record::field)>(type.get(), #field, offsetof(Record, field))
 
+namespace {
+// A status record's LoopTimingRecord, flattened into members named timing_<field> (timing_wake_p99_s):
+// a column each in h5py and MATLAB, where a nested compound would be a struct inside a struct.
+void insert_loop_timing(hid_t compound, std::size_t offset) {
+  const auto member = [&](const char* name, std::size_t field_offset, hid_t type) {
+    h5_check(H5Tinsert(compound, (std::string("timing_") + name).c_str(), offset + field_offset, type),
+             "H5Tinsert");
+  };
+  using T = LoopTimingRecord;
+  member("iterations", offsetof(T, iterations), H5T_NATIVE_UINT64);
+  member("behind_schedule", offsetof(T, behind_schedule), H5T_NATIVE_UINT64);
+  member("wake_p50_s", offsetof(T, wake_p50_s), H5T_NATIVE_DOUBLE);
+  member("wake_p99_s", offsetof(T, wake_p99_s), H5T_NATIVE_DOUBLE);
+  member("wake_p999_s", offsetof(T, wake_p999_s), H5T_NATIVE_DOUBLE);
+  member("wake_max_s", offsetof(T, wake_max_s), H5T_NATIVE_DOUBLE);
+  member("cost_p50_s", offsetof(T, cost_p50_s), H5T_NATIVE_DOUBLE);
+  member("cost_p99_s", offsetof(T, cost_p99_s), H5T_NATIVE_DOUBLE);
+  member("cost_p999_s", offsetof(T, cost_p999_s), H5T_NATIVE_DOUBLE);
+  member("cost_max_s", offsetof(T, cost_max_s), H5T_NATIVE_DOUBLE);
+}
+}  // namespace
+
 H5Handle sensor_type() {
   auto t = new_compound<SensorRecord>();
   AMB_H5_MEMBER(t, SensorRecord, rig_id);
@@ -86,6 +108,7 @@ H5Handle sensor_type() {
   AMB_H5_MEMBER(t, SensorRecord, status_flags);
   AMB_H5_MEMBER(t, SensorRecord, link_delay_ns);
   AMB_H5_MEMBER(t, SensorRecord, link_release_ns);
+  AMB_H5_MEMBER(t, SensorRecord, last_applied_from_step);
   return t;
 }
 
@@ -119,6 +142,9 @@ H5Handle truth_type() {
   AMB_H5_MEMBER(t, TruthRecord, force_N);
   AMB_H5_MEMBER(t, TruthRecord, applied_command_V);
   AMB_H5_MEMBER(t, TruthRecord, applied_from_step);
+  AMB_H5_MEMBER(t, TruthRecord, applied_apply_step);
+  AMB_H5_MEMBER(t, TruthRecord, newest_from_step);
+  AMB_H5_MEMBER(t, TruthRecord, wake_late_ns);
   AMB_H5_MEMBER(t, TruthRecord, speed_rad_s);
   AMB_H5_MEMBER(t, TruthRecord, rotor_angle_rad);
   AMB_H5_MEMBER(t, TruthRecord, contact);
@@ -136,6 +162,9 @@ H5Handle rig_status_type() {
   AMB_H5_MEMBER(t, RigStatusRecord, held_commands);
   AMB_H5_MEMBER(t, RigStatusRecord, touchdown_events);
   AMB_H5_MEMBER(t, RigStatusRecord, max_step_compute_s);
+  AMB_H5_MEMBER(t, RigStatusRecord, on_time_steps);
+  AMB_H5_MEMBER(t, RigStatusRecord, rejected_commands);
+  insert_loop_timing(t.get(), offsetof(RigStatusRecord, timing));
   return t;
 }
 
@@ -150,6 +179,9 @@ H5Handle controller_status_type() {
   AMB_H5_MEMBER(t, ControllerStatusRecord, saturated_updates);
   AMB_H5_MEMBER(t, ControllerStatusRecord, max_update_s);
   AMB_H5_MEMBER(t, ControllerStatusRecord, median_update_s);
+  AMB_H5_MEMBER(t, ControllerStatusRecord, measured_loop_delay_steps);
+  AMB_H5_MEMBER(t, ControllerStatusRecord, delay_departures);
+  insert_loop_timing(t.get(), offsetof(ControllerStatusRecord, timing));
   return t;
 }
 
@@ -165,6 +197,7 @@ H5Handle link_stats_type() {
   AMB_H5_MEMBER(t, LinkStatsRecord, delay_p99_s);
   AMB_H5_MEMBER(t, LinkStatsRecord, delay_max_s);
   AMB_H5_MEMBER(t, LinkStatsRecord, configured_delay_s);
+  insert_loop_timing(t.get(), offsetof(LinkStatsRecord, timing));
   return t;
 }
 

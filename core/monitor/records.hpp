@@ -42,6 +42,8 @@ struct SensorRecord {
   std::uint32_t status_flags = 0;  // amb::msg::kSensor* bits
   std::int64_t link_delay_ns = 0;  // uplink delay experienced (0 before the link)
   std::int64_t link_release_ns = 0;
+  // from_step of the command held over [t_k-1, t_k) (UINT64_MAX: none yet, or a log without the field).
+  std::uint64_t last_applied_from_step = UINT64_MAX;
 };
 
 /// amb::msg::ActuatorCommand: control voltages computed from sensor sample `from_step`. Logged as
@@ -74,10 +76,30 @@ struct TruthRecord {
   ChannelArray force_N{};               // net AMB force per axis (beam: torque in N m)
   ChannelArray applied_command_V{};     // the command held over [t_k, t_k+1)
   std::uint64_t applied_from_step = 0;  // from_step of that command (UINT64_MAX: none yet)
+  // The step that command was designed for (== step: on time). UINT64_MAX: none yet, and what a log
+  // written before the field existed reads as, so that such a log claims no step on time.
+  std::uint64_t applied_apply_step = UINT64_MAX;
+  std::uint64_t newest_from_step = UINT64_MAX;  // realtime: newest from_step received (UINT64_MAX: none)
+  std::int64_t wake_late_ns = 0;                // realtime: how late step k began against its deadline
   double speed_rad_s = 0.0;
   double rotor_angle_rad = 0.0;
   std::uint8_t contact = 0;            // boolean
   std::uint32_t touchdown_events = 0;  // count since start
+};
+
+/// amb::msg::LoopTiming: how a real-time loop kept its schedule, cumulative since its start. Stored
+/// flattened in the status datasets, as timing_iterations, timing_wake_p99_s, ... (h5_types.cpp).
+struct LoopTimingRecord {
+  std::uint64_t iterations = 0;
+  std::uint64_t behind_schedule = 0;  // iterations that began more than one period after their deadline
+  double wake_p50_s = 0.0;
+  double wake_p99_s = 0.0;
+  double wake_p999_s = 0.0;
+  double wake_max_s = 0.0;
+  double cost_p50_s = 0.0;
+  double cost_p99_s = 0.0;
+  double cost_p999_s = 0.0;
+  double cost_max_s = 0.0;
 };
 
 /// amb::msg::RigStatus (Stream::kRigStatus).
@@ -90,6 +112,9 @@ struct RigStatusRecord {
   std::uint64_t held_commands = 0;
   std::uint32_t touchdown_events = 0;
   double max_step_compute_s = 0.0;
+  std::uint64_t on_time_steps = 0;      // realtime: steps that applied the command designed for them
+  std::uint64_t rejected_commands = 0;  // apply_step not after from_step, or beyond the playout buffer
+  LoopTimingRecord timing{};            // realtime: the rig loop
 };
 
 /// amb::msg::ControllerStatus (Stream::kControllerStatus).
@@ -103,6 +128,10 @@ struct ControllerStatusRecord {
   std::uint64_t saturated_updates = 0;
   double max_update_s = 0.0;
   double median_update_s = 0.0;
+  std::int64_t measured_loop_delay_steps =
+      -1;                              // newest sample's step - from_step applied at it (-1: unknown)
+  std::uint64_t delay_departures = 0;  // samples whose measured loop delay was not the design's
+  LoopTimingRecord timing{};           // realtime: wake = take - reception, cost = update
 };
 
 /// amb::msg::LinkStats (Stream::kLinkStats).
@@ -117,6 +146,7 @@ struct LinkStatsRecord {
   double delay_p99_s = 0.0;
   double delay_max_s = 0.0;
   double configured_delay_s = 0.0;
+  LoopTimingRecord timing{};  // realtime: the link's release path, the same in both directions' records
 };
 
 /// amb::msg::LinkSampleEvent: what one sample experienced on the cable (Stream::kLinkSample).
@@ -170,6 +200,7 @@ inline EventRecord make_event(double time_s, std::uint64_t step, std::string_vie
 static_assert(std::is_trivially_copyable_v<SensorRecord> && std::is_standard_layout_v<SensorRecord>);
 static_assert(std::is_trivially_copyable_v<CommandRecord> && std::is_standard_layout_v<CommandRecord>);
 static_assert(std::is_trivially_copyable_v<TruthRecord> && std::is_standard_layout_v<TruthRecord>);
+static_assert(std::is_trivially_copyable_v<LoopTimingRecord> && std::is_standard_layout_v<LoopTimingRecord>);
 static_assert(std::is_trivially_copyable_v<RigStatusRecord> && std::is_standard_layout_v<RigStatusRecord>);
 static_assert(std::is_trivially_copyable_v<ControllerStatusRecord> &&
               std::is_standard_layout_v<ControllerStatusRecord>);

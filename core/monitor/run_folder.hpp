@@ -18,7 +18,19 @@
 //     command_subsea, truth); an empty stream was not produced by this run (amb-sim has no link) and is
 //     left out. Sensor and truth streams are expected to hold steps 0 .. expected_steps - 1 (metadata;
 //     0: up to the highest step seen); command streams from_step 0 .. the highest seen.
-//   - ok = every such stream complete: gaps == 0, logged == expected, no duplicates.
+//   - ok = every such stream complete: gaps == 0, logged == expected, no duplicates; and in realtime
+//     realtime.sustained not false. not_ok_reasons lists why not (empty when ok).
+//   - realtime: null in lockstep; in realtime the section of realtime_summary.hpp (definitions there):
+//     processes{rig, shore, link: {iterations, behind_schedule, behind_schedule_fraction, wake_p50_s,
+//     wake_p99_s, wake_p999_s, wake_max_s, cost_p50_s, cost_p99_s, cost_p999_s, cost_max_s} or null},
+//     steps, applied_age_steps and arrival_age_steps {steps, p50, p99, p999, max, histogram{age: steps}}
+//     or null, on_time{counted_from_step, steps, on_time_steps, missing_steps, fraction},
+//     rig{late_commands, missing_commands, rejected_commands, on_time_steps} or null,
+//     shore{measured_loop_delay_steps, delay_departures} or null, loop_steps, cable_loop_steps,
+//     jitter_budget_steps, needed_jitter_budget_steps (null without arrival ages), lost_log_batches (null
+//     when RunExtras::summary_extra has no log_batches, as in a replay), sustained (null: the log holds no
+//     timing data), reasons[], criteria{max_behind_schedule_fraction, min_on_time_fraction,
+//     log_batches_lost}.
 //   - stable = samples were logged, no NaN / Inf in displacement or control voltage, and in the last
 //     window every plane's max radius (single channel: |x|) below the clearance Cmin (when Cmin is known).
 //   - delay.measured_*: the loop delay per step = uplink delay of sensor step k + downlink delay of the

@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -302,6 +303,38 @@ Plots make_plots(const std::string& plots_dir, const RunDescription& run, const 
     b << "set style fill solid 0.6\nset boxwidth " << width * 0.9 << "\nunset key\n";
     b << "plot 'delay_hist.dat' using 1:2 with boxes\n";
     scripts.push_back({"delay_hist", "Loop delay histogram", b.str()});
+  }
+  if (rs.realtime && (rs.realtime->applied_age.count() > 0 || rs.realtime->arrival_age.count() > 0)) {
+    // Both histograms over one axis of ages: what the rig applied against what arrived newest.
+    const RealtimeSummary& rt = *rs.realtime;
+    std::map<std::int64_t, std::pair<std::uint64_t, std::uint64_t>> rows;
+    for (const auto& [age, c] : rt.applied_age.counts()) rows[age].first = c;
+    for (const auto& [age, c] : rt.arrival_age.counts()) rows[age].second = c;
+    std::ofstream o(plots_dir + "/command_age.dat");
+    o << "# age_samples applied_steps arrival_steps\n";
+    for (const auto& [age, c] : rows) o << age << ' ' << c.first << ' ' << c.second << '\n';
+    std::ostringstream b;
+    b << "set title 'age of the command at the rig (design loop delay " << meta.loop_steps << ")'\n";
+    b << "set xlabel 'age (samples)'\nset ylabel 'steps'\nset logscale y\nset yrange [0.5:*]\n";
+    b << "set style fill solid 0.5\nset boxwidth 0.4\n";
+    b << "plot 'command_age.dat' using ($1-0.2):($2>0?$2:1/0) with boxes title 'applied', "
+         "'command_age.dat' using ($1+0.2):($3>0?$3:1/0) with boxes title 'newest arrived'\n";
+    scripts.push_back({"command_age", "Command age at the rig", b.str()});
+  }
+  if (rs.realtime && !rs.realtime->wake.empty()) {
+    std::ofstream o(plots_dir + "/wake_late.dat");
+    o.precision(9);
+    o << "# t_s mean_us max_us  (per bucket of steps)\n";
+    for (const WakeBucket& w : rs.realtime->wake)
+      o << w.t_s << ' ' << w.mean_s * 1e6 << ' ' << w.max_s * 1e6 << '\n';
+    std::ostringstream b;
+    b << "set title 'rig: how late each step began against its deadline'\n";
+    b << "set xlabel 't (s)'\nset ylabel 'wake lateness (us)'\nset yrange [0:*]\n";
+    b << "set arrow from graph 0, first " << ts * 1e6 << " to graph 1, first " << ts * 1e6
+      << " nohead dt 2\n";  // one period: beyond it a step is behind schedule
+    b << "plot 'wake_late.dat' using 1:3 with lines title 'max', 'wake_late.dat' using 1:2 with lines title "
+         "'mean'\n";
+    scripts.push_back({"wake_late", "Rig wake lateness", b.str()});
   }
   Plots out;
   out.terminal = term.name;

@@ -1,6 +1,7 @@
 #pragma once
 // The run folder's plots: the data files written during the pass over the samples (trace.dat, the
-// orbits), then order_1x.dat, delay_hist.dat and one gnuplot script per plot, rendered when gnuplot is
+// orbits), then order_1x.dat, delay_hist.dat, in realtime command_age.dat and wake_late.dat, and one
+// gnuplot script per plot, rendered when gnuplot is
 // found (run_folder.hpp: plots_ok, plots_terminal, plots, plots_note). Part of write_run_folder.
 #include <cstdint>
 #include <fstream>

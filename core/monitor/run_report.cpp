@@ -7,6 +7,76 @@ namespace amb::monitor {
 
 using nlohmann::json;
 
+namespace {
+
+std::string us(const json& seconds) { return format_g(seconds.get<double>() * 1e6, 3); }
+
+/// The "Real time" section: per process its loop timing, the rig's steps on time, the command ages and
+/// the verdict (definitions in realtime_summary.hpp).
+void format_realtime(std::ostringstream& r, const RealtimeSummary& rt, const Plots& plots) {
+  const json& j = rt.section;
+  r << "\n## Real time\n\n";
+  r << "| process | iterations | behind schedule | wake p50 / p99 / max (us) | cost p50 / p99 / max (us) |\n"
+       "|---|---|---|---|---|\n";
+  for (const char* p : {"rig", "shore", "link"}) {
+    const json& t = j["processes"][p];
+    if (t.is_null()) {
+      r << "| " << p << " | not reported | | | |\n";
+      continue;
+    }
+    r << "| " << p << " | " << t["iterations"] << " | " << t["behind_schedule"] << " ("
+      << format_g(t["behind_schedule_fraction"].get<double>() * 100.0, 3) << " %) | " << us(t["wake_p50_s"])
+      << " / " << us(t["wake_p99_s"]) << " / " << us(t["wake_max_s"]) << " | " << us(t["cost_p50_s"]) << " / "
+      << us(t["cost_p99_s"]) << " / " << us(t["cost_max_s"]) << " |\n";
+  }
+  const json& ot = j["on_time"];
+  r << "\n- Steps on time (applied the command designed for them, from step " << ot["counted_from_step"]
+    << " on): **" << format_g(ot["fraction"].get<double>() * 100.0, 4) << " %** (" << ot["on_time_steps"]
+    << " of " << ot["steps"] << "; " << ot["missing_steps"] << " held an older command)\n";
+  if (!j["rig"].is_null())
+    r << "- Rig: " << j["rig"]["late_commands"] << " late, " << j["rig"]["rejected_commands"]
+      << " rejected commands\n";
+  if (!j["shore"].is_null())
+    r << "- Shore: measured loop delay " << j["shore"]["measured_loop_delay_steps"] << " samples, "
+      << j["shore"]["delay_departures"] << " departures from the design\n";
+  const auto age_line = [&r](const char* what, const json& a) {
+    if (a.is_null()) {
+      r << "- " << what << ": not in the log\n";
+      return;
+    }
+    r << "- " << what << " (samples) p50 / p99 / p99.9 / max: " << a["p50"] << " / " << a["p99"] << " / "
+      << a["p999"] << " / " << a["max"] << "\n";
+  };
+  age_line("Age of the command applied", j["applied_age_steps"]);
+  age_line("Age of the newest command received (arrival)", j["arrival_age_steps"]);
+  r << "- Loop delay: design " << j["loop_steps"] << " samples = cable " << j["cable_loop_steps"]
+    << " + jitter budget " << j["jitter_budget_steps"] << "\n";
+  r << "\n**Verdict: ";
+  if (!rt.sustained) {
+    r << "unknown**";
+  } else {
+    r << (*rt.sustained ? "the host sustained the sample rate**"
+                        : "the host did not sustain the sample rate**");
+  }
+  for (const std::string& why : rt.reasons) r << "\n  - " << why;
+  r << "\n\n";
+  if (rt.needed_jitter_budget_steps) {
+    const std::int64_t need = *rt.needed_jitter_budget_steps;
+    r << "Budget this host needs (p99.9 arrival age - cable loop + 1): set `jitter_budget_steps = " << need
+      << "`";
+    if (need > j["jitter_budget_steps"].get<std::int64_t>())
+      r << " (the run had " << j["jitter_budget_steps"] << ")";
+    r << ".\n\n";
+  }
+  for (std::size_t i = 0; i < plots.scripts.size(); ++i) {
+    const std::string& stem = plots.scripts[i].stem;
+    if (stem == "command_age" || stem == "wake_late")
+      r << "![" << plots.scripts[i].title << "](" << plots.files[i] << ")\n\n";
+  }
+}
+
+}  // namespace
+
 std::string format_report(const RunDescription& run, const RunSummary& rs, const nlohmann::json& summary,
                           const Plots& plots) {
   const LogMetadata& meta = run.meta;
@@ -21,7 +91,9 @@ std::string format_report(const RunDescription& run, const RunSummary& rs, const
   r << "| rig / mode | " << meta.rig << " / " << meta.mode << " |\n";
   r << "| duration | " << format_g(summary["duration_s"].get<double>()) << " s at "
     << format_g(meta.sample_rate_hz) << " Hz |\n";
-  r << "| ok (all streams complete) | " << (rs.complete ? "yes" : "**no**") << " |\n";
+  r << "| ok (streams complete" << (rs.realtime ? ", real time sustained" : "") << ") | "
+    << (rs.ok ? "yes" : "**no**") << " |\n";
+  for (const std::string& why : rs.not_ok_reasons) r << "| not ok because | " << why << " |\n";
   r << "| stable | " << (rs.stable ? "yes" : "**no**") << " |\n";
   r << "| samples expected / logged / gaps | " << rs.total.expected << " / " << rs.total.logged << " / "
     << rs.total.gaps << " |\n";
@@ -97,6 +169,7 @@ std::string format_report(const RunDescription& run, const RunSummary& rs, const
     }
     r << "\n";
   }
+  if (rs.realtime) format_realtime(r, *rs.realtime, plots);
   r << "\n## Streams\n\n| stream | expected | logged | gaps | duplicates |\n|---|---|---|---|---|\n";
   for (const auto& [name, j] : rs.streams.items()) {
     if (!j.contains("expected")) {
@@ -125,6 +198,8 @@ std::string format_report(const RunDescription& run, const RunSummary& rs, const
     r << "Plots were not rendered: " << (plots.note.empty() ? "disabled" : plots.note)
       << ". The gnuplot scripts and data are in plots/.\n\n";
   for (std::size_t i = 0; i < plots.scripts.size(); ++i) {
+    const std::string& stem = plots.scripts[i].stem;
+    if (rs.realtime && (stem == "command_age" || stem == "wake_late")) continue;  // under "Real time"
     r << "![" << plots.scripts[i].title << "](" << plots.files[i] << ")\n\n";
   }
   return r.str();

@@ -227,19 +227,7 @@ json completeness_json(const Completeness& c) {
 }  // namespace
 
 void DelayDistribution::add(std::int64_t ns) {
-  ++counts_[static_cast<std::int64_t>(std::llround(static_cast<double>(ns) / 10.0))];
-  ++n_;
-}
-
-double DelayDistribution::percentile_ns(double p) const {
-  if (n_ == 0) return 0.0;
-  const auto rank = static_cast<std::uint64_t>(std::ceil(p * static_cast<double>(n_)));
-  std::uint64_t cum = 0;
-  for (const auto& [q, c] : counts_) {
-    cum += c;
-    if (cum >= std::max<std::uint64_t>(rank, 1)) return static_cast<double>(q) * 10.0;
-  }
-  return static_cast<double>(counts_.rbegin()->first) * 10.0;
+  tens_of_ns_.add(static_cast<std::int64_t>(std::llround(static_cast<double>(ns) / 10.0)));
 }
 
 double RunSummary::loop_delay_s(double p) const {
@@ -551,12 +539,42 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
                        {"text", std::string(e.text_view())}});
   }
 
+  // ---- real time ----
+  if (meta.mode == "realtime") {
+    RealtimeInputs in;
+    in.read_block_records = block;
+    in.max_wake_buckets = std::max<std::size_t>(extras.max_trace_points / 2, 1);
+    if (streams.contains("truth")) {
+      in.truth.gaps = streams["truth"]["gaps"].get<std::uint64_t>();
+      in.truth.missing = streams["truth"]["missing"].get<std::uint64_t>();
+    }
+    // amb-monitor counts the batches it missed (RunExtras::summary_extra["log_batches"]); a replay
+    // does not know them and the truth stream's gaps stand in.
+    const json& batches =
+        extras.summary_extra.contains("log_batches") ? extras.summary_extra["log_batches"] : json();
+    if (batches.is_object()) {
+      std::uint64_t lost = 0;
+      for (const auto& [producer, b] : batches.items()) lost += b.value("lost", std::uint64_t{0});
+      in.lost_log_batches = lost;
+    }
+    out.realtime = summarize_realtime(reader, meta, in);
+  }
+  out.ok = complete;
+  if (!complete) out.not_ok_reasons.push_back("streams incomplete (see streams)");
+  if (out.realtime && out.realtime->sustained.has_value() && !*out.realtime->sustained) {
+    out.ok = false;
+    std::string why = "realtime not sustained:";
+    for (const std::string& r : out.realtime->reasons) why += (why.back() == ':' ? " " : "; ") + r;
+    out.not_ok_reasons.push_back(why);
+  }
+
   // ---- summary ----
   json& summary = out.summary;
   summary["name"] = meta.name;
   summary["rig"] = meta.rig;
   summary["mode"] = meta.mode;
-  summary["ok"] = complete;
+  summary["ok"] = out.ok;
+  summary["not_ok_reasons"] = out.not_ok_reasons;
   summary["sample_rate_hz"] = meta.sample_rate_hz;
   summary["duration_s"] = meta.duration_s > 0.0 ? meta.duration_s : run.t_end_s;
   summary["samples"] = completeness_json(total);
@@ -590,6 +608,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
   summary["standards_events"] = {{"worst_zone_seen", zone_name(standards.worst_zone())},
                                  {"api617_ever_exceeded", standards.api617_ever_exceeded()},
                                  {"vib_0pk_ever_exceeded", standards.vib_0pk_ever_exceeded()}};
+  summary["realtime"] = out.realtime ? out.realtime->section : json(nullptr);
   return out;
 }
 

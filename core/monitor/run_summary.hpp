@@ -6,10 +6,12 @@
 #include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/monitor/metrics.hpp"
+#include "core/monitor/realtime_summary.hpp"
 #include "core/monitor/records.hpp"
 #include "core/monitor/run_folder.hpp"
 #include "core/monitor/sample_log.hpp"
@@ -52,17 +54,16 @@ RunDescription describe_run(const SampleLogReader& reader, const std::string& lo
 class DelayDistribution {
  public:
   void add(std::int64_t ns);
-  std::uint64_t count() const { return n_; }
+  std::uint64_t count() const { return tens_of_ns_.count(); }
   /// Nearest-rank percentile in ns (p in (0, 1]); 0 if empty.
-  double percentile_ns(double p) const;
-  double max_ns() const { return n_ ? static_cast<double>(counts_.rbegin()->first) * 10.0 : 0.0; }
-  double min_ns() const { return n_ ? static_cast<double>(counts_.begin()->first) * 10.0 : 0.0; }
+  double percentile_ns(double p) const { return static_cast<double>(tens_of_ns_.percentile(p)) * 10.0; }
+  double max_ns() const { return static_cast<double>(tens_of_ns_.max()) * 10.0; }
+  double min_ns() const { return static_cast<double>(tens_of_ns_.min()) * 10.0; }
   /// Value in units of 10 ns -> count.
-  const std::map<std::int64_t, std::uint64_t>& counts() const { return counts_; }
+  const std::map<std::int64_t, std::uint64_t>& counts() const { return tens_of_ns_.counts(); }
 
  private:
-  std::map<std::int64_t, std::uint64_t> counts_;
-  std::uint64_t n_ = 0;
+  IntegerHistogram tens_of_ns_;
 };
 
 /// What the pass over the log found: summary.json without the plots' keys and RunExtras::summary_extra,
@@ -85,6 +86,9 @@ struct RunSummary {
   double speed_min_rpm = 0.0;
   double speed_max_rpm = 0.0;
   std::string sample_source;
+  std::optional<RealtimeSummary> realtime;  // realtime runs only
+  bool ok = false;                          // complete, and in realtime the rate sustained (when known)
+  std::vector<std::string> not_ok_reasons;
 
   /// Loop delay percentile in s with the computation sample; 0 when no step has both directions.
   double loop_delay_s(double p) const;

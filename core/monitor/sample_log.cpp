@@ -220,6 +220,9 @@ void write_metadata(hid_t file, const LogMetadata& m) {
   write_scalar_attr<double>(g, "duration_s", m.duration_s);
   write_scalar_attr<double>(g, "configured_delay_s", m.configured_delay_s);
   write_scalar_attr<std::int64_t>(g, "loop_steps", m.loop_steps);
+  write_scalar_attr<std::int64_t>(g, "cable_loop_steps",
+                                  m.cable_loop_steps >= 0 ? m.cable_loop_steps : m.loop_steps);
+  write_scalar_attr<std::int64_t>(g, "jitter_budget_steps", m.jitter_budget_steps);
   write_scalar_attr<std::uint64_t>(g, "expected_steps", m.expected_steps);
   write_string_array_attr(g, "channel_names", m.channel_names);
   write_scalar_attr<double>(g, "clearance_m", m.clearance_m);
@@ -262,6 +265,8 @@ LogMetadata read_metadata(hid_t file) {
   m.duration_s = read_scalar_attr<double>(g, "duration_s", 0.0);
   m.configured_delay_s = read_scalar_attr<double>(g, "configured_delay_s", 0.0);
   m.loop_steps = read_scalar_attr<std::int64_t>(g, "loop_steps", 0);
+  m.cable_loop_steps = read_scalar_attr<std::int64_t>(g, "cable_loop_steps", m.loop_steps);
+  m.jitter_budget_steps = read_scalar_attr<std::int64_t>(g, "jitter_budget_steps", 0);
   m.expected_steps = read_scalar_attr<std::uint64_t>(g, "expected_steps", 0);
   m.channel_names = read_string_array_attr(g, "channel_names");
   m.clearance_m = read_scalar_attr<double>(g, "clearance_m", 0.0);
@@ -510,14 +515,19 @@ struct SampleLogReader::Impl {
                               std::to_string(out.size()) + " beyond " + stream_name(s) + " (" +
                               std::to_string(counts[i]) + " rows)");
     }
+    read_rows(i, types[i].get(), first, out.size(), out.data());
+  }
+
+  /// Rows [first, first + count) of stream i's dataset into `out`, as memory type `mtype` (a compound
+  /// with some of the members converts only those).
+  void read_rows(std::size_t i, hid_t mtype, std::uint64_t first, std::size_t rows, void* out) const {
     H5Handle file_space(H5Dget_space(datasets[i].get()), H5Sclose, "H5Dget_space");
     const hsize_t start = first;
-    const hsize_t count = out.size();
+    const hsize_t count = rows;
     h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &start, nullptr, &count, nullptr),
              "H5Sselect_hyperslab");
     H5Handle mem_space(H5Screate_simple(1, &count, nullptr), H5Sclose, "H5Screate_simple");
-    h5_check(H5Dread(datasets[i].get(), types[i].get(), mem_space.get(), file_space.get(), H5P_DEFAULT,
-                     out.data()),
+    h5_check(H5Dread(datasets[i].get(), mtype, mem_space.get(), file_space.get(), H5P_DEFAULT, out),
              "H5Dread");
   }
 
@@ -630,15 +640,35 @@ void SampleLogReader::read_sequence(Stream s, std::uint64_t first, std::span<std
   // A compound memory type with the one member: HDF5 converts only that field.
   H5Handle mtype(H5Tcreate(H5T_COMPOUND, sizeof(std::uint64_t)), H5Tclose, "H5Tcreate");
   h5_check(H5Tinsert(mtype.get(), member, 0, H5T_NATIVE_UINT64), "H5Tinsert");
-  H5Handle file_space(H5Dget_space(impl_->datasets[i].get()), H5Sclose, "H5Dget_space");
-  const hsize_t start = first;
-  const hsize_t count = out.size();
-  h5_check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &start, nullptr, &count, nullptr),
-           "H5Sselect_hyperslab");
-  H5Handle mem_space(H5Screate_simple(1, &count, nullptr), H5Sclose, "H5Screate_simple");
-  h5_check(H5Dread(impl_->datasets[i].get(), mtype.get(), mem_space.get(), file_space.get(), H5P_DEFAULT,
-                   out.data()),
-           "H5Dread");
+  impl_->read_rows(i, mtype.get(), first, out.size(), out.data());
+}
+
+void SampleLogReader::read_truth_timing(std::uint64_t first, std::span<TruthTiming> out) const {
+  const auto i = static_cast<std::size_t>(Stream::kTruth);
+  if (out.empty()) return;
+  if (first + out.size() > impl_->counts[i]) {
+    throw std::out_of_range("SampleLogReader::read_truth_timing: rows beyond truth");
+  }
+  // Only the members the file has: HDF5 leaves the others as they are in `out` (the defaults).
+  H5Handle ftype(H5Dget_type(impl_->datasets[i].get()), H5Tclose, "H5Dget_type");
+  H5Handle mtype(H5Tcreate(H5T_COMPOUND, sizeof(TruthTiming)), H5Tclose, "H5Tcreate");
+  const auto member = [&](const char* name, std::size_t offset, hid_t type) {
+    if (H5Tget_member_index(ftype.get(), name) >= 0)
+      h5_check(H5Tinsert(mtype.get(), name, offset, type), "H5Tinsert");
+  };
+  member("step", offsetof(TruthTiming, step), H5T_NATIVE_UINT64);
+  member("time_s", offsetof(TruthTiming, time_s), H5T_NATIVE_DOUBLE);
+  member("applied_from_step", offsetof(TruthTiming, applied_from_step), H5T_NATIVE_UINT64);
+  member("applied_apply_step", offsetof(TruthTiming, applied_apply_step), H5T_NATIVE_UINT64);
+  member("newest_from_step", offsetof(TruthTiming, newest_from_step), H5T_NATIVE_UINT64);
+  member("wake_late_ns", offsetof(TruthTiming, wake_late_ns), H5T_NATIVE_INT64);
+  std::fill(out.begin(), out.end(), TruthTiming{});
+  impl_->read_rows(i, mtype.get(), first, out.size(), out.data());
+}
+
+bool SampleLogReader::has_member(Stream s, const char* member) const {
+  H5Handle ftype(H5Dget_type(impl_->datasets[static_cast<std::size_t>(s)].get()), H5Tclose, "H5Dget_type");
+  return H5Tget_member_index(ftype.get(), member) >= 0;
 }
 
 // ---- completeness -----------------------------------------------------------------------------------

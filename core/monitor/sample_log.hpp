@@ -16,6 +16,8 @@
 //     @name @rig @mode      strings ("rotor" | "beam", "lockstep" | "realtime")
 //     @sample_rate_hz @duration_s @configured_delay_s @clearance_m @sensor_gain_V_per_unit  (float64)
 //     @loop_steps (int64)   @expected_steps (uint64, 0 = unknown)
+//     @cable_loop_steps @jitter_budget_steps (int64; realtime: loop_steps = cable_loop_steps +
+//                           jitter_budget_steps; absent in older logs: read as loop_steps and 0)
 //     @displacement_unit    "m" (rotor) or "rad" (beam)
 //     @channel_names        fixed-length strings, one per channel (e.g. NDEX NDEY DEX DEY)
 //   /windows                compound {label: char[64], t0_s: f64, t1_s: f64}, one row per phase window
@@ -92,6 +94,11 @@ struct LogMetadata {
   /// loop_steps / sample_rate_hz. Compared with the measured loop delay in summary.json.
   double configured_delay_s = 0.0;
   std::int64_t loop_steps = 0;
+  /// The cable alone: uplink + downlink + one computation sample. In realtime the design loop delay
+  /// loop_steps adds the jitter budget to it; in lockstep both are loop_steps and the budget is 0.
+  /// Negative: not set (the writer stores loop_steps).
+  std::int64_t cable_loop_steps = -1;
+  std::int64_t jitter_budget_steps = 0;
   /// Number of sampling steps the experiment was meant to run (steps 0 .. expected_steps - 1);
   /// 0 = unknown, then completeness counts up to the highest step seen.
   std::uint64_t expected_steps = 0;
@@ -163,6 +170,16 @@ class SampleLogWriter {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The truth stream's timing members of one step (SampleLogReader::read_truth_timing).
+struct TruthTiming {
+  std::uint64_t step = 0;
+  double time_s = 0.0;
+  std::uint64_t applied_from_step = UINT64_MAX;
+  std::uint64_t applied_apply_step = UINT64_MAX;
+  std::uint64_t newest_from_step = UINT64_MAX;
+  std::int64_t wake_late_ns = 0;
+};
+
 /// Reads a sample log written by SampleLogWriter. Every read opens nothing new: the file stays open
 /// (read-only) for the reader's lifetime.
 class SampleLogReader {
@@ -199,6 +216,11 @@ class SampleLogReader {
   /// Command streams: from_step, or apply_step when `by_apply_step` (a lockstep rig gets one per step).
   void read_sequence(Stream s, std::uint64_t first, std::span<std::uint64_t> out,
                      bool by_apply_step = false) const;
+  /// The timing members of truth rows [first, first + out.size()) (reads only those members; members a
+  /// log written before them lacks keep TruthTiming's defaults).
+  void read_truth_timing(std::uint64_t first, std::span<TruthTiming> out) const;
+  /// Whether stream `s`'s dataset has a member of that name (logs written before a field existed lack it).
+  bool has_member(Stream s, const char* member) const;
 
  private:
   struct Impl;

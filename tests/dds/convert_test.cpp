@@ -43,6 +43,7 @@ TEST(Convert, MeasurementToSensorSampleToRecord) {
   EXPECT_EQ(r.speed_rad_s, m.speed_rad_s);
   EXPECT_EQ(r.rotor_angle_rad, m.rotor_angle_rad);
   EXPECT_EQ(r.status_flags, s.status_flags());
+  EXPECT_EQ(r.last_applied_from_step, 1225u);
   plant::Measurement touching = m;
   touching.saturated = false;
   touching.contact = true;
@@ -149,6 +150,14 @@ TEST(Convert, TruthToRigTruthToRecord) {
   }
   EXPECT_EQ(r.applied_command_V[2], 0.75);
   EXPECT_EQ(r.applied_from_step, 1226u);
+  EXPECT_EQ(r.applied_apply_step, 1234u);
+  EXPECT_EQ(r.newest_from_step, kNoCommand);  // lockstep and amb-sim: the realtime rig fills it
+  EXPECT_EQ(r.wake_late_ns, 0);
+  w.newest_from_step(1230);
+  w.wake_late_ns(4200);
+  to_record(w, r);
+  EXPECT_EQ(r.newest_from_step, 1230u);
+  EXPECT_EQ(r.wake_late_ns, 4200);
   EXPECT_EQ(r.contact, 1u);
   EXPECT_EQ(r.touchdown_events, 3u);
   applied.from_step = -1;
@@ -169,6 +178,22 @@ TEST(Convert, HopFateToLinkEventToRecord) {
   EXPECT_EQ(r.duplicated, 1u);
 }
 
+/// A LoopTiming whose quantiles are 1..8 us times `scale`.
+amb::msg::LoopTiming loop_timing(double scale) {
+  amb::msg::LoopTiming lt;
+  lt.iterations(1000);
+  lt.behind_schedule(2);
+  lt.wake_p50_s(1e-6 * scale);
+  lt.wake_p99_s(2e-6 * scale);
+  lt.wake_p999_s(3e-6 * scale);
+  lt.wake_max_s(4e-6 * scale);
+  lt.cost_p50_s(5e-6 * scale);
+  lt.cost_p99_s(6e-6 * scale);
+  lt.cost_p999_s(7e-6 * scale);
+  lt.cost_max_s(8e-6 * scale);
+  return lt;
+}
+
 TEST(Convert, StatusMessagesToRecords) {
   amb::msg::RigStatus rs;
   rs.rig_id(1);
@@ -179,6 +204,9 @@ TEST(Convert, StatusMessagesToRecords) {
   rs.held_commands(4);
   rs.touchdown_events(5);
   rs.max_step_compute_s(6e-6);
+  rs.on_time_steps(7);
+  rs.rejected_commands(8);
+  rs.timing(loop_timing(1.0));
   monitor::RigStatusRecord rr;
   to_record(rs, rr);
   EXPECT_EQ(rr.step, 10u);
@@ -188,26 +216,49 @@ TEST(Convert, StatusMessagesToRecords) {
   EXPECT_EQ(rr.held_commands, 4u);
   EXPECT_EQ(rr.touchdown_events, 5u);
   EXPECT_EQ(rr.max_step_compute_s, 6e-6);
+  EXPECT_EQ(rr.on_time_steps, 7u);
+  EXPECT_EQ(rr.rejected_commands, 8u);
+  const auto expect_timing = [](const monitor::LoopTimingRecord& t, double scale) {
+    EXPECT_EQ(t.iterations, 1000u);
+    EXPECT_EQ(t.behind_schedule, 2u);
+    EXPECT_EQ(t.wake_p50_s, 1e-6 * scale);
+    EXPECT_EQ(t.wake_p99_s, 2e-6 * scale);
+    EXPECT_EQ(t.wake_p999_s, 3e-6 * scale);
+    EXPECT_EQ(t.wake_max_s, 4e-6 * scale);
+    EXPECT_EQ(t.cost_p50_s, 5e-6 * scale);
+    EXPECT_EQ(t.cost_p99_s, 6e-6 * scale);
+    EXPECT_EQ(t.cost_p999_s, 7e-6 * scale);
+    EXPECT_EQ(t.cost_max_s, 8e-6 * scale);
+  };
+  expect_timing(rr.timing, 1.0);
   amb::msg::ControllerStatus cs;
   cs.updates(100);
   cs.loop_delay_steps(8);
   cs.median_update_s(1e-6);
+  cs.measured_loop_delay_steps(9);
+  cs.delay_departures(11);
+  cs.timing(loop_timing(1.0));
   monitor::ControllerStatusRecord cr;
   to_record(cs, cr);
   EXPECT_EQ(cr.updates, 100u);
   EXPECT_EQ(cr.loop_delay_steps, 8u);
   EXPECT_EQ(cr.median_update_s, 1e-6);
+  EXPECT_EQ(cr.measured_loop_delay_steps, 9);
+  EXPECT_EQ(cr.delay_departures, 11u);
+  expect_timing(cr.timing, 1.0);
   amb::msg::LinkStats ls;
   ls.direction(1);
   ls.forwarded(9);
   ls.delay_p99_s(1e-3);
   ls.configured_delay_s(2e-3);
+  ls.timing(loop_timing(2.0));
   monitor::LinkStatsRecord lr;
   to_record(ls, lr);
   EXPECT_EQ(lr.direction, 1u);
   EXPECT_EQ(lr.forwarded, 9u);
   EXPECT_EQ(lr.delay_p99_s, 1e-3);
   EXPECT_EQ(lr.configured_delay_s, 2e-3);
+  expect_timing(lr.timing, 2.0);
 }
 
 TEST(Convert, TheControlPathConversionsAllocateNothing) {

@@ -54,6 +54,7 @@ SensorRecord sensor(std::uint64_t step) {
   r.rotor_angle_rad = std::fmod(0.05 * static_cast<double>(step), 6.283);
   r.status_flags = step % 3;
   r.link_delay_ns = 333333;
+  r.last_applied_from_step = step >= 9 ? step - 9 : UINT64_MAX;
   return r;
 }
 
@@ -81,11 +82,28 @@ TEST(SampleLog, RoundTripOfEveryStreamAndTheMetadata) {
       t.displacement_sensor_m[2] = 1e-6 * static_cast<double>(k);
       t.contact = k == 50 ? 1 : 0;
       t.touchdown_events = k >= 50 ? 1 : 0;
+      t.applied_from_step = k >= 10 ? k - 10 : UINT64_MAX;
+      t.applied_apply_step = k >= 10 ? k : UINT64_MAX;
+      t.newest_from_step = k >= 8 ? k - 8 : UINT64_MAX;
+      t.wake_late_ns = 1000 + static_cast<std::int64_t>(k);
       w.append(t);
     }
-    w.append(RigStatusRecord{1, 10, 2, 0, 1, 2, 0, 1.5e-5});
-    w.append(ControllerStatusRecord{1, 10, 3, 8, 99, 0, 1, 2e-5, 1e-5});
-    w.append(LinkStatsRecord{1, 1, 100, 99, 1, 0, 1e-4, 2e-4, 3e-4, 1e-4});
+    const LoopTimingRecord timing{1000, 3, 1e-6, 2e-6, 3e-6, 4e-6, 5e-6, 6e-6, 7e-6, 8e-6};
+    RigStatusRecord rs{1, 10, 2, 0, 1, 2, 0, 1.5e-5};
+    rs.on_time_steps = 90;
+    rs.rejected_commands = 4;
+    rs.timing = timing;
+    w.append(rs);
+    ControllerStatusRecord cs{1, 10, 3, 8, 99, 0, 1, 2e-5, 1e-5};
+    cs.measured_loop_delay_steps = 10;
+    cs.delay_departures = 2;
+    cs.timing = timing;
+    cs.timing.cost_max_s = 9e-6;
+    w.append(cs);
+    LinkStatsRecord ls{1, 1, 100, 99, 1, 0, 1e-4, 2e-4, 3e-4, 1e-4};
+    ls.timing = timing;
+    ls.timing.wake_p99_s = 2.5e-6;
+    w.append(ls);
     w.append(LinkSampleRecord{1, 0, 7, 333333, 0, 1});
     w.append(make_event(1.0, 12000, "regulator_on", 1.0, "displacement regulator"));
     EXPECT_EQ(w.count(Stream::kSensorShore), 100u);
@@ -118,6 +136,7 @@ TEST(SampleLog, RoundTripOfEveryStreamAndTheMetadata) {
     EXPECT_EQ(sub[k].sensor_V, e.sensor_V);
     EXPECT_EQ(sub[k].rotor_angle_rad, e.rotor_angle_rad);
     EXPECT_EQ(sub[k].status_flags, e.status_flags);
+    EXPECT_EQ(sub[k].last_applied_from_step, e.last_applied_from_step);
   }
   EXPECT_EQ(r.sensor(Stream::kSensorShore)[42].link_delay_ns, 1042);
   EXPECT_EQ(r.command(Stream::kCommandShore)[99].command_V[3], 99.0);
@@ -129,6 +148,38 @@ TEST(SampleLog, RoundTripOfEveryStreamAndTheMetadata) {
   EXPECT_EQ(r.controller_status().at(0).loop_delay_steps, 8u);
   EXPECT_EQ(r.link_stats().at(0).dropped, 1u);
   EXPECT_EQ(r.link_sample().at(0).duplicated, 1);
+  const TruthRecord t55 = r.truth()[55];
+  EXPECT_EQ(t55.applied_from_step, 45u);
+  EXPECT_EQ(t55.applied_apply_step, 55u);
+  EXPECT_EQ(t55.newest_from_step, 47u);
+  EXPECT_EQ(t55.wake_late_ns, 1055);
+  EXPECT_EQ(r.truth()[5].applied_apply_step, UINT64_MAX);
+  std::vector<TruthTiming> timing_rows(3);
+  r.read_truth_timing(8, timing_rows);  // only the timing members
+  EXPECT_EQ(timing_rows[2].step, 10u);
+  EXPECT_EQ(timing_rows[2].applied_apply_step, 10u);
+  EXPECT_EQ(timing_rows[0].applied_from_step, UINT64_MAX);
+  EXPECT_EQ(timing_rows[0].newest_from_step, 0u);
+  EXPECT_EQ(timing_rows[1].wake_late_ns, 1009);
+  EXPECT_DOUBLE_EQ(timing_rows[1].time_s, 9.0 / 12000.0);
+  EXPECT_TRUE(r.has_member(Stream::kTruth, "wake_late_ns"));
+  EXPECT_FALSE(r.has_member(Stream::kTruth, "no_such_member"));
+  const RigStatusRecord rs = r.rig_status().at(0);
+  EXPECT_EQ(rs.on_time_steps, 90u);
+  EXPECT_EQ(rs.rejected_commands, 4u);
+  EXPECT_EQ(rs.timing.iterations, 1000u);
+  EXPECT_EQ(rs.timing.behind_schedule, 3u);
+  EXPECT_EQ(rs.timing.wake_p999_s, 3e-6);
+  EXPECT_EQ(rs.timing.cost_max_s, 8e-6);
+  const ControllerStatusRecord cs = r.controller_status().at(0);
+  EXPECT_EQ(cs.measured_loop_delay_steps, 10);
+  EXPECT_EQ(cs.delay_departures, 2u);
+  EXPECT_EQ(cs.timing.cost_max_s, 9e-6);
+  EXPECT_EQ(cs.timing.wake_p50_s, 1e-6);
+  EXPECT_EQ(r.link_stats().at(0).timing.wake_p99_s, 2.5e-6);
+  EXPECT_EQ(r.link_stats().at(0).timing.cost_p999_s, 7e-6);
+  EXPECT_EQ(m.cable_loop_steps, 8);  // not set: the writer stores loop_steps
+  EXPECT_EQ(m.jitter_budget_steps, 0);
   ASSERT_EQ(r.events().size(), 1u);
   EXPECT_EQ(r.events()[0].kind_view(), "regulator_on");
   EXPECT_EQ(r.events()[0].text_view(), "displacement regulator");
@@ -154,6 +205,15 @@ assert (s['step'] == np.arange(100)).all()
 t = f['truth'][:]
 assert abs(t['displacement_sensor_m'][77, 2] - 77e-6) < 1e-18
 assert t['contact'][50] == 1
+assert t['applied_apply_step'][55] == 55 and t['newest_from_step'][55] == 47 and t['wake_late_ns'][55] == 1055
+rs = f['rig_status'][:]
+assert rs['timing_iterations'][0] == 1000 and rs['timing_behind_schedule'][0] == 3, rs.dtype
+assert rs['timing_wake_p999_s'][0] == 3e-6 and rs['on_time_steps'][0] == 90
+cs = f['controller_status'][:]
+assert cs['timing_cost_max_s'][0] == 9e-6 and cs['measured_loop_delay_steps'][0] == 10
+assert f['link_stats'][:]['timing_wake_p99_s'][0] == 2.5e-6
+assert 'last_applied_from_step' in f['sensor_subsea'].dtype.names
+assert int(f.attrs['cable_loop_steps']) == 8 and int(f.attrs['jitter_budget_steps']) == 0
 e = f['events'][:]
 assert e['kind'][0] == b'regulator_on', e['kind'][0]
 a = f.attrs
