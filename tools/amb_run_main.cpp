@@ -3,7 +3,8 @@
 //
 //   amb-run EXPERIMENT.toml [--out DIR] [--only rig,link,shore,monitor]
 //
-// Exit status: 0 when the run completed and summary.json says ok; 1 when a process failed or the
+// Exit status: 0 when the run completed and summary.json says ok; 3 when a realtime run completed but the
+// host did not sustain its rate (summary.json's realtime section); 1 when a process failed or the
 // outcome cannot be determined (the message names the process); 2 for bad input.
 #include <signal.h>
 #include <sched.h>
@@ -297,7 +298,14 @@ int main(int argc, char** argv) {
     try {
       in >> summary;
       amb::tools::print_result_table(summary);
-      if (!summary.value("ok", false)) result = amb::kExitRunFailed;
+      if (!summary.value("ok", false)) {
+        // Only the realtime verdict failed: say so apart from a failed run.
+        const auto reasons = summary.value("not_ok_reasons", nlohmann::json::array());
+        const bool only_realtime =
+            reasons.size() == 1 && reasons[0].get<std::string>().rfind("realtime not sustained", 0) == 0;
+        result = only_realtime ? amb::kExitRealtimeNotSustained : amb::kExitRunFailed;
+        for (const auto& r : reasons) spdlog::warn("not ok: {}", r.get<std::string>());
+      }
     } catch (const std::exception& e) {
       spdlog::error("cannot read {}: {}", summary_file.string(), e.what());
       result = amb::kExitRunFailed;

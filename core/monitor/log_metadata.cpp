@@ -1,17 +1,10 @@
 #include "core/monitor/log_metadata.hpp"
 
-#include <algorithm>
-
 namespace amb::monitor {
 
 int cable_loop_steps(const experiment::Experiment& e) { return e.uplink_steps + e.downlink_steps + 1; }
 
-int jitter_budget_steps(const experiment::Experiment& e) {
-  // Experiment::jitter_budget_steps is being added beside this (issue 13); loop_steps already includes
-  // it in realtime, so the difference is the key's value before and after it lands.
-  if (e.mode != "realtime") return 0;
-  return std::max(0, e.loop_steps - cable_loop_steps(e));
-}
+int jitter_budget_steps(const experiment::Experiment& e) { return e.jitter_budget_steps; }
 
 LogMetadata log_metadata(const experiment::Experiment& e) {
   LogMetadata m;

@@ -16,5 +16,8 @@ class ConfigError : public std::runtime_error {
 inline constexpr int kExitBadInput = 2;
 /// Exit status when the run itself failed (a process died, the outcome could not be determined).
 inline constexpr int kExitRunFailed = 1;
+/// A realtime run that completed with every stream logged, but the host did not keep the sample rate (the
+/// summary's realtime section says why): the results are not what the controller was designed for.
+inline constexpr int kExitRealtimeNotSustained = 3;
 
 }  // namespace amb
