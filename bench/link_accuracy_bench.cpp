@@ -15,9 +15,11 @@
 // Baselines in the same run: a raw clock_nanosleep(TIMER_ABSTIME) loop at the link loop's priority (how
 // late any sleeping thread wakes on this host), and for delay 0 the ratio of the end-to-end latency to one
 // direct DDS hop (the median egress hop): the emulator adds (ratio - 1) hops. With --forwarder-baseline
-// (default on) the CPU and hop cases run again with a bare take-and-write forwarder in the link's place
-// (this binary, --role forward): its CPU and its added hops are the floor of any Fast DDS forwarder with
-// these endpoints and QoS on this host, and the link's CPU is printed as a ratio to it.
+// (default on) the CPU case runs again with two bare take-and-write forwarders in the link's place (this
+// binary, --role forward: a WaitSet thread; --role forward-listener: the readers' listeners on Fast DDS's
+// receive threads), --cpu-repeats times, interleaved, and the hop case with the WaitSet one: their CPU and
+// added hops are the floor of any Fast DDS forwarder with these endpoints and QoS on this host. The
+// summary line gives the medians and the link's CPU as a ratio to the listener forwarder.
 //
 // Scheduling: this process's threads, Fast DDS's included, run SCHED_FIFO 30 (--endpoint-priority; 0 =
 // SCHED_OTHER) with the sender and receivers at 40, as amb-link arranges its own: a real-time rig and
@@ -27,6 +29,7 @@
 //   link_accuracy_bench [--link BIN/amb-link] [--delays-ms 0.2,0.5,1] [--rate-hz 2000] [--seconds 5]
 //                       [--cpu-rate-hz 12000] [--cpu-seconds 5] [--bound-us 20] [--hop-case true]
 //                       [--endpoint-priority 30] [--baseline-seconds 2] [--forwarder-baseline true]
+//                       [--cpu-repeats 3]
 //                       [--qos-file configs/dds/qos.xml] [--json FILE]
 //
 // Prints one row per case and "p99 <= bound: yes/no"; the link CPU% column is the link's utime+stime from
@@ -126,8 +129,9 @@ struct CaseResult {
   std::string link_log_tail;
 };
 
-amb::dds::ParticipantOptions participant_options(const amb::experiment::Experiment& e, const std::string& partition,
-                                                 int domain, const std::string& name) {
+amb::dds::ParticipantOptions participant_options(const amb::experiment::Experiment& e,
+                                                 const std::string& partition, int domain,
+                                                 const std::string& name) {
   amb::dds::ParticipantOptions o;
   o.qos_file = e.dds.qos_file;
   o.partition = partition;
@@ -154,15 +158,19 @@ std::string write_experiment(const fs::path& dir, const std::string& label, doub
   return file.string();
 }
 
-// With `forwarder` the process in the link's place is this binary with --role forward (run_forwarder): it
-// has no state handshake, so the case starts once its four endpoints matched ours and ends with SIGTERM.
+// With a `forwarder` role ("forward": the WaitSet forwarder, "forward-listener": the listener one) the
+// process in the link's place is this binary with --role <role> (run_forwarder): it has no state
+// handshake, so the case starts once its four endpoints matched ours and ends with SIGTERM.
 CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::string& label, double rate_hz,
-                    double delay_s, double seconds, bool forwarder = false) {
+                    double delay_s, double seconds, const std::string& forwarder_role = "") {
+  const bool forwarder = !forwarder_role.empty();
+  static int cases = 0;  // repeats of one label get partitions of their own
   CaseResult r;
   r.label = label;
   r.rate_hz = rate_hz;
   r.delay_s = delay_s;
-  const std::string partition = "amb-bench-" + std::to_string(getpid()) + "-" + label;
+  const std::string partition =
+      "amb-bench-" + std::to_string(getpid()) + "-" + label + "-" + std::to_string(++cases);
   const std::string exp_file = write_experiment(dir, label, rate_hz, delay_s, seconds, partition);
   const amb::experiment::Experiment e = amb::experiment::load_experiment(exp_file);
 
@@ -184,10 +192,11 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_w(shore, amb::dds::kExperimentControlTopic,
                                                                     "state");
 
-  const fs::path log = dir / ("amb-link_" + label + ".log");
+  const fs::path log = dir / ("amb-link_" + label + "_" + std::to_string(cases) + ".log");
   const fs::path self = fs::canonical("/proc/self/exe");
   std::vector<std::string> args{link_bin.string(), "--config", exp_file, "--partition", partition};
-  if (forwarder) args = {self.string(), "--role", "forward", "--config", exp_file, "--partition", partition};
+  if (forwarder)
+    args = {self.string(), "--role", forwarder_role, "--config", exp_file, "--partition", partition};
   amb::SpawnOptions spawn_options;
   spawn_options.output_file = log.string();
   spawn_options.null_stdin = false;
@@ -351,7 +360,8 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
   std::string line;
   while (std::getline(in, line)) {
     if (line.find("scheduling") != std::string::npos || line.find("one-hop") != std::string::npos ||
-        line.find("pacing") != std::string::npos || line.find("memory") != std::string::npos) {
+        line.find("pacing") != std::string::npos || line.find("memory") != std::string::npos ||
+        line.find("release timing") != std::string::npos) {
       r.link_log_tail += line + "\n";
     }
     if (const auto u = line.find("uplink "), d = line.find("downlink ");
@@ -364,13 +374,34 @@ CaseResult run_case(const fs::path& link_bin, const fs::path& dir, const std::st
 }
 
 // The floor of any DDS forwarder, measured in the same run (--forwarder-baseline): this binary started
-// again with --role forward, in the link's place. It has the link's four control-path endpoints (same
-// participants, domains, partition and QoS profile) and one WaitSet loop that writes every sample the moment
-// it takes it: no delay line, no pacing, no log, no statistics. What it costs at 12 kHz each way is what
+// again with --role forward or forward-listener, in the link's place. It has the link's four control-path
+// endpoints (same participants, domains, partition and QoS profile) and writes every sample the moment it
+// takes it: no delay line, no pacing, no log, no statistics. What it costs at 12 kHz each way is what
 // Fast DDS's reception and writes alone cost; the link cannot cost less than that.
+//   forward           one thread waits on a WaitSet of both readers, takes and writes (a wake-up per
+//                     arrival);
+//   forward-listener  each reader's DataReaderListener takes and writes on Fast DDS's receive thread (no
+//                     wake-up of another thread at all): the floor amb-link's listener design is held to.
 // Scheduled as amb-link schedules itself: with AMB_LINK_SCHED_FIFO=1, Fast DDS's threads SCHED_FIFO 30 and
 // the loop 40; it stamps link_release_ns as the link does, so the egress hop is measured alike.
-int run_forwarder(const std::string& exp_file, const std::string& partition) {
+template <typename Reader, typename Writer>
+class ForwardingListener : public eprosima::fastdds::dds::DataReaderListener {
+ public:
+  ForwardingListener(Reader& in, Writer& out) : in_(in), out_(out) {}
+  void on_data_available(eprosima::fastdds::dds::DataReader*) override {
+    while (in_.take(sample_)) {
+      sample_.link_release_ns(monotonic_ns());
+      out_.write(sample_);
+    }
+  }
+
+ private:
+  Reader& in_;
+  Writer& out_;
+  typename Writer::Sample sample_;
+};
+
+int run_forwarder(const std::string& exp_file, const std::string& partition, bool listener) {
   const amb::experiment::Experiment e = amb::experiment::load_experiment(exp_file);
   const char* fifo_env = std::getenv("AMB_LINK_SCHED_FIFO");
   const bool fifo = fifo_env != nullptr && std::string(fifo_env) == "1";
@@ -378,19 +409,33 @@ int run_forwarder(const std::string& exp_file, const std::string& partition) {
   amb::dds::Participant subsea(participant_options(e, partition, e.dds.subsea_domain, "forwarder-subsea"));
   amb::dds::Participant shore(participant_options(e, partition, e.dds.shore_domain, "forwarder-shore"));
   const std::string control = "control_realtime";
-  amb::dds::Reader<amb::msg::SensorSamplePubSubType> sensor_in(subsea, amb::dds::kSensorTopic, control,
-                                                               false);
-  amb::dds::Writer<amb::msg::ActuatorCommandPubSubType> command_out(subsea, amb::dds::kCommandTopic, control);
-  amb::dds::Writer<amb::msg::SensorSamplePubSubType> sensor_out(shore, amb::dds::kSensorTopic, control);
-  amb::dds::Reader<amb::msg::ActuatorCommandPubSubType> command_in(shore, amb::dds::kCommandTopic, control,
-                                                                   false);
+  using SensorReader = amb::dds::Reader<amb::msg::SensorSamplePubSubType>;
+  using CommandReader = amb::dds::Reader<amb::msg::ActuatorCommandPubSubType>;
+  using SensorWriter = amb::dds::Writer<amb::msg::SensorSamplePubSubType>;
+  using CommandWriter = amb::dds::Writer<amb::msg::ActuatorCommandPubSubType>;
+  SensorReader sensor_in(subsea, amb::dds::kSensorTopic, control, false);
+  CommandWriter command_out(subsea, amb::dds::kCommandTopic, control);
+  SensorWriter sensor_out(shore, amb::dds::kSensorTopic, control);
+  CommandReader command_in(shore, amb::dds::kCommandTopic, control, false);
+  amb::dds::install_stop_signals();
+  if (listener) {
+    ForwardingListener<SensorReader, SensorWriter> up(sensor_in, sensor_out);
+    ForwardingListener<CommandReader, CommandWriter> down(command_in, command_out);
+    // The readers' own listeners count matches; the bench side waits for the match, not this process.
+    sensor_in.get()->set_listener(&up, eprosima::fastdds::dds::StatusMask::data_available());
+    command_in.get()->set_listener(&down, eprosima::fastdds::dds::StatusMask::data_available());
+    while (!amb::dds::stop_requested().load()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    sensor_in.get()->set_listener(nullptr, eprosima::fastdds::dds::StatusMask::none());
+    command_in.get()->set_listener(nullptr, eprosima::fastdds::dds::StatusMask::none());
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // a callback under way finishes
+    return 0;
+  }
   eprosima::fastdds::dds::WaitSet ws;
   ws.attach_condition(sensor_in.condition());
   ws.attach_condition(command_in.condition());
   eprosima::fastdds::dds::ConditionSeq active;
   amb::msg::SensorSample sm;
   amb::msg::ActuatorCommand cm;
-  amb::dds::install_stop_signals();
   if (fifo) amb::linkemu::raise_realtime_priority(40);
   while (!amb::dds::stop_requested().load()) {
     ws.wait(active, eprosima::fastrtps::Duration_t(0, 100000000));
@@ -406,6 +451,12 @@ int run_forwarder(const std::string& exp_file, const std::string& partition) {
   ws.detach_condition(sensor_in.condition());
   ws.detach_condition(command_in.condition());
   return 0;
+}
+
+double median_of(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 == 1 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
 }
 
 // The floor of any sleeping loop on this host, measured in the same run: a thread at the link loop's
@@ -465,14 +516,18 @@ int main(int argc, char** argv) {
                  "configs/dds/qos.xml)")
       ->check(CLI::ExistingFile);
   std::string role, role_config, role_partition;
-  app.add_option("--role", role, "internal: 'forward' runs the bare forwarder")
-      ->check(CLI::IsMember({"forward"}));
+  int cpu_repeats = 3;
+  app.add_option("--cpu-repeats", cpu_repeats,
+                 "runs of the CPU case and its two forwarders, interleaved; the summary takes medians");
+  app.add_option("--role", role,
+                 "internal: 'forward' runs the bare WaitSet forwarder, 'forward-listener' the listener one")
+      ->check(CLI::IsMember({"forward", "forward-listener"}));
   app.add_option("--config", role_config, "internal (--role forward): the generated experiment");
   app.add_option("--partition", role_partition, "internal (--role forward): the partition");
   CLI11_PARSE(app, argc, argv);
-  if (role == "forward") {
+  if (!role.empty()) {
     try {
-      return run_forwarder(role_config, role_partition);
+      return run_forwarder(role_config, role_partition, role == "forward-listener");
     } catch (const std::exception& ex) {
       std::fprintf(stderr, "forwarder: %s\n", ex.what());
       return 1;
@@ -497,12 +552,17 @@ int main(int argc, char** argv) {
       label << d << "ms";
       results.push_back(run_case(link_bin, dir, label.str(), rate_hz, d * 1e-3, seconds));
     }
-    if (cpu_rate_hz > 0) results.push_back(run_case(link_bin, dir, "cpu", cpu_rate_hz, 0.5e-3, cpu_seconds));
+    // The CPU case and its floors take turns, so that a change of the host's load falls on all three.
+    for (int rep = 0; cpu_rate_hz > 0 && rep < std::max(1, cpu_repeats); ++rep) {
+      results.push_back(run_case(link_bin, dir, "cpu", cpu_rate_hz, 0.5e-3, cpu_seconds));
+      if (!forwarder_baseline) continue;
+      results.push_back(run_case(link_bin, dir, "fwd-cpu", cpu_rate_hz, 0.0, cpu_seconds, "forward"));
+      results.push_back(
+          run_case(link_bin, dir, "lfwd-cpu", cpu_rate_hz, 0.0, cpu_seconds, "forward-listener"));
+    }
     if (hop_case) results.push_back(run_case(link_bin, dir, "hop", rate_hz, 0.0, seconds));
-    if (forwarder_baseline && cpu_rate_hz > 0)
-      results.push_back(run_case(link_bin, dir, "fwd-cpu", cpu_rate_hz, 0.0, cpu_seconds, true));
     if (forwarder_baseline && hop_case)
-      results.push_back(run_case(link_bin, dir, "fwd-hop", rate_hz, 0.0, seconds, true));
+      results.push_back(run_case(link_bin, dir, "fwd-hop", rate_hz, 0.0, seconds, "forward"));
   } catch (const std::exception& ex) {
     spdlog::error("{}", ex.what());
     return 1;
@@ -597,23 +657,40 @@ int main(int argc, char** argv) {
         r.label.c_str(), r.link_cpu_percent, r.link_loop_cpu_percent,
         r.link_cpu_percent - r.link_loop_cpu_percent);
   }
-  const CaseResult* link_cpu = nullptr;
-  const CaseResult* fwd_cpu = nullptr;
+  std::vector<double> link_cpu, fwd_cpu, lfwd_cpu, ratios;
   for (const auto& r : results) {
-    if (r.label == "cpu") link_cpu = &r;
-    if (r.label == "fwd-cpu") fwd_cpu = &r;
+    if (r.label == "cpu") link_cpu.push_back(r.link_cpu_percent);
+    if (r.label == "fwd-cpu") fwd_cpu.push_back(r.link_cpu_percent);
+    if (r.label == "lfwd-cpu") lfwd_cpu.push_back(r.link_cpu_percent);
   }
-  if (link_cpu != nullptr && fwd_cpu != nullptr) {
+  // The ratio of each repeat (the link and the listener forwarder ran back to back), then their median.
+  for (std::size_t i = 0; i < std::min(link_cpu.size(), lfwd_cpu.size()); ++i)
+    ratios.push_back(link_cpu[i] / lfwd_cpu[i]);
+  if (!link_cpu.empty() && !fwd_cpu.empty() && !lfwd_cpu.empty()) {
+    auto list = [](const std::vector<double>& v) {
+      std::string out;
+      char one[32];
+      for (double x : v) {
+        std::snprintf(one, sizeof one, "%s%.1f", out.empty() ? "" : ", ", x);
+        out += one;
+      }
+      return out;
+    };
     std::printf(
-        "CPU at %.0f Hz each way: amb-link %.1f %%, bare forwarder %.1f %% (the floor of Fast DDS's "
-        "reception "
-        "and writes): ratio %.2f\n",
-        cpu_rate_hz, link_cpu->link_cpu_percent, fwd_cpu->link_cpu_percent,
-        link_cpu->link_cpu_percent / fwd_cpu->link_cpu_percent);
+        "CPU at %.0f Hz each way, %% of one core, median of %zu runs: amb-link %.1f %% [%s]; bare WaitSet "
+        "forwarder %.1f %% [%s]; bare listener forwarder %.1f %% [%s] (the floor of Fast DDS's reception and "
+        "writes); amb-link / listener forwarder %.2f (median of the per-run ratios), amb-link / WaitSet "
+        "forwarder %.2f\n",
+        cpu_rate_hz, link_cpu.size(), median_of(link_cpu), list(link_cpu).c_str(), median_of(fwd_cpu),
+        list(fwd_cpu).c_str(), median_of(lfwd_cpu), list(lfwd_cpu).c_str(), median_of(ratios),
+        median_of(link_cpu) / median_of(fwd_cpu));
     j.push_back({{"case", "cpu_summary"},
-                 {"link_cpu_percent", link_cpu->link_cpu_percent},
-                 {"forwarder_cpu_percent", fwd_cpu->link_cpu_percent},
-                 {"ratio", link_cpu->link_cpu_percent / fwd_cpu->link_cpu_percent}});
+                 {"runs", link_cpu.size()},
+                 {"link_cpu_percent", median_of(link_cpu)},
+                 {"forwarder_cpu_percent", median_of(fwd_cpu)},
+                 {"listener_forwarder_cpu_percent", median_of(lfwd_cpu)},
+                 {"ratio", median_of(ratios)},
+                 {"ratio_waitset", median_of(link_cpu) / median_of(fwd_cpu)}});
   }
   std::printf("endpoints (this process): %s\n", endpoint_sched.c_str());
   std::printf("mean signed error (us, >0 = late):");

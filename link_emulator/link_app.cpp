@@ -9,17 +9,19 @@
 #include <cstdlib>
 #include <thread>
 
+#include "core/dds/convert.hpp"
 #include "link_emulator/realtime_pacing.hpp"
 
 namespace amb::linkemu {
 
 // Realtime mode, SCHED_FIFO priorities if the process may have them (else it stays as it is, and says so
-// once): the loop above Fast DDS's threads (created by the main thread at the lower priority before the
-// participants exist, and inheriting it), so that a reception never delays a release already being spun
-// for. Both are above every SCHED_OTHER task of the host: on a loaded 2-core host a SCHED_OTHER reception
-// thread wakes milliseconds late.
-// Opt-in (environment AMB_LINK_SCHED_FIFO=1): on a host without a core to spare, FIFO threads that spin
-// take the CPU from the rig and the controller (a loaded 2-core host lost the realtime beam that way).
+// once): the release thread above Fast DDS's threads (created by the main thread at the lower priority
+// before the participants exist, and inheriting it; the receptions run on them), so that a burst of
+// receptions never delays a release that is due. Both are above every SCHED_OTHER task of the host: on a
+// loaded 2-core host a SCHED_OTHER reception thread wakes milliseconds late.
+// Opt-in (environment AMB_LINK_SCHED_FIFO=1): on a host without a core to spare, FIFO threads take the
+// CPU from the rig and the controller (a loaded 2-core host lost the realtime beam that way when the loop
+// still spun).
 constexpr int kLoopPriority = 40;
 constexpr int kDdsThreadPriority = 30;
 
@@ -57,6 +59,8 @@ void LinkApp::publish_stats(bool final) {
   loop_->stats_box().read(s);
   if (s.seq == 0 || (!final && s.seq == published_seq_)) return;  // nothing new since the last publication
   published_seq_ = s.seq;
+  amb::msg::LoopTiming timing;  // the release thread serves both directions
+  dds::to_msg(summarize(s.timing), timing);
   for (std::uint32_t d = 0; d < 2; ++d) {
     const link::StatsSnapshot& st = s.direction[d];
     amb::msg::LinkStats m;
@@ -70,6 +74,7 @@ void LinkApp::publish_stats(bool final) {
     m.delay_p99_s(final ? st.run_p99_s : st.window_p99_s);
     m.delay_max_s(final ? st.run_max_s : st.window_max_s);
     m.configured_delay_s(s.configured_delay_s[d]);
+    m.timing(timing);
     stats_->write(m);
   }
 }
@@ -125,14 +130,16 @@ int LinkApp::run_lockstep() {
 }
 
 int LinkApp::run_realtime() {
-  spdlog::info("amb-link: loop scheduling {} (Fast DDS threads: {})",
+  spdlog::info("amb-link: release thread scheduling {} (Fast DDS threads, where the receptions run: {})",
                fifo_requested() ? raise_realtime_priority(kLoopPriority)
                                 : std::string("SCHED_OTHER (AMB_LINK_SCHED_FIFO unset)"),
                dds_threads_scheduling_);
+  fine_timer_slack();  // the release thread sleeps to the microsecond; SCHED_OTHER's default slack is 50 us
   spdlog::info("amb-link: memory {}", lock_memory());
   loop_->realtime_start(dds::monotonic_ns());
   while (!dds::stop_requested().load() && loop_->realtime_iteration()) {
   }
+  loop_->realtime_stop();
   loop_->flush_events();
   spdlog::info(
       "amb-link: one-hop transport latency (median of the last {}): uplink {} ns, downlink {} ns{}; to DDS "
@@ -142,10 +149,16 @@ int LinkApp::run_realtime() {
       loop_->hop_reception_ns(0), loop_->hop_reception_ns(1));
   const PacingCounters& p = loop_->pacing();
   spdlog::info(
-      "amb-link: pacing: {} waits ({} woken by data), {} spins, {} messages released; wakeup latency q{:.0f} "
-      "{} ns, lead {} ns, mean time between spins {} ns",
-      p.waits, p.data_wakes, p.spins, p.released, 100.0 * link::WakePacer::Options{}.quantile,
-      loop_->pacer().latency_quantile_ns(), loop_->pacer().lead_ns(), loop_->pacer().mean_gap_ns());
+      "amb-link: pacing: {} sleeps ({} cut short by a reception), {} messages released, {} reception "
+      "callbacks, sleeps asked {} ns early (median wake-up latency)",
+      p.waits, p.data_wakes, p.released, loop_->reception_callbacks(), loop_->wake_lead_ns());
+  const LoopTimingSummary t = summarize(loop_->timing());
+  spdlog::info(
+      "amb-link: release timing: {} passes, {} releases behind schedule (> 1 sample); wake (write - due) "
+      "p50/p99/p99.9/max {:.1f}/{:.1f}/{:.1f}/{:.1f} us; cost of a pass p50/p99/p99.9/max "
+      "{:.1f}/{:.1f}/{:.1f}/{:.1f} us",
+      t.iterations, t.behind_schedule, 1e6 * t.wake_p50_s, 1e6 * t.wake_p99_s, 1e6 * t.wake_p999_s,
+      1e6 * t.wake_max_s, 1e6 * t.cost_p50_s, 1e6 * t.cost_p99_s, 1e6 * t.cost_p999_s, 1e6 * t.cost_max_s);
   return 0;
 }
 

@@ -6,9 +6,9 @@
 // the 10 Hz housekeeping thread (LinkStats from the loop's snapshots, experiment control) beside it.
 //
 // lockstep:  link::LockstepLink (the same code as amb-sim): whole-sample delays, one command per rig step.
-// realtime:  link::RealtimeChannel per direction: release at absolute deadlines on CLOCK_MONOTONIC, one
-//            loop for both that blocks on the readers' WaitSet until shortly before the next release and
-//            spins only the last few microseconds (link::WakePacer).
+// realtime:  link::RealtimeChannel per direction: each sample is taken and scheduled in a listener on
+//            Fast DDS's receive thread, and one release thread for both directions sleeps to each release
+//            at its absolute deadline on CLOCK_MONOTONIC (link_loop.hpp).
 #include <memory>
 #include <string>
 

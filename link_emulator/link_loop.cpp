@@ -1,9 +1,11 @@
 #include "link_emulator/link_loop.hpp"
 
+#include <errno.h>
 #include <time.h>
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include "core/dds/app.hpp"
 #include "core/dds/convert.hpp"
@@ -22,43 +24,26 @@ std::int64_t realtime_minus_monotonic_ns() noexcept {
   return (static_cast<std::int64_t>(r.tv_sec) - m.tv_sec) * 1000000000LL + (r.tv_nsec - m.tv_nsec);
 }
 
-// Takes the next valid sample and when Fast DDS received it, on CLOCK_MONOTONIC: the reception stamp, not
-// the moment this loop got round to taking it (it may have been spinning towards a release). Falls back to
-// `now_ns` when the stamp is missing or implausible.
-template <typename Sample>
-bool take_received(eprosima::fastdds::dds::DataReader* reader, Sample& out, std::int64_t offset_ns,
-                   std::int64_t now_ns, std::int64_t& arrival_ns) noexcept {
-  eprosima::fastdds::dds::SampleInfo info;
-  while (reader->take_next_sample(&out, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-    if (!info.valid_data) continue;
-    const std::int64_t received = info.reception_timestamp.to_ns() - offset_ns;
-    arrival_ns = (received <= now_ns && now_ns - received < 100000000LL) ? received : now_ns;
-    return true;
-  }
-  return false;
-}
-
 eprosima::fastrtps::Duration_t duration_from_ns(std::int64_t ns) noexcept {
   ns = std::max<std::int64_t>(0, ns);
   return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(ns / 1000000000LL),
                                         static_cast<std::uint32_t>(ns % 1000000000LL));
 }
 
-// Spins on CLOCK_MONOTONIC until `deadline_ns`; returns the time it left at.
-std::int64_t spin_until_ns(std::int64_t deadline_ns) noexcept {
-  std::int64_t now = dds::monotonic_ns();
-  while (now < deadline_ns) {
-#if defined(__x86_64__) || defined(__i386__)
-    __builtin_ia32_pause();
-#endif
-    now = dds::monotonic_ns();
-  }
-  return now;
+timespec timespec_from_ns(std::int64_t ns) noexcept {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(ns / 1000000000LL);
+  ts.tv_nsec = static_cast<long>(ns % 1000000000LL);
+  return ts;
 }
 
 std::int64_t compensation(const HopLatencyEstimator& app, const HopLatencyEstimator& rx) noexcept {
   return app.estimate_ns() > 0 ? app.estimate_ns() : rx.estimate_ns();
 }
+
+// How many arrivals a ring holds between two passes of the release thread: 4096 samples is 340 ms at
+// 12 kHz, longer than the kernel's real-time throttling (50 ms a second) keeps a thread off the CPU.
+constexpr std::size_t kRingCapacity = 4096;
 
 }  // namespace
 
@@ -70,8 +55,6 @@ LinkLoop::LinkLoop(const experiment::Experiment& e, SensorReader& sensor_in, Sen
       command_in_(command_in),
       command_out_(command_out),
       log_(log) {
-  ws_.attach_condition(sensor_in_.condition());
-  ws_.attach_condition(command_in_.condition());
   active_.reserve(4);
   event_.rig_id(e_.rig_id);
   stats_every_ = std::max<std::int64_t>(1, std::llround(0.1 / e_.sample_time_s));
@@ -79,6 +62,10 @@ LinkLoop::LinkLoop(const experiment::Experiment& e, SensorReader& sensor_in, Sen
     lockstep_ = std::make_unique<link::LockstepLink>(e_.link, e_.sample_time_s, e_.min_loop_steps,
                                                      e_.rig_info.command_channels.size());
     snapshot_.configured_delay_s = {e_.uplink_steps * e_.sample_time_s, e_.downlink_steps * e_.sample_time_s};
+    // Only lockstep waits on the readers: in realtime a wait set attached to them would be signalled (a
+    // mutex and a condition variable) on every arrival for nobody.
+    ws_.attach_condition(sensor_in_.condition());
+    ws_.attach_condition(command_in_.condition());
   } else {
     rt_up_ = std::make_unique<link::RealtimeChannel<amb::msg::SensorSample>>(
         link::make_realtime_channel<amb::msg::SensorSample>(e_.link, link::Direction::kUplink));
@@ -87,12 +74,19 @@ LinkLoop::LinkLoop(const experiment::Experiment& e, SensorReader& sensor_in, Sen
     snapshot_.configured_delay_s = {rt_up_->direction().nominal_delay_s(),
                                     rt_dn_->direction().nominal_delay_s()};
     compensate_ = e_.link.realtime.time_base == link::TimeBase::kSourceStamp;
+    rx_up_ = std::make_unique<Reception<amb::msg::SensorSample>>(*rt_up_, wake_, compensate_, kRingCapacity);
+    rx_dn_ =
+        std::make_unique<Reception<amb::msg::ActuatorCommand>>(*rt_dn_, wake_, compensate_, kRingCapacity);
+    period_ns_ = std::llround(e_.sample_time_s * 1e9);
   }
 }
 
 LinkLoop::~LinkLoop() {
-  ws_.detach_condition(sensor_in_.condition());
-  ws_.detach_condition(command_in_.condition());
+  realtime_stop();
+  if (lockstep_) {
+    ws_.detach_condition(sensor_in_.condition());
+    ws_.detach_condition(command_in_.condition());
+  }
 }
 
 void LinkLoop::log_event(std::uint32_t direction, std::uint64_t step, const link::HopFate& fate) noexcept {
@@ -158,7 +152,127 @@ bool LinkLoop::lockstep_done() const noexcept {
   return resolved_ >= e_.steps && final_seen_ && last_command_ >= last_forwarded_;
 }
 
-// --- realtime -----------------------------------------------------------------------------------------
+// --- realtime: reception ------------------------------------------------------------------------------
+
+template <typename Msg>
+Reception<Msg>::Reception(link::RealtimeChannel<Msg>& channel, ReleaseWake& wake, bool compensate,
+                          std::size_t ring_capacity)
+    : channel_(channel), wake_(wake), compensate_(compensate), ring_(ring_capacity) {}
+
+template <typename Msg>
+void Reception<Msg>::attach(eprosima::fastdds::dds::DataReader* reader) {
+  reader_ = reader;
+  previous_ = const_cast<eprosima::fastdds::dds::DataReaderListener*>(reader->get_listener());
+  // What arrived before is taken here, before the listener exists, so that the ring has one producer at a
+  // time; a sample that arrives in between is taken by the next callback.
+  take_all(reader);
+  enabled_.store(true);
+  eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::data_available();
+  mask << eprosima::fastdds::dds::StatusMask::subscription_matched();
+  reader->set_listener(this, mask);
+}
+
+template <typename Msg>
+void Reception<Msg>::detach() {
+  if (reader_ == nullptr) return;
+  enabled_.store(false);
+  reader_->set_listener(previous_, eprosima::fastdds::dds::StatusMask::subscription_matched());
+  while (in_callback_.load() != 0) std::this_thread::yield();
+  reader_ = nullptr;
+}
+
+template <typename Msg>
+void Reception<Msg>::on_subscription_matched(eprosima::fastdds::dds::DataReader* reader,
+                                             const eprosima::fastdds::dds::SubscriptionMatchedStatus& s) {
+  if (previous_ != nullptr) previous_->on_subscription_matched(reader, s);
+}
+
+template <typename Msg>
+void Reception<Msg>::on_data_available(eprosima::fastdds::dds::DataReader* reader) {
+  in_callback_.fetch_add(1);
+  if (enabled_.load(std::memory_order_relaxed)) {
+    const std::size_t before = probe_ != nullptr ? probe_() : 0;
+    take_all(reader);
+    if (probe_ != nullptr) allocations_.fetch_add(probe_() - before, std::memory_order_relaxed);
+    callbacks_.fetch_add(1, std::memory_order_relaxed);
+  }
+  in_callback_.fetch_sub(1);
+}
+
+// Takes every sample the reader holds. The arrival is Fast DDS's reception stamp (CLOCK_REALTIME, moved
+// to CLOCK_MONOTONIC), or now if the stamp is implausible. With time_base = "source_stamp" the sample is
+// released early by the median latency of one DDS hop up to the application (the sender's stamp to this
+// callback; only the first sample of a callback gives a clean one, the others waited behind it): the hop
+// from the link to the receiver is the same kind of hop, so the delay from the sender's stamp to the
+// receiver taking the sample is the configured one.
+template <typename Msg>
+void Reception<Msg>::take_all(eprosima::fastdds::dds::DataReader* reader) noexcept {
+  eprosima::fastdds::dds::SampleInfo info;
+  const std::int64_t offset = realtime_minus_monotonic_ns();
+  const std::int64_t now = dds::monotonic_ns();
+  bool first = true;
+  while (reader->take_next_sample(&arrival_.message, &info) ==
+         eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    const std::int64_t received = info.reception_timestamp.to_ns() - offset;
+    const std::int64_t arrival = (received <= now && now - received < 100000000LL) ? received : now;
+    const std::int64_t stamp = arrival_.message.stamp_ns();
+    hop_rx_.add(arrival - stamp);
+    if (first) hop_app_.add(now - stamp);
+    first = false;
+    arrival_.decision = channel_.decide(arrival, compensate_ ? stamp - hop_compensation_ns() : stamp);
+    if (arrival_.decision.result != link::ScheduleResult::kScheduled) continue;
+    if (!ring_.push(arrival_)) {
+      channel_.stats().on_dropped_overflow();
+      continue;
+    }
+    wake_.on_pushed(arrival_.decision.release_ns);
+  }
+}
+
+template <typename Msg>
+std::int64_t Reception<Msg>::hop_compensation_ns() const noexcept {
+  return compensation(hop_app_, hop_rx_);
+}
+
+template class Reception<amb::msg::SensorSample>;
+template class Reception<amb::msg::ActuatorCommand>;
+
+// --- realtime: release ---------------------------------------------------------------------------------
+
+void LinkLoop::realtime_start(std::int64_t epoch_ns) {
+  rt_up_->start(epoch_ns);
+  rt_dn_->start(epoch_ns);
+  next_stats_ns_ = epoch_ns + kStatsPeriod_ns;
+  rx_up_->attach(sensor_in_.get());
+  rx_dn_->attach(command_in_.get());
+  listening_ = true;
+}
+
+void LinkLoop::realtime_stop() {
+  if (!listening_) return;
+  rx_up_->detach();
+  rx_dn_->detach();
+  listening_ = false;
+}
+
+std::int64_t LinkLoop::hop_compensation_ns(int d) const noexcept {
+  return d == 0 ? rx_up_->hop_compensation_ns() : rx_dn_->hop_compensation_ns();
+}
+std::int64_t LinkLoop::hop_reception_ns(int d) const noexcept {
+  return d == 0 ? rx_up_->hop_reception_ns() : rx_dn_->hop_reception_ns();
+}
+
+void LinkLoop::set_reception_allocation_probe(std::size_t (*thread_allocations)() noexcept) noexcept {
+  rx_up_->set_allocation_probe(thread_allocations);
+  rx_dn_->set_allocation_probe(thread_allocations);
+}
+std::size_t LinkLoop::reception_allocations() const noexcept {
+  return rx_up_->allocations() + rx_dn_->allocations();
+}
+std::uint64_t LinkLoop::reception_callbacks() const noexcept {
+  return rx_up_->callbacks() + rx_dn_->callbacks();
+}
 
 void LinkLoop::add_event(std::uint32_t direction, std::uint64_t step, std::int64_t delay_ns,
                          bool duplicate) noexcept {
@@ -170,117 +284,101 @@ void LinkLoop::flush_events() noexcept {
   for (std::size_t i = 0; i < n_pending_; ++i) {
     const PendingEvent& p = pending_[i];
     log_event(p.direction, p.step, link::HopFate{true, p.duplicate, 0, p.delay_ns});
-    log_.flush_due(dds::monotonic_ns());
   }
   n_pending_ = 0;
   log_.flush_due(dds::monotonic_ns());
 }
 
-void LinkLoop::realtime_start(std::int64_t epoch_ns) noexcept {
-  rt_up_->start(epoch_ns);
-  rt_dn_->start(epoch_ns);
-  next_stats_ns_ = epoch_ns + kStatsPeriod_ns;
-}
-
-std::int64_t LinkLoop::hop_compensation_ns(int d) const noexcept {
-  return compensation(hop_app_[d], hop_rx_[d]);
-}
-std::int64_t LinkLoop::hop_reception_ns(int d) const noexcept { return hop_rx_[d].estimate_ns(); }
-
-// One pass of the realtime loop, one thread for both directions (docs/architecture.md section 4):
-//
-//   1. If the next release (or the 100 ms statistics snapshot) is further away than the pacer's lead,
-//      block on the WaitSet of both readers with a timeout of exactly that time minus the lead: an
-//      arriving sample wakes it, nothing polls.
-//   2. Take every sample both readers hold and schedule it (release = source stamp - transport
-//      compensation + delay; the arrival is Fast DDS's reception stamp).
-//   3. If the next release is within the lead, spin to it and write every message due, both directions,
-//      then log their LinkSampleEvents after the data has gone out.
-//
-// The lead is what the host's wakeup latency needs (WakePacer: a quantile of the measured latencies of
-// timed-out waits, capped so that spinning takes at most a fixed share of the time between releases).
-// With time_base = "source_stamp" the sample is released early by the median latency of one DDS hop up to
-// the application (sender's stamp to this loop waking on it, measured only on samples that woke the loop
-// from its wait): the hop from the link to the receiver is the same kind of hop, so the delay from the
-// sender's stamp to the receiver taking the sample is the configured one.
-bool LinkLoop::realtime_iteration() noexcept {
-  std::int64_t now = dds::monotonic_ns();
-  std::int64_t due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
-  std::int64_t blocked_from = 0, woke = 0;
-  if (!pacer_.should_spin(now, due)) {
-    const std::int64_t release_wake = pacer_.block_until_ns(due);
-    const std::int64_t wake = std::min({release_wake, next_stats_ns_, now + kStatsPeriod_ns});
-    if (wake > now) {
-      blocked_from = now;
-      active_.clear();
-      const auto rc = ws_.wait(active_, duration_from_ns(wake - now));
-      woke = dds::monotonic_ns();
-      ++pacing_.waits;
-      if (rc == eprosima::fastrtps::types::ReturnCode_t::RETCODE_TIMEOUT) {
-        if (wake == release_wake) pacer_.on_timed_wake(wake, woke);
-        blocked_from = 0;  // not woken by data: no clean hop sample
-      } else {
-        ++pacing_.data_wakes;
-      }
-    }
+// Sleeps to the earliest release of either direction (or the next statistics snapshot), unless a
+// reception already left something in a ring. The release time is published before the rings are looked
+// at again, so a reception that pushes after that look sees it and posts if its message is due sooner: no
+// wake-up is lost, and at most one is spurious. A timed sleep ends late by the host's wake-up latency, so
+// it is asked to end that much early (the median of the recent timed wakes, at most half a sample): the
+// median release is then on time, without a spin.
+void LinkLoop::sleep_to_next_release() noexcept {
+  const std::int64_t release = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
+  const std::int64_t due = std::min(release, next_stats_ns_);
+  wake_.sleeping_until_ns.store(due, std::memory_order_seq_cst);
+  if (!rx_up_->empty() || !rx_dn_->empty()) {
+    wake_.sleeping_until_ns.store(ReleaseWake::kAwake, std::memory_order_seq_cst);
+    return;
   }
-  const std::int64_t offset = realtime_minus_monotonic_ns();
-  now = dds::monotonic_ns();
-  std::int64_t arrival = 0;
-  // A sample that Fast DDS received while the loop was blocked and that woke it gives a clean hop.
-  auto clean = [&](std::int64_t arrival_ns) {
-    return blocked_from != 0 && arrival_ns >= blocked_from && arrival_ns <= woke;
+  const std::int64_t deadline = due == release ? due - lead_ns_ : due;
+  const timespec ts = timespec_from_ns(deadline);
+  ++pacing_.waits;
+  while (true) {
+    if (sem_clockwait(&wake_.semaphore, CLOCK_MONOTONIC, &ts) == 0) {
+      ++pacing_.data_wakes;
+      break;
+    }
+    if (errno == ETIMEDOUT) {
+      wake_latency_.add(dds::monotonic_ns() - deadline);
+      lead_ns_ = std::min(wake_latency_.estimate_ns(), period_ns_ / 2);
+      break;
+    }
+    if (errno != EINTR) break;
+  }
+  wake_.sleeping_until_ns.store(ReleaseWake::kAwake, std::memory_order_seq_cst);
+}
+
+// Moves what the receptions handed over into the delay lines, writes everything due (data first, both
+// directions), then logs the events and records the pass: wake = the first write minus the earliest due
+// time written (an early write counts as 0), cost = the pass from waking to the events logged.
+void LinkLoop::release_due() noexcept {
+  const std::int64_t woke = dds::monotonic_ns();
+  while (rx_up_->pop(arrival_up_)) rt_up_->enqueue(arrival_up_.message, arrival_up_.decision);
+  while (rx_dn_->pop(arrival_dn_)) rt_dn_->enqueue(arrival_dn_.message, arrival_dn_.decision);
+  // What falls due within the lead goes now: the next sleep would end late by about that much anyway.
+  const std::int64_t now = dds::monotonic_ns() + lead_ns_;
+  std::int64_t first_write = 0, first_due = 0;
+  LoopTimingHistograms& t = snapshot_.timing;
+  auto account = [&](std::int64_t written, std::int64_t due) {
+    if (first_write == 0) {
+      first_write = written;
+      first_due = due;
+    }
+    if (written - due > period_ns_) ++t.behind_schedule;
+    ++pacing_.released;
   };
-  while (take_received(sensor_in_.get(), sm_, offset, now, arrival)) {
-    const std::int64_t stamp = sm_.stamp_ns();
-    hop_rx_[0].add(arrival - stamp);
-    if (clean(arrival)) hop_app_[0].add(woke - stamp);
-    rt_up_->schedule(sm_, arrival, compensate_ ? stamp - compensation(hop_app_[0], hop_rx_[0]) : stamp);
+  while (rt_up_->pop_due(now, rs_)) {
+    const std::int64_t w = dds::monotonic_ns();
+    rs_.message.link_delay_ns(rs_.delay_ns);
+    rs_.message.link_release_ns(w);
+    sensor_out_.write(rs_.message);
+    add_event(0, rs_.message.step(), rs_.delay_ns, rs_.duplicate);
+    if ((rs_.message.status_flags() & amb::msg::kSensorFinal) != 0) final_sensor_released_ = true;
+    account(w, rs_.release_ns);
   }
-  while (take_received(command_in_.get(), cm_, offset, now, arrival)) {
-    const std::int64_t stamp = cm_.stamp_ns();
-    hop_rx_[1].add(arrival - stamp);
-    if (clean(arrival)) hop_app_[1].add(woke - stamp);
-    rt_dn_->schedule(cm_, arrival, compensate_ ? stamp - compensation(hop_app_[1], hop_rx_[1]) : stamp);
+  while (rt_dn_->pop_due(now, rcmd_)) {
+    const std::int64_t w = dds::monotonic_ns();
+    rcmd_.message.link_delay_ns(rcmd_.delay_ns);
+    rcmd_.message.link_release_ns(w);
+    if (rcmd_.duplicate)
+      rcmd_.message.status_flags(rcmd_.message.status_flags() | amb::msg::kCommandDuplicate);
+    command_out_.write(rcmd_.message);
+    add_event(1, rcmd_.message.from_step(), rcmd_.delay_ns, rcmd_.duplicate);
+    account(w, rcmd_.release_ns);
   }
-  now = dds::monotonic_ns();
-  due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
-  if (due != link::kNever && pacer_.should_spin(now, due)) {
-    now = spin_until_ns(due);
-    pacer_.on_release(due);
-    ++pacing_.spins;
-    // Everything due goes out first (data, both directions), then the events.
-    while (rt_up_->pop_due(now, rs_)) {
-      rs_.message.link_delay_ns(rs_.delay_ns);
-      rs_.message.link_release_ns(dds::monotonic_ns());
-      sensor_out_.write(rs_.message);
-      add_event(0, rs_.message.step(), rs_.delay_ns, rs_.duplicate);
-      if ((rs_.message.status_flags() & amb::msg::kSensorFinal) != 0) final_sensor_released_ = true;
-      ++pacing_.released;
-    }
-    while (rt_dn_->pop_due(now, rcmd_)) {
-      rcmd_.message.link_delay_ns(rcmd_.delay_ns);
-      rcmd_.message.link_release_ns(dds::monotonic_ns());
-      if (rcmd_.duplicate)
-        rcmd_.message.status_flags(rcmd_.message.status_flags() | amb::msg::kCommandDuplicate);
-      command_out_.write(rcmd_.message);
-      add_event(1, rcmd_.message.from_step(), rcmd_.delay_ns, rcmd_.duplicate);
-      ++pacing_.released;
-    }
-    // Events wait while another release is about to fall due (they take longer than the data).
-    const std::int64_t next_due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
-    if (!pacer_.should_spin(dds::monotonic_ns(), next_due)) flush_events();
-  } else if (n_pending_ > 0) {
+  if (first_write != 0) {
     flush_events();
+    t.wake.record(first_write - first_due);
+    t.cost.record(dds::monotonic_ns() - woke);
+    ++t.iterations;
   }
+}
+
+bool LinkLoop::realtime_iteration() noexcept {
+  sleep_to_next_release();
+  release_due();
+  const std::int64_t now = dds::monotonic_ns();
   if (now >= next_stats_ns_) {
-    flush_events();
     snapshot_stats();
     next_stats_ns_ += kStatsPeriod_ns;
+    if (next_stats_ns_ <= now) next_stats_ns_ = now + kStatsPeriod_ns;
   }
   // Done when the last sample has gone through and the line has been empty for a while.
-  if (final_sensor_released_ && rt_up_->in_flight() == 0 && rt_dn_->in_flight() == 0) {
-    flush_events();
+  if (final_sensor_released_ && rt_up_->in_flight() == 0 && rt_dn_->in_flight() == 0 && rx_up_->empty() &&
+      rx_dn_->empty()) {
     if (quiet_since_ == 0) quiet_since_ = now;
     if (now - quiet_since_ > 200000000LL) return false;
   } else {

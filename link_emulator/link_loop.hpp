@@ -1,16 +1,32 @@
 #pragma once
 // The link's per-sample body, apart from its lifecycle (link_app.hpp): what amb-link does with each sample
 // and command, as functions a test drives in-process with real DDS endpoints and an allocation counter
-// (tests/loops/link_loop_test.cpp). REAL-TIME SAFE throughout: no allocation, lock, exception or log line.
-// Statistics leave the loop as snapshots through a wait-free box every 100 ms; the housekeeping thread
-// publishes them (LinkStats, a reliable write) apart from the sample path.
+// (tests/loops/link_loop_test.cpp). Nothing here allocates, takes a lock that can block, throws or formats
+// a log line once configured; the test counts allocations on both threads of the realtime path.
+// Statistics and the release thread's timing leave as snapshots through a wait-free box every 100 ms; the
+// housekeeping thread publishes them (LinkStats, a reliable write) apart from the sample path.
 //
 // lockstep:  lockstep_serve() after each wait on the WaitSet: link::LockstepLink (the same code as
 //            amb-sim) decides each hop, one command per rig step goes out as soon as the step is resolved.
-// realtime:  realtime_iteration(), one pass of the loop described at its definition (link_loop.cpp).
+// realtime:  two stages per direction (docs/architecture.md section 4):
+//   reception  a DataReaderListener on Fast DDS's receive thread of that direction's participant takes
+//              each sample as it arrives, decides its fate and release time (RealtimeChannel::decide:
+//              delay profile, jitter, loss, outages, counters) and pushes (sample, decision) into a
+//              preallocated single-producer single-consumer ring. It posts the release thread's semaphore
+//              only when the sample is due before the time that thread sleeps to.
+//   release    one thread for both directions, realtime_iteration(): sleeps to the next release with
+//              sem_clockwait(CLOCK_MONOTONIC, absolute deadline, asked early by the median wake-up latency
+//              it measures), moves the rings into the delay lines (ordered by release time), writes
+//              everything due in both directions, then logs the LinkSampleEvents and records its timing
+//              (LoopTimingHistograms). No spinning.
+#include <semaphore.h>
+
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <limits>
 #include <memory>
 
 #include "amb/idl/amb_types.h"
@@ -21,22 +37,106 @@
 #include "core/experiment/experiment.hpp"
 #include "core/link/link.hpp"
 #include "core/link/lockstep_link.hpp"
-#include "core/link/wake_pacer.hpp"
+#include "core/link/realtime_channel.hpp"
+#include "core/util/latency_histogram.hpp"
+#include "core/util/spsc_ring.hpp"
 #include "core/util/triple_buffer.hpp"
 #include "link_emulator/realtime_pacing.hpp"
 
 namespace amb::linkemu {
 
-/// Both directions' statistics as the loop last snapshot them (index 0 uplink, 1 downlink).
+/// Both directions' statistics as the loop last snapshot them (index 0 uplink, 1 downlink), and the
+/// realtime release thread's timing since the start of the run (wake = write - due, cost = one pass).
 struct LinkSnapshot {
   std::array<link::StatsSnapshot, 2> direction{};
   std::array<double, 2> configured_delay_s{};
+  LoopTimingHistograms timing{};
   std::uint64_t seq = 0;  // counts snapshots
 };
 
-/// What the realtime loop's pacing did (reported at the end of a run).
+/// What the realtime release thread did (reported at the end of a run).
 struct PacingCounters {
-  std::uint64_t waits = 0, data_wakes = 0, spins = 0, released = 0;
+  std::uint64_t waits = 0;       // sleeps to a deadline
+  std::uint64_t data_wakes = 0;  // of which cut short by a reception with an earlier release
+  std::uint64_t released = 0;    // messages written, both directions
+};
+
+/// Where a reception tells the release thread to wake earlier than it planned: the thread publishes the
+/// deadline it sleeps to (kAwake while it is awake and will look at the rings anyway), a reception posts the
+/// semaphore only for a message due before that deadline, and takes the deadline away when it does, so
+/// that one early wake costs one post.
+struct ReleaseWake {
+  static constexpr std::int64_t kAwake = std::numeric_limits<std::int64_t>::min();
+  ReleaseWake() { sem_init(&semaphore, 0, 0); }
+  ~ReleaseWake() { sem_destroy(&semaphore); }
+  ReleaseWake(const ReleaseWake&) = delete;
+  ReleaseWake& operator=(const ReleaseWake&) = delete;
+  /// Reception thread: a message due at `release_ns` is in the ring. REAL-TIME SAFE.
+  void on_pushed(std::int64_t release_ns) noexcept {
+    std::int64_t until = sleeping_until_ns.load(std::memory_order_seq_cst);
+    while (release_ns < until) {
+      if (sleeping_until_ns.compare_exchange_weak(until, kAwake, std::memory_order_seq_cst)) {
+        sem_post(&semaphore);
+        return;
+      }
+    }
+  }
+  sem_t semaphore;
+  std::atomic<std::int64_t> sleeping_until_ns{kAwake};
+};
+
+/// The reception stage of one realtime direction: Fast DDS calls on_data_available() on the receive thread
+/// of the reader's participant. Everything it calls is REAL-TIME SAFE; set_allocation_probe() lets a test
+/// count allocations on that thread.
+template <typename Msg>
+class Reception : public eprosima::fastdds::dds::DataReaderListener {
+ public:
+  struct Arrival {
+    Msg message{};
+    typename link::RealtimeChannel<Msg>::Decision decision{};
+  };
+  /// Configure step (allocates the ring).
+  Reception(link::RealtimeChannel<Msg>& channel, ReleaseWake& wake, bool compensate,
+            std::size_t ring_capacity);
+
+  /// Installs this listener on `reader` (data_available; the reader's own listener keeps getting
+  /// subscription_matched) / puts the reader's own back and waits for a callback under way to finish.
+  /// Not real-time safe (they call into Fast DDS's entity locks).
+  void attach(eprosima::fastdds::dds::DataReader* reader);
+  void detach();
+
+  void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
+  void on_subscription_matched(eprosima::fastdds::dds::DataReader* reader,
+                               const eprosima::fastdds::dds::SubscriptionMatchedStatus& status) override;
+
+  /// Release thread only. REAL-TIME SAFE.
+  bool pop(Arrival& out) noexcept { return ring_.pop(out); }
+  bool empty() const noexcept { return ring_.empty(); }
+
+  std::int64_t hop_compensation_ns() const noexcept;
+  std::int64_t hop_reception_ns() const noexcept { return hop_rx_.estimate_ns(); }
+  void set_allocation_probe(std::size_t (*thread_allocations)() noexcept) noexcept {
+    probe_ = thread_allocations;
+  }
+  std::size_t allocations() const noexcept { return allocations_.load(std::memory_order_relaxed); }
+  std::uint64_t callbacks() const noexcept { return callbacks_.load(std::memory_order_relaxed); }
+
+ private:
+  void take_all(eprosima::fastdds::dds::DataReader* reader) noexcept;
+
+  link::RealtimeChannel<Msg>& channel_;
+  ReleaseWake& wake_;
+  bool compensate_;
+  SpscRing<Arrival> ring_;
+  Arrival arrival_;
+  HopLatencyEstimator hop_rx_, hop_app_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  eprosima::fastdds::dds::DataReaderListener* previous_ = nullptr;
+  std::atomic<bool> enabled_{false};
+  std::atomic<int> in_callback_{0};
+  std::atomic<std::uint64_t> callbacks_{0};
+  std::size_t (*probe_)() noexcept = nullptr;
+  std::atomic<std::size_t> allocations_{0};
 };
 
 class LinkLoop {
@@ -62,18 +162,28 @@ class LinkLoop {
   std::int64_t resolved_steps() const noexcept { return resolved_; }
 
   // Realtime.
-  /// Starts the channels' clocks (call once, right before the first iteration).
-  void realtime_start(std::int64_t epoch_ns) noexcept;
-  /// One pass of the realtime loop. Returns false once the run is over (the final sample went through and
-  /// the line has been empty for 200 ms).
+  /// Starts the channels' clocks and installs the reception listeners (call once, from the thread that
+  /// then calls realtime_iteration(), right before the first). Not real-time safe (Fast DDS entity calls).
+  void realtime_start(std::int64_t epoch_ns);
+  /// Takes the listeners off the readers (end of the run; the destructor does it too).
+  void realtime_stop();
+  /// One pass of the release thread: sleep to the next release, write what is due, log it. Returns false
+  /// once the run is over (the final sample went through and the line has been empty for 200 ms).
+  /// REAL-TIME SAFE.
   bool realtime_iteration() noexcept;
-  /// The events still held back, into the log (end of the run).
+  /// The events still held back, into the log (end of the run). REAL-TIME SAFE.
   void flush_events() noexcept;
   const PacingCounters& pacing() const noexcept { return pacing_; }
-  const link::WakePacer& pacer() const noexcept { return pacer_; }
+  const LoopTimingHistograms& timing() const noexcept { return snapshot_.timing; }
+  std::int64_t wake_lead_ns() const noexcept { return lead_ns_; }
   std::int64_t hop_compensation_ns(int direction) const noexcept;
   std::int64_t hop_reception_ns(int direction) const noexcept;
   bool compensates() const noexcept { return compensate_; }
+  /// Counts allocations on the reception threads with `thread_allocations` (a test's per-thread counter).
+  void set_reception_allocation_probe(std::size_t (*thread_allocations)() noexcept) noexcept;
+  /// Allocations the probe saw inside the reception callbacks, and how many callbacks ran.
+  std::size_t reception_allocations() const noexcept;
+  std::uint64_t reception_callbacks() const noexcept;
 
   /// Takes a snapshot of both directions' statistics into the box (the window restarts). The loops call it
   /// every 100 ms; the app once more at the end.
@@ -106,10 +216,21 @@ class LinkLoop {
   std::int64_t resolved_ = 0, last_forwarded_ = -1, last_command_ = -1;
   bool final_seen_ = false;
   // realtime
+  void sleep_to_next_release() noexcept;
+  void release_due() noexcept;
   std::unique_ptr<link::RealtimeChannel<amb::msg::SensorSample>> rt_up_;
   std::unique_ptr<link::RealtimeChannel<amb::msg::ActuatorCommand>> rt_dn_;
+  ReleaseWake wake_;
+  std::unique_ptr<Reception<amb::msg::SensorSample>> rx_up_;
+  std::unique_ptr<Reception<amb::msg::ActuatorCommand>> rx_dn_;
+  Reception<amb::msg::SensorSample>::Arrival arrival_up_;
+  Reception<amb::msg::ActuatorCommand>::Arrival arrival_dn_;
   link::Released<amb::msg::SensorSample> rs_;
   link::Released<amb::msg::ActuatorCommand> rcmd_;
+  std::int64_t period_ns_ = 0;
+  HopLatencyEstimator wake_latency_;  // timed wakes: how late after the asked time (a median, like a hop)
+  std::int64_t lead_ns_ = 0;
+  bool listening_ = false;
   struct PendingEvent {  // a LinkSampleEvent waiting until the releases due at the same time are out
     std::uint32_t direction = 0;
     std::uint64_t step = 0;
@@ -119,8 +240,6 @@ class LinkLoop {
   std::array<PendingEvent, 64> pending_{};
   std::size_t n_pending_ = 0;
   bool compensate_ = false;
-  HopLatencyEstimator hop_rx_[2], hop_app_[2];
-  link::WakePacer pacer_;
   PacingCounters pacing_;
   bool final_sensor_released_ = false;
   std::int64_t quiet_since_ = 0;

@@ -35,6 +35,8 @@ std::string raise_realtime_priority(int priority) noexcept {
   }
 }
 
+void fine_timer_slack() noexcept { prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL); }
+
 std::string lock_memory() noexcept {
   try {
     if (mlockall(MCL_CURRENT) == 0) return "locked (mlockall MCL_CURRENT)";

@@ -1,7 +1,7 @@
 #pragma once
-// Timing helpers of the link's realtime loop (docs/architecture.md section 4, realtime mode): waking at absolute
-// deadlines on CLOCK_MONOTONIC, and estimating the DDS transport latency of one hop so that the link can
-// release a sample that much early and the delay it experiences end to end (rig stamp to shore reception)
+// Timing helpers of the link's realtime loop (docs/architecture.md section 4, realtime mode): waking at
+// absolute deadlines on CLOCK_MONOTONIC, and estimating the DDS transport latency of one hop so that the link
+// can release a sample that much early and the delay it experiences end to end (rig stamp to shore reception)
 // is the configured one.
 //
 //   raise_realtime_priority(40);               // configure: SCHED_FIFO if permitted, else stays as it is
@@ -10,7 +10,6 @@
 //   hop.add(arrival_ns - sample.stamp_ns);     // on every arrival whose stamp is on this clock
 //   channel.schedule(sample, arrival_ns, sample.stamp_ns - hop.estimate_ns());
 //
-// When to block and when to spin towards a release is core/link/wake_pacer.hpp (pure logic, tested).
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -22,6 +21,10 @@ namespace amb::linkemu {
 /// the privilege (no CAP_SYS_NICE, no RLIMIT_RTPRIO) the policy stays as it was; the result says which.
 /// Configure step: not real-time safe (it builds a string). Never throws.
 std::string raise_realtime_priority(int priority) noexcept;
+
+/// A 1 ns timer slack for the calling thread, so that its timed sleeps end when asked (SCHED_OTHER's
+/// default slack lets the kernel wake it up to 50 us late). Configure step. Never throws.
+void fine_timer_slack() noexcept;
 
 /// Locks the pages the process has mapped now (mlockall(MCL_CURRENT)), so that the loop does not page
 /// fault on them later; not MCL_FUTURE, which would make later allocations fail under a small

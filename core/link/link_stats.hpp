@@ -1,52 +1,26 @@
 #pragma once
 // Streaming statistics of one link direction, for the LinkStats topic (10 Hz) and summary.json.
 //
-// Delays go into a fixed log-linear histogram (the layout of HdrHistogram): values below 128 ns have a
-// bucket each, and every octave [2^e, 2^(e+1)) ns above is split into 128 equal buckets, up to 2^37 ns
-// (137 s; larger values land in the last bucket). A quantile is the midpoint of the bucket that holds the
-// nearest-rank sample, clamped to the exact min and max seen, so its relative error is below 1/256
-// (0.4 %). Memory is allocated once at construction; record() and the quantile queries never allocate.
+// Delays go into a fixed log-linear histogram (amb::BasicLatencyHistogram, the layout of HdrHistogram):
+// values below 256 ns have a bucket each, and every octave [2^e, 2^(e+1)) ns above is split into 128 equal
+// buckets, up to 2^38 ns (275 s; larger values land in the last bucket). A quantile is the upper edge of
+// the bucket that holds the nearest-rank sample, clamped to the exact maximum: never below the exact
+// quantile, and above it by less than 1/128 (0.8 %). The buckets are a fixed array in the object; record()
+// and the quantile queries never allocate.
 //
 // Counters: received = messages that entered the link; forwarded = messages released, copies included;
 // dropped = lost to outage + random loss + full buffer; duplicated = copies made; late = (realtime)
 // messages whose transport already exceeded the configured delay, released on arrival.
 // Invariant once the link is empty: received = forwarded - duplicated + dropped.
+#include <atomic>
 #include <cstdint>
-#include <vector>
+
+#include "core/util/latency_histogram.hpp"
 
 namespace amb::link {
 
-class DelayHistogram {
- public:
-  DelayHistogram();
-
-  /// Adds one delay (negative values count as 0). REAL-TIME SAFE.
-  void record(std::int64_t delay_ns) noexcept;
-  /// Forgets every value. REAL-TIME SAFE.
-  void reset() noexcept;
-
-  std::uint64_t count() const noexcept { return count_; }
-  /// Nearest-rank quantile, q in [0, 1]; 0 when empty. REAL-TIME SAFE (one pass over the buckets).
-  std::int64_t quantile_ns(double q) const noexcept;
-  std::int64_t max_ns() const noexcept { return count_ ? max_ns_ : 0; }
-  std::int64_t min_ns() const noexcept { return count_ ? min_ns_ : 0; }
-  double mean_ns() const noexcept { return count_ ? sum_ns_ / static_cast<double>(count_) : 0.0; }
-
-  static constexpr int kSubBucketBits = 7;
-  static constexpr int kMaxExponent = 37;
-  static std::size_t bucket_of(std::int64_t value_ns) noexcept;
-  /// The [low, high) range of a bucket in ns.
-  static std::int64_t bucket_low_ns(std::size_t bucket) noexcept;
-  static std::int64_t bucket_high_ns(std::size_t bucket) noexcept;
-  static std::size_t bucket_count() noexcept;
-
- private:
-  std::vector<std::uint64_t> buckets_;
-  std::uint64_t count_ = 0;
-  std::int64_t min_ns_ = 0;
-  std::int64_t max_ns_ = 0;
-  double sum_ns_ = 0.0;
-};
+/// A link delay histogram (layout and quantiles: core/util/latency_histogram.hpp).
+using DelayHistogram = BasicLatencyHistogram<7, 31, std::uint64_t>;
 
 /// Message counts of one direction (see above).
 struct LinkCounters {
@@ -74,26 +48,45 @@ struct StatsSnapshot : LinkCounters {
   double window_max_s = 0.0;
 };
 
+/// Threading: each counter has one writer thread (realtime: the reception thread counts what enters and
+/// what is lost on the way in, the release thread what leaves and the delay histograms); snapshot() may run
+/// on the release thread while the reception thread counts. The counters are atomics for that (relaxed
+/// increments, a few ns each); the histograms belong to the thread that calls on_forwarded() and
+/// snapshot().
 class DirectionStats {
  public:
   // All REAL-TIME SAFE.
-  void on_received() noexcept { ++counts_.received; }
-  void on_dropped_outage() noexcept { ++counts_.dropped_outage; }
-  void on_dropped_loss() noexcept { ++counts_.dropped_loss; }
-  void on_dropped_overflow() noexcept { ++counts_.dropped_overflow; }
-  void on_duplicated() noexcept { ++counts_.duplicated; }
-  void on_late() noexcept { ++counts_.late; }
+  void on_received() noexcept { bump(received_); }
+  void on_dropped_outage() noexcept { bump(dropped_outage_); }
+  void on_dropped_loss() noexcept { bump(dropped_loss_); }
+  void on_dropped_overflow() noexcept { bump(dropped_overflow_); }
+  void on_duplicated() noexcept { bump(duplicated_); }
+  void on_late() noexcept { bump(late_); }
   /// A released message (original or copy) and the delay it experienced.
   void on_forwarded(std::int64_t delay_ns) noexcept;
 
   /// Counters and delay quantiles; `reset_window` starts a new window. REAL-TIME SAFE (bounded time).
   StatsSnapshot snapshot(bool reset_window) noexcept;
+  LinkCounters counters() const noexcept;
 
   const DelayHistogram& run() const noexcept { return run_; }
   const DelayHistogram& window() const noexcept { return window_; }
 
  private:
-  LinkCounters counts_;
+  // An atomic that copies (a channel is built by value, then moved into place before any thread runs).
+  struct Counter {
+    std::atomic<std::uint64_t> v{0};
+    Counter() = default;
+    Counter(const Counter& o) noexcept : v(o.load()) {}
+    Counter& operator=(const Counter& o) noexcept {
+      v.store(o.load(), std::memory_order_relaxed);
+      return *this;
+    }
+    std::uint64_t load() const noexcept { return v.load(std::memory_order_relaxed); }
+  };
+  static void bump(Counter& c) noexcept { c.v.fetch_add(1, std::memory_order_relaxed); }
+
+  Counter received_, forwarded_, dropped_outage_, dropped_loss_, dropped_overflow_, duplicated_, late_;
   DelayHistogram run_;
   DelayHistogram window_;
 };

@@ -22,8 +22,10 @@
 // A copy made by duplication is released duplicate.delay_s after its original (a copy that finds the line
 // full is simply not made).
 //
-// Threading: one thread calls schedule(), pop_due() and stats().snapshot() (the link's loop; take DDS
-// samples there, or hand them over through a single-producer single-consumer queue). Capacity is fixed at
+// Threading: schedule() = decide() + enqueue(). decide() (model, random state, order policy) may run on
+// one thread, the reception, and enqueue(), pop_due() and stats().snapshot() (the delay line, the delay
+// histograms) on another, the release; the message and its Decision cross between them through a
+// single-producer single-consumer queue (amb-link: link_emulator/link_loop.hpp). Capacity is fixed at
 // construction; when it is full a message is dropped and counted as overflow, never allocated for.
 #include <algorithm>
 #include <cmath>
@@ -156,36 +158,63 @@ class RealtimeChannel {
     transport_estimate_ns_ = std::max<std::int64_t>(0, estimate_ns);
   }
 
-  /// A message that arrived at `arrival_ns`, with the sender's stamp if it has one. REAL-TIME SAFE.
+  /// A message that arrived at `arrival_ns`, with the sender's stamp if it has one: decide() then
+  /// enqueue(), on one thread. REAL-TIME SAFE.
   ScheduleResult schedule(const Msg& message, std::int64_t arrival_ns,
                           std::int64_t source_stamp_ns = kNoStamp) noexcept {
+    const Decision d = decide(arrival_ns, source_stamp_ns);
+    if (d.result != ScheduleResult::kScheduled) return d.result;
+    return enqueue(message, d) ? ScheduleResult::kScheduled : ScheduleResult::kOverflow;
+  }
+
+  /// What happens to a message that arrived at `arrival_ns`: its fate and, if delivered, when it is due.
+  /// Counts it as received (and lost or late). The reception side of the channel: the thread that calls it
+  /// owns the model's random state and the order policy, and hands the message with its Decision to the
+  /// release side (enqueue()), possibly on another thread. REAL-TIME SAFE.
+  struct Decision {
+    ScheduleResult result = ScheduleResult::kScheduled;
+    std::int64_t release_ns = 0;
+    std::int64_t base_ns = 0;
+    bool duplicated = false;  // a copy follows duplicate.delay_s after the original
+  };
+  Decision decide(std::int64_t arrival_ns, std::int64_t source_stamp_ns = kNoStamp) noexcept {
     stats_.on_received();
+    Decision d;
     const bool stamp_ok = time_base_ == TimeBase::kSourceStamp && source_stamp_ns != kNoStamp &&
                           source_stamp_ns <= arrival_ns && arrival_ns - source_stamp_ns <= max_source_age_ns_;
-    const std::int64_t base_ns = stamp_ok ? source_stamp_ns : arrival_ns - transport_estimate_ns_;
-    const MessageFate f = direction_.fate(1e-9 * static_cast<double>(base_ns - epoch_ns_), state_);
+    d.base_ns = stamp_ok ? source_stamp_ns : arrival_ns - transport_estimate_ns_;
+    const MessageFate f = direction_.fate(1e-9 * static_cast<double>(d.base_ns - epoch_ns_), state_);
     if (f.fate == Fate::kLostOutage) {
       stats_.on_dropped_outage();
-      return ScheduleResult::kLostOutage;
+      d.result = ScheduleResult::kLostOutage;
+      return d;
     }
     if (f.fate == Fate::kLostRandom) {
       stats_.on_dropped_loss();
-      return ScheduleResult::kLostRandom;
+      d.result = ScheduleResult::kLostRandom;
+      return d;
     }
-    std::int64_t release_ns = base_ns + to_ns(f.delay_s);
-    if (release_ns < arrival_ns) {
-      release_ns = arrival_ns;
+    d.release_ns = d.base_ns + to_ns(f.delay_s);
+    if (d.release_ns < arrival_ns) {
+      d.release_ns = arrival_ns;
       stats_.on_late();
     }
-    if (keep_order_) release_ns = std::max(release_ns, last_release_ns_);
-    if (!line_.push(message, release_ns, base_ns, false)) {
+    if (keep_order_) d.release_ns = std::max(d.release_ns, last_release_ns_);
+    last_release_ns_ = std::max(last_release_ns_, d.release_ns);
+    d.duplicated = f.duplicated;
+    return d;
+  }
+
+  /// Puts a delivered message into the delay line at the time decide() gave it (and its copy, if any);
+  /// false when the line is full (counted as overflow). The release side, with pop_due(). REAL-TIME SAFE.
+  bool enqueue(const Msg& message, const Decision& d) noexcept {
+    if (!line_.push(message, d.release_ns, d.base_ns, false)) {
       stats_.on_dropped_overflow();
-      return ScheduleResult::kOverflow;
+      return false;
     }
-    last_release_ns_ = std::max(last_release_ns_, release_ns);
-    if (f.duplicated && line_.push(message, release_ns + duplicate_ns_, base_ns, true))
+    if (d.duplicated && line_.push(message, d.release_ns + duplicate_ns_, d.base_ns, true))
       stats_.on_duplicated();
-    return ScheduleResult::kScheduled;
+    return true;
   }
 
   /// Releases the earliest message due at `now_ns` into `out`; false when none is due. Call in a loop.

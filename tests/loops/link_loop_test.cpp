@@ -1,7 +1,9 @@
 // The link's per-sample body (link_emulator/link_loop.hpp) allocates nothing, driven in-process with its
 // four real DDS endpoints on the default profiles against a rig and a shore played by another process:
-// realtime iterations (the wait set, scheduling, paced releases, events into the log ring, statistics
-// snapshots) and lockstep serving (LockstepLink, one command per rig step).
+// realtime (the reception listeners on Fast DDS's receive threads: take, decide, hand over; the release
+// thread: sleep to the deadline, delay lines, writes, events into the log ring, statistics and timing
+// snapshots), counted on both kinds of thread, and lockstep serving (LockstepLink, one command per rig
+// step).
 #include "link_emulator/link_loop.hpp"
 
 #include <gtest/gtest.h>
@@ -100,6 +102,8 @@ TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
   const Subprocess peers = test::start_peer([&] { play_rig_and_shore(e); });
   LinkUnderTest link(e);
   ASSERT_TRUE(link.matched());
+  // The receptions run on Fast DDS's threads: the loop counts their allocations inside each callback.
+  link.loop.set_reception_allocation_probe(&test::thread_allocation_count);
   link.loop.realtime_start(dds::monotonic_ns());
   auto iterate = [&](std::chrono::milliseconds how_long, std::size_t& allocations) {
     const auto until = std::chrono::steady_clock::now() + how_long;
@@ -112,16 +116,30 @@ TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
   std::size_t warmup = 0, allocations = 0;
   iterate(300ms, warmup);
   const std::uint64_t released_before = link.loop.pacing().released;
+  const std::size_t rx_before = link.loop.reception_allocations();
+  const std::uint64_t callbacks_before = link.loop.reception_callbacks();
   iterate(2000ms, allocations);
   const std::uint64_t released = link.loop.pacing().released - released_before;
-  std::printf("realtime link loop: %zu allocations while releasing %llu messages (%zu while warming up)\n",
-              allocations, static_cast<unsigned long long>(released), warmup);
+  const std::size_t rx_allocations = link.loop.reception_allocations() - rx_before;
+  const std::uint64_t callbacks = link.loop.reception_callbacks() - callbacks_before;
+  link.loop.realtime_stop();
+  std::printf(
+      "realtime link: release thread %zu allocations while releasing %llu messages (%zu while warming up); "
+      "reception callbacks %zu allocations in %llu callbacks (%zu while warming up)\n",
+      allocations, static_cast<unsigned long long>(released), warmup, rx_allocations,
+      static_cast<unsigned long long>(callbacks), rx_before);
   EXPECT_EQ(allocations, 0u);
-  EXPECT_GT(released, 2000u);  // both directions carried traffic
+  EXPECT_EQ(rx_allocations, 0u);
+  // The peer sends 4000 messages each way in 2 s when the host lets it; on a loaded 2-core host it managed
+  // 3500 in all, so the bounds only ask for real traffic.
+  EXPECT_GT(callbacks, 1000u);  // the listeners, not the release thread, took the samples
+  EXPECT_GT(released, 1000u);   // both directions carried traffic
   LinkSnapshot s;
   link.loop.stats_box().read(s);
   EXPECT_GT(s.seq, 10u);  // the 100 ms snapshots reached the box
   EXPECT_GT(s.direction[1].forwarded, 100u);
+  EXPECT_GT(s.timing.iterations, 100u);  // the release passes were timed
+  EXPECT_EQ(s.timing.wake.count(), s.timing.iterations);
 }
 
 TEST(LinkLoop, LockstepServingAllocatesNothing) {
