@@ -1,17 +1,8 @@
 #include "core/monitor/log_metadata.hpp"
 
-#include <algorithm>
-
 namespace amb::monitor {
 
 int cable_loop_steps(const experiment::Experiment& e) { return e.uplink_steps + e.downlink_steps + 1; }
-
-int jitter_budget_steps(const experiment::Experiment& e) {
-  // Experiment::jitter_budget_steps is being added beside this (issue 13); loop_steps already includes
-  // it in realtime, so the difference is the key's value before and after it lands.
-  if (e.mode != "realtime") return 0;
-  return std::max(0, e.loop_steps - cable_loop_steps(e));
-}
 
 LogMetadata log_metadata(const experiment::Experiment& e) {
   LogMetadata m;
@@ -23,7 +14,7 @@ LogMetadata log_metadata(const experiment::Experiment& e) {
   m.configured_delay_s = e.loop_steps * e.sample_time_s;
   m.loop_steps = e.loop_steps;
   m.cable_loop_steps = cable_loop_steps(e);
-  m.jitter_budget_steps = jitter_budget_steps(e);
+  m.jitter_budget_steps = e.jitter_budget_steps;
   m.expected_steps = static_cast<std::uint64_t>(e.steps);
   m.channel_names = e.rig_info.sensor_channels;
   m.clearance_m = e.rig_info.clearance_m;

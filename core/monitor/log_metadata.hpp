@@ -10,8 +10,4 @@ LogMetadata log_metadata(const experiment::Experiment& e);
 /// The loop delay of the cable alone: uplink + downlink + one computation sample.
 int cable_loop_steps(const experiment::Experiment& e);
 
-/// The experiment's jitter budget in samples: what its design loop delay adds to the cable's in
-/// realtime (0 in lockstep).
-int jitter_budget_steps(const experiment::Experiment& e);
-
 }  // namespace amb::monitor

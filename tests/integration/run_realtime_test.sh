@@ -5,9 +5,29 @@ source "$(dirname "$0")/lib.sh"
 BIN=$1
 OUT=$(mktemp -d /tmp/amb_it_realtime.XXXXXX)
 trap 'rm -rf "$OUT"' EXIT
-"$BIN/amb-run" "$CFG/beam_short_realtime.toml" --out "$OUT/rt" > "$OUT/run.log" 2>&1 || { cat "$OUT/run.log"; cat "$OUT"/rt/*.log; fail "amb-run exited non-zero"; }
+rc=0
+"$BIN/amb-run" "$CFG/beam_short_realtime.toml" --out "$OUT/rt" > "$OUT/run.log" 2>&1 || rc=$?
 S=$OUT/rt/summary.json
-[ "$(json_get "$S" "['ok']")" = True ] || fail "summary ok is not true"
+[ -f "$S" ] || { cat "$OUT/run.log"; fail "amb-run (exit $rc) wrote no summary.json"; }
+# Whether this shared host sustained the sample rate is the run's verdict, not this test's: a run whose
+# only fault is the timing must say so (ok false, exit 1, the reason in not_ok_reasons and in the monitor's
+# last line); anything else must be ok.
+$PY - "$S" "$rc" <<'PYEOF' || { cat "$OUT/run.log"; cat "$OUT"/rt/*.log; fail "summary ok / realtime verdict"; }
+import json, sys
+s = json.load(open(sys.argv[1])); rc = int(sys.argv[2]); r = s["realtime"]
+print("ok", s["ok"], "sustained", r["sustained"], "reasons", s["not_ok_reasons"])
+assert r["sustained"] is not None and r["processes"]["rig"] is not None, r
+if r["sustained"]:
+    assert s["ok"] is True and rc == 0, (s["ok"], rc)
+else:
+    assert s["ok"] is False and rc == 1, (s["ok"], rc)
+    assert r["reasons"], r
+    assert all(x.startswith("realtime not sustained") for x in s["not_ok_reasons"]), s["not_ok_reasons"]
+PYEOF
+if [ "$rc" != 0 ]; then
+  grep -q "NOT ok: realtime not sustained" "$OUT"/rt/amb-monitor.log || fail "the monitor's last line does not say why"
+  echo "note: this host did not sustain the sample rate: $(json_get "$S" "['realtime']['reasons']")"
+fi
 [ "$(json_get "$S" "['stable']")" = True ] || fail "beam not stable in realtime"
 [ "$(json_get "$S" "['mode']")" = realtime ] || fail "mode"
 $PY - "$S" <<'PYEOF' || fail "measured delay far from configured"
