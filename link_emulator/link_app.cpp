@@ -21,9 +21,9 @@ namespace amb::linkemu {
 // receptions never delays a release that is due. Both are above every SCHED_OTHER task of the host: on a
 // loaded 2-core host a SCHED_OTHER reception thread wakes milliseconds late.
 // The experiment's [run.placement.link] sets CPUs and priorities (dds::place_process); without it, the
-// environment AMB_LINK_SCHED_FIFO=1 gives the priorities below (the benches use it). Opt-in: on a host without a core to spare, FIFO threads take the
-// CPU from the rig and the controller (a loaded 2-core host lost the realtime beam that way when the loop
-// still spun).
+// environment AMB_LINK_SCHED_FIFO=1 gives the priorities below (the benches use it). Opt-in: on a host
+// without a core to spare, FIFO threads take the CPU from the rig and the controller (a loaded 2-core host
+// lost the realtime beam that way when the loop still spun).
 constexpr int kLoopPriority = 40;
 constexpr int kDdsThreadPriority = 30;
 

@@ -42,7 +42,7 @@ class LinkApp {
   std::unique_ptr<dds::ProcessLifecycle> life_;
   std::unique_ptr<LinkLoop> loop_;
   std::string dds_threads_scheduling_ = "unchanged";
-  bool placed_ = false;  // [run.placement.link] given: it decides CPUs and priorities
+  bool placed_ = false;              // [run.placement.link] given: it decides CPUs and priorities
   std::uint64_t published_seq_ = 0;  // housekeeping thread only
 };
 

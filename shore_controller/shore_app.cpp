@@ -104,7 +104,8 @@ int ShoreApp::run() {
       housekeeping();
     });
     hk.start();
-    if (e_.mode != "lockstep") spdlog::info("amb-shore: loop scheduling {}", dds::enter_loop_priority(e_, "shore"));
+    if (e_.mode != "lockstep")
+      spdlog::info("amb-shore: loop scheduling {}", dds::enter_loop_priority(e_, "shore"));
     while (!dds::stop_requested().load() && !loop_->counters().final_answered) {
       sensor_->wait(std::chrono::milliseconds(100));
       loop_->serve();

@@ -28,8 +28,8 @@ struct ShoreCounters {
   std::uint64_t failed_command_writes = 0;
   double max_update_s = 0.0;
   std::int64_t measured_loop_delay_steps = -1;  // the last sample's step - 1 - the from_step that acted
-  std::uint64_t delay_departures = 0;  // samples whose measured loop delay was not the design's
-  bool final_answered = false;  // the experiment's last sample has been answered
+  std::uint64_t delay_departures = 0;           // samples whose measured loop delay was not the design's
+  bool final_answered = false;                  // the experiment's last sample has been answered
 };
 
 class ShoreLoop {

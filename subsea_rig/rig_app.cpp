@@ -142,8 +142,13 @@ int RigApp::run_realtime() {
   const std::int64_t period_ns = std::llround(e_.sample_time_s * 1e9);
   timespec next{};
   clock_gettime(CLOCK_MONOTONIC, &next);
-  const std::int64_t epoch =
-      static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + 2 * period_ns;
+  std::int64_t epoch = static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + 2 * period_ns;
+  // A loop more than a period behind its schedule does not run its steps back to back to catch up: at
+  // SCHED_FIFO that would starve every thread below it on its CPU (its own Fast DDS receptions, the
+  // controller beside it), the commands would stop and a lost rotor would make the steps dearer still.
+  // The schedule slips instead (the step counts as behind schedule; the slips are counted and reported).
+  std::uint64_t slips = 0;
+  std::int64_t slipped_ns = 0;
   for (std::int64_t k = 0; k < e_.steps; ++k) {
     const std::int64_t deadline = epoch + k * period_ns;
     next.tv_sec = deadline / 1000000000LL;
@@ -157,7 +162,17 @@ int RigApp::run_realtime() {
       spdlog::warn("amb-rig: stopped at step {}", k);
       return 1;
     }
+    const std::int64_t now = dds::monotonic_ns(), next_deadline = epoch + (k + 1) * period_ns;
+    if (now > next_deadline + period_ns) {  // the next step one period from now: the others get a turn
+      epoch += now + period_ns - next_deadline;
+      slipped_ns += now + period_ns - next_deadline;
+      ++slips;
+    }
   }
+  if (slips > 0)
+    spdlog::warn(
+        "amb-rig: the schedule slipped {} times by {:.3f} s in all (the host did not keep {:.0f} Hz)", slips,
+        1e-9 * static_cast<double>(slipped_ns), 1.0 / e_.sample_time_s);
   loop_->publish_timing();
   const RigCounters& c = loop_->counters();
   const LoopTimingSummary t = summarize(loop_->timing());

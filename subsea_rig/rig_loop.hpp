@@ -32,13 +32,13 @@ namespace amb::rig {
 
 /// What the loop counts; the housekeeping thread publishes it as RigStatus at 10 Hz.
 struct RigCounters {
-  std::int64_t step = 0;               // steps done
-  std::uint64_t late_steps = 0;        // realtime: steps that began more than a period after their deadline
-  std::uint64_t missing_commands = 0;  // realtime: steps from the loop delay on whose command was not there
-  std::uint64_t on_time_steps = 0;     // realtime: steps that applied the command designed for them
-  std::uint64_t late_commands = 0;     // realtime: commands that arrived after the step they were for
-  std::uint64_t rejected_commands = 0; // realtime: apply_step not after from_step, or beyond the buffer
-  std::uint64_t held_commands = 0;     // lockstep: steps holding the last command (the link lost the new one)
+  std::int64_t step = 0;                // steps done
+  std::uint64_t late_steps = 0;         // realtime: steps that began more than a period after their deadline
+  std::uint64_t missing_commands = 0;   // realtime: steps from the loop delay on whose command was not there
+  std::uint64_t on_time_steps = 0;      // realtime: steps that applied the command designed for them
+  std::uint64_t late_commands = 0;      // realtime: commands that arrived after the step they were for
+  std::uint64_t rejected_commands = 0;  // realtime: apply_step not after from_step, or beyond the buffer
+  std::uint64_t held_commands = 0;  // lockstep: steps holding the last command (the link lost the new one)
   std::uint32_t touchdown_events = 0;
   double max_step_compute_s = 0.0;  // the plant step alone
 };

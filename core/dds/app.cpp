@@ -39,7 +39,8 @@ std::int64_t realtime_minus_monotonic_ns() noexcept {
 ProcessAnnouncer::ProcessAnnouncer(std::string process, std::uint32_t rig_id, Participant& a, Participant* b)
     : process_(std::move(process)), rig_id_(rig_id) {
   wa_ = std::make_unique<Writer<amb::msg::ProcessStatePubSubType>>(a, kProcessStateTopic, "state");
-  if (b != nullptr) wb_ = std::make_unique<Writer<amb::msg::ProcessStatePubSubType>>(*b, kProcessStateTopic, "state");
+  if (b != nullptr)
+    wb_ = std::make_unique<Writer<amb::msg::ProcessStatePubSubType>>(*b, kProcessStateTopic, "state");
 }
 
 void ProcessAnnouncer::announce(std::uint32_t state, std::uint64_t step, const std::string& message) {

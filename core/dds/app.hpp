@@ -19,7 +19,8 @@ void install_stop_signals();
 
 /// Monotonic clock in ns (CLOCK_MONOTONIC).
 std::int64_t monotonic_ns() noexcept;
-/// CLOCK_REALTIME minus CLOCK_MONOTONIC, in ns: Fast DDS stamps receptions on the system clock. REAL-TIME SAFE.
+/// CLOCK_REALTIME minus CLOCK_MONOTONIC, in ns: Fast DDS stamps receptions on the system clock. REAL-TIME
+/// SAFE.
 std::int64_t realtime_minus_monotonic_ns() noexcept;
 
 /// Announces a process's lifecycle state on one or two domains.

@@ -14,11 +14,11 @@
 #include <cstdint>
 
 #include "amb/idl/amb_types.h"
-#include "core/util/latency_histogram.hpp"
 #include "core/control/controller.hpp"
 #include "core/link/lockstep_link.hpp"
 #include "core/monitor/records.hpp"
 #include "core/plant/plant.hpp"
+#include "core/util/latency_histogram.hpp"
 
 namespace amb::dds {
 

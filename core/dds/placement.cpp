@@ -16,7 +16,9 @@ const experiment::Placement* find(const experiment::Experiment& e, const std::st
   return it == e.run.placement.end() ? nullptr : &it->second;
 }
 
-int policy_of(const std::string& name) { return name == "fifo" ? SCHED_FIFO : name == "rr" ? SCHED_RR : SCHED_OTHER; }
+int policy_of(const std::string& name) {
+  return name == "fifo" ? SCHED_FIFO : name == "rr" ? SCHED_RR : SCHED_OTHER;
+}
 
 std::string set_policy(const experiment::Placement& p, int priority) {
   sched_param sp{};
@@ -25,8 +27,9 @@ std::string set_policy(const experiment::Placement& p, int priority) {
   if (sched_setscheduler(0, policy, &sp) != 0)
     return std::string("SCHED_OTHER (") + (policy == SCHED_FIFO ? "SCHED_FIFO" : "SCHED_RR") +
            " refused: " + std::strerror(errno) + ")";
-  return policy == SCHED_OTHER ? std::string("SCHED_OTHER")
-                               : (policy == SCHED_FIFO ? "SCHED_FIFO " : "SCHED_RR ") + std::to_string(priority);
+  return policy == SCHED_OTHER
+             ? std::string("SCHED_OTHER")
+             : (policy == SCHED_FIFO ? "SCHED_FIFO " : "SCHED_RR ") + std::to_string(priority);
 }
 
 }  // namespace

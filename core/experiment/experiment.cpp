@@ -202,9 +202,11 @@ Experiment load_experiment(const std::filesystem::path& file) {
     // Default: 2 ms of samples in realtime (what a loaded 2-core host needs at p99.9 with default
     // scheduling; the report of every realtime run says what this host needed), none in lockstep.
     const std::int64_t fallback =
-        e.mode == "realtime" ? static_cast<std::int64_t>(std::ceil(kDefaultJitterBudget_s / e.sample_time_s - 1e-9)) : 0;
-    e.jitter_budget_steps =
-        static_cast<int>(r.integer("jitter_budget_steps", fallback, config::in_range(0, kMaxPlayoutSteps - 1)));
+        e.mode == "realtime"
+            ? static_cast<std::int64_t>(std::ceil(kDefaultJitterBudget_s / e.sample_time_s - 1e-9))
+            : 0;
+    e.jitter_budget_steps = static_cast<int>(
+        r.integer("jitter_budget_steps", fallback, config::in_range(0, kMaxPlayoutSteps - 1)));
     if (e.jitter_budget_steps > 0 && e.mode != "realtime")
       r.fail("jitter_budget_steps", std::to_string(e.jitter_budget_steps),
              "applies to mode = \"realtime\" only (lockstep applies every command at its step already)");
@@ -297,7 +299,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
       pc.dds_priority =
           static_cast<int>(p.integer("dds_priority", rt ? pc.priority - 5 : 0, config::in_range(0, 98)));
       if (rt && (pc.priority < 1 || pc.dds_priority < 1))
-        p.fail("priority", std::to_string(pc.priority) + " (dds_priority " + std::to_string(pc.dds_priority) + ")",
+        p.fail("priority",
+               std::to_string(pc.priority) + " (dds_priority " + std::to_string(pc.dds_priority) + ")",
                "policy = \"" + pc.policy + "\" needs priorities in 1..98");
       if (!rt && (pc.priority != 0 || pc.dds_priority != 0))
         p.fail("priority", std::to_string(pc.priority), "policy = \"other\" takes no priority");

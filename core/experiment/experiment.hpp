@@ -118,11 +118,11 @@ struct Experiment {
 
   int uplink_steps = 0;  // nominal whole-sample delays
   int downlink_steps = 0;
-  int loop_steps = 0;      // uplink + downlink + 1 computation sample (+ jitter_budget_steps in realtime)
+  int loop_steps = 0;  // uplink + downlink + 1 computation sample (+ jitter_budget_steps in realtime)
   int jitter_budget_steps = 0;  // realtime ([realtime] jitter_budget_steps): samples of the rig's playout
                                 // buffer beyond the cable, so that host jitter below it becomes a constant
                                 // loop delay the controller is designed for
-  int min_loop_steps = 1;  // the smallest loop delay any command can see (lockstep pipelining)
+  int min_loop_steps = 1;       // the smallest loop delay any command can see (lockstep pipelining)
 
   toml::table resolved;  // every default filled in (written as config.resolved.toml)
 };

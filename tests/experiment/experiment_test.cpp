@@ -83,7 +83,8 @@ TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
 }
 
 // demo_realtime.toml with one edit (`from` replaced by `to`), loaded; its error message, or "" if it loads.
-std::string load_edited_demo_realtime(const std::string& from, const std::string& to, Experiment* out = nullptr) {
+std::string load_edited_demo_realtime(const std::string& from, const std::string& to,
+                                      Experiment* out = nullptr) {
   std::ifstream in("configs/experiments/demo_realtime.toml");
   std::stringstream text;
   text << in.rdbuf();
@@ -110,9 +111,9 @@ std::string load_edited_demo_realtime(const std::string& from, const std::string
 TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
   Experiment e;
   ASSERT_EQ(load_edited_demo_realtime("", "", &e), "");
-  EXPECT_EQ(e.uplink_steps + e.downlink_steps + 1, 8);  // the demo's 117 km
-  EXPECT_EQ(e.jitter_budget_steps, 24);
-  EXPECT_EQ(e.loop_steps, 32);  // what the controller is designed for and the rig's playout applies
+  EXPECT_EQ(e.uplink_steps + e.downlink_steps + 1, 4);  // the demo's 117 km at 6 kHz
+  EXPECT_EQ(e.jitter_budget_steps, 10);
+  EXPECT_EQ(e.loop_steps, 14);  // what the controller is designed for and the rig's playout applies
   ASSERT_EQ(e.run.placement.count("rig"), 1u);
   EXPECT_EQ(e.run.placement.at("rig").cpus, std::vector<int>{1});
   EXPECT_EQ(e.run.placement.at("rig").policy, "fifo");
@@ -123,17 +124,18 @@ TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
     EXPECT_NE(what.find(key), std::string::npos) << what;
     EXPECT_NE(what.find(value), std::string::npos) << what;
   };
-  refused(load_edited_demo_realtime("mode = \"realtime\"", "mode = \"lockstep\""), "realtime.jitter_budget_steps",
-          "24");
-  refused(load_edited_demo_realtime("jitter_budget_steps = 24", "jitter_budget_steps = 250"), "loop delay", "256");
-  refused(load_edited_demo_realtime("jitter_budget_steps = 24", "jitter_budget_steps = -1"),
+  refused(load_edited_demo_realtime("mode = \"realtime\"", "mode = \"lockstep\""),
+          "realtime.jitter_budget_steps", "10");
+  refused(load_edited_demo_realtime("jitter_budget_steps = 10", "jitter_budget_steps = 253"), "loop delay",
+          "256");
+  refused(load_edited_demo_realtime("jitter_budget_steps = 10", "jitter_budget_steps = -1"),
           "realtime.jitter_budget_steps", "-1");
   refused(load_edited_demo_realtime("cpus = [1]", "cpus = [-1]"), "run.placement.rig.cpus", "-1");
   refused(load_edited_demo_realtime("policy = \"fifo\"", "policy = \"deadline\""), "run.placement.rig.policy",
           "deadline");
   refused(load_edited_demo_realtime("priority = 50", "priority = 99"), "run.placement.rig.priority", "99");
-  refused(load_edited_demo_realtime("[run.placement.monitor]\ncpus = [0]\npolicy = \"other\"",
-                                    "[run.placement.monitor]\ncpus = [0]\npolicy = \"other\"\npriority = 3"),
+  refused(load_edited_demo_realtime("[run.placement.monitor]\npolicy = \"other\"",
+                                    "[run.placement.monitor]\npolicy = \"other\"\npriority = 3"),
           "run.placement.monitor.priority", "3");
 }
 

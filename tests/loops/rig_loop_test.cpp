@@ -117,9 +117,13 @@ void play_scripted_link(const experiment::Experiment& e) {
       c.from_step(k);
       c.command_V()[0] = 1e-4 * static_cast<double>(k % 100);
       switch (k % 10) {
-        case 3: continue;
-        case 5: c.apply_step(k); break;
-        default: c.apply_step(k + L);
+        case 3:
+          continue;
+        case 5:
+          c.apply_step(k);
+          break;
+        default:
+          c.apply_step(k + L);
       }
       command.write(c);
       if (k % 10 == 7) {  // as if the command of sample k - 6 had come round again

@@ -14,7 +14,8 @@ namespace {
 
 TEST(LatencyHistogram, BinsCoverEveryValueInOrder) {
   // Every value falls into the bin whose edges hold it, and bins are contiguous.
-  for (std::uint64_t v : {0ull, 1ull, 31ull, 63ull, 64ull, 65ull, 1000ull, 83333ull, 1234567ull, 500000000ull}) {
+  for (std::uint64_t v :
+       {0ull, 1ull, 31ull, 63ull, 64ull, 65ull, 1000ull, 83333ull, 1234567ull, 500000000ull}) {
     const std::size_t i = LatencyHistogram::index(v);
     ASSERT_LT(i, LatencyHistogram::kBins);
     EXPECT_LE(LatencyHistogram::lower_ns(i), v) << v;
