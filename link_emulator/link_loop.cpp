@@ -16,14 +16,6 @@ namespace {
 
 constexpr std::int64_t kStatsPeriod_ns = 100000000LL;
 
-// CLOCK_REALTIME minus CLOCK_MONOTONIC in ns: Fast DDS stamps receptions on the system clock.
-std::int64_t realtime_minus_monotonic_ns() noexcept {
-  timespec r{}, m{};
-  clock_gettime(CLOCK_MONOTONIC, &m);
-  clock_gettime(CLOCK_REALTIME, &r);
-  return (static_cast<std::int64_t>(r.tv_sec) - m.tv_sec) * 1000000000LL + (r.tv_nsec - m.tv_nsec);
-}
-
 eprosima::fastrtps::Duration_t duration_from_ns(std::int64_t ns) noexcept {
   ns = std::max<std::int64_t>(0, ns);
   return eprosima::fastrtps::Duration_t(static_cast<std::int32_t>(ns / 1000000000LL),
@@ -208,7 +200,7 @@ void Reception<Msg>::on_data_available(eprosima::fastdds::dds::DataReader* reade
 template <typename Msg>
 void Reception<Msg>::take_all(eprosima::fastdds::dds::DataReader* reader) noexcept {
   eprosima::fastdds::dds::SampleInfo info;
-  const std::int64_t offset = realtime_minus_monotonic_ns();
+  const std::int64_t offset = dds::realtime_minus_monotonic_ns();
   const std::int64_t now = dds::monotonic_ns();
   bool first = true;
   while (reader->take_next_sample(&arrival_.message, &info) ==

@@ -68,7 +68,8 @@ void derive_loop_steps(Experiment& e) {
   const link::LinkDirection up(e.link.uplink, "link.uplink"), dn(e.link.downlink, "link.downlink");
   e.uplink_steps = static_cast<int>(link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s).steps);
   e.downlink_steps = static_cast<int>(link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s).steps);
-  e.loop_steps = e.uplink_steps + e.downlink_steps + 1 + e.jitter_budget_steps;
+  e.cable_loop_steps = e.uplink_steps + e.downlink_steps + 1;
+  e.loop_steps = e.cable_loop_steps + e.jitter_budget_steps;
   e.min_loop_steps = (deterministic(e.link.uplink) && deterministic(e.link.downlink)) ? e.loop_steps : 1;
 }
 

@@ -118,7 +118,8 @@ struct Experiment {
 
   int uplink_steps = 0;  // nominal whole-sample delays
   int downlink_steps = 0;
-  int loop_steps = 0;  // uplink + downlink + 1 computation sample (+ jitter_budget_steps in realtime)
+  int cable_loop_steps = 0;     // uplink + downlink + 1 computation sample: the loop the cable alone makes
+  int loop_steps = 0;           // cable_loop_steps (+ jitter_budget_steps in realtime): the design loop delay
   int jitter_budget_steps = 0;  // realtime ([realtime] jitter_budget_steps): samples of the rig's playout
                                 // buffer beyond the cable, so that host jitter below it becomes a constant
                                 // loop delay the controller is designed for

@@ -2,10 +2,6 @@
 
 namespace amb::monitor {
 
-int cable_loop_steps(const experiment::Experiment& e) { return e.uplink_steps + e.downlink_steps + 1; }
-
-int jitter_budget_steps(const experiment::Experiment& e) { return e.jitter_budget_steps; }
-
 LogMetadata log_metadata(const experiment::Experiment& e) {
   LogMetadata m;
   m.name = e.name;
@@ -15,8 +11,8 @@ LogMetadata log_metadata(const experiment::Experiment& e) {
   m.duration_s = e.duration_s;
   m.configured_delay_s = e.loop_steps * e.sample_time_s;
   m.loop_steps = e.loop_steps;
-  m.cable_loop_steps = cable_loop_steps(e);
-  m.jitter_budget_steps = jitter_budget_steps(e);
+  m.cable_loop_steps = e.cable_loop_steps;
+  m.jitter_budget_steps = e.jitter_budget_steps;
   m.expected_steps = static_cast<std::uint64_t>(e.steps);
   m.channel_names = e.rig_info.sensor_channels;
   m.clearance_m = e.rig_info.clearance_m;

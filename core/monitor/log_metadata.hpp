@@ -7,7 +7,4 @@ namespace amb::monitor {
 
 LogMetadata log_metadata(const experiment::Experiment& e);
 
-/// The loop delay of the cable alone: uplink + downlink + one computation sample.
-int cable_loop_steps(const experiment::Experiment& e);
-
 }  // namespace amb::monitor

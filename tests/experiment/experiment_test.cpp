@@ -111,7 +111,7 @@ std::string load_edited_demo_realtime(const std::string& from, const std::string
 TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
   Experiment e;
   ASSERT_EQ(load_edited_demo_realtime("", "", &e), "");
-  EXPECT_EQ(e.uplink_steps + e.downlink_steps + 1, 4);  // the demo's 117 km at 6 kHz
+  EXPECT_EQ(e.cable_loop_steps, 4);  // the demo's 117 km at 6 kHz
   EXPECT_EQ(e.jitter_budget_steps, 10);
   EXPECT_EQ(e.loop_steps, 14);  // what the controller is designed for and the rig's playout applies
   ASSERT_EQ(e.run.placement.count("rig"), 1u);
