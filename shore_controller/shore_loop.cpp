@@ -14,7 +14,8 @@ ShoreLoop::ShoreLoop(const experiment::Experiment& e, control::Controller& contr
       sensor_(sensor),
       command_(command),
       log_(log),
-      lockstep_(e.mode == "lockstep") {}
+      lockstep_(e.mode == "lockstep"),
+      sync_(e) {}
 
 int ShoreLoop::serve() noexcept {
   int n = 0;
@@ -52,6 +53,9 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm, std::int64_t received_n
   if (out_.saturated) ++counters_.saturated_updates;
   dds::to_msg(out_, e_.rig_id, sm.step(), sm.step() + static_cast<std::uint64_t>(e_.loop_steps),
               lockstep_ ? sm.stamp_ns() : dds::monotonic_ns(), cm_);
+  counters_.synchronized = sync_.on_sample(static_cast<std::int64_t>(sm.step()));
+  if (counters_.synchronized) cm_.status_flags(cm_.status_flags() | amb::msg::kCommandSynchronized);
+  if (sm.rig_mode() != amb::msg::kRigModeShore) ++counters_.samples_on_fallback;
   const bool sent = command_.write(cm_);
   // The log after the command has gone: what was taken and what was sent, then a due batch.
   const std::int64_t now = dds::monotonic_ns();

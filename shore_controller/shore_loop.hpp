@@ -14,6 +14,7 @@
 #include "core/dds/log_batcher.hpp"
 #include "core/dds/participant.hpp"
 #include "core/experiment/experiment.hpp"
+#include "core/safety/shore_sync.hpp"
 #include "core/util/latency_histogram.hpp"
 #include "core/util/triple_buffer.hpp"
 
@@ -30,6 +31,8 @@ struct ShoreCounters {
   std::int64_t measured_loop_delay_steps = -1;  // the last sample's step - 1 - the from_step that acted
   std::uint64_t delay_departures = 0;           // samples whose measured loop delay was not the design's
   bool final_answered = false;                  // the experiment's last sample has been answered
+  bool synchronized = false;                    // the commands say kCommandSynchronized (safety/shore_sync)
+  std::uint64_t samples_on_fallback = 0;        // samples that say the rig's fallback acted before them
 };
 
 class ShoreLoop {
@@ -70,6 +73,7 @@ class ShoreLoop {
   amb::msg::ActuatorCommand cm_;
   control::ControllerInput in_;
   control::ControllerOutput out_;
+  safety::ShoreSync sync_;
   ShoreCounters counters_;
   TripleBuffer<ShoreCounters> box_;
   LoopTimingHistograms timing_;

@@ -48,6 +48,11 @@ void RigApp::publish_status(std::uint32_t state) {
   status_msg_.held_commands(c.held_commands);
   status_msg_.touchdown_events(c.touchdown_events);
   status_msg_.max_step_compute_s(c.max_step_compute_s);
+  status_msg_.rig_mode(c.rig_mode);
+  status_msg_.watchdog_trips(c.safety.watchdog_trips);
+  status_msg_.fallback_steps(c.safety.fallback_steps);
+  status_msg_.handovers(c.safety.handovers);
+  status_msg_.invalid_commands(c.invalid_commands);
   status_->write(status_msg_);
 }
 

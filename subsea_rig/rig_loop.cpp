@@ -10,8 +10,9 @@ namespace amb::rig {
 
 RigLoop::RigLoop(const experiment::Experiment& e, plant::PlantBackend& plant, SensorWriter& sensor,
                  CommandReader& commands, Log& log)
-    : e_(e), plant_(plant), sensor_(sensor), commands_(commands), log_(log) {
+    : e_(e), plant_(plant), sensor_(sensor), commands_(commands), log_(log), sup_(e) {
   rc_.command_V.size = plant_.info().command_channels.size();
+  held_.command_V.size = rc_.command_V.size;
   period_ns_ = std::llround(e_.sample_time_s * 1e9);
   realtime_ = e_.mode == "realtime";
 }
@@ -20,10 +21,17 @@ void RigLoop::log_command(std::int64_t now_ns) noexcept {
   log_.append<1>(now_ns, [this](amb::msg::RigLogBatch& b, std::size_t i) { b.command()[i] = cm_; });
 }
 
+bool RigLoop::accept_command() noexcept {
+  dds::to_rig_command(cm_, incoming_);
+  if (safety::command_is_valid(incoming_.command_V, e_.rig_info.command_limit_V)) return true;
+  ++counters_.invalid_commands;
+  return false;
+}
+
 bool RigLoop::publish_sample(std::int64_t k) noexcept {
   plant_.measure(m_);
   const std::int64_t stamp = std::llround(static_cast<double>(k) * e_.sample_time_s * 1e9);
-  dds::to_msg(m_, e_.rig_id, stamp, k + 1 == e_.steps, rc_.from_step, sm_);
+  dds::to_msg(m_, e_.rig_id, stamp, k + 1 == e_.steps, held_, sm_);
   return sensor_.write(sm_);
 }
 
@@ -32,7 +40,12 @@ RigLoop::Take RigLoop::take_command_for(std::int64_t k) noexcept {
     log_command(dds::monotonic_ns());
     const auto apply = static_cast<std::int64_t>(cm_.apply_step());
     if (apply == k) {
-      dds::to_rig_command(cm_, rc_);
+      if (accept_command()) {
+        rc_ = incoming_;
+        newest_from_ = std::max(newest_from_, rc_.from_step);
+      } else {  // the last valid command stays held
+        rc_.apply_step = k;
+      }
       if ((rc_.flags & amb::msg::kCommandLinkDropped) != 0) ++counters_.held_commands;
       return Take::kHave;
     }
@@ -45,12 +58,14 @@ RigLoop::Take RigLoop::take_command_for(std::int64_t k) noexcept {
 }
 
 RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
+  // The supervisor decides what the coils get over [t_k, t_k+1): the shore's command, the fallback's, or
+  // a blend.
+  const ChannelVector& u = sup_.step(k, m_, rc_, newest_from_);
+  const auto mode = static_cast<std::uint32_t>(sup_.mode());
   plant_.truth(truth_);
-  dds::to_msg(truth_, m_, rc_, e_.rig_id, k, tm_);
-  if (realtime_) {
-    tm_.newest_from_step(newest_from_ < 0 ? dds::kNoCommand : static_cast<std::uint64_t>(newest_from_));
-    tm_.wake_late_ns(wake_late_ns_);
-  }
+  dds::to_msg(truth_, m_, rc_, u, mode, e_.rig_id, k, tm_);
+  tm_.newest_from_step(newest_from_ < 0 ? dds::kNoCommand : static_cast<std::uint64_t>(newest_from_));
+  if (realtime_) tm_.wake_late_ns(wake_late_ns_);
   const std::int64_t logged_at = dds::monotonic_ns();
   log_.append<0>(logged_at, [this](amb::msg::RigLogBatch& b, std::size_t i) {
     b.sensor()[i] = sm_;
@@ -58,7 +73,12 @@ RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   });
   log_.flush_due(logged_at);
   const std::int64_t t0 = dds::monotonic_ns();
-  const plant::StepStatus st = plant_.step(rc_.command_V);
+  const plant::StepStatus st = plant_.step(u);
+  held_.from_step = rc_.from_step;
+  held_.command_V = u;
+  held_.rig_mode = mode;
+  counters_.safety = sup_.counters();
+  counters_.rig_mode = mode;
   counters_.max_step_compute_s =
       std::max(counters_.max_step_compute_s, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));
   counters_.step = k + 1;
@@ -84,6 +104,7 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
       ++counters_.rejected_commands;
       continue;
     }
+    if (!accept_command()) continue;  // counted: never applied, and it does not feed the watchdog
     const auto from = static_cast<std::int64_t>(cm_.from_step());
     const auto apply = static_cast<std::int64_t>(cm_.apply_step());
     newest_from_ = std::max(newest_from_, from);
@@ -97,10 +118,9 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
     }
     PlayoutSlot& slot = playout_[static_cast<std::size_t>(apply % kSlots)];
     slot.apply_step = apply;
-    dds::to_rig_command(cm_, slot.command);
+    slot.command = incoming_;
   }
-  // The sample reports the command that acted before it; then this step's command, or the last one held.
-  const std::int64_t acted_from = rc_.from_step;
+  // The sample reports what acted before it (held_); then this step's command, or the last one held.
   PlayoutSlot& due = playout_[static_cast<std::size_t>(k % kSlots)];
   if (due.apply_step == k) {
     rc_ = due.command;
@@ -110,7 +130,7 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
     ++counters_.missing_commands;
   }
   plant_.measure(m_);
-  dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, acted_from, sm_);
+  dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, held_, sm_);
   sensor_.write(sm_);  // best effort: a sample the transport refuses is a sample lost on the cable
   const RigStep st = apply_and_step(k);
   timing_.cost.record(dds::monotonic_ns() - start);

@@ -14,17 +14,22 @@
 //                    step k is applied if it is there, else the last one is held (zero-order hold); then
 //                    the sample, the log, the plant step. Host jitter below the jitter budget thus becomes
 //                    the constant loop delay the controller was designed for.
+// Both modes: the shore's command of the step goes through the safety supervisor
+// (core/safety/rig_supervisor.hpp: watchdog, local fallback, handover) before it reaches the plant, and
+// only commands whose every voltage is finite and in range count (the others are counted and dropped).
 #include <array>
 #include <cstdint>
 
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
 #include "core/dds/control_writer.hpp"
+#include "core/dds/convert.hpp"
 #include "core/dds/log_batcher.hpp"
 #include "core/dds/participant.hpp"
 #include "core/experiment/experiment.hpp"
 #include "core/link/lockstep_link.hpp"
 #include "core/plant/plant.hpp"
+#include "core/safety/rig_supervisor.hpp"
 #include "core/util/latency_histogram.hpp"
 #include "core/util/triple_buffer.hpp"
 
@@ -39,8 +44,11 @@ struct RigCounters {
   std::uint64_t late_commands = 0;      // realtime: commands that arrived after the step they were for
   std::uint64_t rejected_commands = 0;  // realtime: apply_step not after from_step, or beyond the buffer
   std::uint64_t held_commands = 0;  // lockstep: steps holding the last command (the link lost the new one)
+  std::uint64_t invalid_commands = 0;  // a NaN, Inf or out-of-range voltage: never applied, never fresh
   std::uint32_t touchdown_events = 0;
   double max_step_compute_s = 0.0;  // the plant step alone
+  safety::SupervisorCounters safety;  // watchdog trips, handovers, steps on the fallback
+  std::uint32_t rig_mode = 0;         // amb::msg::kRigMode* of the last step
 };
 
 enum class RigStep { kOk, kPlantFailed };
@@ -80,12 +88,15 @@ class RigLoop {
   const LoopTimingHistograms& timing() const noexcept { return timing_; }
 
   const RigCounters& counters() const noexcept { return counters_; }
+  const safety::RigSupervisor& supervisor() const noexcept { return sup_; }
   /// The counters as the loop last published them, for another thread.
   TripleBuffer<RigCounters>& counters_box() noexcept { return box_; }
   std::uint64_t out_of_order_step() const noexcept { return out_of_order_step_; }
 
  private:
   void log_command(std::int64_t now_ns) noexcept;
+  /// cm_ into incoming_; false (counted) when a voltage is not finite or out of range.
+  bool accept_command() noexcept;
 
   const experiment::Experiment& e_;
   plant::PlantBackend& plant_;
@@ -94,7 +105,10 @@ class RigLoop {
   Log& log_;
   plant::Measurement m_;
   plant::Truth truth_;
-  link::RigCommand rc_;
+  link::RigCommand rc_;        // the shore's command of this step (the last valid one held)
+  link::RigCommand incoming_;  // a command just taken
+  safety::RigSupervisor sup_;
+  dds::RigHeld held_;          // what acted over the last interval: reported in the next sample
   amb::msg::SensorSample sm_;
   amb::msg::ActuatorCommand cm_;
   amb::msg::RigTruth tm_;
@@ -108,7 +122,7 @@ class RigLoop {
     link::RigCommand command;
   };
   std::array<PlayoutSlot, experiment::kMaxPlayoutSteps> playout_{};
-  std::int64_t newest_from_ = -1;  // the newest from_step received (-1: none; lockstep: never set)
+  std::int64_t newest_from_ = -1;  // the newest from_step of a valid command received (-1: none)
   std::int64_t wake_late_ns_ = 0;
   bool realtime_ = false;
   LoopTimingHistograms timing_;

@@ -18,6 +18,8 @@ amb_add_tests(link LIBS amb_link)
 amb_add_tests(experiment LIBS amb_experiment amb_design)
 amb_add_tests(monitor LIBS amb_monitor)
 amb_add_tests(dds LIBS amb_dds)
+# The rig's watchdog, fallback and handover; the fallback's loop on each rig's linear plant.
+amb_add_tests(safety LIBS amb_safety amb_design amb_experiment amb_backend)
 # The per-sample bodies of amb-rig, amb-shore and amb-link, driven in-process against peer processes.
 amb_add_tests(loops LIBS amb_rig_loop amb_shore_loop amb_link_loop amb_backend amb_design)
 add_subdirectory(integration)

@@ -5,7 +5,7 @@ target_link_libraries(amb_tools_common PUBLIC nlohmann_json::nlohmann_json amb_w
 # The amb-sim loop: plant, lockstep cable and controller in one process (also driven by the tests).
 add_library(amb_sim_runner STATIC sim_runner.cpp)
 target_include_directories(amb_sim_runner PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(amb_sim_runner PUBLIC amb_backend amb_design amb_monitor amb_dds amb_link amb_warnings)
+target_link_libraries(amb_sim_runner PUBLIC amb_backend amb_design amb_safety amb_monitor amb_dds amb_link amb_warnings)
 
 add_executable(amb-sim amb_sim_main.cpp)
 target_link_libraries(amb-sim PRIVATE amb_sim_runner amb_tools_common CLI11::CLI11 spdlog::spdlog)

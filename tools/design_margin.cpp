@@ -14,6 +14,7 @@
 #include "core/control/tpf_controller.hpp"
 #include "core/design/beam_design.hpp"
 #include "core/design/delay_margin.hpp"
+#include "core/design/rig_plant.hpp"
 #include "core/monitor/standards.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/plant/beam_model.hpp"
@@ -46,22 +47,6 @@ json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr
 
 const char* zone_of(double peak) {
   return std::isfinite(peak) ? monitor::zone_name(monitor::iso14839_3_zone(20.0 * std::log10(peak))) : "-";
-}
-
-/// The rig's linear plant at the sample time: rotor full model (3.10), beam design model (6.8).
-numerics::StateSpace linear_plant(const experiment::Experiment& e, double speed_rad_s, std::string& description) {
-  numerics::StateSpace continuous;
-  if (e.rig == "rotor") {
-    const rotor::RotorModels models = rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table));
-    continuous = rotor::full_model(models, speed_rad_s);
-    description = "rotor full model (3.10), " + std::to_string(continuous.states()) + " states at " +
-                  format_number(speed_rad_s * 30.0 / std::numbers::pi) + " rpm";
-  } else {
-    continuous =
-        control::beam_design_plant(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()));
-    description = "beam design model (6.8), " + std::to_string(continuous.states()) + " states";
-  }
-  return numerics::c2d_zoh(continuous, e.sample_time_s);
 }
 
 numerics::StateSpace controller_model(const experiment::Experiment& e) {
@@ -134,7 +119,7 @@ int experiment_margin(const MarginOptions& o) {
   const double ts = e.sample_time_s;
   const double speed_rad_s = o.speed_rpm * std::numbers::pi / 30.0;
   std::string plant_text;
-  const numerics::StateSpace P = linear_plant(e, speed_rad_s, plant_text);
+  const numerics::StateSpace P = control::rig_linear_plant(e, speed_rad_s, plant_text);
   const int design_delay =
       e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
   std::printf("amb-design margin: %s (%s rig, Ts = %.6g s, experiment loop delay %d sample(s)); plant: %s\n",

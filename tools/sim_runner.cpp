@@ -9,6 +9,8 @@
 #include "core/link/lockstep_link.hpp"
 #include "core/monitor/log_metadata.hpp"
 #include "core/monitor/sample_log.hpp"
+#include "core/safety/rig_supervisor.hpp"
+#include "core/safety/shore_sync.hpp"
 
 namespace amb::sim {
 
@@ -26,6 +28,7 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
   auto controller = control::make_controller(e);
   controller->activate();
   link::LockstepLink link(e.link, e.sample_time_s, e.min_loop_steps, info.command_channels.size());
+  safety::RigSupervisor supervisor(e);
   monitor::SampleLogWriter log(log_h5.string(), monitor::log_metadata(e));
 
   // Every value takes the distributed run's path: plant -> message -> (link) -> controller -> message,
@@ -35,7 +38,12 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
   plant::Truth truth;
   control::ControllerInput cin;
   control::ControllerOutput cout;
-  link::RigCommand rc;
+  link::RigCommand rc, incoming;  // the shore's command of the step (the last valid one held), one taken
+  rc.command_V.size = info.command_channels.size();
+  std::int64_t newest_from = -1;  // the newest from_step of a valid command
+  dds::RigHeld held;              // what acted over the last interval
+  held.command_V.size = info.command_channels.size();
+  safety::ShoreSync sync(e);
   amb::msg::SensorSample sm;
   amb::msg::ActuatorCommand cm;
   amb::msg::RigTruth tm;
@@ -49,7 +57,7 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
   for (std::int64_t k = 0; k < e.steps; ++k) {
     plant->measure(m);
     const std::int64_t stamp = sim_stamp_ns(k, e.sample_time_s);
-    dds::to_msg(m, id, stamp, k + 1 == e.steps, rc.from_step, sm);
+    dds::to_msg(m, id, stamp, k + 1 == e.steps, held, sm);
     dds::to_record(sm, sr);
     log.append(monitor::Stream::kSensorSubsea, sr);
 
@@ -65,29 +73,45 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
                                experiment::reference_V(e, k), cin);
       controller->update(cin, cout);
       dds::to_msg(cout, id, sm.step(), sm.step() + static_cast<std::uint64_t>(e.loop_steps), sm.stamp_ns(), cm);
+      if (sync.on_sample(static_cast<std::int64_t>(sm.step())))
+        cm.status_flags(cm.status_flags() | amb::msg::kCommandSynchronized);
       dds::to_record(cm, cr);
       log.append(monitor::Stream::kCommandShore, cr);
-      dds::to_rig_command(cm, rc);
-      const link::HopFate dn = link.on_command(k, rc.command_V, cm.status_flags());
+      dds::to_rig_command(cm, incoming);
+      const link::HopFate dn = link.on_command(k, incoming.command_V, cm.status_flags());
       dds::to_msg(id, 1, static_cast<std::uint64_t>(k), dn, ev);
       dds::to_record(ev, lr);
       log.append(lr);
     }
     // The command for this step is resolved now (min_loop_steps >= 1).
-    if (!link.next_rig_command(rc)) {
+    if (!link.next_rig_command(incoming)) {
       out.solver_failed = true;
       out.solver_error = "lockstep link did not resolve step " + std::to_string(k);
       break;
     }
-    dds::to_msg(rc, id, stamp, cm);
+    dds::to_msg(incoming, id, stamp, cm);
     dds::to_record(cm, cr);
     log.append(monitor::Stream::kCommandSubsea, cr);
+    // The rig takes the command as amb-rig does (rig_loop.cpp): only a valid one counts.
+    dds::to_rig_command(cm, incoming);
+    if (safety::command_is_valid(incoming.command_V, info.command_limit_V)) {
+      rc = incoming;
+      newest_from = std::max(newest_from, rc.from_step);
+    } else {
+      rc.apply_step = k;
+    }
+    const ChannelVector& u = supervisor.step(k, m, rc, newest_from);
+    const auto mode = static_cast<std::uint32_t>(supervisor.mode());
     // Truth at t_k with the command held over [t_k, t_k+1), then the step.
     plant->truth(truth);
-    dds::to_msg(truth, m, rc, id, k, tm);
+    dds::to_msg(truth, m, rc, u, mode, id, k, tm);
+    tm.newest_from_step(newest_from < 0 ? dds::kNoCommand : static_cast<std::uint64_t>(newest_from));
     dds::to_record(tm, tr);
     log.append(tr);
-    const plant::StepStatus st = plant->step(rc.command_V);
+    const plant::StepStatus st = plant->step(u);
+    held.from_step = rc.from_step;
+    held.command_V = u;
+    held.rig_mode = mode;
     out.steps = k + 1;
     if (st != plant::StepStatus::kOk) {
       out.solver_failed = true;

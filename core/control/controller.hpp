@@ -31,6 +31,11 @@ struct ControllerInput {
   /// it (-1: none yet or not known). A controller that models the commands in flight can correct its
   /// observer with what the plant really got.
   std::int64_t last_applied_from_step = -1;
+  /// The voltages the coils held over that interval, whoever computed them (the shore's command, the rig's
+  /// fallback, a blend of the two); size 0: not known. An observer driven by the plant's input uses these.
+  ChannelVector applied_command_V;
+  /// amb::msg::kRigMode* of that interval (0: the shore's commands).
+  std::uint32_t rig_mode = 0;
 };
 
 struct ControllerOutput {

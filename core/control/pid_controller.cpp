@@ -86,6 +86,39 @@ void PidController::update(const ControllerInput& in, ControllerOutput& out) noe
   }
 }
 
+void PidController::track(const ControllerInput& in) noexcept {
+  const double ts = options_.sample_time_s;
+  const double tau = gains_.derivative_filter_s;
+  bool rejected = false;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(options_.channels); ++i) {
+    Channel& c = ch_[i];
+    double y = i < in.sensor_V.size ? in.sensor_V[i] : kNoValue;
+    y = accept_sensor_value(y, options_.sensor_limit_V, c.last_good_y, rejected);
+    c.derivative = (tau * c.derivative + (y - c.previous_y)) / (tau + ts);
+    c.previous_y = y;
+  }
+}
+
+void PidController::start_from(const ChannelVector& start_V) noexcept {
+  // The steady state of a transposed direct form II section at a constant input and output v (unit DC
+  // gain): z2 = (b2 - a2) v, z1 = (b1 - a1) v + z2.
+  auto steady = [](const Biquad& f, double v) {
+    BiquadState z;
+    z.z2 = (f.b2 - f.a2) * v;
+    z.z1 = (f.b1 - f.a1) * v + z.z2;
+    return z;
+  };
+  for (std::size_t i = 0; i < static_cast<std::size_t>(options_.channels); ++i) {
+    Channel& c = ch_[i];
+    const double v = i < start_V.size && std::isfinite(start_V[i]) ? start_V[i] : 0.0;
+    // v = -(kp y + I + kd D) at the input update() saw last.
+    c.integral = -v - gains_.kp * c.previous_y - gains_.kd * c.derivative;
+    c.notch = steady(notch_, v);
+    c.lowpass = steady(lowpass_, v);
+  }
+  active_ = true;
+}
+
 void PidController::deactivate() noexcept {
   active_ = false;
   ch_.fill(Channel{});

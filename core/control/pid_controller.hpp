@@ -83,6 +83,14 @@ class PidController final : public Controller {
   void activate() override;
   /// REAL-TIME SAFE.
   void update(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  /// REAL-TIME SAFE. Follows the sensors while another controller acts: the derivative filter and the held
+  /// inputs advance with `in` as update() would advance them; the integral and the output filters stay
+  /// as they are and nothing is output. Keeps a standby controller warm for start_from().
+  void track(const ControllerInput& in) noexcept;
+  /// REAL-TIME SAFE. Bumpless start after track(): per channel the integral is set so that the
+  /// unfiltered output at the current input is `start_V`, and the output filters to their steady state
+  /// at that value (both have unit gain at DC), so the output continues from `start_V` without a step.
+  void start_from(const ChannelVector& start_V) noexcept;
   /// REAL-TIME SAFE. Zero command, state cleared.
   void deactivate() noexcept override;
   int loop_delay_steps() const override { return options_.loop_delay_steps; }

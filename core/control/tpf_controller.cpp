@@ -272,12 +272,26 @@ void TpfController::update(const ControllerInput& in, ControllerOutput& out) noe
   // What the plant really held over the last interval, if the rig says and it is not what the prediction
   // assumed: the prediction made then is corrected by the difference (exact for the linear model).
   // (-1 says nothing: no command yet, or a rig that does not report.)
+  // Where the sample carries the voltages themselves (the rig's fallback or a blend may have acted, not
+  // one of our commands), those are the truth; else the command the from_step names, from the history.
   const std::int64_t f = in.last_applied_from_step;
-  const bool correct =
-      f >= 0 && f != assumed_step_ && history_step_[static_cast<std::size_t>(f % kHistory)] == f;
+  const bool voltages = in.applied_command_V.size >= static_cast<std::size_t>(channels_);
+  const bool correct = !voltages && f >= 0 && f != assumed_step_ &&
+                       history_step_[static_cast<std::size_t>(f % kHistory)] == f;
   for (std::size_t a = 0; a < axes_.size(); ++a) {
     Axis& s = state_[a];
-    if (correct) s.xp.noalias() += d_.Gamma * (s.history.col(f % kHistory) - s.assumed);
+    if (voltages) {
+      bool differs = false;
+      const auto& ch = axes_[a];
+      for (std::size_t i = 0; i < ch.size(); ++i) {
+        const double v = in.applied_command_V[static_cast<std::size_t>(ch[i])];
+        s.e[static_cast<Eigen::Index>(i)] = std::isfinite(v) ? v - s.assumed[static_cast<Eigen::Index>(i)] : 0.0;
+        differs = differs || s.e[static_cast<Eigen::Index>(i)] != 0.0;
+      }
+      if (differs) s.xp.noalias() += d_.Gamma * s.e;  // s.e is scratch here: overwritten below
+    } else if (correct) {
+      s.xp.noalias() += d_.Gamma * (s.history.col(f % kHistory) - s.assumed);
+    }
     const auto& ch = axes_[a];
     const int p = static_cast<int>(ch.size());
     for (int i = 0; i < p; ++i) {

@@ -20,7 +20,7 @@ std::uint64_t wire_step(std::int64_t step) noexcept {
 // --- the rig ------------------------------------------------------------------------------------------
 
 void to_msg(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stamp_ns, bool final_sample,
-            std::int64_t last_applied_from_step, amb::msg::SensorSample& out) noexcept {
+            const RigHeld& held, amb::msg::SensorSample& out) noexcept {
   out.rig_id(rig_id);
   out.step(static_cast<std::uint64_t>(m.step));
   out.stamp_ns(stamp_ns);
@@ -33,11 +33,14 @@ void to_msg(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stam
                    (final_sample ? amb::msg::kSensorFinal : 0u));
   out.link_delay_ns(0);
   out.link_release_ns(0);
-  out.last_applied_from_step(wire_step(last_applied_from_step));
+  out.last_applied_from_step(wire_step(held.from_step));
+  copy_channels(out.applied_command_V(), held.command_V);
+  out.rig_mode(held.rig_mode);
 }
 
 void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigCommand& applied,
-            std::uint32_t rig_id, std::int64_t step, amb::msg::RigTruth& out) noexcept {
+            const ChannelVector& applied_V, std::uint32_t rig_mode, std::uint32_t rig_id, std::int64_t step,
+            amb::msg::RigTruth& out) noexcept {
   out.rig_id(rig_id);
   out.step(static_cast<std::uint64_t>(step));
   out.time_s(t.time_s);
@@ -49,11 +52,12 @@ void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigC
   copy_channels(out.current_A(), t.current_A);
   out.force_count(static_cast<std::uint32_t>(t.force_N.size));
   copy_channels(out.force_N(), t.force_N);
-  copy_channels(out.applied_command_V(), applied.command_V);
+  copy_channels(out.applied_command_V(), applied_V);
   out.applied_from_step(wire_step(applied.from_step));
   out.applied_apply_step(wire_step(applied.apply_step));
-  out.newest_from_step(kNoCommand);  // the realtime rig fills these two
+  out.newest_from_step(kNoCommand);  // the rig fills these two
   out.wake_late_ns(0);
+  out.rig_mode(rig_mode);
   out.speed_rad_s(t.speed_rad_s);
   out.rotor_angle_rad(t.rotor_angle_rad);
   out.contact(t.contact);
@@ -86,6 +90,13 @@ void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, do
   in.rotor_angle_rad = m.rotor_angle_rad();
   in.last_applied_from_step =
       m.last_applied_from_step() == kNoCommand ? -1 : static_cast<std::int64_t>(m.last_applied_from_step());
+  // What the coils held over the last interval, when the rig says (an older rig sends zeros and no
+  // command: then the controller knows only the from_step).
+  in.applied_command_V.size = in.last_applied_from_step >= 0 || m.rig_mode() != amb::msg::kRigModeShore
+                                  ? std::min(inputs, kMaxChannels)
+                                  : 0;
+  for (std::size_t i = 0; i < in.applied_command_V.size; ++i) in.applied_command_V[i] = m.applied_command_V()[i];
+  in.rig_mode = m.rig_mode();
 }
 
 void to_msg(const control::ControllerOutput& out, std::uint32_t rig_id, std::uint64_t from_step,
@@ -152,6 +163,7 @@ void to_record(const amb::msg::SensorSample& m, monitor::SensorRecord& r) noexce
   r.link_delay_ns = m.link_delay_ns();
   r.link_release_ns = m.link_release_ns();
   r.last_applied_from_step = m.last_applied_from_step();
+  r.rig_mode = m.rig_mode();
 }
 
 void to_record(const amb::msg::ActuatorCommand& m, monitor::CommandRecord& r) noexcept {
@@ -186,6 +198,7 @@ void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept {
   r.applied_apply_step = m.applied_apply_step();
   r.newest_from_step = m.newest_from_step();
   r.wake_late_ns = m.wake_late_ns();
+  r.rig_mode = m.rig_mode();
   r.speed_rad_s = m.speed_rad_s();
   r.rotor_angle_rad = m.rotor_angle_rad();
   r.contact = m.contact() ? 1 : 0;
@@ -217,6 +230,12 @@ void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexce
   r.on_time_steps = m.on_time_steps();
   r.rejected_commands = m.rejected_commands();
   to_record(m.timing(), r.timing);
+  r.rig_mode = m.rig_mode();
+  r.watchdog_trips = m.watchdog_trips();
+  r.fallback_steps = m.fallback_steps();
+  r.handovers = m.handovers();
+  r.invalid_commands = m.invalid_commands();
+  r.liveliness_lost = m.liveliness_lost();
 }
 
 void to_record(const amb::msg::ControllerStatus& m, monitor::ControllerStatusRecord& r) noexcept {

@@ -26,12 +26,20 @@ namespace amb::dds {
 inline constexpr std::uint64_t kNoCommand = UINT64_MAX;
 
 // The rig.
-/// `last_applied_from_step`: the from_step of the command held over the interval before this measurement
-/// (-1: none yet).
+/// What the rig held over the interval before a measurement: the from_step of the shore's command (-1:
+/// none yet), the voltages the coils got (the shore's, the fallback's or a blend) and who computed them.
+struct RigHeld {
+  std::int64_t from_step = -1;
+  ChannelVector command_V;
+  std::uint32_t rig_mode = 0;  // amb::msg::kRigMode*
+};
 void to_msg(const plant::Measurement& m, std::uint32_t rig_id, std::int64_t stamp_ns, bool final_sample,
-            std::int64_t last_applied_from_step, amb::msg::SensorSample& out) noexcept;
+            const RigHeld& held, amb::msg::SensorSample& out) noexcept;
+/// `applied`: the shore's command of this step (its from_step and apply_step); `applied_V` and `rig_mode`:
+/// what the coils get over [t_k, t_k+1) and who computed it.
 void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigCommand& applied,
-            std::uint32_t rig_id, std::int64_t step, amb::msg::RigTruth& out) noexcept;
+            const ChannelVector& applied_V, std::uint32_t rig_mode, std::uint32_t rig_id, std::int64_t step,
+            amb::msg::RigTruth& out) noexcept;
 
 // The shore. `inputs` is the controller's input count; channels the sample lacks are NaN ("no value").
 void to_controller_input(const amb::msg::SensorSample& m, std::size_t inputs, double reference_V,

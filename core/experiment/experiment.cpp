@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/config/toml_reader.hpp"
+#include "core/experiment/safety_settings.hpp"
 #include "core/control/lqg_tuning.hpp"
 #include "core/control/pid_controller.hpp"
 #include "core/control/tpf_controller.hpp"
@@ -215,6 +216,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
     root.put_table("realtime", r.resolved());
   }
   derive_loop_steps(e);
+  read_safety(root.table("safety"), e);
+  root.put_table("safety", safety_to_toml(e.safety));
   if (e.mode == "realtime" && e.loop_steps > kMaxPlayoutSteps)
     throw ConfigError("loop delay = " + std::to_string(e.loop_steps) + " samples (cable " +
                       std::to_string(e.uplink_steps) + " + " + std::to_string(e.downlink_steps) +

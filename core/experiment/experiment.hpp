@@ -22,6 +22,8 @@
 //   [monitor]     status_period_s
 //   [realtime]    jitter_budget_steps (realtime only; default 2 ms of samples): the rig's playout buffer
 //                 beyond the cable
+//   [safety]      fallback, watchdog_steps, takeover_s, handover_s, sync_s: the rig's watchdog, its local
+//                 fallback controller (gains in the rig file's [fallback]) and the handover back to shore
 //   [run.placement.<rig|shore|link|monitor>]  cpus = [1], policy = "other" | "fifo" | "rr", priority,
 //                 dds_priority: where amb-run's processes run and at which scheduling
 #include <toml++/toml.h>
@@ -34,6 +36,7 @@
 
 #include "core/experiment/phase_window.hpp"
 #include "core/link/link_config.hpp"
+#include "core/rig/fallback_gains.hpp"
 #include "core/rig/rig_description.hpp"
 
 namespace amb::experiment {
@@ -91,6 +94,15 @@ struct Placement {
   int dds_priority = 0;          // Fast DDS's threads, the log publisher and housekeeping; below priority
 };
 
+/// [safety]: what the rig does when the shore's commands stop being valid (core/safety/rig_supervisor.hpp).
+struct SafetySettings {
+  bool fallback = true;       // the rig's local controller takes over when the watchdog trips
+  int watchdog_steps = 0;     // trip when the newest valid command is older than this; 0: loop_steps + 3
+  double takeover_s = 10e-3;  // ramp from the held command to the fallback's, after a trip
+  double handover_s = 20e-3;  // blend from the fallback's command to the shore's, on the way back
+  double sync_s = 50e-3;      // the shore says it is synchronized after answering fresh samples this long
+};
+
 struct RunSettings {
   std::map<std::string, Placement> placement;  // by process name; absent: default scheduling, every CPU
 };
@@ -115,6 +127,8 @@ struct Experiment {
   std::vector<PhaseWindow> windows;
   double status_period_s = 1.0;
   RunSettings run;
+  SafetySettings safety;
+  rig::FallbackGains fallback_gains;  // the rig file's [fallback]
 
   int uplink_steps = 0;  // nominal whole-sample delays
   int downlink_steps = 0;
@@ -145,6 +159,12 @@ std::string resolved_toml(const Experiment& e);
 /// controller settings are kept: a controller designed for "the experiment's loop delay" follows it,
 /// one with design_loop_delay_steps set does not. Throws ConfigError for loop_steps < 1.
 Experiment with_loop_delay(const Experiment& e, int loop_steps);
+
+/// The age of the newest valid command beyond which the rig's watchdog trips ([safety] watchdog_steps,
+/// by default the design loop delay plus 3 samples: the jitter budget is part of loop_steps in realtime).
+inline int watchdog_threshold_steps(const Experiment& e) noexcept {
+  return e.safety.watchdog_steps > 0 ? e.safety.watchdog_steps : e.loop_steps + 3;
+}
 
 /// The position reference in sensor volts at `step` (the same on every channel). REAL-TIME SAFE.
 inline double reference_V(const Experiment& e, std::int64_t step) noexcept {

@@ -109,6 +109,7 @@ H5Handle sensor_type() {
   AMB_H5_MEMBER(t, SensorRecord, link_delay_ns);
   AMB_H5_MEMBER(t, SensorRecord, link_release_ns);
   AMB_H5_MEMBER(t, SensorRecord, last_applied_from_step);
+  AMB_H5_MEMBER(t, SensorRecord, rig_mode);
   return t;
 }
 
@@ -145,6 +146,7 @@ H5Handle truth_type() {
   AMB_H5_MEMBER(t, TruthRecord, applied_apply_step);
   AMB_H5_MEMBER(t, TruthRecord, newest_from_step);
   AMB_H5_MEMBER(t, TruthRecord, wake_late_ns);
+  AMB_H5_MEMBER(t, TruthRecord, rig_mode);
   AMB_H5_MEMBER(t, TruthRecord, speed_rad_s);
   AMB_H5_MEMBER(t, TruthRecord, rotor_angle_rad);
   AMB_H5_MEMBER(t, TruthRecord, contact);
@@ -165,6 +167,12 @@ H5Handle rig_status_type() {
   AMB_H5_MEMBER(t, RigStatusRecord, on_time_steps);
   AMB_H5_MEMBER(t, RigStatusRecord, rejected_commands);
   insert_loop_timing(t.get(), offsetof(RigStatusRecord, timing));
+  AMB_H5_MEMBER(t, RigStatusRecord, rig_mode);
+  AMB_H5_MEMBER(t, RigStatusRecord, watchdog_trips);
+  AMB_H5_MEMBER(t, RigStatusRecord, fallback_steps);
+  AMB_H5_MEMBER(t, RigStatusRecord, handovers);
+  AMB_H5_MEMBER(t, RigStatusRecord, invalid_commands);
+  AMB_H5_MEMBER(t, RigStatusRecord, liveliness_lost);
   return t;
 }
 

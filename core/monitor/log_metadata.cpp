@@ -13,6 +13,8 @@ LogMetadata log_metadata(const experiment::Experiment& e) {
   m.loop_steps = e.loop_steps;
   m.cable_loop_steps = e.cable_loop_steps;
   m.jitter_budget_steps = e.jitter_budget_steps;
+  m.watchdog_steps = experiment::watchdog_threshold_steps(e);
+  m.fallback = e.safety.fallback;
   m.expected_steps = static_cast<std::uint64_t>(e.steps);
   m.channel_names = e.rig_info.sensor_channels;
   m.clearance_m = e.rig_info.clearance_m;

@@ -44,6 +44,7 @@ struct SensorRecord {
   std::int64_t link_release_ns = 0;
   // from_step of the command held over [t_k-1, t_k) (UINT64_MAX: none yet, or a log without the field).
   std::uint64_t last_applied_from_step = UINT64_MAX;
+  std::uint32_t rig_mode = 0;  // amb::msg::kRigMode* over [t_k-1, t_k)
 };
 
 /// amb::msg::ActuatorCommand: control voltages computed from sensor sample `from_step`. Logged as
@@ -81,6 +82,7 @@ struct TruthRecord {
   std::uint64_t applied_apply_step = UINT64_MAX;
   std::uint64_t newest_from_step = UINT64_MAX;  // realtime: newest from_step received (UINT64_MAX: none)
   std::int64_t wake_late_ns = 0;                // realtime: how late step k began against its deadline
+  std::uint32_t rig_mode = 0;  // amb::msg::kRigMode* over [t_k, t_k+1): who computed applied_command_V
   double speed_rad_s = 0.0;
   double rotor_angle_rad = 0.0;
   std::uint8_t contact = 0;            // boolean
@@ -115,6 +117,12 @@ struct RigStatusRecord {
   std::uint64_t on_time_steps = 0;      // realtime: steps that applied the command designed for them
   std::uint64_t rejected_commands = 0;  // apply_step not after from_step, or beyond the playout buffer
   LoopTimingRecord timing{};            // realtime: the rig loop
+  std::uint32_t rig_mode = 0;           // amb::msg::kRigMode* now
+  std::uint64_t watchdog_trips = 0;     // the age of the newest valid command passed the threshold
+  std::uint64_t fallback_steps = 0;     // steps on the fallback or in a handover blend
+  std::uint64_t handovers = 0;          // blends back to the shore completed
+  std::uint64_t invalid_commands = 0;   // NaN, Inf or out-of-range voltages: never applied
+  std::uint64_t liveliness_lost = 0;    // the command writer lost its DDS liveliness
 };
 
 /// amb::msg::ControllerStatus (Stream::kControllerStatus).

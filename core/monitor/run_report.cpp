@@ -11,6 +11,32 @@ namespace {
 
 std::string us(const json& seconds) { return format_g(seconds.get<double>() * 1e6, 3); }
 
+/// The "Safety" section: who held the rig, the watchdog's episodes and the mode changes.
+void format_safety(std::ostringstream& r, const SafetySummary& sf) {
+  const json& j = sf.section;
+  r << "\n## Safety\n\n";
+  r << "- Fallback " << (j["fallback_enabled"].get<bool>() ? "on" : "off") << ", watchdog threshold "
+    << j["watchdog_steps"] << " samples; " << sf.watchdog_trips << " trips, " << sf.handovers
+    << " handovers back to the shore, " << format_g(sf.fallback_s, 4) << " s on the fallback or blending; "
+    << "largest command age " << j["max_command_age_steps"] << " samples; the run ended with the "
+    << j["final_mode"].get<std::string>() << " in control.\n";
+  if (!sf.episodes.empty()) {
+    r << "\n| start (s) | detection delay (samples) | largest age (samples) | back in control after the fault (s) |\n"
+         "|---|---|---|---|\n";
+    constexpr std::size_t kMaxRows = 50;
+    const json& eps = j["episodes"];
+    for (std::size_t i = 0; i < eps.size() && i < kMaxRows; ++i) {
+      const json& e = eps[i];
+      auto cell = [](const json& v) { return v.is_null() ? std::string("-") : v.dump(); };
+      r << "| " << format_g(e["start_time_s"].get<double>(), 6) << " | " << cell(e["detection_delay_steps"])
+        << " | " << e["max_command_age_steps"] << " | "
+        << (e["back_in_control_s"].is_null() ? std::string("-") : format_g(e["back_in_control_s"].get<double>(), 4))
+        << " |\n";
+    }
+    if (eps.size() > kMaxRows) r << "\n(" << eps.size() - kMaxRows << " more in summary.json)\n";
+  }
+}
+
 /// The "Real time" section: per process its loop timing, the rig's steps on time, the command ages and
 /// the verdict (definitions in realtime_summary.hpp).
 void format_realtime(std::ostringstream& r, const RealtimeSummary& rt, const Plots& plots) {
@@ -170,6 +196,7 @@ std::string format_report(const RunDescription& run, const RunSummary& rs, const
     r << "\n";
   }
   if (rs.realtime) format_realtime(r, *rs.realtime, plots);
+  if (rs.safety) format_safety(r, *rs.safety);
   r << "\n## Streams\n\n| stream | expected | logged | gaps | duplicates |\n|---|---|---|---|---|\n";
   for (const auto& [name, j] : rs.streams.items()) {
     if (!j.contains("expected")) {

@@ -559,6 +559,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
     }
     out.realtime = summarize_realtime(reader, meta, in);
   }
+  out.safety = summarize_safety(reader, meta, block);
   out.ok = complete;
   if (!complete) out.not_ok_reasons.push_back("streams incomplete (see streams)");
   if (out.realtime && out.realtime->sustained.has_value() && !*out.realtime->sustained) {
@@ -609,6 +610,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
                                  {"api617_ever_exceeded", standards.api617_ever_exceeded()},
                                  {"vib_0pk_ever_exceeded", standards.vib_0pk_ever_exceeded()}};
   summary["realtime"] = out.realtime ? out.realtime->section : json(nullptr);
+  summary["safety"] = out.safety ? out.safety->section : json(nullptr);
   return out;
 }
 

@@ -12,6 +12,7 @@
 
 #include "core/monitor/metrics.hpp"
 #include "core/monitor/realtime_summary.hpp"
+#include "core/monitor/safety_summary.hpp"
 #include "core/monitor/records.hpp"
 #include "core/monitor/run_folder.hpp"
 #include "core/monitor/sample_log.hpp"
@@ -87,6 +88,7 @@ struct RunSummary {
   double speed_max_rpm = 0.0;
   std::string sample_source;
   std::optional<RealtimeSummary> realtime;  // realtime runs only
+  std::optional<SafetySummary> safety;      // logs with the rig's modes (safety_summary.hpp)
   bool ok = false;                          // complete, and in realtime the rate sustained (when known)
   std::vector<std::string> not_ok_reasons;
 

@@ -223,6 +223,8 @@ void write_metadata(hid_t file, const LogMetadata& m) {
   write_scalar_attr<std::int64_t>(g, "cable_loop_steps",
                                   m.cable_loop_steps >= 0 ? m.cable_loop_steps : m.loop_steps);
   write_scalar_attr<std::int64_t>(g, "jitter_budget_steps", m.jitter_budget_steps);
+  write_scalar_attr<std::int64_t>(g, "watchdog_steps", m.watchdog_steps);
+  write_scalar_attr<std::int64_t>(g, "fallback", m.fallback ? 1 : 0);
   write_scalar_attr<std::uint64_t>(g, "expected_steps", m.expected_steps);
   write_string_array_attr(g, "channel_names", m.channel_names);
   write_scalar_attr<double>(g, "clearance_m", m.clearance_m);
@@ -267,6 +269,8 @@ LogMetadata read_metadata(hid_t file) {
   m.loop_steps = read_scalar_attr<std::int64_t>(g, "loop_steps", 0);
   m.cable_loop_steps = read_scalar_attr<std::int64_t>(g, "cable_loop_steps", m.loop_steps);
   m.jitter_budget_steps = read_scalar_attr<std::int64_t>(g, "jitter_budget_steps", 0);
+  m.watchdog_steps = read_scalar_attr<std::int64_t>(g, "watchdog_steps", -1);
+  m.fallback = read_scalar_attr<std::int64_t>(g, "fallback", 0) != 0;
   m.expected_steps = read_scalar_attr<std::uint64_t>(g, "expected_steps", 0);
   m.channel_names = read_string_array_attr(g, "channel_names");
   m.clearance_m = read_scalar_attr<double>(g, "clearance_m", 0.0);
@@ -662,6 +666,7 @@ void SampleLogReader::read_truth_timing(std::uint64_t first, std::span<TruthTimi
   member("applied_apply_step", offsetof(TruthTiming, applied_apply_step), H5T_NATIVE_UINT64);
   member("newest_from_step", offsetof(TruthTiming, newest_from_step), H5T_NATIVE_UINT64);
   member("wake_late_ns", offsetof(TruthTiming, wake_late_ns), H5T_NATIVE_INT64);
+  member("rig_mode", offsetof(TruthTiming, rig_mode), H5T_NATIVE_UINT32);
   std::fill(out.begin(), out.end(), TruthTiming{});
   impl_->read_rows(i, mtype.get(), first, out.size(), out.data());
 }

@@ -18,6 +18,8 @@
 //     @loop_steps (int64)   @expected_steps (uint64, 0 = unknown)
 //     @cable_loop_steps @jitter_budget_steps (int64; realtime: loop_steps = cable_loop_steps +
 //                           jitter_budget_steps; absent in older logs: read as loop_steps and 0)
+//     @watchdog_steps @fallback (int64 both: the rig's watchdog threshold and whether its fallback was
+//                           on; absent in older logs: -1 and 0)
 //     @displacement_unit    "m" (rotor) or "rad" (beam)
 //     @channel_names        fixed-length strings, one per channel (e.g. NDEX NDEY DEX DEY)
 //   /windows                compound {label: char[64], t0_s: f64, t1_s: f64}, one row per phase window
@@ -99,6 +101,10 @@ struct LogMetadata {
   /// Negative: not set (the writer stores loop_steps).
   std::int64_t cable_loop_steps = -1;
   std::int64_t jitter_budget_steps = 0;
+  /// The age of the newest valid command beyond which the rig's watchdog trips ([safety]); -1: not
+  /// known (a log written before the watchdog), then the safety section reports modes but no delays.
+  std::int64_t watchdog_steps = -1;
+  bool fallback = false;  // [safety] fallback: the rig's local controller was on
   /// Number of sampling steps the experiment was meant to run (steps 0 .. expected_steps - 1);
   /// 0 = unknown, then completeness counts up to the highest step seen.
   std::uint64_t expected_steps = 0;
@@ -178,6 +184,7 @@ struct TruthTiming {
   std::uint64_t applied_apply_step = UINT64_MAX;
   std::uint64_t newest_from_step = UINT64_MAX;
   std::int64_t wake_late_ns = 0;
+  std::uint32_t rig_mode = 0;  // amb::msg::kRigMode* (0 in a log written before the field)
 };
 
 /// Reads a sample log written by SampleLogWriter. Every read opens nothing new: the file stays open

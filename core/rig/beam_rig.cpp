@@ -71,6 +71,7 @@ BeamParameters parse_beam_parameters_unlabelled(const toml::table& rig) {
     p.sample_rate_hz = r.number("sample_rate_hz", std::nullopt, positive());
     r.finish();
   }
+  root.table("fallback");  // the rig's fallback controller: rig/fallback_gains.hpp
   root.finish();
   return p;
 }

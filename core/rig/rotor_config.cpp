@@ -252,6 +252,7 @@ RotorRigConfig parse_rotor_rig(const toml::table& root) {
     }
     s.finish();
   }
+  r.table("fallback");  // the rig's fallback controller: rig/fallback_gains.hpp
   r.finish();
   return c;
 }

@@ -27,8 +27,15 @@ plant::Measurement measurement() {
 TEST(Convert, MeasurementToSensorSampleToRecord) {
   const plant::Measurement m = measurement();
   amb::msg::SensorSample s;
-  to_msg(m, 7, 555, true, 1225, s);
+  RigHeld held;
+  held.from_step = 1225;
+  held.command_V.size = 4;
+  held.command_V[1] = -0.5;
+  held.rig_mode = amb::msg::kRigModeFallback;
+  to_msg(m, 7, 555, true, held, s);
   EXPECT_EQ(s.last_applied_from_step(), 1225u);
+  EXPECT_EQ(s.applied_command_V()[1], -0.5);
+  EXPECT_EQ(s.rig_mode(), amb::msg::kRigModeFallback);
   EXPECT_EQ(s.rig_id(), 7u);
   EXPECT_EQ(s.step(), 1234u);
   EXPECT_EQ(s.stamp_ns(), 555);
@@ -44,17 +51,26 @@ TEST(Convert, MeasurementToSensorSampleToRecord) {
   EXPECT_EQ(r.rotor_angle_rad, m.rotor_angle_rad);
   EXPECT_EQ(r.status_flags, s.status_flags());
   EXPECT_EQ(r.last_applied_from_step, 1225u);
+  EXPECT_EQ(r.rig_mode, amb::msg::kRigModeFallback);
+  // The controller gets what the coils held.
+  control::ControllerInput in;
+  to_controller_input(s, 4, 0.0, in);
+  ASSERT_EQ(in.applied_command_V.size, 4u);
+  EXPECT_EQ(in.applied_command_V[1], -0.5);
+  EXPECT_EQ(in.rig_mode, amb::msg::kRigModeFallback);
   plant::Measurement touching = m;
   touching.saturated = false;
   touching.contact = true;
-  to_msg(touching, 7, 0, false, -1, s);
+  to_msg(touching, 7, 0, false, RigHeld{}, s);
+  to_controller_input(s, 4, 0.0, in);
+  EXPECT_EQ(in.applied_command_V.size, 0u) << "nothing applied yet: nothing claimed";
   EXPECT_EQ(s.last_applied_from_step(), kNoCommand);  // none yet
   EXPECT_EQ(s.status_flags(), amb::msg::kSensorTouchdown);
 }
 
 TEST(Convert, SensorSampleToControllerInputSubtractsTheReference) {
   amb::msg::SensorSample s;
-  to_msg(measurement(), 1, 0, false, -1, s);
+  to_msg(measurement(), 1, 0, false, RigHeld{}, s);
   control::ControllerInput in;
   to_controller_input(s, 4, 0.125, in);
   EXPECT_EQ(in.step, 1234);
@@ -131,8 +147,11 @@ TEST(Convert, TruthToRigTruthToRecord) {
   applied.command_V[2] = 0.75;
   amb::msg::RigTruth w;
   applied.apply_step = 1234;
-  to_msg(t, m, applied, 2, 1234, w);
+  ChannelVector coils = applied.command_V;
+  coils[2] = 0.5;  // a blend: not the shore's command
+  to_msg(t, m, applied, coils, amb::msg::kRigModeHandover, 2, 1234, w);
   EXPECT_EQ(w.applied_apply_step(), 1234u);
+  EXPECT_EQ(w.applied_command_V()[2], 0.5);
   monitor::TruthRecord r;
   to_record(w, r);
   EXPECT_EQ(r.rig_id, 2u);
@@ -148,7 +167,8 @@ TEST(Convert, TruthToRigTruthToRecord) {
     EXPECT_EQ(r.current_A[i], t.current_A[i]);
     EXPECT_EQ(r.force_N[i], t.force_N[i]);
   }
-  EXPECT_EQ(r.applied_command_V[2], 0.75);
+  EXPECT_EQ(r.applied_command_V[2], 0.5);
+  EXPECT_EQ(r.rig_mode, amb::msg::kRigModeHandover);
   EXPECT_EQ(r.applied_from_step, 1226u);
   EXPECT_EQ(r.applied_apply_step, 1234u);
   EXPECT_EQ(r.newest_from_step, kNoCommand);  // lockstep and amb-sim: the realtime rig fills it
@@ -161,7 +181,7 @@ TEST(Convert, TruthToRigTruthToRecord) {
   EXPECT_EQ(r.contact, 1u);
   EXPECT_EQ(r.touchdown_events, 3u);
   applied.from_step = -1;
-  to_msg(t, m, applied, 2, 0, w);
+  to_msg(t, m, applied, applied.command_V, 0, 2, 0, w);
   EXPECT_EQ(w.applied_from_step(), kNoCommand);
 }
 
@@ -273,12 +293,12 @@ TEST(Convert, TheControlPathConversionsAllocateNothing) {
   plant::Truth t;
   test::AllocationCounter counter;
   for (int i = 0; i < 100; ++i) {
-    to_msg(m, 1, i, false, -1, s);
+    to_msg(m, 1, i, false, RigHeld{}, s);
     to_controller_input(s, 4, 0.0, in);
     to_msg(out, 1, s.step(), s.step() + 8, 0, c);
     to_rig_command(c, rc);
     to_msg(rc, 1, 0, c);
-    to_msg(t, m, rc, 1, i, w);
+    to_msg(t, m, rc, rc.command_V, 0, 1, i, w);
   }
   EXPECT_EQ(counter.count(), 0u);
 }

@@ -1,0 +1,17 @@
+#pragma once
+// [safety] of an experiment file (experiment.hpp's SafetySettings), read strictly. Internal to
+// load_experiment.
+#include <toml++/toml.h>
+
+#include "core/experiment/experiment.hpp"
+
+namespace amb::experiment {
+
+/// Reads [safety] (null: all defaults) into e.safety, after e.loop_steps is known, and the rig file's
+/// [fallback] into e.fallback_gains. Throws ConfigError naming the key and the value, and when the
+/// fallback is on but the rig file has no [fallback] gains.
+void read_safety(const toml::table* safety, Experiment& e);
+
+toml::table safety_to_toml(const SafetySettings& s);
+
+}  // namespace amb::experiment

@@ -1,0 +1,1 @@
+amb_add_library(amb_safety DEPS amb_control amb_experiment amb_plant amb_link)

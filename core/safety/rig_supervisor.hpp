@@ -1,0 +1,99 @@
+#pragma once
+// What stands between the cable and the coils in amb-rig (and in amb-sim, which runs the same object so
+// that a lockstep run with faults stays bit-identical to it): a watchdog on the age of the shore's
+// commands, the rig's local fallback controller, and the handover back to the shore.
+//
+//   age(k)   = k - the newest from_step of a valid command received by step k (k + 1 before any)
+//   trip     : age(k) > watchdog_threshold_steps(e)   (default: the design loop delay + 3 samples)
+//
+//   shore ──trip──> fallback ──fresh and synchronized──> handover ──blend done──> shore
+//                      ^                                    |
+//                      +────────────────trip────────────────+
+//
+// - shore: the shore's command due at step k (the playout buffer's, or the one held) goes to the coils;
+//   the fallback PID tracks the sensors (core/control/pid_controller.hpp track()), and a slow average of
+//   the applied command (two 50 ms lags) follows the bias it would need (gravity).
+// - fallback: the watchdog tripped at step k. The held command still acts over [t_k, t_k+1) (the
+//   fallback's first command is computed from sample k and acts from k+1: designed for the computation
+//   sample alone); the PID starts bumplessly from the average applied command (start_from()), and the
+//   coils get a ramp over [safety] takeover_s from the last applied command to the fallback's, so that
+//   neither the held command's 1X content nor its bias reaches them as a step.
+// - handover: commands are fresh again (age <= loop delay) and the shore says its controller is
+//   synchronized (kCommandSynchronized, after [safety] sync_s of fresh samples); the coils get
+//   (1 - b) fallback + b shore, b rising linearly to 1 over [safety] handover_s. A trip in between goes
+//   back to the fallback, ramped from the blend.
+//
+// With [safety] fallback = false the watchdog still counts its trips but the shore's (held) command
+// goes on acting: the bare loop, for study.
+//
+// step() is REAL-TIME SAFE: fixed-size state, no allocation, no exception, no log line.
+#include <cstdint>
+
+#include "core/control/pid_controller.hpp"
+#include "core/experiment/experiment.hpp"
+#include "core/link/lockstep_link.hpp"
+#include "core/plant/plant.hpp"
+#include "core/util/channels.hpp"
+
+namespace amb::safety {
+
+/// Who commands the coils: the values of amb::msg::kRigMode*.
+enum class RigMode : std::uint32_t { kShore = 0, kFallback = 1, kHandover = 2 };
+
+const char* to_string(RigMode m) noexcept;
+
+struct SupervisorCounters {
+  std::uint64_t watchdog_trips = 0;  // steps at which the age passed the threshold (each entry, not each step)
+  std::uint64_t handovers = 0;       // blends back to the shore completed
+  std::uint64_t fallback_steps = 0;  // steps on the fallback or in a blend
+};
+
+/// True when every voltage of `v` is finite and within +-limit_V: the only commands the rig applies.
+bool command_is_valid(const ChannelVector& v, double limit_V) noexcept;
+
+/// The fallback controller of experiment `e` as a discrete LTI system sensor volts -> command volts (its
+/// polarity included), for the loop analyses: designed for one sample of loop delay. Not real-time;
+/// throws ConfigError for bad gains.
+numerics::StateSpace fallback_model(const experiment::Experiment& e);
+
+class RigSupervisor {
+ public:
+  /// Not real-time: builds and configures the fallback PID from e.fallback_gains. Throws ConfigError
+  /// for bad gains (naming the rig file's key) when the fallback is on.
+  explicit RigSupervisor(const experiment::Experiment& e);
+
+  /// REAL-TIME SAFE. Step k: `m` is the measurement at t_k, `shore` the shore's command for step k (the
+  /// one due, or the last one held), `newest_from` the newest from_step of a valid command received by
+  /// now (-1: none). Returns the voltages to hold over [t_k, t_k+1); mode() says who computed them.
+  const ChannelVector& step(std::int64_t k, const plant::Measurement& m, const link::RigCommand& shore,
+                            std::int64_t newest_from) noexcept;
+
+  RigMode mode() const noexcept { return mode_; }
+  /// The age of the newest valid command at the last step.
+  std::int64_t age_steps() const noexcept { return age_; }
+  int threshold_steps() const noexcept { return threshold_; }
+  const SupervisorCounters& counters() const noexcept { return counters_; }
+
+ private:
+  void enter_fallback(bool start_pid) noexcept;
+
+  const experiment::Experiment& e_;
+  control::PidController pid_;
+  bool enabled_;
+  int threshold_, fresh_steps_, takeover_steps_, handover_steps_;
+  double polarity_, bias_alpha_;
+  RigMode mode_ = RigMode::kShore;
+  bool tripped_ = false;
+  std::int64_t age_ = 0;
+  int ramp_ = 0;                 // samples into the takeover ramp or the handover blend
+  ChannelVector out_;            // the command of this step
+  ChannelVector from_V_;         // the takeover ramp starts here (the last command applied)
+  ChannelVector bias_lag_V_;     // the first of the two lags of the average below
+  ChannelVector bias_V_;         // slow average of the applied command: the fallback's starting bias
+  ChannelVector fallback_next_;  // the fallback's command for the next step
+  control::ControllerInput in_;
+  control::ControllerOutput pid_out_;
+  SupervisorCounters counters_;
+};
+
+}  // namespace amb::safety
