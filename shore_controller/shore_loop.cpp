@@ -42,7 +42,10 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm, std::int64_t received_n
         static_cast<std::int64_t>(sm.step() - sm.last_applied_from_step()) - 1;
     if (counters_.measured_loop_delay_steps != e_.loop_steps) ++counters_.delay_departures;
   }
+  if (const std::int64_t lost = sync_.blind_steps(static_cast<std::int64_t>(sm.step())); lost > 0)
+    safety::answer_blind(controller_, static_cast<std::int64_t>(sm.step()), lost, blind_in_, out_);
   controller_.update(in_, out_);
+  experiment::apply_command_fault(e_, static_cast<std::int64_t>(sm.step()), out_.command_V);
   const double dt = 1e-9 * static_cast<double>(dds::monotonic_ns() - t0);
   counters_.max_update_s = std::max(counters_.max_update_s, dt);
   const std::uint64_t slot = recent_count_.load(std::memory_order_relaxed);

@@ -73,6 +73,7 @@ class ShoreLoop {
   amb::msg::ActuatorCommand cm_;
   control::ControllerInput in_;
   control::ControllerOutput out_;
+  control::ControllerInput blind_in_;  // the samples the uplink lost (safety::answer_blind)
   safety::ShoreSync sync_;
   ShoreCounters counters_;
   TripleBuffer<ShoreCounters> box_;

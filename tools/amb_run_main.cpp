@@ -65,6 +65,9 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "run folder (default runs/<experiment name>)");
   app.add_option("--only", only, "the processes to start here (multi-host: each host starts its share)");
   app.add_option("--timeout-s", timeout_s, "give up after this many wall seconds (default: from the duration)");
+  std::vector<std::string> overlays;
+  app.add_option("--overlay", overlays,
+                 "partial experiment file merged onto the experiment (a fault of configs/faults/); repeatable");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -74,7 +77,8 @@ int main(int argc, char** argv) {
   spdlog::set_pattern("[%H:%M:%S.%e] [amb-run] [%l] %v");
   amb::experiment::Experiment exp;
   try {
-    exp = amb::experiment::load_experiment(experiment_file);
+    exp = amb::experiment::load_experiment(experiment_file,
+                                           std::vector<std::filesystem::path>(overlays.begin(), overlays.end()));
   } catch (const amb::ConfigError& e) {
     spdlog::error("{}", e.what());
     return amb::kExitBadInput;

@@ -144,6 +144,9 @@ int main(int argc, char** argv) {
   app.add_option("experiment", experiment_file, "experiment TOML file")->required();
   app.add_option("--out", out_dir, "run folder (default runs/<experiment name>)");
   app.add_flag("--no-plots", no_plots, "skip the PNG plots");
+  std::vector<std::string> overlays;
+  app.add_option("--overlay", overlays,
+                 "partial experiment file merged onto the experiment (a fault of configs/faults/); repeatable");
   app.add_option("--sweep-loop-delays", sweep, "FROM:TO: run once per loop delay in samples (delay sweep)");
   app.add_option("--velocity-factor", velocity_factor, "sweep: cable velocity factor for the km column")
       ->capture_default_str();
@@ -162,7 +165,8 @@ int main(int argc, char** argv) {
   try {
     if (!sweep.empty())
       return run_sweep(experiment_file, sweep, out_dir, velocity_factor, stop_after, settled_um * 1e-6);
-    const auto exp = amb::experiment::load_experiment(experiment_file);
+    const auto exp = amb::experiment::load_experiment(
+        experiment_file, std::vector<std::filesystem::path>(overlays.begin(), overlays.end()));
     if (exp.mode != "lockstep")
       spdlog::warn("amb-sim always runs lockstep; mode = \"{}\" is ignored", exp.mode);
     const std::filesystem::path out =

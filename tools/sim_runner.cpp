@@ -44,6 +44,7 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
   dds::RigHeld held;              // what acted over the last interval
   held.command_V.size = info.command_channels.size();
   safety::ShoreSync sync(e);
+  control::ControllerInput blind_in;
   amb::msg::SensorSample sm;
   amb::msg::ActuatorCommand cm;
   amb::msg::RigTruth tm;
@@ -71,7 +72,10 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
       log.append(monitor::Stream::kSensorShore, sr);
       dds::to_controller_input(sm, static_cast<std::size_t>(controller->input_size()),
                                experiment::reference_V(e, k), cin);
+      if (const std::int64_t lost = sync.blind_steps(static_cast<std::int64_t>(sm.step())); lost > 0)
+        safety::answer_blind(*controller, static_cast<std::int64_t>(sm.step()), lost, blind_in, cout);
       controller->update(cin, cout);
+      experiment::apply_command_fault(e, static_cast<std::int64_t>(sm.step()), cout.command_V);
       dds::to_msg(cout, id, sm.step(), sm.step() + static_cast<std::uint64_t>(e.loop_steps), sm.stamp_ns(), cm);
       if (sync.on_sample(static_cast<std::int64_t>(sm.step())))
         cm.status_flags(cm.status_flags() | amb::msg::kCommandSynchronized);

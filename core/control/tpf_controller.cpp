@@ -294,13 +294,21 @@ void TpfController::update(const ControllerInput& in, ControllerOutput& out) noe
     }
     const auto& ch = axes_[a];
     const int p = static_cast<int>(ch.size());
+    std::uint32_t missing = 0;  // bit i: channel i of the axis has no trusted value in this sample
     for (int i = 0; i < p; ++i) {
       const auto c = static_cast<std::size_t>(ch[static_cast<std::size_t>(i)]);
       const double raw = c < in.sensor_V.size ? in.sensor_V[c] : kNoValue;
-      const double y = accept_sensor_value(raw, sensor_limit_V_, last_good_y_[c], out.input_rejected);
+      bool rejected = false;
+      const double y = accept_sensor_value(raw, sensor_limit_V_, last_good_y_[c], rejected);
+      if (rejected) missing |= 1u << i;
+      out.input_rejected = out.input_rejected || rejected;
       s.y[i] = advance(d_.notch, s.notch_z[static_cast<std::size_t>(i)], y);
     }
     s.e.noalias() = s.y - d_.C * s.xp;
+    // A channel without a value corrects nothing: the observer predicts through it (a sample lost on the
+    // cable, answered blind by the shore's catch-up, or one rejected as untrusted).
+    for (int i = 0; i < p; ++i)
+      if ((missing >> i) & 1u) s.e[i] = 0.0;
     s.xf = s.xp;
     s.xf.noalias() += d_.M * s.e;
     s.u.noalias() = d_.Kp * s.xf;

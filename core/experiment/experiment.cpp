@@ -91,11 +91,25 @@ Experiment with_loop_delay(const Experiment& e, int loop_steps) {
   return s;
 }
 
-Experiment load_experiment(const std::filesystem::path& file) {
+namespace {
+void merge_onto(toml::table& base, const toml::table& overlay) {
+  for (const auto& [key, value] : overlay) {
+    toml::table* sub = base[key].as_table();
+    if (sub != nullptr && value.is_table()) {
+      merge_onto(*sub, *value.as_table());
+    } else {
+      base.insert_or_assign(key, value);
+    }
+  }
+}
+}  // namespace
+
+Experiment load_experiment(const std::filesystem::path& file, const std::vector<std::filesystem::path>& overlays) {
   Experiment e;
   e.file = file;
   e.base_dir = std::filesystem::absolute(file).parent_path();
-  const toml::table root_table = config::parse_file(file.string());
+  toml::table root_table = config::parse_file(file.string());
+  for (const auto& o : overlays) merge_onto(root_table, config::parse_file(o.string()));
   TableReader root(&root_table, "");
   e.name = root.string("name", std::nullopt);
   if (e.name.empty() || e.name.find('/') != std::string::npos)
@@ -218,6 +232,7 @@ Experiment load_experiment(const std::filesystem::path& file) {
   derive_loop_steps(e);
   read_safety(root.table("safety"), e);
   root.put_table("safety", safety_to_toml(e.safety));
+  if (toml::table f = read_fault(root.table("fault"), e); !f.empty()) root.put_table("fault", std::move(f));
   if (e.mode == "realtime" && e.loop_steps > kMaxPlayoutSteps)
     throw ConfigError("loop delay = " + std::to_string(e.loop_steps) + " samples (cable " +
                       std::to_string(e.uplink_steps) + " + " + std::to_string(e.downlink_steps) +

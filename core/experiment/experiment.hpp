@@ -24,11 +24,13 @@
 //                 beyond the cable
 //   [safety]      fallback, watchdog_steps, takeover_s, handover_s, sync_s: the rig's watchdog, its local
 //                 fallback controller (gains in the rig file's [fallback]) and the handover back to shore
+//   [fault.command] kind = "nan" | "inf" | "out_of_range", start_s, end_s: a broken shore controller
 //   [run.placement.<rig|shore|link|monitor>]  cpus = [1], policy = "other" | "fifo" | "rr", priority,
 //                 dds_priority: where amb-run's processes run and at which scheduling
 #include <toml++/toml.h>
 
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <map>
 #include <string>
@@ -38,6 +40,7 @@
 #include "core/link/link_config.hpp"
 #include "core/rig/fallback_gains.hpp"
 #include "core/rig/rig_description.hpp"
+#include "core/util/channels.hpp"
 
 namespace amb::experiment {
 
@@ -103,6 +106,13 @@ struct SafetySettings {
   double sync_s = 50e-3;      // the shore says it is synchronized after answering fresh samples this long
 };
 
+/// [fault.command]: a broken shore controller, for the fault suite. Over [start_s, end_s) every command the
+/// shore sends carries NaN, +Inf or 100 times the amplifier range on every channel (after the controller).
+struct CommandFault {
+  std::string kind;  // "" (none) | "nan" | "inf" | "out_of_range"
+  std::int64_t start_step = 0, end_step = 0;
+};
+
 struct RunSettings {
   std::map<std::string, Placement> placement;  // by process name; absent: default scheduling, every CPU
 };
@@ -128,6 +138,7 @@ struct Experiment {
   double status_period_s = 1.0;
   RunSettings run;
   SafetySettings safety;
+  CommandFault command_fault;
   rig::FallbackGains fallback_gains;  // the rig file's [fallback]
 
   int uplink_steps = 0;  // nominal whole-sample delays
@@ -148,8 +159,12 @@ inline constexpr int kMaxPlayoutSteps = 256;
 /// The jitter budget of a realtime run that does not set [realtime] jitter_budget_steps, in seconds.
 inline constexpr double kDefaultJitterBudget_s = 2e-3;
 
-/// Loads and validates. Throws ConfigError naming the key and the value.
-Experiment load_experiment(const std::filesystem::path& file);
+/// Loads and validates. Throws ConfigError naming the key and the value. Each overlay (a partial
+/// experiment file: the fault suite's faults, configs/faults/) is merged onto the experiment in order
+/// before anything is read: its tables merge key by key, every other value (arrays included) replaces
+/// the experiment's. Relative paths resolve from the experiment file's folder.
+Experiment load_experiment(const std::filesystem::path& file,
+                           const std::vector<std::filesystem::path>& overlays = {});
 
 /// The resolved experiment as TOML text.
 std::string resolved_toml(const Experiment& e);
@@ -164,6 +179,17 @@ Experiment with_loop_delay(const Experiment& e, int loop_steps);
 /// by default the design loop delay plus 3 samples: the jitter budget is part of loop_steps in realtime).
 inline int watchdog_threshold_steps(const Experiment& e) noexcept {
   return e.safety.watchdog_steps > 0 ? e.safety.watchdog_steps : e.loop_steps + 3;
+}
+
+/// [fault.command] on the shore's command of sample `step` (its voltages replaced while the fault lasts).
+/// REAL-TIME SAFE.
+inline void apply_command_fault(const Experiment& e, std::int64_t step, ChannelVector& command_V) noexcept {
+  const CommandFault& f = e.command_fault;
+  if (f.kind.empty() || step < f.start_step || step >= f.end_step) return;
+  const double v = f.kind == "nan"   ? std::numeric_limits<double>::quiet_NaN()
+                   : f.kind == "inf" ? std::numeric_limits<double>::infinity()
+                                     : 100.0 * e.rig_info.command_limit_V;
+  for (std::size_t i = 0; i < command_V.size; ++i) command_V[i] = v;
 }
 
 /// The position reference in sensor volts at `step` (the same on every channel). REAL-TIME SAFE.

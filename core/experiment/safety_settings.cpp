@@ -1,6 +1,8 @@
 #include "core/experiment/safety_settings.hpp"
 
 #include "core/config/toml_reader.hpp"
+
+#include <cmath>
 #include "core/util/error.hpp"
 
 namespace amb::experiment {
@@ -30,6 +32,24 @@ void read_safety(const toml::table* safety, Experiment& e) {
                       " has no [fallback] table with the gains of the rig's local controller (or set "
                       "safety.fallback = false to study the bare loop)");
   }
+}
+
+toml::table read_fault(const toml::table* fault, Experiment& e) {
+  config::TableReader r(fault, "fault");
+  toml::table resolved;
+  if (const toml::table* c = r.table("command")) {
+    config::TableReader cr(c, "fault.command");
+    e.command_fault.kind = cr.string("kind", std::nullopt, {"nan", "inf", "out_of_range"});
+    const double t0 = cr.number("start_s", std::nullopt, config::in_range(0.0, e.duration_s));
+    const double t1 = cr.number("end_s", std::nullopt, config::in_range(0.0, e.duration_s));
+    if (!(t1 > t0)) cr.fail("end_s", config::format_number(t1), "must be after start_s = " + config::format_number(t0));
+    e.command_fault.start_step = std::llround(t0 / e.sample_time_s);
+    e.command_fault.end_step = std::llround(t1 / e.sample_time_s);
+    cr.finish();
+    resolved.insert_or_assign("command", cr.resolved());
+  }
+  r.finish();
+  return resolved;
 }
 
 toml::table safety_to_toml(const SafetySettings& s) {

@@ -14,4 +14,7 @@ void read_safety(const toml::table* safety, Experiment& e);
 
 toml::table safety_to_toml(const SafetySettings& s);
 
+/// Reads [fault] (null: no fault) into e.command_fault; returns the resolved table (empty: none).
+toml::table read_fault(const toml::table* fault, Experiment& e);
+
 }  // namespace amb::experiment

@@ -172,6 +172,7 @@ struct WindowState {
 
 struct DelayResult {
   DelayDistribution loop, up, down;  // loop excludes the computation sample (added when reported)
+  std::uint64_t uplink_dropped = 0;  // sensor samples the link lost (its events say so)
 };
 
 DelayResult measure_delays(const SampleLogReader& r, std::size_t block) {
@@ -181,6 +182,7 @@ DelayResult measure_delays(const SampleLogReader& r, std::size_t block) {
   std::unordered_map<std::uint64_t, std::int64_t> pending[2];
   constexpr std::size_t kMaxPending = 200000;
   while (const LinkSampleRecord* s = cur.next()) {
+    if (s->dropped && s->direction == 0) ++d.uplink_dropped;
     if (s->dropped || s->duplicated || s->direction > 1) continue;
     const std::size_t dir = s->direction;
     (dir == 0 ? d.up : d.down).add(s->delay_ns);
@@ -362,6 +364,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
   streams = json::object();
   Completeness& total = out.total;
   bool complete = true;
+  const DelayResult delays = measure_delays(reader, block);
   const std::array<std::pair<Stream, bool>, 5> sequenced = {
       std::pair{Stream::kSensorSubsea, true}, std::pair{Stream::kSensorShore, true},
       std::pair{Stream::kCommandShore, false}, std::pair{Stream::kCommandSubsea, false},
@@ -374,6 +377,11 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
         stream_completeness(reader, s, (by_expected || per_step) ? meta.expected_steps : 0, block, per_step);
     json j = completeness_json(c);
     j["present"] = true;
+    // The shore's streams miss exactly the samples the link lost on the uplink, each an event in the log:
+    // explained, not held against the log.
+    const bool shore_side = s == Stream::kSensorShore || s == Stream::kCommandShore;
+    const std::uint64_t explained = shore_side ? std::min<std::uint64_t>(c.missing, delays.uplink_dropped) : 0;
+    j["explained"] = explained;
     streams[stream_name(s)] = j;
     // In realtime the control path is best effort by design (a late sample is worth less than the next):
     // its losses are the link's and the transport's, reported but not held against the log. The log's
@@ -384,9 +392,10 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
     total.expected += c.expected;
     total.logged += c.logged;
     total.gaps += c.gaps;
-    total.missing += c.missing;
+    total.missing += c.missing - explained;
     total.duplicates += c.duplicates;
-    complete = complete && c.gaps == 0 && c.logged == c.expected && c.duplicates == 0;
+    complete = complete && c.duplicates == 0 &&
+               (explained == c.missing ? c.logged + explained == c.expected : c.gaps == 0 && c.logged == c.expected);
   }
   for (Stream s : {Stream::kRigStatus, Stream::kControllerStatus, Stream::kLinkStats, Stream::kLinkSample,
                    Stream::kEvents}) {
@@ -396,7 +405,6 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
   out.complete = complete;
 
   // ---- delays ----
-  const DelayResult delays = measure_delays(reader, block);
   out.loop_delay = delays.loop;
 
   // ---- touchdowns ----

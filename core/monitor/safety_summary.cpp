@@ -65,10 +65,7 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
       }
       if (r.rig_mode != mode) {
         events.push_back({{"time_s", r.time_s}, {"step", k}, {"from", mode_name(mode)}, {"to", mode_name(r.rig_mode)}});
-        if (mode == 0 && r.rig_mode == 1) {
-          ++out.watchdog_trips;
-          if (open != nullptr && open->trip_step < 0) open->trip_step = k;
-        }
+        if (mode == 0 && r.rig_mode == 1 && open != nullptr && open->trip_step < 0) open->trip_step = k;
         if (r.rig_mode == 0 && mode == 2) {
           ++out.handovers;
           if (open != nullptr) {
@@ -84,6 +81,7 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
     }
   }
   out.fallback_s = static_cast<double>(off_shore_steps) * ts;
+  out.watchdog_trips = out.episodes.size();
   json episodes = json::array();
   for (const SafetyEpisode& e : out.episodes) {
     episodes.push_back({{"start_time_s", static_cast<double>(e.over_step) * ts},

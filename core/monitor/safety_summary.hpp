@@ -29,7 +29,7 @@ struct SafetyEpisode {
 
 struct SafetySummary {
   nlohmann::json section;  // summary.json's `safety`
-  std::uint64_t watchdog_trips = 0;
+  std::uint64_t watchdog_trips = 0;  // episodes: the age passed the threshold (with or without a fallback)
   std::uint64_t handovers = 0;
   double fallback_s = 0.0;  // time on the fallback or in a handover blend
   std::vector<SafetyEpisode> episodes;
