@@ -14,13 +14,21 @@ NumberCheck non_negative() {
   return [](double v) { return v >= 0.0 ? std::string() : std::string("must be >= 0"); };
 }
 
-NumberCheck in_range(double lo, double hi, bool lo_open, bool hi_open) {
+NumberCheck in_range(double lo, double hi, bool lo_open, bool hi_open, const std::string& source) {
   return [=](double v) {
     const bool ok = (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
     if (ok) return std::string();
     return "must be in " + std::string(lo_open ? "(" : "[") + format_number(lo) + ", " + format_number(hi) +
-           (hi_open ? ")" : "]");
+           (hi_open ? ")" : "]") + (source.empty() ? "" : " (" + source + ")");
   };
+}
+
+void check_number(const std::string& key, double v, const NumberCheck& check) {
+  if (!std::isfinite(v)) throw ConfigError(key + " = " + format_number(v) + ": must be finite");
+  if (check) {
+    const std::string why = check(v);
+    if (!why.empty()) throw ConfigError(key + " = " + format_number(v) + ": " + why);
+  }
 }
 
 std::string format_number(double v) {
@@ -76,11 +84,7 @@ double TableReader::number(const std::string& key, std::optional<double> fallbac
   } else {
     fail(key, describe(*n), "must be a number");
   }
-  if (!std::isfinite(v)) fail(key, format_number(v), "must be finite");
-  if (check) {
-    const std::string why = check(v);
-    if (!why.empty()) fail(key, format_number(v), why);
-  }
+  check_number(key_path(key), v, check);
   resolved_.insert_or_assign(key, v);
   return v;
 }
@@ -141,7 +145,8 @@ std::string TableReader::string(const std::string& key, std::optional<std::strin
 }
 
 std::vector<double> TableReader::number_array(const std::string& key,
-                                              std::optional<std::vector<double>> fallback) {
+                                              std::optional<std::vector<double>> fallback,
+                                              const NumberCheck& check) {
   read_.insert(key);
   std::vector<double> out;
   const toml::node* n = table_ ? table_->get(key) : nullptr;
@@ -158,12 +163,12 @@ std::vector<double> TableReader::number_array(const std::string& key,
       } else {
         fail(key + "[" + std::to_string(i) + "]", describe(e), "must be a number");
       }
-      if (!std::isfinite(out.back()))
-        fail(key + "[" + std::to_string(i) + "]", format_number(out.back()), "must be finite");
     }
   } else {
     fail(key, describe(*n), "must be an array of numbers");
   }
+  for (std::size_t i = 0; i < out.size(); ++i)
+    check_number(key_path(key) + "[" + std::to_string(i) + "]", out[i], check);
   toml::array ra;
   for (double d : out) ra.push_back(d);
   resolved_.insert_or_assign(key, std::move(ra));

@@ -8,6 +8,10 @@
 //
 // Every error is an amb::ConfigError naming the full key and the value:
 //   "link.velocity_factor = 1.4: must be in (0, 1]"
+// A range that follows from the rig file says where it comes from:
+//   r.number("to_rpm", std::nullopt, amb::config::in_range(0, 18000, false, false, "the rig's
+//   max_speed_rpm")) "plant.speed.to_rpm = 1e+308: must be in [0, 18000] (the rig's max_speed_rpm)"
+// NaN and infinity are refused for every number, before any check.
 // Values read (and defaults filled in) are recorded in `resolved()`, from which config.resolved.toml
 // is written.
 #include <toml++/toml.h>
@@ -27,7 +31,15 @@ using NumberCheck = std::function<std::string(double)>;
 
 NumberCheck positive();      // > 0
 NumberCheck non_negative();  // >= 0
-NumberCheck in_range(double lo, double hi, bool lo_open = false, bool hi_open = false);
+/// lo <= v <= hi (open ends exclude the bound); `source`, if given, says where the range comes from and is
+/// appended to the reason in parentheses ("must be in [0, 18000] (the rig's max_speed_rpm)").
+NumberCheck in_range(double lo, double hi, bool lo_open = false, bool hi_open = false,
+                     const std::string& source = "");
+
+/// Throws ConfigError "`key` = VALUE: reason" unless `v` is finite and passes `check` (if any). The one
+/// check behind TableReader::number, for values that do not come from a TOML table (a CSV row, a
+/// hand-built config): `key` is the full dotted key.
+void check_number(const std::string& key, double v, const NumberCheck& check = {});
 
 class TableReader {
  public:
@@ -41,7 +53,9 @@ class TableReader {
   bool boolean(const std::string& key, std::optional<bool> fallback);
   std::string string(const std::string& key, std::optional<std::string> fallback,
                      const std::vector<std::string>& allowed = {});
-  std::vector<double> number_array(const std::string& key, std::optional<std::vector<double>> fallback);
+  /// Every element is checked as number() checks one, its key named with its index ("cpus[1]").
+  std::vector<double> number_array(const std::string& key, std::optional<std::vector<double>> fallback,
+                                   const NumberCheck& check = {});
   std::vector<std::string> string_array(const std::string& key,
                                         std::optional<std::vector<std::string>> fallback);
   /// A sub-table (nullptr if absent); the key counts as read.

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/config/limits.hpp"
 #include "core/config/toml_reader.hpp"
 #include "core/control/lqg_tuning.hpp"
 #include "core/control/pid_controller.hpp"
@@ -76,8 +77,9 @@ void derive_loop_steps(Experiment& e) {
 }  // namespace
 
 Experiment with_loop_delay(const Experiment& e, int loop_steps) {
-  if (loop_steps < 1)
-    throw ConfigError("loop delay = " + std::to_string(loop_steps) + " samples: must be >= 1");
+  if (loop_steps < 1 || loop_steps > kMaxLoopSteps)
+    throw ConfigError("loop delay = " + std::to_string(loop_steps) + " samples: must be in [1, " +
+                      std::to_string(kMaxLoopSteps) + "]");
   Experiment s = e;
   const int cable = loop_steps - 1, up = (cable + 1) / 2, dn = cable - up;
   toml::table link{{"uplink", toml::table{{"delay_s", up * e.sample_time_s}}},
@@ -103,7 +105,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
   e.rig_file = resolve_path(e.base_dir, root.string("rig_file", "../rigs/" + e.rig + ".toml"));
   root.put_table("rig_file_resolved", toml::table{});  // placeholder, replaced below
   e.mode = root.string("mode", "lockstep", {"lockstep", "realtime"});
-  e.duration_s = root.number("duration_s", std::nullopt, config::positive());
+  e.duration_s =
+      root.number("duration_s", std::nullopt, config::in_range(0.0, config::kMaxRunDuration_s, true));
   e.rig_id = static_cast<std::uint32_t>(root.integer("rig_id", 1, config::in_range(0, 4294967295.0)));
 
   if (!std::filesystem::exists(e.rig_file)) {
@@ -114,18 +117,20 @@ Experiment load_experiment(const std::filesystem::path& file) {
   // The plant: parse fully now so that errors surface before anything starts.
   if (const toml::table* p = root.table("plant")) e.plant_table = *p;
   if (e.rig == "beam") {
-    e.rig_info =
-        plant::describe_beam(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()));
+    const plant::BeamParameters beam =
+        plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
+    e.rig_info = plant::describe_beam(beam);
     e.sample_time_s = e.rig_info.sample_time_s;
     TableReader pr(&e.plant_table, "plant");
-    (void)plant::parse_beam_scenario(pr, e.base_dir.string());
+    (void)plant::parse_beam_scenario(pr, beam, e.base_dir.string());
     pr.finish();
     toml::table resolved_plant = pr.resolved();
     root.put_table("plant", std::move(resolved_plant));
   } else {
-    e.rig_info = plant::describe_rotor(rotor::parse_rotor_rig(e.rig_table));
+    const rotor::RotorRigConfig rig = rotor::parse_rotor_rig(e.rig_table);
+    e.rig_info = plant::describe_rotor(rig);
     e.sample_time_s = e.rig_info.sample_time_s;
-    (void)rotor::parse_rotor_scenario(&e.plant_table, e.base_dir.string());
+    (void)rotor::parse_rotor_scenario(&e.plant_table, rig, e.base_dir.string());
     // The rotor scenario reader checks every key; the table is recorded as given.
     root.put_table("plant", e.plant_table);
   }
@@ -134,11 +139,30 @@ Experiment load_experiment(const std::filesystem::path& file) {
 
   {
     TableReader c(root.table("controller"), "controller");
+    // Tuning numbers without a physical scale: positive and within kMaxWeightRatio of 1 in their units.
+    const config::NumberCheck weight =
+        config::in_range(1.0 / config::kMaxWeightRatio, config::kMaxWeightRatio);
+    const config::NumberCheck weight_or_off = config::in_range(0.0, config::kMaxWeightRatio);
+    // A noise covariance is at most the square of its channel's range: noise wider than the range is no
+    // reading (sensor) or no command (process, disturbance) of this rig.
+    const double sensor_range_V2 = e.rig_info.sensor_limit_V * e.rig_info.sensor_limit_V;
+    const double command_range_V2 = e.rig_info.command_limit_V * e.rig_info.command_limit_V;
+    const config::NumberCheck sensor_noise =
+        config::in_range(1.0 / config::kMaxWeightRatio, sensor_range_V2, false, false,
+                         "the square of the rig file's sensor range");
+    const config::NumberCheck process_noise =
+        config::in_range(1.0 / config::kMaxWeightRatio, command_range_V2, false, false,
+                         "the square of the rig file's command range");
+    const config::NumberCheck nyquist =
+        config::in_range(0.0, 0.5 / e.sample_time_s, false, true, "the Nyquist frequency of the rig");
+    // A notch at most a thousandth of its frequency wide (the designs use a Q of 3): as Q grows without
+    // bound the notch's poles reach the unit circle.
+    const config::NumberCheck quality = config::in_range(0.0, 1000.0, true);
     e.controller.kind = c.string("kind", "lqg", {"lqg", "statespace", "pid", "tpf", "hinf"});
     if (e.controller.kind == "hinf" && e.rig != "rotor")
       c.fail("kind", "\"hinf\"", "available for rig = \"rotor\" only");
     e.controller.design_loop_delay_steps =
-        static_cast<int>(c.integer("design_loop_delay_steps", 0, config::in_range(0, 1000)));
+        static_cast<int>(c.integer("design_loop_delay_steps", 0, config::in_range(0, kMaxLoopSteps)));
     if (e.controller.kind == "statespace") {
       e.controller.file = resolve_path(e.base_dir, c.string("file", std::nullopt)).string();
       if (!std::filesystem::exists(e.controller.file))
@@ -146,28 +170,31 @@ Experiment load_experiment(const std::filesystem::path& file) {
     }
     if (e.controller.kind == "pid") {
       const control::PidGains g = control::default_rotor_pid_gains();
-      e.controller.kp = c.number("kp", g.kp, config::positive());
-      e.controller.ki = c.number("ki", g.ki, config::non_negative());
-      e.controller.kd = c.number("kd", g.kd, config::non_negative());
+      e.controller.kp = c.number("kp", g.kp, weight);
+      e.controller.ki = c.number("ki", g.ki, weight_or_off);
+      e.controller.kd = c.number("kd", g.kd, weight_or_off);
       e.controller.derivative_filter_s =
-          c.number("derivative_filter_s", g.derivative_filter_s, config::positive());
-      e.controller.lowpass_hz =
-          c.number("lowpass_hz", g.lowpass_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
-      e.controller.notch_hz =
-          c.number("notch_hz", g.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
-      e.controller.notch_quality = c.number("notch_quality", g.notch_quality, config::positive());
+          c.number("derivative_filter_s", g.derivative_filter_s,
+                   config::in_range(0.0, e.duration_s, true, false, "duration_s"));
+      e.controller.lowpass_hz = c.number("lowpass_hz", g.lowpass_hz, nyquist);
+      e.controller.notch_hz = c.number("notch_hz", g.notch_hz, nyquist);
+      e.controller.notch_quality = c.number("notch_quality", g.notch_quality, quality);
     }
-    e.controller.reference_step = c.number("reference_step", 0.0, config::in_range(-1.0, 1.0));
-    e.controller.reference_step_time_s = c.number("reference_step_time_s", 0.0, config::non_negative());
+    // The reference is a position the rotor (beam) can reach: within the clearance (the rails).
+    e.controller.reference_step =
+        c.number("reference_step", 0.0,
+                 config::in_range(-e.rig_info.clearance_m, e.rig_info.clearance_m, false, false,
+                                  "the rig file's clearance, in " + e.rig_info.displacement_unit));
+    e.controller.reference_step_time_s = c.number(
+        "reference_step_time_s", 0.0, config::in_range(0.0, e.duration_s, false, false, "duration_s"));
     if (e.controller.kind == "lqg" && e.rig == "rotor") {
       // The rotor LQG baseline's weights (core/design/rotor_design.hpp); defaults are its tuned values.
       const control::RotorLqgTuning t;
-      e.controller.lqg_output_weight = c.number("output_weight", t.output_weight, config::positive());
-      e.controller.lqg_input_weight = c.number("input_weight", t.input_weight, config::positive());
-      e.controller.lqg_integral_weight =
-          c.number("integral_weight", t.integral_weight, config::non_negative());
-      e.controller.process_noise = c.number("process_noise", t.process_noise, config::positive());
-      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, config::positive());
+      e.controller.lqg_output_weight = c.number("output_weight", t.output_weight, weight);
+      e.controller.lqg_input_weight = c.number("input_weight", t.input_weight, weight);
+      e.controller.lqg_integral_weight = c.number("integral_weight", t.integral_weight, weight_or_off);
+      e.controller.process_noise = c.number("process_noise", t.process_noise, process_noise);
+      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, sensor_noise);
     }
     if (e.controller.kind == "tpf") {
       if (e.rig != "rotor") c.fail("kind", "\"tpf\"", "available for rig = \"rotor\" only");
@@ -180,17 +207,18 @@ Experiment load_experiment(const std::filesystem::path& file) {
         c.fail("tpf_file", '"' + e.controller.tpf_file + '"', "file not found");
       }
       const control::TpfOptions t;
-      e.controller.process_noise = c.number("process_noise", t.process_noise, config::positive());
-      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, config::positive());
-      e.controller.integral_gain = c.number("integral_gain", t.integral_gain, config::non_negative());
-      e.controller.notch_hz =
-          c.number("notch_hz", t.notch_hz, config::in_range(0.0, 0.5 / e.sample_time_s, false, true));
-      e.controller.notch_quality = c.number("notch_quality", t.notch_quality, config::positive());
+      e.controller.process_noise = c.number("process_noise", t.process_noise, process_noise);
+      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, sensor_noise);
+      e.controller.integral_gain = c.number("integral_gain", t.integral_gain, weight_or_off);
+      e.controller.notch_hz = c.number("notch_hz", t.notch_hz, nyquist);
+      e.controller.notch_quality = c.number("notch_quality", t.notch_quality, quality);
       e.controller.reduced_order_per_axis =
           static_cast<int>(c.integer("reduced_order_per_axis", 0, config::in_range(0, 10000)));
       e.controller.predictor = c.string("predictor", "truncated", {"truncated", "full"});
       e.controller.disturbance_noise =
-          c.number("disturbance_noise", t.disturbance_noise, config::non_negative());
+          c.number("disturbance_noise", t.disturbance_noise,
+                   config::in_range(0.0, command_range_V2, false, false,
+                                    "the square of the rig file's command range"));
     }
     c.finish();
     root.put_table("controller", c.resolved());
@@ -215,6 +243,11 @@ Experiment load_experiment(const std::filesystem::path& file) {
     root.put_table("realtime", r.resolved());
   }
   derive_loop_steps(e);
+  if (e.loop_steps > kMaxLoopSteps)
+    throw ConfigError("loop delay = " + std::to_string(e.loop_steps) + " samples (link.uplink " +
+                      std::to_string(e.uplink_steps) + " + link.downlink " +
+                      std::to_string(e.downlink_steps) + " + 1): must be at most " +
+                      std::to_string(kMaxLoopSteps) + ", the longest loop a controller is designed for");
   if (e.mode == "realtime" && e.loop_steps > kMaxPlayoutSteps)
     throw ConfigError("loop delay = " + std::to_string(e.loop_steps) + " samples (cable " +
                       std::to_string(e.uplink_steps) + " + " + std::to_string(e.downlink_steps) +
@@ -251,11 +284,12 @@ Experiment load_experiment(const std::filesystem::path& file) {
     dds_resolved.insert_or_assign("qos_file", e.dds.qos_file);
     root.put_table("dds", std::move(dds_resolved));
   }
-  for (const toml::table* w : root.table_array("windows")) {
-    TableReader wr(w, "windows");
+  const std::vector<const toml::table*> window_tables = root.table_array("windows");
+  for (std::size_t i = 0; i < window_tables.size(); ++i) {
+    TableReader wr(window_tables[i], "windows[" + std::to_string(i) + "]");
     PhaseWindow pw;
     pw.label = wr.string("label", std::nullopt);
-    pw.t0_s = wr.number("t0_s", std::nullopt, config::non_negative());
+    pw.t0_s = wr.number("t0_s", std::nullopt, config::in_range(0.0, e.duration_s, false, true, "duration_s"));
     pw.t1_s = wr.number("t1_s", std::nullopt, config::positive());
     pw.judged = wr.boolean("judged", true);
     if (pw.t1_s <= pw.t0_s) wr.fail("t1_s", config::format_number(pw.t1_s), "must be > t0_s");
@@ -276,7 +310,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
   }
   {
     TableReader m(root.table("monitor"), "monitor");
-    e.status_period_s = m.number("status_period_s", 1.0, config::positive());
+    e.status_period_s =
+        m.number("status_period_s", 1.0, config::in_range(0.0, config::kMaxRunDuration_s, true));
     m.finish();
     root.put_table("monitor", m.resolved());
   }
@@ -289,9 +324,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
       if (t == nullptr) continue;
       TableReader p(t, std::string("run.placement.") + process);
       Placement pc;
-      for (double c : p.number_array("cpus", std::vector<double>{})) {
-        if (c < 0 || c > 1023 || c != std::floor(c))
-          p.fail("cpus", config::format_number(c), "must be CPU numbers (0..1023)");
+      for (double c : p.number_array("cpus", std::vector<double>{}, config::in_range(0, 1023))) {
+        if (c != std::floor(c)) p.fail("cpus", config::format_number(c), "must be CPU numbers (0..1023)");
         pc.cpus.push_back(static_cast<int>(c));
       }
       pc.policy = p.string("policy", "other", {"other", "fifo", "rr"});

@@ -131,6 +131,10 @@ struct Experiment {
 /// The rig's playout buffer holds commands up to this many samples ahead of their step (the loop delay's
 /// upper bound in realtime).
 inline constexpr int kMaxPlayoutSteps = 256;
+/// The longest loop delay (and controller.design_loop_delay_steps) in samples: the delay-aware designs grow
+/// with the loop delay (the delay-aware LQG's state holds every command in flight). A thousand samples is 0.5
+/// s on the beam at 2 kHz and 83 ms on the rotor at 12 kHz.
+inline constexpr int kMaxLoopSteps = 1000;
 /// The jitter budget of a realtime run that does not set [realtime] jitter_budget_steps, in seconds.
 inline constexpr double kDefaultJitterBudget_s = 2e-3;
 

@@ -3,9 +3,11 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <numbers>
 #include <stdexcept>
 #include <string_view>
 
+#include "core/config/limits.hpp"
 #include "core/config/toml_reader.hpp"
 #include "core/link/link_direction.hpp"
 #include "core/util/error.hpp"
@@ -19,8 +21,13 @@ const char* direction_name(Direction d) { return d == Direction::kUplink ? "upli
 
 // ---------------------------------------------------------------------------------------------------------
 // Validation: the one place where ranges and combinations are checked, for parsed and hand-built configs.
+// Every number is checked by config::check_number (finite, then its range), as TableReader checks a key.
 
 namespace {
+
+using config::in_range;
+using config::kMaxOneWayDelay_s;
+using config::kMaxRunDuration_s;
 
 class Checker {
  public:
@@ -29,21 +36,23 @@ class Checker {
   void require(bool ok, const std::string& key, double value, const std::string& reason) const {
     if (!ok) throw ConfigError(path_ + "." + key + " = " + format_number(value) + ": " + reason);
   }
-  void finite(const std::string& key, double value) const {
-    require(std::isfinite(value), key, value, "must be finite");
+  /// Finite and within `check`.
+  void number(const std::string& key, double value, const config::NumberCheck& check = {}) const {
+    config::check_number(path_ + "." + key, value, check);
   }
-  void non_negative(const std::string& key, double value) const {
-    finite(key, value);
-    require(value >= 0.0, key, value, "must be >= 0");
+  /// A delay term: in [0, kMaxOneWayDelay_s].
+  void delay(const std::string& key, double value) const {
+    number(key, value, in_range(0.0, kMaxOneWayDelay_s));
   }
-  void positive(const std::string& key, double value) const {
-    finite(key, value);
-    require(value > 0.0, key, value, "must be > 0");
+  /// A signed change of delay: within +-kMaxOneWayDelay_s.
+  void delay_change(const std::string& key, double value) const {
+    number(key, value, in_range(-kMaxOneWayDelay_s, kMaxOneWayDelay_s));
   }
-  void probability(const std::string& key, double value) const {
-    finite(key, value);
-    require(value >= 0.0 && value <= 1.0, key, value, "must be in [0, 1]");
+  /// A time of the run: in [0, kMaxRunDuration_s].
+  void time(const std::string& key, double value) const {
+    number(key, value, in_range(0.0, kMaxRunDuration_s));
   }
+  void probability(const std::string& key, double value) const { number(key, value, in_range(0.0, 1.0)); }
 
  private:
   std::string path_;
@@ -55,54 +64,68 @@ void validate_direction_config(const DirectionConfig& c, const std::string& path
   const Checker check(path);
   switch (c.propagation) {
     case PropagationForm::kCable:
-      check.non_negative("cable_length_km", c.cable_length_km);
-      check.finite("velocity_factor", c.velocity_factor);
-      check.require(c.velocity_factor > 0.0 && c.velocity_factor <= 1.0, "velocity_factor", c.velocity_factor,
-                    "must be in (0, 1]");
+      check.number("cable_length_km", c.cable_length_km,
+                   in_range(0.0, config::kMaxCableLength_km, false, false, "once around the Earth"));
+      check.number("velocity_factor", c.velocity_factor, in_range(0.0, 1.0, true, false));
       break;
     case PropagationForm::kDelay:
-      check.non_negative("delay_s", c.delay_s);
+      check.delay("delay_s", c.delay_s);
       break;
     case PropagationForm::kNone:
       break;
   }
-  check.non_negative("equipment_latency_s", c.equipment_latency_s);
-  check.non_negative("bit_rate_bps", c.bit_rate_bps);
-  check.non_negative("frame_bytes", static_cast<double>(c.frame_bytes));
+  check.delay("equipment_latency_s", c.equipment_latency_s);
+  // Up to 1 Tbit/s (beyond one fibre channel); a frame up to 64 KiB (an IP datagram).
+  check.number("bit_rate_bps", c.bit_rate_bps, in_range(0.0, 1e12));
+  check.number("frame_bytes", static_cast<double>(c.frame_bytes), in_range(0.0, 65536.0));
   check.require(!(c.frame_bytes > 0 && c.bit_rate_bps == 0.0), "bit_rate_bps", c.bit_rate_bps,
                 "must be > 0 when frame_bytes = " + std::to_string(c.frame_bytes) +
                     " (both 0 = no serialization delay)");
   check.require(!(c.frame_bytes == 0 && c.bit_rate_bps > 0.0), "frame_bytes", 0.0,
                 "must be > 0 when bit_rate_bps = " + format_number(c.bit_rate_bps) +
                     " (both 0 = no serialization delay)");
+  if (c.frame_bytes > 0) {
+    const double serialization_s = static_cast<double>(c.frame_bytes) * 8.0 / c.bit_rate_bps;
+    check.require(serialization_s <= kMaxOneWayDelay_s, "bit_rate_bps", c.bit_rate_bps,
+                  "serializes frame_bytes = " + std::to_string(c.frame_bytes) + " in " +
+                      format_number(serialization_s) + " s, more than " + format_number(kMaxOneWayDelay_s) +
+                      " s");
+  }
 
   const ProfileConfig& p = c.profile;
   switch (p.kind) {
     case ProfileKind::kConstant:
       break;
     case ProfileKind::kStep:
-      check.finite("profile.time_s", p.time_s);
-      check.finite("profile.size_s", p.size_s);
-      check.non_negative("profile.transition_s", p.transition_s);
+      check.time("profile.time_s", p.time_s);
+      check.delay_change("profile.size_s", p.size_s);
+      check.time("profile.transition_s", p.transition_s);
       break;
     case ProfileKind::kRamp:
-      check.finite("profile.start_s", p.start_s);
-      check.finite("profile.end_s", p.end_s);
-      check.finite("profile.size_s", p.size_s);
+      check.time("profile.start_s", p.start_s);
+      check.time("profile.end_s", p.end_s);
+      check.delay_change("profile.size_s", p.size_s);
       check.require(p.end_s > p.start_s, "profile.end_s", p.end_s,
                     "must be > start_s = " + format_number(p.start_s));
       break;
     case ProfileKind::kSine:
-      check.non_negative("profile.amplitude_s", p.amplitude_s);
-      check.non_negative("profile.frequency_hz", p.frequency_hz);
-      check.finite("profile.phase_rad", p.phase_rad);
-      check.finite("profile.offset_s", p.offset_s);
+      check.delay("profile.amplitude_s", p.amplitude_s);
+      // Up to 1 MHz; dD/dt < 1 (checked by DelayProfile) bounds amplitude_s * 2 pi frequency_hz anyway.
+      check.number("profile.frequency_hz", p.frequency_hz, in_range(0.0, 1e6));
+      check.number("profile.phase_rad", p.phase_rad,
+                   in_range(-2.0 * std::numbers::pi, 2.0 * std::numbers::pi));
+      check.delay_change("profile.offset_s", p.offset_s);
       break;
     case ProfileKind::kCsv:
       for (const ProfilePoint& q : p.points) {
-        if (!std::isfinite(q.time_s) || !std::isfinite(q.delay_s)) {
+        const bool in_range = std::isfinite(q.time_s) && std::isfinite(q.delay_s) && q.time_s >= 0.0 &&
+                              q.time_s <= kMaxRunDuration_s && std::abs(q.delay_s) <= kMaxOneWayDelay_s;
+        if (!in_range) {
           throw ConfigError(path + ".profile.file = \"" + p.file + "\": line " + std::to_string(q.line) +
-                            ": values must be finite");
+                            ": time_s = " + format_number(q.time_s) +
+                            ", delay_s = " + format_number(q.delay_s) + ": time_s must be in [0, " +
+                            format_number(kMaxRunDuration_s) + "] and delay_s in [-" +
+                            format_number(kMaxOneWayDelay_s) + ", " + format_number(kMaxOneWayDelay_s) + "]");
         }
       }
       break;
@@ -113,21 +136,20 @@ void validate_direction_config(const DirectionConfig& c, const std::string& path
     case JitterDistribution::kNone:
       break;
     case JitterDistribution::kUniform:
-      check.finite("jitter.mean_s", j.mean_s);
-      check.non_negative("jitter.width_s", j.width_s);
+      check.delay_change("jitter.mean_s", j.mean_s);
+      check.delay("jitter.width_s", j.width_s);
       break;
     case JitterDistribution::kNormal:
-      check.finite("jitter.mean_s", j.mean_s);
-      check.non_negative("jitter.std_s", j.std_s);
+      check.delay_change("jitter.mean_s", j.mean_s);
+      check.delay("jitter.std_s", j.std_s);
       break;
     case JitterDistribution::kPareto:
-      check.positive("jitter.scale_s", j.scale_s);
-      check.positive("jitter.shape", j.shape);
+      check.number("jitter.scale_s", j.scale_s, in_range(0.0, kMaxOneWayDelay_s, true));
+      // alpha: the tail index; beyond 100 the distribution is a constant scale_s to within 1 %.
+      check.number("jitter.shape", j.shape, in_range(0.0, 100.0, true));
       break;
   }
-  check.finite("jitter.correlation", j.correlation);
-  check.require(j.correlation >= 0.0 && j.correlation < 1.0, "jitter.correlation", j.correlation,
-                "must be in [0, 1)");
+  check.number("jitter.correlation", j.correlation, in_range(0.0, 1.0, false, true));
 
   const LossConfig& l = c.loss;
   switch (l.model) {
@@ -147,13 +169,13 @@ void validate_direction_config(const DirectionConfig& c, const std::string& path
   }
 
   check.probability("duplicate.probability", c.duplicate.probability);
-  check.non_negative("duplicate.delay_s", c.duplicate.delay_s);
+  check.delay("duplicate.delay_s", c.duplicate.delay_s);
 
   for (std::size_t i = 0; i < c.outages.size(); ++i) {
     const std::string key = "outages[" + std::to_string(i) + "]";
     const OutageWindow& w = c.outages[i];
-    check.finite(key + ".start_s", w.start_s);
-    check.finite(key + ".end_s", w.end_s);
+    check.time(key + ".start_s", w.start_s);
+    check.time(key + ".end_s", w.end_s);
     check.require(w.end_s >= w.start_s, key + ".end_s", w.end_s,
                   "must be >= start_s = " + format_number(w.start_s));
   }
@@ -331,7 +353,7 @@ DirectionConfig parse_direction(const toml::table* table, const std::string& pat
   }
   c.equipment_latency_s = r.number("equipment_latency_s", 0.0);
   c.bit_rate_bps = r.number("bit_rate_bps", 0.0);
-  c.frame_bytes = r.integer("frame_bytes", 0);
+  c.frame_bytes = r.integer("frame_bytes", 0, config::in_range(0.0, 65536.0));  // (validate checks it again)
   const std::vector<const toml::table*> outages = r.table_array("outages");
   for (std::size_t i = 0; i < outages.size(); ++i) {
     TableReader w(outages[i], r.key_path("outages[" + std::to_string(i) + "]"));
@@ -356,8 +378,8 @@ RealtimeConfig parse_realtime(const toml::table* table, const std::string& path)
   c.time_base = r.string("time_base", "arrival", {"arrival", "source_stamp"}) == "arrival"
                     ? TimeBase::kArrival
                     : TimeBase::kSourceStamp;
-  c.transport_estimate_s = r.number("transport_estimate_s", 0.0, config::non_negative());
-  c.max_source_age_s = r.number("max_source_age_s", 1.0, config::positive());
+  c.transport_estimate_s = r.number("transport_estimate_s", 0.0, config::in_range(0.0, kMaxOneWayDelay_s));
+  c.max_source_age_s = r.number("max_source_age_s", 1.0, config::in_range(0.0, kMaxRunDuration_s, true));
   c.capacity = r.integer("capacity", 0, config::in_range(0.0, 4294967295.0));
   r.finish();
   return c;

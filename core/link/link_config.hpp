@@ -55,6 +55,12 @@
 //   probability = 0.0                # in [0, 1]
 //   delay_s = 0.0                    # >= 0, the copy is released this long after the original
 //
+// Ranges (config::limits.hpp): every delay term (delay_s, equipment_latency_s, jitter mean/width/std/scale,
+// duplicate.delay_s, a profile's size/amplitude/offset, transport_estimate_s) within kMaxOneWayDelay_s = 1 s,
+// every time (outages, profile times, transition_s) in [0, kMaxRunDuration_s], cable_length_km up to
+// 40 075 km, bit_rate_bps up to 1e12 with frame_bytes * 8 / bit_rate_bps <= 1 s, frame_bytes up to 65536,
+// pareto shape in (0, 100], probabilities in [0, 1], correlation in [0, 1), phase_rad within +-2 pi.
+//
 // The delay model follows eq. (4.1)-(4.2) of the dissertation: the receiver at time t gets what was
 // sent at phi(t) = t - D(t), with D(t) >= 0 and dphi/dt > 0, i.e. dD/dt < 1. D(t) here is the total
 // deterministic delay, nominal + profile; a profile that breaks dD/dt < 1 anywhere, or makes D < 0,

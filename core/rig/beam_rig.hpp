@@ -32,14 +32,20 @@ struct BeamParameters {
   double unbalance_mass_kg = 0.0;
   double unbalance_radius_m = 0.0;
   double unbalance_arm_m = 0.0;
-  double contact_stiffness = 0.0;  // N m / rad
-  double contact_damping = 0.0;    // N m s / rad
+  double motor_max_speed_rpm = 0.0;  // the motor's maximum; bounds every speed of a run
+  double contact_stiffness = 0.0;    // N m / rad
+  double contact_damping = 0.0;      // N m s / rad
   double sample_rate_hz = 0.0;
 
   /// J_b of (6.4): beam plus motor.
   double total_inertia() const { return beam_inertia_kg_m2 + motor_mass_kg * motor_arm_m * motor_arm_m; }
   /// T_m of (6.7).
   double motor_mass_torque_N_m() const;
+  /// The largest magnetic torque at theta = 0, the full command on both coils: c_t [(I_b + i)^2 - (I_b -
+  /// i)^2] = 4 c_t I_b i with i = k_a u_max (6.5).
+  double magnet_torque_capacity_N_m() const;
+  /// The amplitude of the unbalance torque m_d r_d w^2 l_d at the motor's max_speed_rpm (6.7).
+  double max_unbalance_torque_N_m() const;
 };
 
 /// Reads configs/rigs/beam.toml (strict: unknown keys are errors). Throws ConfigError naming the key.
@@ -53,6 +59,11 @@ struct BeamScenario {
   std::uint64_t noise_seed = 1;
 };
 
-BeamScenario parse_beam_scenario(config::TableReader& plant, const std::string& base_dir);
+/// Reads the scenario for the rig `rig`; ranges from its file: [plant.speed] speeds within
+/// [0, motor.max_speed_rpm], initial_angle_rad within the rails [-beam.rail_angle_rad, rail_angle_rad],
+/// sensor_noise_std_V in [0, sensor.range_V] (default: the rig file's noise_std_V), noise_seed >= 0.
+/// Throws ConfigError naming the key and the value.
+BeamScenario parse_beam_scenario(config::TableReader& plant, const BeamParameters& rig,
+                                 const std::string& base_dir);
 
 }  // namespace amb::plant

@@ -17,6 +17,7 @@ PlantInfo describe_beam(const BeamParameters& p) {
   info.command_limit_V = p.command_limit_V;
   info.sensor_limit_V = p.sensor_range_V;
   info.clearance_m = p.rail_angle_rad;
+  info.max_speed_rad_s = p.motor_max_speed_rpm * kRpmToRadS;
   info.displacement_unit = "rad";
   info.sensor_gain_V_per_unit = p.sensor_gain_V_per_rad;
   return info;
@@ -33,6 +34,7 @@ PlantInfo describe_rotor(const rotor::RotorRigConfig& rig) {
   info.command_limit_V = rig.amplifier.command_limit_V;
   info.sensor_limit_V = rig.sensor.range_V;
   info.clearance_m = rig.touchdown.clearance_m;
+  info.max_speed_rad_s = rig.max_speed_rpm * kRpmToRadS;
   info.displacement_unit = "m";
   info.sensor_gain_V_per_unit = rig.sensor.gain_V_m;
   return info;

@@ -1,8 +1,8 @@
 #pragma once
 // What every process needs to know about a rig without simulating it: channel names, command and sensor
-// limits, clearance, sample rate. Read from the rig file by pure functions, once, when an experiment loads;
-// the simulated backends describe themselves with the same functions, so the description and the plant
-// cannot disagree.
+// limits, clearance, maximum speed, sample rate. Read from the rig file by pure functions, once, when an
+// experiment loads; the simulated backends describe themselves with the same functions, so the description
+// and the plant cannot disagree.
 #include <toml++/toml.h>
 
 #include <string>
@@ -27,6 +27,7 @@ struct PlantInfo {
   double command_limit_V = 0.0;          // amplifier input range: |u| <= limit
   double sensor_limit_V = 0.0;           // ADC range: a reading beyond it is not trusted by a controller
   double clearance_m = 0.0;              // Cmin of ISO 14839-2 (beam: rail angle in rad)
+  double max_speed_rad_s = 0.0;          // the rig file's max_speed_rpm: the rotor's drive, the beam's motor
   std::string displacement_unit = "m";   // "m" for the rotor, "rad" for the beam
   double sensor_gain_V_per_unit = 1.0;   // sensor volts per displacement_unit
 };

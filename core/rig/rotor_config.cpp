@@ -1,9 +1,13 @@
 #include "core/rig/rotor_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <tuple>
 
+#include "core/config/limits.hpp"
 #include "core/config/toml_reader.hpp"
+#include "core/rig/speed_profile.hpp"
 #include "core/util/error.hpp"
 
 namespace amb::rotor {
@@ -164,6 +168,7 @@ RotorRigConfig parse_rotor_rig(const toml::table& root) {
   RotorRigConfig c;
   c.name = r.string("name", "rotor");
   c.sample_rate_hz = r.number("sample_rate_hz", 12000.0, positive());
+  c.max_speed_rpm = r.number("max_speed_rpm", std::nullopt, positive());
   const toml::table* rotor = r.table("rotor");
   if (rotor == nullptr) throw ConfigError("rotor: required table is missing");
   c.geometry = parse_geometry(rotor);
@@ -265,9 +270,30 @@ RotorRigConfig load_rotor_rig(const std::string& path) {
   }
 }
 
-RotorScenario parse_rotor_scenario(const toml::table* table, const std::string& base_dir) {
+double load_capacity_N(const AmbParams& amb, const AmplifierParams& amplifier) {
+  const double i_max = std::min(amplifier.coil_current_limit_A,
+                                amb.bias_current_A + amplifier.dc_gain_A_V * amplifier.command_limit_V);
+  return amb.current_gain_N_A * i_max * i_max / (4.0 * amb.bias_current_A);
+}
+
+double max_unbalance_kg_m(const RotorRigConfig& rig) {
+  double force_N = 0.0;
+  for (const AmbParams& b : rig.bearings) force_N += load_capacity_N(b, rig.amplifier);
+  const double w_max = rig.max_speed_rpm * plant::kRpmToRadS;
+  return force_N / (w_max * w_max);
+}
+
+RotorScenario parse_rotor_scenario(const toml::table* table, const RotorRigConfig& rig,
+                                   const std::string& base_dir) {
   TableReader r(table, "plant");
   RotorScenario s;
+  double support_capacity_N = 0.0;
+  for (const AmbParams& b : rig.bearings) support_capacity_N += load_capacity_N(b, rig.amplifier);
+  const double clearance_m = rig.touchdown.clearance_m;
+  const config::NumberCheck within_clearance =
+      config::in_range(-clearance_m, clearance_m, false, false, "the rig file's touchdown.clearance_m");
+  const config::NumberCheck phase = config::in_range(-config::kMaxPhase_deg, config::kMaxPhase_deg);
+
   s.force_law = r.string("force_law", "nonlinear", {"linear", "nonlinear"}) == "linear"
                     ? ForceLaw::kLinear
                     : ForceLaw::kNonlinear;
@@ -275,26 +301,56 @@ RotorScenario parse_rotor_scenario(const toml::table* table, const std::string& 
                                                                                 : IntegratorKind::kCvode;
   s.gyroscopics = r.boolean("gyroscopics", true);
   s.touchdown = r.boolean("touchdown", true);
-  s.gravity_m_s2 = r.number("gravity_m_s2", 9.81, non_negative());
+  // The rotor's weight must be within what the two support AMBs can carry together (load_capacity_N).
+  s.gravity_m_s2 = r.number("gravity_m_s2", 9.81,
+                            config::in_range(0.0, support_capacity_N / rig.geometry.mass_kg, false, false,
+                                             "the support AMBs' load capacity over rotor.mass_kg"));
   s.rel_tol = r.number("rel_tol", 1e-5, config::in_range(1e-14, 1e-2));
-  s.abs_tol_displacement_m = r.number("abs_tol_displacement_m", 1e-8, positive());
-  s.initial_nde_x_m = r.number("initial_nde_x_m", 0.0);
-  s.initial_nde_y_m = r.number("initial_nde_y_m", 0.0);
-  s.initial_de_x_m = r.number("initial_de_x_m", 0.0);
-  s.initial_de_y_m = r.number("initial_de_y_m", 0.0);
+  // A tolerance beyond the clearance would not resolve the rotor's position at all.
+  s.abs_tol_displacement_m =
+      r.number("abs_tol_displacement_m", 1e-8,
+               config::in_range(0.0, clearance_m, true, false, "the rig file's touchdown.clearance_m"));
+  s.initial_nde_x_m = r.number("initial_nde_x_m", 0.0, within_clearance);
+  s.initial_nde_y_m = r.number("initial_nde_y_m", 0.0, within_clearance);
+  s.initial_de_x_m = r.number("initial_de_x_m", 0.0, within_clearance);
+  s.initial_de_y_m = r.number("initial_de_y_m", 0.0, within_clearance);
+  // The touchdown bearing is round: each plane's radial displacement is within the clearance too.
+  for (const auto& [plane, x, y] : {std::tuple{"nde", s.initial_nde_x_m, s.initial_nde_y_m},
+                                    std::tuple{"de", s.initial_de_x_m, s.initial_de_y_m}}) {
+    if (std::hypot(x, y) > clearance_m) {
+      r.fail(std::string("initial_") + plane + "_y_m", format_number(y),
+             "with initial_" + std::string(plane) + "_x_m = " + format_number(x) + " the radius " +
+                 format_number(std::hypot(x, y)) +
+                 " m is beyond the rig file's touchdown.clearance_m = " + format_number(clearance_m));
+    }
+  }
 
   if (const toml::table* sp = r.table("speed")) {
     TableReader q(sp, "plant.speed");
-    s.speed = plant::SpeedProfile::from_config(q, base_dir);
+    s.speed = plant::SpeedProfile::from_config(q, base_dir, rig.max_speed_rpm);
     q.finish();
   }
+  // U w_max^2 of all the planes together within what the support AMBs carry (max_unbalance_kg_m).
+  const double max_unbalance = max_unbalance_kg_m(rig);
+  const config::NumberCheck unbalance_range = config::in_range(
+      0.0, max_unbalance, false, false, "the support AMBs' load capacity at the rig file's max_speed_rpm");
+  double unbalance_sum = 0.0;
   const auto unb = r.table_array("unbalance");
   for (std::size_t i = 0; i < unb.size(); ++i) {
     TableReader q(unb[i], indexed("plant", "unbalance", i));
     UnbalancePlane u;
-    u.z_m = q.number("z_m", std::nullopt, non_negative());
-    u.unbalance_kg_m = q.number("unbalance_kg_m", std::nullopt, non_negative());
-    u.phase_rad = q.number("phase_deg", 0.0) * std::numbers::pi / 180.0;
+    u.z_m = q.number("z_m", std::nullopt,
+                     config::in_range(0.0, rig.geometry.length_m, false, false, "rotor.length_m"));
+    require_station(q, "z_m", u.z_m, rig.geometry.stations_z_m);
+    u.unbalance_kg_m = q.number("unbalance_kg_m", std::nullopt, unbalance_range);
+    unbalance_sum += u.unbalance_kg_m;
+    if (unbalance_sum > max_unbalance) {
+      q.fail("unbalance_kg_m", format_number(u.unbalance_kg_m),
+             "the planes together (" + format_number(unbalance_sum) + " kg m) exceed " +
+                 format_number(max_unbalance) +
+                 " kg m, what the support AMBs carry at the rig file's max_speed_rpm");
+    }
+    u.phase_rad = q.number("phase_deg", 0.0, phase) * std::numbers::pi / 180.0;
     q.finish();
     s.unbalance.push_back(u);
   }
@@ -303,11 +359,29 @@ RotorScenario parse_rotor_scenario(const toml::table* table, const std::string& 
     TableReader q(exc[i], indexed("plant", "exciter_force", i));
     ExciterForce f;
     f.exciter = q.string("exciter", std::nullopt, {"MID", "QTR"});
+    const AmbParams* exciter = nullptr;
+    for (const AmbParams& e : rig.exciters) {
+      if (e.name == f.exciter) exciter = &e;
+    }
+    if (exciter == nullptr)
+      q.fail("exciter", '"' + f.exciter + '"', "the rig file has no exciter of that name");
+    const double capacity_N = load_capacity_N(*exciter, rig.amplifier);
+    const std::string capacity_source = "the load capacity of exciter " + f.exciter;
     f.axis = q.string("axis", std::nullopt, {"x", "y"});
-    f.amplitude_N = q.number("amplitude_N", std::nullopt, non_negative());
-    f.frequency_hz = q.number("frequency_hz", 0.0, non_negative());
-    f.phase_rad = q.number("phase_deg", 0.0) * std::numbers::pi / 180.0;
-    f.offset_N = q.number("offset_N", 0.0);
+    f.amplitude_N = q.number("amplitude_N", std::nullopt,
+                             config::in_range(0.0, capacity_N, false, false, capacity_source));
+    f.frequency_hz = q.number("frequency_hz", 0.0,
+                              config::in_range(0.0, 0.5 * rig.sample_rate_hz, false, false,
+                                               "the Nyquist frequency of the rig file's sample_rate_hz"));
+    f.phase_rad = q.number("phase_deg", 0.0, phase) * std::numbers::pi / 180.0;
+    f.offset_N =
+        q.number("offset_N", 0.0, config::in_range(-capacity_N, capacity_N, false, false, capacity_source));
+    if (f.amplitude_N + std::abs(f.offset_N) > capacity_N) {
+      q.fail("offset_N", format_number(f.offset_N),
+             "with amplitude_N = " + format_number(f.amplitude_N) + " the force reaches " +
+                 format_number(f.amplitude_N + std::abs(f.offset_N)) + " N, beyond " + capacity_source +
+                 " (" + format_number(capacity_N) + " N)");
+    }
     q.finish();
     s.exciter_forces.push_back(f);
   }

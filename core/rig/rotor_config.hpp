@@ -142,6 +142,7 @@ struct TouchdownParams {
 struct RotorRigConfig {
   std::string name = "rotor";
   double sample_rate_hz = 12000.0;
+  double max_speed_rpm = 18000.0;  ///< the drive's maximum (sec. 3.1.1); bounds every speed of a run
   RotorGeometry geometry;
   Calibration calibration;
   std::vector<AmbParams> bearings;  ///< exactly two: NDE, DE
@@ -156,6 +157,17 @@ struct RotorRigConfig {
 
 /// Reads the root table of a rig file (configs/rigs/rotor.toml). Throws amb::ConfigError.
 RotorRigConfig parse_rotor_rig(const toml::table& root);
+
+/// The largest force one radial AMB can give along one axis, from its rig-file values: the nonlinear law
+/// (3.3) f = kappa [(Ib + i)^2 / (g - x)^2 - (Ib - i)^2 / (g + x)^2], kappa = k_i g^2 / (4 Ib), at the centre
+/// with one coil at its largest current I_max and the opposite one off: f_max = k_i I_max^2 / (4 Ib).
+/// I_max is the coil current limit, or less if the amplifier cannot drive that much (Ib + g_a u_max).
+double load_capacity_N(const AmbParams& amb, const AmplifierParams& amplifier);
+
+/// The largest unbalance (kg m, summed over the planes) whose force at the rig's maximum speed, U w_max^2
+/// (5.8), the two support AMBs could carry together: (f_max,NDE + f_max,DE) / w_max^2. Gravity's share is
+/// not subtracted: this bounds what the rotor could physically carry, not what a controller holds.
+double max_unbalance_kg_m(const RotorRigConfig& rig);
 /// parse_file + parse_rotor_rig. Throws amb::ConfigError (also for a missing file).
 RotorRigConfig load_rotor_rig(const std::string& path);
 
@@ -197,13 +209,21 @@ struct RotorScenario {
   double abs_tol_displacement_m = 1e-8;
 };
 
-/// Reads a scenario table (an experiment's [plant] table; nullptr gives the defaults). Keys:
+/// Reads a scenario table (an experiment's [plant] table; nullptr gives the defaults) for the rig `rig`.
+/// Keys and their ranges (the rig's values from its file):
 ///   force_law = "linear" | "nonlinear", integrator = "cvode" | "exact", gyroscopics, touchdown,
-///   gravity_m_s2, rel_tol, abs_tol_displacement_m, initial_{nde,de}_{x,y}_m,
-///   [speed] as plant::SpeedProfile::from_config (constant, ramp, piecewise, file),
-///   [[unbalance]] z_m, unbalance_kg_m, phase_deg,
-///   [[exciter_force]] exciter, axis, amplitude_N, frequency_hz, phase_deg, offset_N.
-/// `base_dir` resolves a relative speed-file path. Throws amb::ConfigError.
-RotorScenario parse_rotor_scenario(const toml::table* table, const std::string& base_dir = ".");
+///   gravity_m_s2            [0, (f_max,NDE + f_max,DE) / rotor.mass_kg]: the support AMBs carry the rotor
+///   rel_tol                 [1e-14, 1e-2]
+///   abs_tol_displacement_m  (0, touchdown.clearance_m]
+///   initial_{nde,de}_{x,y}_m  [-clearance_m, clearance_m], and each plane's radius within clearance_m
+///   [speed] as plant::SpeedProfile::from_config (constant, ramp, piecewise, file), speeds within
+///           [0, max_speed_rpm], times within [0, config::kMaxRunDuration_s]
+///   [[unbalance]] z_m (a station), unbalance_kg_m [0, max_unbalance_kg_m] (all planes together too),
+///                 phase_deg [-360, 360]
+///   [[exciter_force]] exciter, axis, amplitude_N and |offset_N| (together within the exciter's
+///                 load_capacity_N), frequency_hz [0, Nyquist], phase_deg [-360, 360].
+/// `base_dir` resolves a relative speed-file path. Throws amb::ConfigError naming the key and the value.
+RotorScenario parse_rotor_scenario(const toml::table* table, const RotorRigConfig& rig,
+                                   const std::string& base_dir = ".");
 
 }  // namespace amb::rotor

@@ -6,31 +6,39 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/config/limits.hpp"
+
 namespace amb::plant {
 
-SpeedProfile SpeedProfile::constant(double speed_rad_s) {
-  return piecewise({0.0}, {speed_rad_s}, "speed");
+SpeedProfile SpeedProfile::constant(double speed_rad_s) { return piecewise({0.0}, {speed_rad_s}, "speed"); }
+
+namespace {
+/// The range of a speed key, in rpm as the keys are.
+config::NumberCheck speed_range_rpm(double max_speed_rpm) {
+  return config::in_range(0.0, max_speed_rpm, false, false, "the rig file's max_speed_rpm");
 }
+const config::NumberCheck& time_range() {
+  static const config::NumberCheck check = config::in_range(0.0, config::kMaxRunDuration_s);
+  return check;
+}
+}  // namespace
 
 SpeedProfile SpeedProfile::piecewise(std::vector<double> time_s, std::vector<double> speed_rad_s,
-                                     const std::string& what) {
+                                     const std::string& what, double max_speed_rad_s) {
   if (time_s.empty() || time_s.size() != speed_rad_s.size()) {
     throw ConfigError(what + ": time_s and speed_rpm must be non-empty and of equal length (got " +
                       std::to_string(time_s.size()) + " and " + std::to_string(speed_rad_s.size()) + ")");
   }
   for (std::size_t i = 0; i < time_s.size(); ++i) {
-    if (!std::isfinite(time_s[i]) || time_s[i] < 0.0) {
-      throw ConfigError(what + ".time_s[" + std::to_string(i) + "] = " + config::format_number(time_s[i]) +
-                        ": must be finite and >= 0");
-    }
+    const std::string index = "[" + std::to_string(i) + "]";
+    config::check_number(what + ".time_s" + index, time_s[i], time_range());
     if (i > 0 && time_s[i] <= time_s[i - 1]) {
-      throw ConfigError(what + ".time_s[" + std::to_string(i) + "] = " + config::format_number(time_s[i]) +
+      throw ConfigError(what + ".time_s" + index + " = " + config::format_number(time_s[i]) +
                         ": times must be strictly increasing");
     }
-    if (!std::isfinite(speed_rad_s[i]) || speed_rad_s[i] < 0.0) {
-      throw ConfigError(what + ".speed_rpm[" + std::to_string(i) + "] = " +
-                        config::format_number(speed_rad_s[i] / kRpmToRadS) + ": must be finite and >= 0");
-    }
+    // In rpm as the keys are; a speed read as x rpm and a bound of x rpm convert alike, so x passes.
+    config::check_number(what + ".speed_rpm" + index, speed_rad_s[i] / kRpmToRadS,
+                         speed_range_rpm(max_speed_rad_s / kRpmToRadS));
   }
   SpeedProfile p;
   p.t_ = std::move(time_s);
@@ -68,25 +76,30 @@ double SpeedProfile::max_speed_rad_s() const noexcept {
   return w_.empty() ? 0.0 : *std::max_element(w_.begin(), w_.end());
 }
 
-SpeedProfile SpeedProfile::from_config(config::TableReader& r, const std::string& base_dir) {
+SpeedProfile SpeedProfile::from_config(config::TableReader& r, const std::string& base_dir,
+                                       double max_speed_rpm) {
+  const config::NumberCheck speed = speed_range_rpm(max_speed_rpm);
+  const double max_speed_rad_s = max_speed_rpm * kRpmToRadS;
   const std::string kind = r.string("kind", "constant", {"constant", "ramp", "piecewise", "file"});
   if (kind == "constant") {
-    return constant(r.number("speed_rpm", 0.0, config::non_negative()) * kRpmToRadS);
+    return constant(r.number("speed_rpm", 0.0, speed) * kRpmToRadS);
   }
   if (kind == "ramp") {
-    const double from = r.number("from_rpm", 0.0, config::non_negative());
-    const double to = r.number("to_rpm", std::nullopt, config::non_negative());
-    const double t0 = r.number("t0_s", 0.0, config::non_negative());
-    const double t1 = r.number("t1_s", std::nullopt, config::positive());
+    const double from = r.number("from_rpm", 0.0, speed);
+    const double to = r.number("to_rpm", std::nullopt, speed);
+    const double t0 = r.number("t0_s", 0.0, time_range());
+    const double t1 = r.number("t1_s", std::nullopt, config::in_range(0.0, config::kMaxRunDuration_s, true));
     if (t1 <= t0) r.fail("t1_s", config::format_number(t1), "must be > t0_s = " + config::format_number(t0));
-    if (t0 == 0.0) return piecewise({0.0, t1}, {from * kRpmToRadS, to * kRpmToRadS}, r.path());
-    return piecewise({0.0, t0, t1}, {from * kRpmToRadS, from * kRpmToRadS, to * kRpmToRadS}, r.path());
+    if (t0 == 0.0)
+      return piecewise({0.0, t1}, {from * kRpmToRadS, to * kRpmToRadS}, r.path(), max_speed_rad_s);
+    return piecewise({0.0, t0, t1}, {from * kRpmToRadS, from * kRpmToRadS, to * kRpmToRadS}, r.path(),
+                     max_speed_rad_s);
   }
   if (kind == "piecewise") {
-    auto t = r.number_array("time_s", std::nullopt);
-    auto w = r.number_array("speed_rpm", std::nullopt);
+    auto t = r.number_array("time_s", std::nullopt, time_range());
+    auto w = r.number_array("speed_rpm", std::nullopt, speed);
     for (double& v : w) v *= kRpmToRadS;
-    return piecewise(std::move(t), std::move(w), r.path());
+    return piecewise(std::move(t), std::move(w), r.path(), max_speed_rad_s);
   }
   // kind == "file"
   std::string path = r.string("path", std::nullopt);
@@ -106,14 +119,15 @@ SpeedProfile SpeedProfile::from_config(config::TableReader& r, const std::string
     std::istringstream s(line);
     double a = 0, b = 0;
     if (!(s >> a >> b)) {
-      if (t.empty() && line.find_first_of("abcdefghijklmnopqrstuvwxyz") != std::string::npos) continue;  // header
-      throw ConfigError(p.string() + ":" + std::to_string(line_no) + ": expected two numbers time_s,speed_rpm, got \"" +
-                        line + "\"");
+      if (t.empty() && line.find_first_of("abcdefghijklmnopqrstuvwxyz") != std::string::npos)
+        continue;  // header
+      throw ConfigError(p.string() + ":" + std::to_string(line_no) +
+                        ": expected two numbers time_s,speed_rpm, got \"" + line + "\"");
     }
     t.push_back(a);
     w.push_back(b * kRpmToRadS);
   }
-  return piecewise(std::move(t), std::move(w), p.string());
+  return piecewise(std::move(t), std::move(w), p.string(), max_speed_rad_s);
 }
 
 }  // namespace amb::plant

@@ -8,6 +8,8 @@
 //   kind = "ramp", from_rpm = 0, to_rpm = 7000, t0_s = 0.5, t1_s = 4.5   (constant outside [t0, t1])
 //   kind = "piecewise", time_s = [0, 1, 3], speed_rpm = [0, 600, 600]
 //   kind = "file", path = "profiles/updown.csv"                          (columns time_s,speed_rpm)
+// Every speed is in [0, the rig's max_speed_rpm] and every time in [0, config::kMaxRunDuration_s].
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -21,10 +23,15 @@ class SpeedProfile {
   SpeedProfile() = default;
   static SpeedProfile constant(double speed_rad_s);
   /// Piecewise linear through (t_i, w_i), held constant beyond the ends. Throws ConfigError (naming
-  /// `what`) unless times are strictly increasing and speeds finite and non-negative.
-  static SpeedProfile piecewise(std::vector<double> time_s, std::vector<double> speed_rad_s, const std::string& what);
-  /// Reads the `speed` table; `base_dir` resolves relative file paths.
-  static SpeedProfile from_config(config::TableReader& speed, const std::string& base_dir);
+  /// `what`) unless times are strictly increasing within [0, kMaxRunDuration_s] and speeds within
+  /// [0, max_speed_rad_s].
+  static SpeedProfile piecewise(std::vector<double> time_s, std::vector<double> speed_rad_s,
+                                const std::string& what,
+                                double max_speed_rad_s = std::numeric_limits<double>::max());
+  /// Reads the `speed` table; `base_dir` resolves relative file paths; `max_speed_rpm` is the rig file's
+  /// maximum speed, beyond which every speed key is refused.
+  static SpeedProfile from_config(config::TableReader& speed, const std::string& base_dir,
+                                  double max_speed_rpm);
 
   /// Speed at time t. Real-time safe.
   double speed_rad_s(double t) const noexcept;

@@ -168,6 +168,23 @@ TEST(TableReader, RangeChecksUseTheDocumentedMessageFormat) {
   EXPECT_EQ(in_range(0.0, 1.0, true, true)(1.0), "must be in (0, 1)");
 }
 
+TEST(TableReader, ARangeSaysWhereItComesFromAndArraysAndOtherValuesAreCheckedAlike) {
+  const toml::table t = toml::parse("to_rpm = 2e4\ncpus = [1, 2000]");
+  TableReader r(&t, "plant.speed");
+  EXPECT_EQ(error_of([&] {
+              r.number("to_rpm", std::nullopt, in_range(0.0, 18000.0, false, false, "max_speed_rpm"));
+            }),
+            "plant.speed.to_rpm = 20000: must be in [0, 18000] (max_speed_rpm)");
+  EXPECT_EQ(error_of([&] { r.number_array("cpus", std::nullopt, in_range(0, 1023)); }),
+            "plant.speed.cpus[1] = 2000: must be in [0, 1023]");
+  EXPECT_EQ(r.number_array("cpus", std::nullopt, in_range(0, 2000)), (std::vector<double>{1, 2000}));
+  // The same check for a value that does not come from a table (a CSV row, a hand-built config).
+  EXPECT_EQ(error_of([] { check_number("file.csv.speed_rpm[3]", 1e308, in_range(0.0, 1.0)); }),
+            "file.csv.speed_rpm[3] = 1e+308: must be in [0, 1]");
+  EXPECT_EQ(error_of([] { check_number("k", std::nan("")); }), "k = nan: must be finite");
+  EXPECT_NO_THROW(check_number("k", 0.5, in_range(0.0, 1.0)));
+}
+
 TEST(TableReader, NonFiniteNumbersAreRejected) {
   const toml::table t = toml::parse("a = inf\nb = nan\nc = [1.0, -inf]");
   TableReader r(&t, "x");

@@ -1,6 +1,8 @@
 // Experiment loading pieces used by the delay sweep and the step response: with_loop_delay() gives the loop
 // delay asked for, split over the two directions, and keeps the controller settings; reference_V() steps at
-// its time in sensor volts; the rotor experiments of the repository load, with their judged windows.
+// its time in sensor volts; the rotor experiments of the repository load, with their judged windows; every
+// shipped experiment loads, and a number outside its range (from the rig file or from physics) is refused
+// naming the full key, the value and the range.
 #include "core/experiment/experiment.hpp"
 
 #include <gtest/gtest.h>
@@ -16,6 +18,20 @@
 
 namespace amb::experiment {
 namespace {
+
+// An edited experiment, written outside configs/ (where ShippedConfigs lists the files, perhaps while this
+// runs in another process) with its rig file made absolute. The caller removes it.
+std::filesystem::path write_edited_experiment(std::string toml, const std::string& stem) {
+  const std::string relative = "rig_file = \"../rigs/";
+  const auto at = toml.find(relative);
+  if (at != std::string::npos)
+    toml.replace(at, relative.size(),
+                 "rig_file = \"" + std::filesystem::absolute("configs/rigs").string() + "/");
+  const std::filesystem::path f =
+      std::filesystem::temp_directory_path() / (stem + "_" + std::to_string(::getpid()) + ".toml");
+  std::ofstream(f) << toml;
+  return f;
+}
 
 TEST(WithLoopDelay, GivesTheLoopDelayAskedForSplitOverTheDirections) {
   const Experiment base = load_experiment("configs/experiments/rotor_levitation_tpf_8ts.toml");
@@ -69,9 +85,7 @@ TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
   ASSERT_NE(line, std::string::npos);
   const auto at = line + 1;
   toml.replace(at, 18, "predictor = \"exact\"");
-  const std::filesystem::path bad = std::filesystem::absolute("configs/experiments") /
-                                    ("bad_predictor_" + std::to_string(::getpid()) + ".toml");
-  std::ofstream(bad) << toml;
+  const std::filesystem::path bad = write_edited_experiment(toml, "bad_predictor");
   try {
     (void)load_experiment(bad);
     ADD_FAILURE() << "no error";
@@ -82,10 +96,11 @@ TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
   std::filesystem::remove(bad);
 }
 
-// demo_realtime.toml with one edit (`from` replaced by `to`), loaded; its error message, or "" if it loads.
-std::string load_edited_demo_realtime(const std::string& from, const std::string& to,
-                                      Experiment* out = nullptr) {
-  std::ifstream in("configs/experiments/demo_realtime.toml");
+// configs/experiments/<file> with one edit (`from` replaced by `to`), loaded; its error message, or "" if it
+// loads.
+std::string load_edited(const std::string& file, const std::string& from, const std::string& to,
+                        Experiment* out = nullptr) {
+  std::ifstream in("configs/experiments/" + file);
   std::stringstream text;
   text << in.rdbuf();
   std::string toml = text.str();
@@ -94,9 +109,7 @@ std::string load_edited_demo_realtime(const std::string& from, const std::string
     if (at == std::string::npos) return "edit not found: " + from;
     toml.replace(at, from.size(), to);
   }
-  const std::filesystem::path f = std::filesystem::absolute("configs/experiments") /
-                                  ("edited_realtime_" + std::to_string(::getpid()) + ".toml");
-  std::ofstream(f) << toml;
+  const std::filesystem::path f = write_edited_experiment(toml, "edited");
   std::string what;
   try {
     const Experiment e = load_experiment(f);
@@ -106,6 +119,11 @@ std::string load_edited_demo_realtime(const std::string& from, const std::string
   }
   std::filesystem::remove(f);
   return what;
+}
+
+std::string load_edited_demo_realtime(const std::string& from, const std::string& to,
+                                      Experiment* out = nullptr) {
+  return load_edited("demo_realtime.toml", from, to, out);
 }
 
 TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
@@ -147,6 +165,112 @@ TEST(LqgWeights, TheRotorLqgTakesItsWeightsFromTheConfig) {
   const int plain = control::make_controller(e)->linear_model()->states();
   e.controller.lqg_integral_weight = 1e4;
   EXPECT_EQ(control::make_controller(e)->linear_model()->states(), plain + 4);
+}
+
+TEST(ShippedConfigs, EveryExperimentFileOfTheRepositoryLoads) {
+  int loaded = 0;
+  for (const char* folder : {"configs/experiments", "configs/deploy", "tests/integration/configs"}) {
+    for (const auto& entry : std::filesystem::directory_iterator(folder)) {
+      if (entry.path().extension() != ".toml") continue;
+      SCOPED_TRACE(entry.path().string());
+      Experiment e;
+      EXPECT_NO_THROW(e = load_experiment(entry.path()));
+      EXPECT_GT(e.rig_info.max_speed_rad_s, 0.0);  // every rig file states its maximum speed
+      ++loaded;
+    }
+  }
+  EXPECT_GE(loaded, 30);  // 24 experiments, 3 deployments, 3 integration configs when this was written
+}
+
+// One number out of its range: the file, the edit, then what the message must name (the full key, the value
+// as printed, and the range or its source).
+struct OutOfRange {
+  const char* file;
+  const char* from;
+  const char* to;
+  std::vector<std::string> named;
+};
+
+TEST(Ranges, ANumberOutsideItsRangeIsRefusedNamingTheKeyTheValueAndTheRange) {
+  // clang-format off
+  const std::vector<OutOfRange> cases = {
+      // The three of the issue: each ran into a lost rotor before.
+      {"demo.toml", "unbalance_kg_m = 2.0e-5         # 20 g mm", "unbalance_kg_m = 1e308",
+       {"plant.unbalance[0].unbalance_kg_m = 1e+308", "must be in [0, ", "load capacity", "max_speed_rpm"}},
+      {"demo.toml", "phase_deg = 0.0", "phase_deg = -1e308",
+       {"plant.unbalance[0].phase_deg = -1e+308", "must be in [-360, 360]"}},
+      {"demo.toml", "from_rpm = 0.0", "from_rpm = 1e308",
+       {"plant.speed.from_rpm = 1e+308", "must be in [0, 18000]", "max_speed_rpm"}},
+      // The root table.
+      {"demo.toml", "duration_s = 3.0", "duration_s = 1e308", {"duration_s = 1e+308", "must be in (0, 3600]"}},
+      // [plant]: the rig's clearance (0.25 mm), its AMBs' load capacity, its stations.
+      {"demo.toml", "force_law = \"nonlinear\"", "initial_nde_x_m = 1e-3",
+       {"plant.initial_nde_x_m = 0.001", "must be in [-0.00025, 0.00025]", "touchdown.clearance_m"}},
+      {"demo.toml", "force_law = \"nonlinear\"", "initial_de_x_m = 2e-4\ninitial_de_y_m = -2e-4",
+       {"plant.initial_de_y_m = -2e-04", "radius", "touchdown.clearance_m"}},
+      {"demo.toml", "force_law = \"nonlinear\"", "gravity_m_s2 = 100",
+       {"plant.gravity_m_s2 = 100", "must be in [0, 32.01", "load capacity"}},
+      {"demo.toml", "force_law = \"nonlinear\"", "abs_tol_displacement_m = 1.0",
+       {"plant.abs_tol_displacement_m = 1", "touchdown.clearance_m"}},
+      {"demo.toml", "unbalance_kg_m = 2.0e-5", "unbalance_kg_m = 3.0e-4", {}},  // in range, with the other plane
+      // 3e-4 kg m is within the bound of 4.05e-4 kg m (812.5 N + 625 N over (18000 rpm)^2) for one plane, not
+      // for two.
+      {"demo.toml", "2.0e-5         # 20 g mm\nphase_deg = 0.0\n[[plant.unbalance]]\nz_m = 0.8                       # disk 2\nunbalance_kg_m = 2.0e-5",
+       "3.0e-4\nphase_deg = 0.0\n[[plant.unbalance]]\nz_m = 0.8\nunbalance_kg_m = 3.0e-4",
+       {"plant.unbalance[1].unbalance_kg_m = 3e-04", "the planes together (6e-04 kg m)"}},
+      {"demo.toml", "z_m = 0.4 ", "z_m = 0.41", {"plant.unbalance[0].z_m = 0.41", "station"}},
+      {"demo.toml", "to_rpm = 4000.0", "to_rpm = 18001", {"plant.speed.to_rpm = 18001", "max_speed_rpm"}},
+      {"demo.toml", "to_rpm = 4000.0", "to_rpm = nan", {"plant.speed.to_rpm = nan", "must be finite"}},
+      // [controller]
+      {"demo.toml", "kind = \"tpf\" ", "integral_gain = 1e308\nkind = \"tpf\"",
+       {"controller.integral_gain = 1e+308", "must be in [0, 1e+08]"}},
+      {"demo.toml", "kind = \"tpf\" ", "sensor_noise = 1e3\nkind = \"tpf\"",
+       {"controller.sensor_noise = 1000", "sensor range"}},
+      {"demo.toml", "kind = \"tpf\" ", "reference_step = 0.01\nkind = \"tpf\"",
+       {"controller.reference_step = 0.01", "clearance, in m"}},
+      {"demo.toml", "kind = \"tpf\" ", "notch_hz = 7000\nkind = \"tpf\"", {"controller.notch_hz = 7000", "Nyquist"}},
+      // [link.*]: delays, loss, jitter, outages, and the loop delay they make.
+      {"demo.toml", "cable_length_km = 67.0", "cable_length_km = 1e308",
+       {"link.uplink.cable_length_km = 1e+308", "must be in [0, 40075]"}},
+      {"demo.toml", "cable_length_km = 67.0", "cable_length_km = 20000.0", {"loop delay", "1000"}},
+      {"demo.toml", "cable_length_km = 50.0", "cable_length_km = 50.0\nequipment_latency_s = 5",
+       {"link.downlink.equipment_latency_s = 5", "must be in [0, 1]"}},
+      {"demo.toml", "cable_length_km = 50.0", "cable_length_km = 50.0\noutages = [{start_s = 1.0, end_s = 1e308}]",
+       {"link.downlink.outages[0].end_s = 1e+308", "must be in [0, 3600]"}},
+      {"demo.toml", "[[windows]]", "[link.uplink.loss]\nmodel = \"bernoulli\"\nprobability = 1.5\n[[windows]]",
+       {"link.uplink.loss.probability = 1.5", "must be in [0, 1]"}},
+      {"demo.toml", "[[windows]]", "[link.uplink.jitter]\ndistribution = \"normal\"\nstd_s = 1e308\n[[windows]]",
+       {"link.uplink.jitter.std_s = 1e+308", "must be in [0, 1]"}},
+      // [[windows]], [monitor], [dds]
+      {"demo.toml", "t0_s = 2.5", "t0_s = -1e308", {"windows[2].t0_s = -1e+308", "must be in [0, 3)"}},
+      {"demo.toml", "[[windows]]", "[monitor]\nstatus_period_s = 1e308\n[[windows]]",
+       {"monitor.status_period_s = 1e+308", "must be in (0, 3600]"}},
+      {"demo.toml", "[[windows]]", "[dds]\nshore_domain = 1000\n[[windows]]",
+       {"dds.shore_domain = 1000", "must be in [0, 232]"}},
+      // [realtime] and [run.placement]
+      {"demo_realtime.toml", "jitter_budget_steps = 10", "jitter_budget_steps = 1000000",
+       {"realtime.jitter_budget_steps = 1000000", "must be in [0, 255]"}},
+      {"demo_realtime.toml", "cpus = [1]", "cpus = [1e308]", {"run.placement.rig.cpus[0] = 1e+308", "[0, 1023]"}},
+      // The beam: its rails (0.013 rad), its ADC range, its motor's 1,200 rpm.
+      {"beam_demo.toml", "initial_angle_rad = -0.013", "initial_angle_rad = -0.02",
+       {"plant.initial_angle_rad = -0.02", "must be in [-0.013, 0.013]", "rail_angle_rad"}},
+      {"beam_demo.toml", "sensor_noise_std_V = 0.002", "sensor_noise_std_V = 1e308",
+       {"plant.sensor_noise_std_V = 1e+308", "must be in [0, 10]", "sensor.range_V"}},
+      {"beam_demo.toml", "speed_rpm = [0.0, 0.0, 600.0, 600.0]", "speed_rpm = [0.0, 0.0, 1300.0, 600.0]",
+       {"plant.speed.speed_rpm[2] = 1300", "must be in [0, 1200]", "max_speed_rpm"}},
+  };
+  // clang-format on
+  for (const OutOfRange& c : cases) {
+    SCOPED_TRACE(std::string(c.file) + ": " + c.to);
+    const std::string what = load_edited(c.file, c.from, c.to);
+    if (c.named.empty()) {
+      EXPECT_EQ(what, "");
+      continue;
+    }
+    ASSERT_NE(what, "") << "accepted";
+    for (const std::string& n : c.named)
+      EXPECT_NE(what.find(n), std::string::npos) << what << "\n lacks: " << n;
+  }
 }
 
 }  // namespace

@@ -110,9 +110,9 @@ TEST(LinkConfig, BadInputNamesKeyAndValue) {
   EXPECT_CONTAINS(error_of("[link.uplink]\ncable_length_km = 20\nvelocity_factor = 1.4"),
                   "link.uplink.velocity_factor = 1.4: must be in (0, 1]");
   EXPECT_CONTAINS(error_of("[link.uplink]\ncable_length_km = -3"),
-                  "link.uplink.cable_length_km = -3: must be >= 0");
+                  "link.uplink.cable_length_km = -3: must be in [0, 40075] (once around the Earth)");
   EXPECT_CONTAINS(error_of("[link.downlink]\ndelay_s = -1e-3"),
-                  "link.downlink.delay_s = -0.001: must be >= 0");
+                  "link.downlink.delay_s = -0.001: must be in [0, 1]");
   EXPECT_CONTAINS(error_of("[link.downlink]\ndelay_s = nan"), "link.downlink.delay_s = nan: must be finite");
   EXPECT_CONTAINS(error_of("[link.uplink]\ncable_length_km = 20\ndelay_s = 1e-4"), "not both");
   EXPECT_CONTAINS(error_of("[link.uplink]\nvelocity_factor = 0.6"), "link.uplink.velocity_factor = 0.6");
@@ -132,7 +132,7 @@ TEST(LinkConfig, BadInputNamesKeyAndValue) {
       error_of("[link.uplink.jitter]\ndistribution = \"normal\"\nstd_s = 1e-6\ncorrelation = 1.0"),
       "link.uplink.jitter.correlation = 1: must be in [0, 1)");
   EXPECT_CONTAINS(error_of("[link.uplink.jitter]\ndistribution = \"pareto\"\nscale_s = 0\nshape = 3"),
-                  "link.uplink.jitter.scale_s = 0: must be > 0");
+                  "link.uplink.jitter.scale_s = 0: must be in (0, 1]");
   EXPECT_CONTAINS(error_of("[link.uplink.jitter]\ndistribution = \"normal\"\nstd_s = 1e-6\norder = \"fifo\""),
                   "link.uplink.jitter.order = \"fifo\"");
   EXPECT_CONTAINS(error_of("[link.uplink]\noutages = [{start_s = 2.0, end_s = 1.0}]"),
@@ -144,6 +144,39 @@ TEST(LinkConfig, BadInputNamesKeyAndValue) {
   EXPECT_CONTAINS(error_of("[link.uplink.profile]\nkind = \"ramp\"\nstart_s = 2\nend_s = 1\nsize_s = 0.1"),
                   "link.uplink.profile.end_s = 1: must be > start_s = 2");
   EXPECT_CONTAINS(error_of("[link]\nseed = -4"), "link.seed = -4: must be >= 0");
+}
+
+TEST(LinkConfig, EveryNumberIsBounded) {
+  // Delay terms within 1 s, times of the run within an hour, lengths within once around the Earth.
+  EXPECT_CONTAINS(error_of("[link.uplink]\ncable_length_km = 1e308"),
+                  "link.uplink.cable_length_km = 1e+308: must be in [0, 40075]");
+  EXPECT_CONTAINS(error_of("[link.uplink]\nequipment_latency_s = 2"),
+                  "link.uplink.equipment_latency_s = 2: must be in [0, 1]");
+  EXPECT_CONTAINS(error_of("[link.uplink]\nbit_rate_bps = 1e308\nframe_bytes = 100"),
+                  "link.uplink.bit_rate_bps = 1e+308: must be in [0, 1e+12]");
+  EXPECT_CONTAINS(error_of("[link.uplink]\nbit_rate_bps = 100\nframe_bytes = 100"),
+                  "link.uplink.bit_rate_bps = 100: serializes frame_bytes = 100 in 8 s");
+  EXPECT_CONTAINS(error_of("[link.uplink]\nbit_rate_bps = 1e6\nframe_bytes = 100000"),
+                  "link.uplink.frame_bytes = 100000: must be in [0, 65536]");
+  EXPECT_CONTAINS(error_of("[link.downlink.jitter]\ndistribution = \"uniform\"\nwidth_s = 1e308"),
+                  "link.downlink.jitter.width_s = 1e+308: must be in [0, 1]");
+  EXPECT_CONTAINS(
+      error_of("[link.downlink.jitter]\ndistribution = \"pareto\"\nscale_s = 1e-4\nshape = 1e308"),
+      "link.downlink.jitter.shape = 1e+308: must be in (0, 100]");
+  EXPECT_CONTAINS(error_of("[link.uplink]\noutages = [{start_s = -1e308, end_s = 1.0}]"),
+                  "link.uplink.outages[0].start_s = -1e+308: must be in [0, 3600]");
+  EXPECT_CONTAINS(error_of("[link.uplink.profile]\nkind = \"step\"\ntime_s = 1e308\nsize_s = 1e-4"),
+                  "link.uplink.profile.time_s = 1e+308: must be in [0, 3600]");
+  EXPECT_CONTAINS(
+      error_of(
+          "[link.uplink.profile]\nkind = \"sine\"\namplitude_s = 0\nfrequency_hz = 1\nphase_rad = 1e308"),
+      "link.uplink.profile.phase_rad = 1e+308: must be in [-6.28");
+  EXPECT_CONTAINS(error_of("[link.downlink.duplicate]\nprobability = 0.1\ndelay_s = 1e308"),
+                  "link.downlink.duplicate.delay_s = 1e+308: must be in [0, 1]");
+  EXPECT_CONTAINS(error_of("[link.realtime]\ntransport_estimate_s = 1e308"),
+                  "link.realtime.transport_estimate_s = 1e+308: must be in [0, 1]");
+  // The bounds themselves are accepted.
+  EXPECT_EQ(error_of("[link.uplink]\ncable_length_km = 40075\n[link.downlink]\ndelay_s = 1.0"), "(no error)");
 }
 
 TEST(LinkConfig, UnknownAndMisplacedKeysAreErrors) {

@@ -16,10 +16,13 @@ namespace {
 
 using ::testing::HasSubstr;
 
+// The rotor rig's max_speed_rpm (configs/rigs/rotor.toml).
+constexpr double kMaxSpeed_rpm = 18000.0;
+
 SpeedProfile from_toml(const std::string& text, const std::string& base_dir = ".") {
   const toml::table t = toml::parse(text);
   config::TableReader r(&t, "speed");
-  SpeedProfile p = SpeedProfile::from_config(r, base_dir);
+  SpeedProfile p = SpeedProfile::from_config(r, base_dir, kMaxSpeed_rpm);
   r.finish();
   return p;
 }
@@ -109,16 +112,33 @@ TEST(SpeedProfile, NonIncreasingTimesAreRejected) {
   EXPECT_THAT(error_of("kind = 'piecewise'\ntime_s = [0, 2, 1]\nspeed_rpm = [0, 60, 60]"),
               HasSubstr("speed.time_s[2] = 1: times must be strictly increasing"));
   EXPECT_THAT(error_of("kind = 'piecewise'\ntime_s = [-1, 2]\nspeed_rpm = [0, 60]"),
-              HasSubstr("speed.time_s[0] = -1: must be finite and >= 0"));
+              HasSubstr("speed.time_s[0] = -1: must be in [0, 3600]"));
 }
 
 TEST(SpeedProfile, NegativeSpeedIsRejected) {
   EXPECT_THAT(error_of("kind = 'piecewise'\ntime_s = [0, 1]\nspeed_rpm = [0, -5]"),
-              HasSubstr("speed.speed_rpm[1] = -5: must be finite and >= 0"));
+              HasSubstr("speed.speed_rpm[1] = -5: must be in [0, 18000] (the rig file's max_speed_rpm)"));
   EXPECT_THAT(error_of("kind = 'constant'\nspeed_rpm = -100"),
-              HasSubstr("speed.speed_rpm = -100: must be >= 0"));
-  EXPECT_THAT(error_of("kind = 'ramp'\nto_rpm = -1\nt1_s = 1"), HasSubstr("speed.to_rpm = -1: must be >= 0"));
+              HasSubstr("speed.speed_rpm = -100: must be in [0, 18000]"));
+  EXPECT_THAT(error_of("kind = 'ramp'\nto_rpm = -1\nt1_s = 1"),
+              HasSubstr("speed.to_rpm = -1: must be in [0, 18000]"));
   EXPECT_THROW(SpeedProfile::piecewise({0.0}, {-1.0}, "x"), ConfigError);
+}
+
+TEST(SpeedProfile, SpeedsBeyondTheRigsMaximumAndTimesBeyondAnHourAreRejected) {
+  // The rig's maximum itself is allowed, in every form.
+  EXPECT_EQ(error_of("kind = 'constant'\nspeed_rpm = 18000"), "");
+  EXPECT_EQ(error_of("kind = 'piecewise'\ntime_s = [0, 1]\nspeed_rpm = [0, 18000]"), "");
+  EXPECT_THAT(error_of("kind = 'ramp'\nfrom_rpm = 1e308\nto_rpm = 0\nt1_s = 1"),
+              HasSubstr("speed.from_rpm = 1e+308: must be in [0, 18000] (the rig file's max_speed_rpm)"));
+  EXPECT_THAT(error_of("kind = 'constant'\nspeed_rpm = 18000.5"), HasSubstr("speed.speed_rpm = 18000.5"));
+  EXPECT_THAT(error_of("kind = 'piecewise'\ntime_s = [0, 1]\nspeed_rpm = [0, 2e4]"),
+              HasSubstr("speed.speed_rpm[1] = 20000: must be in [0, 18000]"));
+  EXPECT_THAT(error_of("kind = 'ramp'\nto_rpm = 600\nt1_s = 1e9"),
+              HasSubstr("speed.t1_s = 1e+09: must be in (0, 3600]"));
+  EXPECT_THAT(error_of("kind = 'ramp'\nto_rpm = 600\nt1_s = nan"),
+              HasSubstr("speed.t1_s = nan: must be finite"));
+  EXPECT_THROW(SpeedProfile::piecewise({0.0}, {100.0}, "x", 99.0), ConfigError);
 }
 
 TEST(SpeedProfile, OtherBadProfilesAreRejected) {
@@ -171,7 +191,7 @@ TEST_F(SpeedProfileFile, BadFilesAreRejectedWithFileAndLine) {
               HasSubstr("time_s[2] = 1: times must be strictly increasing"));
   write("negative.csv", "0,0\n1,-100\n");
   EXPECT_THAT(error_of("kind = 'file'\npath = 'negative.csv'", dir_.string()),
-              HasSubstr("speed_rpm[1] = -100: must be finite and >= 0"));
+              HasSubstr("speed_rpm[1] = -100: must be in [0, 18000] (the rig file's max_speed_rpm)"));
   write("empty.csv", "time_s,speed_rpm\n");
   EXPECT_THAT(error_of("kind = 'file'\npath = 'empty.csv'", dir_.string()), HasSubstr("must be non-empty"));
 }

@@ -113,7 +113,8 @@ z_m = 0.4
 unbalance_kg_m = 1e-4
 phase_deg = 90
 )");
-  const RotorScenario s = parse_rotor_scenario(&t);
+  const RotorRigConfig rig = parse_rotor_rig(toml::parse(rig_text()));
+  const RotorScenario s = parse_rotor_scenario(&t, rig);
   EXPECT_EQ(s.force_law, ForceLaw::kLinear);
   EXPECT_FALSE(s.touchdown);
   EXPECT_NEAR(s.speed.speed_rad_s(1.0), 6000 * 3.14159265358979 / 30, 1e-9);
@@ -121,13 +122,13 @@ phase_deg = 90
   EXPECT_NEAR(s.unbalance[0].phase_rad, 3.14159265358979 / 2, 1e-12);
   const toml::table bad = toml::parse("force_law = \"cubic\"\n");
   try {
-    parse_rotor_scenario(&bad);
+    parse_rotor_scenario(&bad, rig);
     FAIL();
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("plant.force_law"), std::string::npos) << e.what();
   }
   const toml::table typo = toml::parse("gravity = 9.81\n");
-  EXPECT_THROW(parse_rotor_scenario(&typo), ConfigError);
+  EXPECT_THROW(parse_rotor_scenario(&typo, rig), ConfigError);
 }
 
 }  // namespace
