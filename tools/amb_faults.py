@@ -3,6 +3,7 @@
 one run each, and a table of what the rig's watchdog, fallback and handover made of it.
 
   ./amb faults [--rig beam|rotor|all] [--only GLOB] [--out DIR] [--distributed] [--json FILE]
+               [--overlay FILE]...
 
 Each fault file is an overlay (a partial experiment file) merged onto the base with --overlay. Lockstep
 runs go through amb-sim by default (bit-identical to the four processes by contract; --distributed runs
@@ -79,6 +80,8 @@ def run_one(args, build, rig, fault_file, out_dir):
     run_dir = os.path.join(out_dir, rig, name)
     tool = "amb-run" if args.distributed else "amb-sim"
     cmd = [binary(build, tool), base, "--overlay", fault_file, "--out", run_dir]
+    for extra in args.overlay:
+        cmd += ["--overlay", extra]
     if not args.distributed:
         cmd.append("--no-plots")
     t0 = time.monotonic()
@@ -125,7 +128,7 @@ def run_one(args, build, rig, fault_file, out_dir):
         why.append(f"{untripped} episodes past the threshold without a trip")
     if detection and max(detection) > MAX_DETECTION_STEPS:
         why.append(f"detected {max(detection)} samples after the threshold")
-    if back and row["back_in_control_s"] is None:
+    if sf.get("fallback_enabled") and back and row["back_in_control_s"] is None:
         why.append("the shore never got control back")
     elif row["back_in_control_s"] is not None and row["back_in_control_s"] > MAX_BACK_IN_CONTROL_S:
         why.append(f"shore back in control {row['back_in_control_s']:.3f} s after the fault")
@@ -168,6 +171,8 @@ def main():
     ap.add_argument("--build", default=os.environ.get("AMB_BUILD_DIR", os.path.join(ROOT, "build")))
     ap.add_argument("--distributed", action="store_true", help="four processes (amb-run) instead of amb-sim")
     ap.add_argument("--json", help="write the rows as JSON")
+    ap.add_argument("--overlay", action="append", default=[],
+                    help="another partial experiment file merged after each fault (e.g. [safety] fallback = false)")
     args = ap.parse_args()
     faults = sorted(f for f in os.listdir(FAULTS) if f.endswith(".toml")
                     and fnmatch.fnmatch(os.path.splitext(f)[0], args.only))

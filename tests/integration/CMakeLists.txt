@@ -5,6 +5,10 @@ foreach(_t run_lockstep run_realtime bad_input process_death)
   set_tests_properties(integration_${_t} PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
 endforeach()
 
+# The fault suite (configs/faults/, tools/amb_faults.py): the beam's every fault and two of the rotor's.
+add_test(NAME faults_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults_test.sh ${_bin})
+set_tests_properties(faults_suite PROPERTIES LABELS "faults;integration" TIMEOUT 600 RUN_SERIAL TRUE)
+
 # Rig, link and shore in three network namespaces joined by veth pairs (skips without the privilege).
 add_test(NAME netns_three_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
