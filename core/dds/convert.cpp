@@ -235,7 +235,6 @@ void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexce
   r.fallback_steps = m.fallback_steps();
   r.handovers = m.handovers();
   r.invalid_commands = m.invalid_commands();
-  r.liveliness_lost = m.liveliness_lost();
 }
 
 void to_record(const amb::msg::ControllerStatus& m, monitor::ControllerStatusRecord& r) noexcept {

@@ -172,7 +172,6 @@ H5Handle rig_status_type() {
   AMB_H5_MEMBER(t, RigStatusRecord, fallback_steps);
   AMB_H5_MEMBER(t, RigStatusRecord, handovers);
   AMB_H5_MEMBER(t, RigStatusRecord, invalid_commands);
-  AMB_H5_MEMBER(t, RigStatusRecord, liveliness_lost);
   return t;
 }
 

@@ -122,7 +122,6 @@ struct RigStatusRecord {
   std::uint64_t fallback_steps = 0;     // steps on the fallback or in a handover blend
   std::uint64_t handovers = 0;          // blends back to the shore completed
   std::uint64_t invalid_commands = 0;   // NaN, Inf or out-of-range voltages: never applied
-  std::uint64_t liveliness_lost = 0;    // the command writer lost its DDS liveliness
 };
 
 /// amb::msg::ControllerStatus (Stream::kControllerStatus).
