@@ -14,7 +14,8 @@ ShoreLoop::ShoreLoop(const experiment::Experiment& e, control::Controller& contr
       sensor_(sensor),
       command_(command),
       log_(log),
-      lockstep_(e.mode == "lockstep") {}
+      lockstep_(e.mode == "lockstep"),
+      sync_(e) {}
 
 int ShoreLoop::serve() noexcept {
   int n = 0;
@@ -41,7 +42,10 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm, std::int64_t received_n
         static_cast<std::int64_t>(sm.step() - sm.last_applied_from_step()) - 1;
     if (counters_.measured_loop_delay_steps != e_.loop_steps) ++counters_.delay_departures;
   }
+  if (const std::int64_t lost = sync_.blind_steps(static_cast<std::int64_t>(sm.step())); lost > 0)
+    safety::answer_blind(controller_, static_cast<std::int64_t>(sm.step()), lost, blind_in_, out_);
   controller_.update(in_, out_);
+  experiment::apply_command_fault(e_, static_cast<std::int64_t>(sm.step()), out_.command_V);
   const double dt = 1e-9 * static_cast<double>(dds::monotonic_ns() - t0);
   counters_.max_update_s = std::max(counters_.max_update_s, dt);
   const std::uint64_t slot = recent_count_.load(std::memory_order_relaxed);
@@ -52,6 +56,9 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm, std::int64_t received_n
   if (out_.saturated) ++counters_.saturated_updates;
   dds::to_msg(out_, e_.rig_id, sm.step(), sm.step() + static_cast<std::uint64_t>(e_.loop_steps),
               lockstep_ ? sm.stamp_ns() : dds::monotonic_ns(), cm_);
+  counters_.synchronized = sync_.on_sample(static_cast<std::int64_t>(sm.step()));
+  if (counters_.synchronized) cm_.status_flags(cm_.status_flags() | amb::msg::kCommandSynchronized);
+  if (sm.rig_mode() != amb::msg::kRigModeShore) ++counters_.samples_on_fallback;
   const bool sent = command_.write(cm_);
   // The log after the command has gone: what was taken and what was sent, then a due batch.
   const std::int64_t now = dds::monotonic_ns();

@@ -82,6 +82,7 @@ BeamParameters parse_beam_parameters_unlabelled(const toml::table& rig) {
     p.sample_rate_hz = r.number("sample_rate_hz", std::nullopt, positive());
     r.finish();
   }
+  root.table("fallback");  // the rig's fallback controller: rig/fallback_gains.hpp
   root.finish();
   // The magnets must be able to hold the motor's weight and its unbalance at full speed, or no controller
   // could keep the beam off the rails at the speeds the rig file allows.
