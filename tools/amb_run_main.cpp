@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -29,6 +30,7 @@
 namespace {
 
 namespace fs = std::filesystem;
+constexpr int kMaxRestarts = 3;  // per process and run ([run] restart)
 
 struct Child {
   std::string name;     // "rig", "link", "shore", "monitor"
@@ -36,6 +38,8 @@ struct Child {
   amb::Subprocess process;
   std::uint32_t state = amb::msg::kStateStarting;
   std::string message;
+  std::vector<std::string> args;
+  int restarts = 0;
   bool exited() const { return process.status().has_value(); }
   int status() const { return process.status().value_or(0); }
 };
@@ -160,6 +164,7 @@ int main(int argc, char** argv) {
     for (auto& c : children) {
       std::vector<std::string> args{"--config", resolved.string(), "--partition", partition};
       if (c.name == "monitor") args.insert(args.end(), {"--out", fs::absolute(out).string()});
+      c.args = args;
       c.process = spawn(bin_dir / c.binary, args, out / (c.binary + ".log"));
       spdlog::info("started {} (pid {}), log {}", c.binary, c.process.pid(),
                    (out / (c.binary + ".log")).string());
@@ -229,6 +234,19 @@ int main(int argc, char** argv) {
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
         reap(children);
         read_states();
+        // [run] restart: a process that died mid-run starts again; it joins the running experiment (the
+        // START is transient-local) while the rig holds on its fallback.
+        for (auto& c : children) {
+          if (!c.exited() || c.state == amb::msg::kStateDone || c.restarts >= kMaxRestarts ||
+              std::find(exp.run.restart.begin(), exp.run.restart.end(), c.name) == exp.run.restart.end())
+            continue;
+          ++c.restarts;
+          const fs::path log = out / (c.binary + ".restart" + std::to_string(c.restarts) + ".log");
+          spdlog::warn("{} died mid-run ({}); starting it again (restart {} of at most {}), log {}", c.binary,
+                       amb::describe_wait_status(c.status()), c.restarts, kMaxRestarts, log.string());
+          c.process = spawn(bin_dir / c.binary, c.args, log);
+          c.state = amb::msg::kStateStarting;
+        }
         failure = first_failure();
         const bool done = have_monitor ? std::any_of(children.begin(), children.end(), [](const Child& c) {
           return c.name == "monitor" && c.state == amb::msg::kStateDone;

@@ -362,8 +362,20 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
       e.run.placement[process] = pc;
     }
     pl.finish();
+    e.run.restart = run.string_array("restart", std::vector<std::string>{});
+    toml::array restart_resolved;
+    for (const std::string& r : e.run.restart) {
+      if (r != "shore" && r != "link")
+        run.fail("restart", '"' + r + '"', "amb-run restarts \"shore\" and \"link\" only (the rig holds the plant)");
+      if (e.mode != "realtime")
+        run.fail("restart", '"' + r + '"', "applies to mode = \"realtime\" only (in lockstep time stops with the process)");
+      restart_resolved.push_back(r);
+    }
     run.finish();
-    if (!placement_resolved.empty()) root.put_table("run", toml::table{{"placement", placement_resolved}});
+    toml::table run_resolved;
+    if (!placement_resolved.empty()) run_resolved.insert_or_assign("placement", placement_resolved);
+    if (!restart_resolved.empty()) run_resolved.insert_or_assign("restart", restart_resolved);
+    if (!run_resolved.empty()) root.put_table("run", std::move(run_resolved));
   }
   root.finish();
   toml::table resolved = root.resolved();

@@ -25,6 +25,7 @@
 //   [safety]      fallback, watchdog_steps, takeover_s, handover_s, sync_s: the rig's watchdog, its local
 //                 fallback controller (gains in the rig file's [fallback]) and the handover back to shore
 //   [fault.command] kind = "nan" | "inf" | "out_of_range", start_s, end_s: a broken shore controller
+//   [run] restart = ["shore", "link"]: realtime only, amb-run starts these again when they die mid-run
 //   [run.placement.<rig|shore|link|monitor>]  cpus = [1], policy = "other" | "fifo" | "rr", priority,
 //                 dds_priority: where amb-run's processes run and at which scheduling
 #include <toml++/toml.h>
@@ -115,6 +116,7 @@ struct CommandFault {
 
 struct RunSettings {
   std::map<std::string, Placement> placement;  // by process name; absent: default scheduling, every CPU
+  std::vector<std::string> restart;  // realtime: processes amb-run starts again when they die ("shore", "link")
 };
 
 struct Experiment {

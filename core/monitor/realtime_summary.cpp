@@ -107,26 +107,16 @@ RealtimeSummary summarize_realtime(const SampleLogReader& reader, const LogMetad
   std::uint64_t counted = 0, on_time = 0;
   WakeTrace wake(n, in.max_wake_buckets);
   if (has_timing) {
-    // The timing members are 48 bytes a row: a larger block than the whole records' costs little.
-    std::vector<TruthTiming> rows(static_cast<std::size_t>(
-        std::min<std::uint64_t>(n, std::max<std::size_t>(in.read_block_records, 1))));
-    for (std::uint64_t first = 0; first < n; first += rows.size()) {
-      const auto m = static_cast<std::size_t>(std::min<std::uint64_t>(rows.size(), n - first));
-      reader.read_truth_timing(first, std::span<TruthTiming>(rows.data(), m));
-      for (std::size_t i = 0; i < m; ++i) {
-        const TruthTiming& r = rows[i];
-        const auto k = static_cast<std::int64_t>(r.step);
-        if (r.applied_from_step != kNone)
-          out.applied_age.add(k - static_cast<std::int64_t>(r.applied_from_step));
-        if (r.newest_from_step != kNone)
-          out.arrival_age.add(k - static_cast<std::int64_t>(r.newest_from_step));
-        if (k >= loop) {
-          ++counted;
-          if (r.applied_apply_step == r.step) ++on_time;
-        }
-        wake.add(r.time_s, r.wake_late_ns);
+    reader.for_each_truth_timing(in.read_block_records, [&](const TruthTiming& r) {
+      const auto k = static_cast<std::int64_t>(r.step);
+      if (r.applied_from_step != kNone) out.applied_age.add(k - static_cast<std::int64_t>(r.applied_from_step));
+      if (r.newest_from_step != kNone) out.arrival_age.add(k - static_cast<std::int64_t>(r.newest_from_step));
+      if (k >= loop) {
+        ++counted;
+        if (r.applied_apply_step == r.step) ++on_time;
       }
-    }
+      wake.add(r.time_s, r.wake_late_ns);
+    });
     out.wake = wake.result();
   }
 

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <limits>
-#include <span>
 
 namespace amb::monitor {
 
@@ -35,51 +34,45 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
   const double ts = meta.sample_rate_hz > 0.0 ? 1.0 / meta.sample_rate_hz : 0.0;
   const std::int64_t threshold = meta.watchdog_steps;
   const std::int64_t loop = meta.loop_steps;
-  const std::uint64_t n = reader.count(Stream::kTruth);
   json events = json::array();
   std::uint32_t mode = 0;
   std::uint64_t off_shore_steps = 0;
   std::int64_t max_age = 0;
   SafetyEpisode* open = nullptr;  // the episode whose fault has not ended or whose handover is pending
-  std::vector<TruthTiming> rows(
-      static_cast<std::size_t>(std::min<std::uint64_t>(n, std::max<std::size_t>(read_block_records, 1))));
-  for (std::uint64_t first = 0; first < n; first += rows.size()) {
-    const auto m = static_cast<std::size_t>(std::min<std::uint64_t>(rows.size(), n - first));
-    reader.read_truth_timing(first, std::span<TruthTiming>(rows.data(), m));
-    for (std::size_t i = 0; i < m; ++i) {
-      const TruthTiming& r = rows[i];
-      const auto k = static_cast<std::int64_t>(r.step);
-      const std::int64_t age = r.newest_from_step == kNone ? k + 1 : k - static_cast<std::int64_t>(r.newest_from_step);
-      max_age = std::max(max_age, age);
-      if (threshold > 0 && age > threshold) {
-        if (open == nullptr) {
-          out.episodes.push_back(SafetyEpisode{});
-          open = &out.episodes.back();
-          open->over_step = k;
-        }
-        open->fault_end_step = -1;  // (again) a fault before the handover back finished: the same episode
+  reader.for_each_truth_timing(read_block_records, [&](const TruthTiming& r) {
+    const auto k = static_cast<std::int64_t>(r.step);
+    const std::int64_t age =
+        r.newest_from_step == kNone ? k + 1 : k - static_cast<std::int64_t>(r.newest_from_step);
+    max_age = std::max(max_age, age);
+    if (threshold > 0 && age > threshold) {
+      if (open == nullptr) {
+        out.episodes.push_back(SafetyEpisode{});
+        open = &out.episodes.back();
+        open->over_step = k;
       }
-      if (open != nullptr) {
-        open->max_age_steps = std::max(open->max_age_steps, age);
-        if (open->fault_end_step < 0 && age <= loop) open->fault_end_step = k;
-      }
-      if (r.rig_mode != mode) {
-        events.push_back({{"time_s", r.time_s}, {"step", k}, {"from", mode_name(mode)}, {"to", mode_name(r.rig_mode)}});
-        if (mode == 0 && r.rig_mode == 1 && open != nullptr && open->trip_step < 0) open->trip_step = k;
-        if (r.rig_mode == 0 && mode == 2) {
-          ++out.handovers;
-          if (open != nullptr) {
-            open->shore_step = k;
-            open = nullptr;
-          }
-        }
-        mode = r.rig_mode;
-      }
-      if (mode != 0) ++off_shore_steps;
-      // Without the fallback an episode ends with its fault.
-      if (open != nullptr && !meta.fallback && open->fault_end_step >= 0) open = nullptr;
+      open->fault_end_step = -1;  // (again) a fault before the handover back finished: the same episode
     }
-  }
+    if (open != nullptr) {
+      open->max_age_steps = std::max(open->max_age_steps, age);
+      if (open->fault_end_step < 0 && age <= loop) open->fault_end_step = k;
+    }
+    if (r.rig_mode != mode) {
+      events.push_back(
+          {{"time_s", r.time_s}, {"step", k}, {"from", mode_name(mode)}, {"to", mode_name(r.rig_mode)}});
+      if (mode == 0 && r.rig_mode == 1 && open != nullptr && open->trip_step < 0) open->trip_step = k;
+      if (r.rig_mode == 0 && mode == 2) {
+        ++out.handovers;
+        if (open != nullptr) {
+          open->shore_step = k;
+          open = nullptr;
+        }
+      }
+      mode = r.rig_mode;
+    }
+    if (mode != 0) ++off_shore_steps;
+    // Without the fallback an episode ends with its fault.
+    if (open != nullptr && !meta.fallback && open->fault_end_step >= 0) open = nullptr;
+  });
   out.fallback_s = static_cast<double>(off_shore_steps) * ts;
   out.watchdog_trips = out.episodes.size();
   json episodes = json::array();

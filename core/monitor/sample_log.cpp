@@ -671,6 +671,19 @@ void SampleLogReader::read_truth_timing(std::uint64_t first, std::span<TruthTimi
   impl_->read_rows(i, mtype.get(), first, out.size(), out.data());
 }
 
+void SampleLogReader::for_each_truth_timing(std::size_t block_records,
+                                            const std::function<void(const TruthTiming&)>& f) const {
+  const std::uint64_t n = count(Stream::kTruth);
+  // The timing members are 48 bytes a row: a larger block than the whole records' costs little.
+  std::vector<TruthTiming> rows(
+      static_cast<std::size_t>(std::min<std::uint64_t>(n, std::max<std::size_t>(block_records, 1))));
+  for (std::uint64_t first = 0; first < n; first += rows.size()) {
+    const auto m = static_cast<std::size_t>(std::min<std::uint64_t>(rows.size(), n - first));
+    read_truth_timing(first, std::span<TruthTiming>(rows.data(), m));
+    for (std::size_t i = 0; i < m; ++i) f(rows[i]);
+  }
+}
+
 bool SampleLogReader::has_member(Stream s, const char* member) const {
   H5Handle ftype(H5Dget_type(impl_->datasets[static_cast<std::size_t>(s)].get()), H5Tclose, "H5Dget_type");
   return H5Tget_member_index(ftype.get(), member) >= 0;

@@ -56,6 +56,7 @@
 // Not REAL-TIME SAFE in the strict sense: append() does not allocate, but every 4096th call on a
 // stream writes a chunk to the file. Not thread-safe: the monitor's DDS listeners must share one lock.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -226,6 +227,8 @@ class SampleLogReader {
   /// The timing members of truth rows [first, first + out.size()) (reads only those members; members a
   /// log written before them lacks keep TruthTiming's defaults).
   void read_truth_timing(std::uint64_t first, std::span<TruthTiming> out) const;
+  /// Every row's timing members in order, read `block_records` rows at a time.
+  void for_each_truth_timing(std::size_t block_records, const std::function<void(const TruthTiming&)>& f) const;
   /// Whether stream `s`'s dataset has a member of that name (logs written before a field existed lack it).
   bool has_member(Stream s, const char* member) const;
 

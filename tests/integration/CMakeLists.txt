@@ -1,6 +1,6 @@
 # Integration tests: the real binaries as separate OS processes over DDS on this machine.
 set(_bin ${CMAKE_BINARY_DIR}/bin)
-foreach(_t run_lockstep run_realtime bad_input process_death)
+foreach(_t run_lockstep run_realtime bad_input process_death restart)
   add_test(NAME integration_${_t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${_t}_test.sh ${_bin})
   set_tests_properties(integration_${_t} PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
 endforeach()
