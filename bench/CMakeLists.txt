@@ -23,7 +23,7 @@ endif()
 
 # One DDS hop (shared memory and UDP-only) against a raw UDP socket ping-pong, two processes.
 add_executable(dds_hop_bench dds_hop_bench.cpp)
-target_link_libraries(dds_hop_bench PRIVATE amb_idl amb_util fastrtps fastcdr CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(dds_hop_bench PRIVATE amb_idl amb_util amb_dds fastrtps fastcdr CLI11::CLI11 nlohmann_json::nlohmann_json
                       Threads::Threads amb_warnings)
 
 # Link: realtime delay accuracy (|experienced - configured| p50/p99/max, 0.2/0.5/1 ms) and CPU use at

@@ -9,6 +9,11 @@
 //   dds_lockstep_builtin   the same with control_lockstep (reliable, keep-all, synchronous writer)
 //   dds_realtime_udp       control_realtime with the shared-memory transport disabled in the participant QoS
 //   dds_lockstep_udp       control_lockstep, UDPv4 only
+//   dds_realtime_udp_secure, dds_lockstep_udp_secure (with --security-dir DIR of `./amb pki DIR
+//                          --subsea-domain <domain>`): the UDPv4-only cases with DDS Security as the
+//                          project configures it (core/dds/security.hpp): the pinger is identity "link"
+//                          writing amb_command, the echo is "rig" writing amb_sensor, each case in a
+//                          participant and partition of its own
 //
 // The one-way latency is half the round trip, timed with steady_clock on the pinger. The cases run
 // interleaved in blocks, so that the load of a shared machine falls on all of them alike. A round trip
@@ -57,6 +62,7 @@
 
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
+#include "core/dds/security.hpp"
 #include "core/util/subprocess.hpp"
 
 namespace {
@@ -69,7 +75,7 @@ constexpr std::uint64_t kStopSeq = ~std::uint64_t{0};
 constexpr std::uint64_t kHelloSeq = kStopSeq - 1;
 constexpr std::size_t kUdpPayloadBytes = 150;
 
-enum class Transport { kBuiltin, kUdpOnly };
+enum class Transport { kBuiltin, kUdpOnly, kUdpSecure };
 
 struct DdsCase {
   const char* name;
@@ -82,11 +88,14 @@ constexpr DdsCase kDdsCases[] = {
     {"dds_lockstep_builtin", "control_lockstep", Transport::kBuiltin},
     {"dds_realtime_udp", "control_realtime", Transport::kUdpOnly},
     {"dds_lockstep_udp", "control_lockstep", Transport::kUdpOnly},
+    {"dds_realtime_udp_secure", "control_realtime", Transport::kUdpSecure},
+    {"dds_lockstep_udp_secure", "control_lockstep", Transport::kUdpSecure},
 };
 
 const char* describe(Transport t) {
-  return t == Transport::kBuiltin ? "Fast DDS builtin (SHM + UDPv4; same host: SHM)"
-                                  : "Fast DDS UDPv4 only (SHM off)";
+  return t == Transport::kBuiltin   ? "Fast DDS builtin (SHM + UDPv4; same host: SHM)"
+         : t == Transport::kUdpOnly ? "Fast DDS UDPv4 only (SHM off)"
+                                    : "UDPv4 only, DDS Security (PKI-DH, AES-GCM)";
 }
 
 struct Options {
@@ -102,7 +111,13 @@ struct Options {
   double budget_s = 25.0;
   bool udp_only_cases = true;
   std::string json_file;
+  std::string security_dir;  // "" = no secured cases
 };
+
+bool case_runs(const Options& o, const DdsCase& c) {
+  if (c.transport == Transport::kUdpSecure) return !o.security_dir.empty();
+  return c.transport == Transport::kBuiltin || o.udp_only_cases;
+}
 
 // ---------------------------------------------------------------------------------------------------
 // Fast DDS: one participant (per transport) and one ping-pong endpoint pair per case.
@@ -111,7 +126,9 @@ struct Options {
 /// Participant QoS: the profile amb_participant of the QoS file, then the transport override.
 class DdsPeer {
  public:
-  DdsPeer(const Options& o, Transport transport, const std::string& name) {
+  /// `security`: the identity of a kUdpSecure peer; `partition` overrides o.partition when not empty.
+  DdsPeer(const Options& o, Transport transport, const std::string& name,
+          const amb::dds::SecurityFiles& security = {}, const std::string& partition = "") {
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     fdds::DomainParticipantQos qos;
     if (factory->get_participant_qos_from_profile("amb_participant", qos) != ReturnCode_t::RETCODE_OK) {
@@ -123,19 +140,21 @@ class DdsPeer {
       qos.transport().use_builtin_transports = true;
       qos.transport().user_transports.clear();
     }
-    if (transport == Transport::kUdpOnly) {
+    if (transport == Transport::kUdpOnly || transport == Transport::kUdpSecure) {
       qos.transport().use_builtin_transports = false;
       qos.transport().user_transports.clear();
       qos.transport().user_transports.push_back(
           std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>());
     }
+    amb::dds::apply_security(security, qos);
     participant_ = factory->create_participant(o.domain, qos);
     if (participant_ == nullptr)
       throw std::runtime_error("create_participant failed (domain " + std::to_string(o.domain) + ")");
     fdds::PublisherQos pq = fdds::PUBLISHER_QOS_DEFAULT;
     fdds::SubscriberQos sq = fdds::SUBSCRIBER_QOS_DEFAULT;
-    pq.partition().push_back(o.partition.c_str());
-    sq.partition().push_back(o.partition.c_str());
+    const std::string& part = partition.empty() ? o.partition : partition;
+    pq.partition().push_back(part.c_str());
+    sq.partition().push_back(part.c_str());
     publisher_ = participant_->create_publisher(pq);
     if (publisher_ == nullptr) throw std::runtime_error("create_publisher failed");
     subscriber_ = participant_->create_subscriber(sq);
@@ -313,7 +332,23 @@ class UdpChannel {
 };
 
 std::string topic_name(const char* direction, const DdsCase& c, const std::string& partition) {
+  // The secured cases use the topics the identities are granted (ping: link -> rig, pong: rig -> link).
+  if (c.transport == Transport::kUdpSecure) return std::string(direction) == "ping" ? "amb_command" : "amb_sensor";
   return std::string("dds_hop_") + direction + "_" + c.name + "_" + partition;
+}
+
+/// The peers of the secured cases: one participant and partition per case, as identity `identity`.
+std::vector<std::unique_ptr<DdsPeer>> secure_peers(const Options& o, const std::string& identity,
+                                                   const std::string& name) {
+  std::vector<std::unique_ptr<DdsPeer>> peers;
+  if (o.security_dir.empty()) return peers;
+  const amb::dds::SecurityFiles files = amb::dds::load_security_files(o.security_dir, identity);
+  for (const DdsCase& c : kDdsCases) {
+    if (c.transport != Transport::kUdpSecure) continue;
+    peers.push_back(std::make_unique<DdsPeer>(o, Transport::kUdpSecure, name + "_" + c.name, files,
+                                              o.partition + "_" + c.name));
+  }
+  return peers;
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -332,10 +367,14 @@ int run_echo(const Options& o) {
       std::make_unique<DdsPeer>(o, Transport::kBuiltin, "dds_hop_echo_builtin");
   std::unique_ptr<DdsPeer> udp_only;
   if (o.udp_only_cases) udp_only = std::make_unique<DdsPeer>(o, Transport::kUdpOnly, "dds_hop_echo_udp");
+  std::vector<std::unique_ptr<DdsPeer>> secure = secure_peers(o, "rig", "dds_hop_echo");
   std::vector<std::unique_ptr<DdsChannel>> channels;
+  std::size_t next_secure = 0;
   for (const DdsCase& c : kDdsCases) {
-    DdsPeer* peer = c.transport == Transport::kBuiltin ? builtin.get() : udp_only.get();
-    if (peer == nullptr) continue;
+    if (!case_runs(o, c)) continue;
+    DdsPeer* peer = c.transport == Transport::kBuiltin   ? builtin.get()
+                    : c.transport == Transport::kUdpOnly ? udp_only.get()
+                                                         : secure[next_secure++].get();
     channels.push_back(std::make_unique<DdsChannel>(*peer, topic_name("pong", c, o.partition),
                                                     topic_name("ping", c, o.partition), c.profile));
   }
@@ -416,6 +455,7 @@ amb::Subprocess start_echo(const Options& o, int udp_port) {
                                 "--budget-s",
                                 std::to_string(o.budget_s)};
   if (!o.udp_only_cases) args.push_back("--no-udp-only");
+  if (!o.security_dir.empty()) args.insert(args.end(), {"--security-dir", o.security_dir});
   amb::SpawnOptions spawn_options;
   spawn_options.null_stdin = false;
   spawn_options.terminate_with_parent = true;  // never outlive the pinger
@@ -458,11 +498,15 @@ int run_pinger(Options o) {
     DdsPeer builtin(o, Transport::kBuiltin, "dds_hop_ping_builtin");
     std::unique_ptr<DdsPeer> udp_only;
     if (o.udp_only_cases) udp_only = std::make_unique<DdsPeer>(o, Transport::kUdpOnly, "dds_hop_ping_udp");
+    std::vector<std::unique_ptr<DdsPeer>> secure = secure_peers(o, "link", "dds_hop_ping");
     std::vector<std::unique_ptr<DdsChannel>> channels;
     results.push_back({"udp_socket", "UDP socket 127.0.0.1, 150-byte payload", {}, 0, 0.0, 0.0});
+    std::size_t next_secure = 0;
     for (const DdsCase& c : kDdsCases) {
-      DdsPeer* peer = c.transport == Transport::kBuiltin ? &builtin : udp_only.get();
-      if (peer == nullptr) continue;
+      if (!case_runs(o, c)) continue;
+      DdsPeer* peer = c.transport == Transport::kBuiltin   ? &builtin
+                      : c.transport == Transport::kUdpOnly ? udp_only.get()
+                                                           : secure[next_secure++].get();
       channels.push_back(std::make_unique<DdsChannel>(*peer, topic_name("ping", c, o.partition),
                                                       topic_name("pong", c, o.partition), c.profile));
       results.push_back({c.name, std::string(describe(c.transport)) + ", " + c.profile, {}, 0, 0.0, 0.0});
@@ -587,6 +631,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_flag("!--no-udp-only", o.udp_only_cases, "skip the DDS cases with shared memory disabled");
   app.add_option("--json", o.json_file, "also write the figures to this JSON file");
+  app.add_option("--security-dir", o.security_dir,
+                 "also the secured UDP cases, with the identities link and rig of this `./amb pki` folder "
+                 "(made with --subsea-domain equal to --domain)");
   app.add_option("--role", o.role, "pinger (default) or echo (internal: started by the pinger)")
       ->check(CLI::IsMember({"pinger", "echo"}))
       ->group("Internal");

@@ -146,20 +146,31 @@ else
   banner "monitor_feed_bench: skipped, $BIN/monitor_feed_bench or $BIN/amb-monitor not found"
 fi
 
+# --- DDS Security: keys for the secured cases (hop bench in domain 77, the lockstep demo in 10/11) ---------
+"$ROOT/tools/amb_pki.sh" "$OUT/pki_hop" --shore-domain 76 --subsea-domain 77 > /dev/null &&
+  "$ROOT/tools/amb_pki.sh" "$OUT/pki_demo" > /dev/null || FAILED+=("amb pki for the secured cases")
+
 # --- dds_hop_bench ----------------------------------------------------------------------------------------
 if [[ -x "$BIN/dds_hop_bench" ]]; then
-  if run dds_hop_bench "$BIN/dds_hop_bench" --json "$OUT/dds_hop_bench.json"; then
+  if run dds_hop_bench "$BIN/dds_hop_bench" --json "$OUT/dds_hop_bench.json" --security-dir "$OUT/pki_hop"; then
     SUMMARY+=("dds_hop_bench (one-way latency = RTT/2, two processes; ratio to a UDP socket in the same run):")
     if [[ -x $PY ]]; then
       while IFS= read -r line; do SUMMARY+=("$line"); done < <("$PY" - "$OUT/dds_hop_bench.json" << 'EOF'
 import json, sys
 d = json.load(open(sys.argv[1]))
-order = ["udp_socket", "dds_realtime_builtin", "dds_lockstep_builtin", "dds_realtime_udp", "dds_lockstep_udp"]
+order = ["udp_socket", "dds_realtime_builtin", "dds_lockstep_builtin", "dds_realtime_udp", "dds_lockstep_udp",
+         "dds_realtime_udp_secure", "dds_lockstep_udp_secure"]
 for name in sorted(d["cases"], key=lambda n: order.index(n) if n in order else len(order)):
     c = d["cases"][name]
     print(f"  {name:<22} median {c['one_way_median_us']:8.2f} us  p99 {c['one_way_p99_us']:8.2f} us"
           f"  x{c['ratio_median_vs_udp']:.2f} median, x{c['ratio_p99_vs_udp']:.2f} p99 vs udp_socket"
           + (f"  ({c['lost']} lost)" if c["lost"] else ""))
+for plain in ["dds_realtime_udp", "dds_lockstep_udp"]:
+    sec = plain + "_secure"
+    if plain in d["cases"] and sec in d["cases"] and d["cases"][plain]["one_way_median_us"] > 0:
+        p, q = d["cases"][plain], d["cases"][sec]
+        print(f"  secured / unsecured ({plain}): x{q['one_way_median_us'] / p['one_way_median_us']:.2f} median,"
+              f" x{q['one_way_p99_us'] / p['one_way_p99_us']:.2f} p99")
 EOF
       )
     fi
@@ -200,7 +211,7 @@ if [[ -n "$missing" ]]; then
   SKIPPED+=("lockstep_throughput (not built:$missing)")
   banner "lockstep_throughput: skipped, not built:$missing"
 elif run lockstep_throughput "$ROOT/bench/lockstep_throughput.sh" "$BUILD" --runs "$LOCKSTEP_RUNS" \
-  --json "$OUT/lockstep_throughput.json"; then
+  --json "$OUT/lockstep_throughput.json" --security-dir "$OUT/pki_demo"; then
   SUMMARY+=("lockstep_throughput (beam demo, simulated s per wall s, median of $LOCKSTEP_RUNS):")
   while IFS= read -r line; do SUMMARY+=("$line"); done < <(grep -E '^  median:' "$OUT/lockstep_throughput.txt")
 fi

@@ -20,4 +20,7 @@ amb_add_tests(monitor LIBS amb_monitor)
 amb_add_tests(dds LIBS amb_dds)
 # The per-sample bodies of amb-rig, amb-shore and amb-link, driven in-process against peer processes.
 amb_add_tests(loops LIBS amb_rig_loop amb_shore_loop amb_link_loop amb_backend amb_design)
+# The hostile participant of the DDS Security tests (tests/integration/security_rogue_test.sh), in bin/.
+add_executable(amb-rogue support/rogue_participant.cpp)
+target_link_libraries(amb-rogue PRIVATE amb_dds nlohmann_json::nlohmann_json amb_warnings)
 add_subdirectory(integration)

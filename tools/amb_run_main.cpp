@@ -28,6 +28,9 @@
 
 namespace {
 
+// Between the start of two processes of a secured run (see the spawn loop).
+constexpr auto kSecuredStartGap = std::chrono::milliseconds(300);
+
 namespace fs = std::filesystem;
 
 struct Child {
@@ -99,6 +102,19 @@ int main(int argc, char** argv) {
       children.push_back(std::move(c));
     }
   }
+  // DDS Security: the identity of every process started here and amb-run's own, checked before any process
+  // starts (nothing half-secured; on several hosts each holds only the identities it starts).
+  amb::dds::SecurityFiles run_identity;
+  if (!exp.dds.security_dir.empty()) {
+    try {
+      for (const Child& c : children) amb::dds::load_security_files(exp.dds.security_dir, c.name);
+      run_identity = amb::dds::load_security_files(exp.dds.security_dir, "run");
+    } catch (const amb::ConfigError& e) {
+      spdlog::error("{}", e.what());
+      return amb::kExitBadInput;
+    }
+    spdlog::info("DDS Security on: identities and permissions from {}", exp.dds.security_dir);
+  }
   // The placement of the processes started here: CPUs this host has (each process applies its own entry).
   {
     cpu_set_t allowed;
@@ -142,6 +158,7 @@ int main(int argc, char** argv) {
     o.partition = partition;
     o.initial_peers = exp.dds.initial_peers;
     o.discovery_server = exp.dds.discovery_server;
+    o.security = run_identity;
     o.domain = exp.dds.subsea_domain;
     o.name = "amb-run-subsea";
     amb::dds::Participant subsea(o);
@@ -159,6 +176,9 @@ int main(int argc, char** argv) {
       c.process = spawn(bin_dir / c.binary, args, out / (c.binary + ".log"));
       spdlog::info("started {} (pid {}), log {}", c.binary, c.process.pid(),
                    (out / (c.binary + ".log")).string());
+      // Secured, one process at a time: with four started together, Fast DDS 2.9 left the monitor's
+      // endpoints unmatched in about 1 run of 8 (README, "DDS Security").
+      if (run_identity.enabled() && &c != &children.back()) std::this_thread::sleep_for(kSecuredStartGap);
     }
     auto read_states = [&] {
       amb::msg::ProcessState s;

@@ -93,9 +93,15 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     discovery.discoveryProtocol = eprosima::fastrtps::rtps::DiscoveryProtocol_t::CLIENT;
     discovery.m_DiscoveryServers = discovery_server_list(options_.discovery_server);
   }
+  apply_security(options_.security, qos);
   participant_ = factory->create_participant(options_.domain, qos);
   if (participant_ == nullptr) {
-    throw std::runtime_error("create_participant failed for domain " + std::to_string(options_.domain));
+    throw std::runtime_error(
+        "create_participant failed for domain " + std::to_string(options_.domain) +
+        (options_.security.enabled() ? " with DDS Security as identity \"" + options_.security.identity +
+                                           "\" (are its permissions granted for this domain? see the Fast DDS "
+                                           "messages above)"
+                                     : std::string()));
   }
   eprosima::fastdds::dds::PublisherQos pq = eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT;
   eprosima::fastdds::dds::SubscriberQos sq = eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT;

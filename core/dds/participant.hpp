@@ -31,6 +31,8 @@
 #include <string>
 #include <vector>
 
+#include "core/dds/security.hpp"
+
 namespace amb::dds {
 
 // Topic names (docs/architecture.md section 3).
@@ -57,6 +59,9 @@ struct ParticipantOptions {
   // amb-discovery-server use). A discovery server ignores domain ids, so the domain is appended to the
   // partition ("<partition>@d<domain>") to keep the shore and subsea domains apart through one server.
   std::string discovery_server;
+  // DDS Security (core/dds/security.hpp): this participant's checked identity, permissions and the CA;
+  // empty = unsecured, as the default profiles are.
+  SecurityFiles security;
 };
 
 /// Parses "IP:port" into the server list of a discovery-server client (server id 0). Throws

@@ -22,7 +22,7 @@
 namespace amb::dds {
 
 /// The participant of `name` in `domain`, as the experiment's [dds] table says (a non-empty `partition`
-/// overrides dds.partition: amb-run gives each run its own).
+/// overrides dds.partition: amb-run gives each run its own). Throws ConfigError for a bad security file.
 inline ParticipantOptions participant_options(const experiment::Experiment& e, int domain,
                                               const std::string& name, const std::string& partition) {
   ParticipantOptions o;
@@ -32,6 +32,9 @@ inline ParticipantOptions participant_options(const experiment::Experiment& e, i
   o.partition = partition.empty() ? e.dds.partition : partition;
   o.initial_peers = e.dds.initial_peers;
   o.discovery_server = e.dds.discovery_server;
+  // dds.security_dir: the process's own identity, the word after "amb-" of its name (checked here, so a
+  // bad file stops the process before it joins a domain).
+  if (!e.dds.security_dir.empty()) o.security = load_security_files(e.dds.security_dir, identity_of_participant(name));
   return o;
 }
 

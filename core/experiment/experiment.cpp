@@ -245,10 +245,21 @@ Experiment load_experiment(const std::filesystem::path& file) {
         d.fail("discovery_server", '"' + ds + '"', "must be \"IPv4:port\" of a Fast DDS discovery server");
       }
     }
+    if (const std::string sec = d.string("security_dir", ""); !sec.empty()) {
+      e.dds.security_dir = resolve_path(e.base_dir, sec).string();
+      if (!std::filesystem::is_directory(e.dds.security_dir))
+        d.fail("security_dir", '"' + e.dds.security_dir + '"', "not a directory (make it with `./amb pki DIR`)");
+      // Fast DDS enabled secure communication through a discovery server in 2.10 (its versions.md).
+      if (!e.dds.discovery_server.empty())
+        d.fail("security_dir", '"' + e.dds.security_dir + '"',
+               "cannot be used with dds.discovery_server (Fast DDS secures discovery through a server from "
+               "2.10 on; Debian 12 has Fast DDS 2.9); use dds.initial_peers");
+    }
     d.finish();
     toml::table dds_resolved = d.resolved();
-    // The absolute path: config.resolved.toml is read again from the run folder.
+    // The absolute paths: config.resolved.toml is read again from the run folder.
     dds_resolved.insert_or_assign("qos_file", e.dds.qos_file);
+    if (!e.dds.security_dir.empty()) dds_resolved.insert_or_assign("security_dir", e.dds.security_dir);
     root.put_table("dds", std::move(dds_resolved));
   }
   for (const toml::table* w : root.table_array("windows")) {

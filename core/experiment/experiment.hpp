@@ -17,7 +17,7 @@
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
 //                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
-//   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host)
+//   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host), security_dir (DDS Security)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
 //   [monitor]     status_period_s
 //   [realtime]    jitter_budget_steps (realtime only; default 2 ms of samples): the rig's playout buffer
@@ -45,6 +45,7 @@ struct DdsSettings {
   std::string partition;                   // isolates concurrent runs; amb-run sets a unique one
   std::vector<std::string> initial_peers;  // multi-host: unicast locators "IP" or "IP:port"
   std::string discovery_server;            // multi-host option: "IP:port" of a Fast DDS discovery server
+  std::string security_dir;                // DDS Security: resolved absolute folder of `./amb pki` ("" = off)
 };
 
 struct ControllerSettings {

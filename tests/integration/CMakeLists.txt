@@ -11,7 +11,17 @@ set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS int
 add_test(NAME netns_three_hosts_discovery_server
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin discovery_server)
 set_tests_properties(netns_three_hosts_discovery_server PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
+add_test(NAME netns_three_hosts_secured
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin secured)
+set_tests_properties(netns_three_hosts_secured PROPERTIES SKIP_RETURN_CODE 77 LABELS "integration;security" TIMEOUT 300 RUN_SERIAL TRUE)
 
 # What each process links (ELF NEEDED entries).
 add_test(NAME linkage_of_the_processes COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/linkage_test.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(linkage_of_the_processes PROPERTIES LABELS integration TIMEOUT 60)
+
+# DDS Security: the set-up's refusals (no DDS run), and the rogue participant against the unsecured and the
+# secured lockstep run (tcpdump captures on lo; amb-rogue from tests/CMakeLists.txt).
+add_test(NAME security_config COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_config_test.sh ${_bin})
+set_tests_properties(security_config PROPERTIES LABELS "integration;security" TIMEOUT 120)
+add_test(NAME security_rogue COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_rogue_test.sh ${_bin})
+set_tests_properties(security_rogue PROPERTIES LABELS "integration;security" TIMEOUT 400 RUN_SERIAL TRUE)

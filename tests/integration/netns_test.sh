@@ -6,13 +6,15 @@
 #   ns amb_rig  10.200.1.1 <-veth-> 10.200.1.2  ns amb_link  10.200.2.1 <-veth-> 10.200.2.2  ns amb_shore
 #                                   (amb-link and amb-monitor; forwards between the two /24s)
 #
-# Usage: netns_test.sh BIN_DIR [peers|discovery_server]. "discovery_server": the same run with discovery
-# through amb-discovery-server in the link namespace (10.200.1.2:11811) instead of initial peers.
+# Usage: netns_test.sh BIN_DIR [peers|discovery_server|secured]. "discovery_server": the same run with discovery
+# through amb-discovery-server in the link namespace (10.200.1.2:11811) instead of initial peers. "secured":
+# initial peers with DDS Security (`./amb pki` once, [dds] security_dir; each amb-run checks the identities it
+# starts), and no sensor value of the run in plain text on the rig's veth (tcpdump).
 # Exit 0 pass, 1 fail, 77 skip (no privilege to create namespaces).
 # Only addresses inside the namespaces this script creates are used; nothing leaves them.
 set -uo pipefail
 
-BIN=${1:?usage: netns_test.sh BIN_DIR [peers|discovery_server]}
+BIN=${1:?usage: netns_test.sh BIN_DIR [peers|discovery_server|secured]}
 DISCOVERY=${2:-peers}
 BIN=$(readlink -f "$BIN")
 ROOT=$(readlink -f "$(dirname "$0")/../..")
@@ -24,7 +26,7 @@ NS_SHORE=amb_shore_$SUFFIX
 OUT=$(mktemp -d /tmp/amb_netns_test.XXXXXX)
 PIDS=()
 
-case "$DISCOVERY" in peers | discovery_server) ;; *) echo "netns_test: unknown mode $DISCOVERY"; exit 2 ;; esac
+case "$DISCOVERY" in peers | discovery_server | secured) ;; *) echo "netns_test: unknown mode $DISCOVERY"; exit 2 ;; esac
 for b in amb-run amb-rig amb-link amb-shore amb-monitor $([ "$DISCOVERY" = discovery_server ] && echo amb-discovery-server); do
   [ -x "$BIN/$b" ] || { echo "netns_test: $BIN/$b not built"; exit 1; }
 done
@@ -82,6 +84,17 @@ if [ "$DISCOVERY" = discovery_server ]; then
   SERVER=$!
   sleep 0.5
 fi
+if [ "$DISCOVERY" = secured ]; then
+  "$ROOT/tools/amb_pki.sh" "$OUT/pki" >/dev/null || { echo "netns_test: amb pki failed"; exit 1; }
+  sed -e "s#^rig_file = .*#rig_file = \"$ROOT/configs/rigs/beam.toml\"#" \
+      -e "s#^qos_file = .*#qos_file = \"$ROOT/configs/dds/qos.xml\"#" \
+      -e "s#^partition = .*#partition = \"amb-netns-secured\"\nsecurity_dir = \"$OUT/pki\"#" "$EXP" >"$OUT/netns_beam_secured.toml"
+  EXP=$OUT/netns_beam_secured.toml
+  ip netns exec "$NS_RIG" tcpdump -i veth_r$SUFFIX -U -w "$OUT/rig_veth.pcap" udp >"$OUT/tcpdump.log" 2>&1 &
+  PIDS+=($!)
+  CAPTURE=$!
+  sleep 0.5
+fi
 echo "netns_test: discovery by $DISCOVERY"
 echo "netns_test: namespaces $NS_RIG, $NS_LINK, $NS_SHORE up; run folders under $OUT"
 ip netns exec "$NS_LINK" "$BIN/amb-run" "$EXP" --only link,monitor --out "$OUT/link" >"$OUT/amb-run-link.log" 2>&1 &
@@ -97,7 +110,7 @@ SHORE_RUN=$!
 wait "$LINK_RUN"; rc_link=$?
 wait "$RIG_RUN"; rc_rig=$?
 wait "$SHORE_RUN"; rc_shore=$?
-PIDS=(${SERVER:-})
+PIDS=(${SERVER:-} ${CAPTURE:-})
 echo "netns_test: amb-run exit status: link,monitor $rc_link, rig $rc_rig, shore $rc_shore"
 
 fail=0
@@ -128,6 +141,20 @@ for pair in "$NS_RIG veth_r$SUFFIX" "$NS_SHORE veth_s$SUFFIX"; do
     fail=1
   fi
 done
+if [ "$DISCOVERY" = secured ]; then
+  kill -INT "$CAPTURE"; wait "$CAPTURE" 2>/dev/null
+  grep -q "DDS Security on" "$OUT/amb-run-rig.log" || { echo "netns_test: amb-run of the rig did not run secured"; fail=1; }
+  # Sensor values of the run (the monitor's log) in the capture of the rig's veth: none may be plain text.
+  if ! /usr/bin/python3 - "$OUT/rig_veth.pcap" "$OUT/link/log.h5" <<'EOF'
+import sys, h5py, numpy as np
+data = open(sys.argv[1], "rb").read()
+v = h5py.File(sys.argv[2], "r")["sensor_subsea"]["sensor_V"][:500].ravel()
+n = sum(1 for x in v if x != 0.0 and np.float64(x).tobytes() in data)
+print(f"netns_test: {len(data)} bytes captured on the rig's veth, {n} of {len(v)} sensor values in plain text")
+sys.exit(0 if n == 0 and len(data) > 100000 else 1)
+EOF
+  then fail=1; fi
+fi
 if [ "$fail" != 0 ]; then
   for f in "$OUT"/amb-run-*.log "$OUT"/*/amb-*.log; do
     [ -f "$f" ] || continue
