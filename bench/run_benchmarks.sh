@@ -2,7 +2,8 @@
 # Runs every benchmark binary that exists in BUILD_DIR/bin (builds nothing: beam_bench, link_bench,
 # rotor_bench, monitor_bench, monitor_feed_bench, dds_hop_bench, link_accuracy_bench and any other
 # *_bench), then bench/lockstep_throughput.sh, and prints their figures and a summary block of medians and
-# ratios. Called by `./amb bench`.
+# ratios. dds_hop_bench and lockstep_throughput.sh also run secured (DDS Security, keys from tools/amb_pki.sh
+# in the output folder), beside the unsecured cases of the same run. Called by `./amb bench`.
 #
 #   bench/run_benchmarks.sh BUILD_DIR [--min-time S] [--monitor-minutes M] [--feed-seconds S]
 #                           [--lockstep-runs N] [--out DIR]
@@ -147,8 +148,8 @@ else
 fi
 
 # --- DDS Security: keys for the secured cases (hop bench in domain 77, the lockstep demo in 10/11) ---------
-"$ROOT/tools/amb_pki.sh" "$OUT/pki_hop" --shore-domain 76 --subsea-domain 77 > /dev/null &&
-  "$ROOT/tools/amb_pki.sh" "$OUT/pki_demo" > /dev/null || FAILED+=("amb pki for the secured cases")
+"$ROOT/tools/amb_pki.sh" "$OUT/pki_hop" --force --shore-domain 76 --subsea-domain 77 > /dev/null &&
+  "$ROOT/tools/amb_pki.sh" "$OUT/pki_demo" --force > /dev/null || FAILED+=("amb pki for the secured cases")
 
 # --- dds_hop_bench ----------------------------------------------------------------------------------------
 if [[ -x "$BIN/dds_hop_bench" ]]; then
