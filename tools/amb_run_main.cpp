@@ -176,8 +176,9 @@ int main(int argc, char** argv) {
       c.process = spawn(bin_dir / c.binary, args, out / (c.binary + ".log"));
       spdlog::info("started {} (pid {}), log {}", c.binary, c.process.pid(),
                    (out / (c.binary + ".log")).string());
-      // Secured, one process at a time: with four started together, Fast DDS 2.9 left the monitor's
-      // endpoints unmatched in about 1 run of 8 (README, "DDS Security").
+      // Secured, one process at a time: with four started together, Fast DDS 2.9 left the monitor's log
+      // readers unmatched in 1 run of 8; 300 ms apart, in 0 of 10 lockstep and 1 of 4 realtime runs (README,
+      // "DDS Security", known problem).
       if (run_identity.enabled() && &c != &children.back()) std::this_thread::sleep_for(kSecuredStartGap);
     }
     auto read_states = [&] {
