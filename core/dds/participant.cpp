@@ -3,7 +3,10 @@
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastrtps/utils/IPLocator.h>
+
+#include <cstdlib>
 
 #include <mutex>
 #include <set>
@@ -57,6 +60,9 @@ bool wait_until(const std::function<bool()>& ready, std::chrono::milliseconds ti
 }
 
 Participant::Participant(const ParticipantOptions& options) : options_(options) {
+  // AMB_FASTDDS_VERBOSE=1: Fast DDS's warnings and infos too (its security plugins explain themselves there).
+  if (std::getenv("AMB_FASTDDS_VERBOSE") != nullptr)
+    eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Kind::Info);
   load_qos_profiles(options_.qos_file);
   auto* factory = DomainParticipantFactory::get_instance();
   eprosima::fastdds::dds::DomainParticipantQos qos;

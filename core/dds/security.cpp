@@ -146,10 +146,12 @@ void check_grant(const std::string& xml, const std::string& subject, const std::
 }  // namespace
 
 std::string identity_of_participant(const std::string& participant_name) {
-  std::string id = participant_name.rfind("amb-", 0) == 0 ? participant_name.substr(4) : participant_name;
-  id = id.substr(0, id.find('-'));
-  for (const std::string& known : security_identities()) {
-    if (id == known) return id;
+  if (participant_name.rfind("amb-", 0) == 0) {
+    const std::string rest = participant_name.substr(4);
+    const std::string id = rest.substr(0, rest.find('-'));
+    for (const std::string& known : security_identities()) {
+      if (id == known) return id;
+    }
   }
   throw ConfigError("dds.security_dir: participant \"" + participant_name + "\" has no identity (one of rig, link, "
                     "shore, monitor, run, recorder)");

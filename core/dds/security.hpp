@@ -48,7 +48,7 @@ struct SecurityFiles {
 SecurityFiles load_security_files(const std::string& dir, const std::string& identity);
 
 /// The identity of a participant name: "amb-rig" -> "rig", "amb-link-shore" -> "link". Throws
-/// amb::ConfigError when the word is not one of security_identities().
+/// amb::ConfigError when the name does not start with "amb-" and one of security_identities().
 std::string identity_of_participant(const std::string& participant_name);
 
 /// Adds the builtin plugins' properties (authentication PKI-DH, access control Permissions, cryptography
