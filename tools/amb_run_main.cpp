@@ -107,8 +107,15 @@ int main(int argc, char** argv) {
   amb::dds::SecurityFiles run_identity;
   if (!exp.dds.security_dir.empty()) {
     try {
-      for (const Child& c : children) amb::dds::load_security_files(exp.dds.security_dir, c.name);
-      run_identity = amb::dds::load_security_files(exp.dds.security_dir, "run");
+      // The domains each joins: rig subsea, shore shore, link, monitor and amb-run both.
+      auto check = [&](const std::string& id) {
+        amb::dds::SecurityFiles f = amb::dds::load_security_files(exp.dds.security_dir, id);
+        if (id != "shore") amb::dds::check_domain_granted(f, exp.dds.subsea_domain, "dds.subsea_domain");
+        if (id != "rig") amb::dds::check_domain_granted(f, exp.dds.shore_domain, "dds.shore_domain");
+        return f;
+      };
+      for (const Child& c : children) check(c.name);
+      run_identity = check("run");
     } catch (const amb::ConfigError& e) {
       spdlog::error("{}", e.what());
       return amb::kExitBadInput;

@@ -34,7 +34,11 @@ inline ParticipantOptions participant_options(const experiment::Experiment& e, i
   o.discovery_server = e.dds.discovery_server;
   // dds.security_dir: the process's own identity, the word after "amb-" of its name (checked here, so a
   // bad file stops the process before it joins a domain).
-  if (!e.dds.security_dir.empty()) o.security = load_security_files(e.dds.security_dir, identity_of_participant(name));
+  if (!e.dds.security_dir.empty()) {
+    o.security = load_security_files(e.dds.security_dir, identity_of_participant(name));
+    check_domain_granted(o.security, domain,
+                         domain == e.dds.subsea_domain ? "dds.subsea_domain" : "dds.shore_domain");
+  }
   return o;
 }
 

@@ -8,6 +8,8 @@
 #include <openssl/x509_vfy.h>
 #include <openssl/x509v3.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -126,8 +128,8 @@ std::string element_after(const std::string& xml, std::size_t from, const std::s
 }
 
 /// The grant of `subject` in the permissions document, within its validity (DDS Security's
-/// "YYYY-MM-DDThh:mm:ss" in UTC, compared as text).
-void check_grant(const std::string& xml, const std::string& subject, const std::string& file) {
+/// "YYYY-MM-DDThh:mm:ss" in UTC, compared as text); returns the domain ids its rules name.
+std::vector<int> check_grant(const std::string& xml, const std::string& subject, const std::string& file) {
   const auto at = xml.find("<subject_name>" + subject + "</subject_name>");
   if (at == std::string::npos) fail(file, "grants nothing to \"" + subject + "\" (the certificate's subject)");
   const std::string not_before = element_after(xml, at, "not_before").substr(0, 19);
@@ -141,6 +143,15 @@ void check_grant(const std::string& xml, const std::string& subject, const std::
     fail(file, "the grant of \"" + subject + "\" has no validity <not_before>/<not_after>");
   if (std::string(now) < not_before) fail(file, "the grant is not valid before " + not_before + " UTC");
   if (std::string(now) > not_after) fail(file, "the grant expired at " + not_after + " UTC");
+  const auto end = xml.find("</grant>", at);
+  const std::string grant = xml.substr(at, end == std::string::npos ? std::string::npos : end - at);
+  std::vector<int> domains;
+  if (grant.find("<id_range>") != std::string::npos) return domains;
+  for (auto pos = grant.find("<id>"); pos != std::string::npos; pos = grant.find("<id>", pos + 4)) {
+    const int d = std::atoi(element_after(grant, pos, "id").c_str());
+    if (std::find(domains.begin(), domains.end(), d) == domains.end()) domains.push_back(d);
+  }
+  return domains;
 }
 
 }  // namespace
@@ -181,9 +192,20 @@ SecurityFiles load_security_files(const std::string& dir, const std::string& ide
       fail(f.private_key, "is not the key of " + f.identity_certificate);
   }
   verified_document(f.governance, ca.get(), f.permissions_ca);
-  check_grant(verified_document(f.permissions, ca.get(), f.permissions_ca), subject_rfc2253(cert.get()),
-              f.permissions);
+  f.granted_domains = check_grant(verified_document(f.permissions, ca.get(), f.permissions_ca),
+                                  subject_rfc2253(cert.get()), f.permissions);
   return f;
+}
+
+void check_domain_granted(const SecurityFiles& files, int domain, const std::string& key) {
+  if (!files.enabled() || files.granted_domains.empty()) return;
+  const auto& g = files.granted_domains;
+  if (std::find(g.begin(), g.end(), domain) != g.end()) return;
+  std::string list;
+  for (int d : g) list += (list.empty() ? "" : ", ") + std::to_string(d);
+  fail(files.permissions, "grants domain(s) " + list + ", not " + key + " = " + std::to_string(domain) +
+                              " (make the keys for the experiment's domains: ./amb pki DIR --shore-domain N "
+                              "--subsea-domain M)");
 }
 
 void apply_security(const SecurityFiles& files, eprosima::fastdds::dds::DomainParticipantQos& qos) {

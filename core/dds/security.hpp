@@ -37,6 +37,8 @@ struct SecurityFiles {
   std::string permissions_ca;
   std::string governance;
   std::string permissions;
+  // The DDS domains the grant names in <id> elements (empty when it uses ranges: Fast DDS checks those).
+  std::vector<int> granted_domains;
   bool enabled() const { return !identity.empty(); }
 };
 
@@ -46,6 +48,10 @@ struct SecurityFiles {
 /// permissions grant the certificate's subject and is within its validity. Throws amb::ConfigError naming the
 /// file and what is wrong (every binary exits 2 on it). Not real-time safe.
 SecurityFiles load_security_files(const std::string& dir, const std::string& identity);
+
+/// Throws amb::ConfigError naming the permissions file when its grant does not name `domain` (the experiment's
+/// `key`, e.g. "dds.subsea_domain"). Does nothing when security is off or the grant uses domain ranges.
+void check_domain_granted(const SecurityFiles& files, int domain, const std::string& key);
 
 /// The identity of a participant name: "amb-rig" -> "rig", "amb-link-shore" -> "link". Throws
 /// amb::ConfigError when the name does not start with "amb-" and one of security_identities().

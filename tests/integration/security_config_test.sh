@@ -8,7 +8,9 @@ OUT=$(mktemp -d /tmp/amb_it_security_cfg.XXXXXX)
 trap 'rm -rf "$OUT"' EXIT
 PKI=$ROOT/tools/amb_pki.sh
 
-"$PKI" "$OUT/pki" >/dev/null || fail "amb pki failed"
+# The experiment's domains (beam_short_lockstep.toml: shore 40, subsea 41).
+DOMAINS="--shore-domain 40 --subsea-domain 41"
+"$PKI" "$OUT/pki" $DOMAINS >/dev/null || fail "amb pki failed"
 for f in ca.pem governance.p7s {rig,link,shore,monitor,run,recorder}/{cert.pem,key.pem,permissions.p7s}; do
   [ -s "$OUT/pki/$f" ] || fail "amb pki made no $f"
 done
@@ -18,13 +20,14 @@ openssl smime -verify -text -in "$OUT/pki/rig/permissions.p7s" -CAfile "$OUT/pki
 grep -q "<default>DENY</default>" "$OUT/pki/monitor/permissions.xml" || fail "permissions are not default deny"
 grep -q "amb_command" "$OUT/pki/monitor/permissions.xml" && fail "the monitor is granted amb_command"
 before=$(sha256sum "$OUT/pki/ca.pem")
-"$PKI" "$OUT/pki" >"$OUT/again.log" 2>&1
+"$PKI" "$OUT/pki" $DOMAINS >"$OUT/again.log" 2>&1
 [ $? = 2 ] || fail "amb pki on an existing folder did not exit 2"
 grep -q "refusing to overwrite" "$OUT/again.log" || fail "amb pki's refusal does not say why: $(cat "$OUT/again.log")"
 [ "$(sha256sum "$OUT/pki/ca.pem")" = "$before" ] || fail "amb pki overwrote the CA without --force"
-"$PKI" "$OUT/pki" --force >/dev/null || fail "amb pki --force failed"
+"$PKI" "$OUT/pki" --force $DOMAINS >/dev/null || fail "amb pki --force failed"
 [ "$(sha256sum "$OUT/pki/ca.pem")" != "$before" ] || fail "amb pki --force kept the old CA"
-"$PKI" "$OUT/other" >/dev/null || fail "amb pki (second CA) failed"
+"$PKI" "$OUT/other" $DOMAINS >/dev/null || fail "amb pki (second CA) failed"
+"$PKI" "$OUT/default_domains" >/dev/null || fail "amb pki (default domains) failed"
 
 # An experiment secured with folder $2.
 config() {
@@ -77,6 +80,9 @@ expect_bad tampered "$OUT/tampered/run/permissions.p7s" "signature does not veri
 cp -r "$OUT/pki" "$OUT/wrong_key" && cp "$OUT/pki/link/key.pem" "$OUT/wrong_key/rig/key.pem"
 config wrong_key "$OUT/wrong_key"
 expect_bad wrong_key "$OUT/wrong_key/rig/key.pem" "is not the key of"
+
+config wrong_domain "$OUT/default_domains"
+expect_bad wrong_domain "$OUT/default_domains/rig/permissions.p7s" "not dds.subsea_domain = 41"
 
 # A process started by hand checks its own identity too.
 "$BIN/amb-rig" --config "$OUT/missing.toml" >"$OUT/rig_alone.log" 2>&1
