@@ -333,7 +333,8 @@ class UdpChannel {
 
 std::string topic_name(const char* direction, const DdsCase& c, const std::string& partition) {
   // The secured cases use the topics the identities are granted (ping: link -> rig, pong: rig -> link).
-  if (c.transport == Transport::kUdpSecure) return std::string(direction) == "ping" ? "amb_command" : "amb_sensor";
+  if (c.transport == Transport::kUdpSecure)
+    return std::string(direction) == "ping" ? "amb_command" : "amb_sensor";
   return std::string("dds_hop_") + direction + "_" + c.name + "_" + partition;
 }
 

@@ -22,8 +22,10 @@ RigApp::RigApp(const experiment::Experiment& e, const std::string& partition) : 
   dp_ = std::make_unique<dds::Participant>(
       dds::participant_options(e_, e_.dds.subsea_domain, "amb-rig", partition));
   if (e_.dds.security_dir.empty())
-    spdlog::warn("amb-rig: DDS Security off (no [dds] security_dir): commands are unauthenticated, any "
-                 "participant in domain {} can command this rig", e_.dds.subsea_domain);
+    spdlog::warn(
+        "amb-rig: DDS Security off (no [dds] security_dir): commands are unauthenticated, any "
+        "participant in domain {} can command this rig",
+        e_.dds.subsea_domain);
   const std::string control = dds::control_profile(e_.mode);
   sensor_ = std::make_unique<dds::ControlWriter<amb::msg::SensorSamplePubSubType>>(*dp_, dds::kSensorTopic,
                                                                                    e_.mode);

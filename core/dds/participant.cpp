@@ -1,13 +1,12 @@
 #include "core/dds/participant.hpp"
 
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
-#include <fastdds/dds/log/Log.hpp>
 #include <fastrtps/utils/IPLocator.h>
 
 #include <cstdlib>
-
 #include <mutex>
 #include <set>
 #include <thread>
@@ -102,12 +101,12 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   apply_security(options_.security, qos);
   participant_ = factory->create_participant(options_.domain, qos);
   if (participant_ == nullptr) {
-    throw std::runtime_error(
-        "create_participant failed for domain " + std::to_string(options_.domain) +
-        (options_.security.enabled() ? " with DDS Security as identity \"" + options_.security.identity +
-                                           "\" (are its permissions granted for this domain? see the Fast DDS "
-                                           "messages above)"
-                                     : std::string()));
+    throw std::runtime_error("create_participant failed for domain " + std::to_string(options_.domain) +
+                             (options_.security.enabled()
+                                  ? " with DDS Security as identity \"" + options_.security.identity +
+                                        "\" (are its permissions granted for this domain? see the Fast DDS "
+                                        "messages above)"
+                                  : std::string()));
   }
   eprosima::fastdds::dds::PublisherQos pq = eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT;
   eprosima::fastdds::dds::SubscriberQos sq = eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT;

@@ -78,7 +78,8 @@ Cert read_certificate(const std::string& file) {
 
 Store store_of(X509* ca) {
   Store store(X509_STORE_new());
-  if (!store || X509_STORE_add_cert(store.get(), ca) != 1) throw std::runtime_error("X509_STORE: " + openssl_reason());
+  if (!store || X509_STORE_add_cert(store.get(), ca) != 1)
+    throw std::runtime_error("X509_STORE: " + openssl_reason());
   // The CA signs the S/MIME documents itself: accept it for any purpose (the chain is what is checked).
   X509_STORE_set_purpose(store.get(), X509_PURPOSE_ANY);
   return store;
@@ -131,7 +132,8 @@ std::string element_after(const std::string& xml, std::size_t from, const std::s
 /// "YYYY-MM-DDThh:mm:ss" in UTC, compared as text); returns the domain ids its rules name.
 std::vector<int> check_grant(const std::string& xml, const std::string& subject, const std::string& file) {
   const auto at = xml.find("<subject_name>" + subject + "</subject_name>");
-  if (at == std::string::npos) fail(file, "grants nothing to \"" + subject + "\" (the certificate's subject)");
+  if (at == std::string::npos)
+    fail(file, "grants nothing to \"" + subject + "\" (the certificate's subject)");
   const std::string not_before = element_after(xml, at, "not_before").substr(0, 19);
   const std::string not_after = element_after(xml, at, "not_after").substr(0, 19);
   char now[32];
@@ -164,7 +166,8 @@ std::string identity_of_participant(const std::string& participant_name) {
       if (id == known) return id;
     }
   }
-  throw ConfigError("dds.security_dir: participant \"" + participant_name + "\" has no identity (one of rig, link, "
+  throw ConfigError("dds.security_dir: participant \"" + participant_name +
+                    "\" has no identity (one of rig, link, "
                     "shore, monitor, run, recorder)");
 }
 

@@ -16,7 +16,6 @@
 // Fast DDS would refuse a bad file too, but only with "create_participant failed" after the process has
 // started; these checks (OpenSSL) name the file and the reason first, so that nothing starts half-secured.
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
-
 #include <string>
 #include <vector>
 
@@ -49,8 +48,9 @@ struct SecurityFiles {
 /// file and what is wrong (every binary exits 2 on it). Not real-time safe.
 SecurityFiles load_security_files(const std::string& dir, const std::string& identity);
 
-/// Throws amb::ConfigError naming the permissions file when its grant does not name `domain` (the experiment's
-/// `key`, e.g. "dds.subsea_domain"). Does nothing when security is off or the grant uses domain ranges.
+/// Throws amb::ConfigError naming the permissions file when its grant does not name `domain` (the
+/// experiment's `key`, e.g. "dds.subsea_domain"). Does nothing when security is off or the grant uses domain
+/// ranges.
 void check_domain_granted(const SecurityFiles& files, int domain, const std::string& key);
 
 /// The identity of a participant name: "amb-rig" -> "rig", "amb-link-shore" -> "link". Throws

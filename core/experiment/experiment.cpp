@@ -248,7 +248,8 @@ Experiment load_experiment(const std::filesystem::path& file) {
     if (const std::string sec = d.string("security_dir", ""); !sec.empty()) {
       e.dds.security_dir = resolve_path(e.base_dir, sec).string();
       if (!std::filesystem::is_directory(e.dds.security_dir))
-        d.fail("security_dir", '"' + e.dds.security_dir + '"', "not a directory (make it with `./amb pki DIR`)");
+        d.fail("security_dir", '"' + e.dds.security_dir + '"',
+               "not a directory (make it with `./amb pki DIR`)");
       // Fast DDS enabled secure communication through a discovery server in 2.10 (its versions.md).
       if (!e.dds.discovery_server.empty())
         d.fail("security_dir", '"' + e.dds.security_dir + '"',

@@ -17,7 +17,8 @@
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
 //                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
-//   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host), security_dir (DDS Security)
+//   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host),
+//                 security_dir (DDS Security)
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
 //   [monitor]     status_period_s
 //   [realtime]    jitter_budget_steps (realtime only; default 2 ms of samples): the rig's playout buffer

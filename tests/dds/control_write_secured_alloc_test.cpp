@@ -27,7 +27,8 @@ namespace {
 
 constexpr int kDomain = 95;
 
-ParticipantOptions options(const std::string& partition, const std::string& name, const SecurityFiles& files) {
+ParticipantOptions options(const std::string& partition, const std::string& name,
+                           const SecurityFiles& files) {
   ParticipantOptions o;
   o.domain = kDomain;
   o.qos_file = "configs/dds/qos.xml";  // tests run from the repository top
@@ -59,7 +60,8 @@ TEST(ControlWrite, SecuredBestEffortWritesMatchAndTheirAllocationsAreMeasured) {
   {
     Participant p(options(partition, "rig-like", rig));
     Writer<amb::msg::SensorSamplePubSubType> writer(p, kSensorTopic, "control_realtime");
-    EXPECT_TRUE(writer.wait_matched(1, std::chrono::seconds(30))) << "the secured reader process did not match";
+    EXPECT_TRUE(writer.wait_matched(1, std::chrono::seconds(30)))
+        << "the secured reader process did not match";
     // Key exchange follows the match: let it finish before counting.
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     amb::msg::SensorSample s;
@@ -79,8 +81,8 @@ TEST(ControlWrite, SecuredBestEffortWritesMatchAndTheirAllocationsAreMeasured) {
   child.wait();
   std::filesystem::remove_all(dir);
   EXPECT_EQ(failed_writes, 0);
-  std::printf("qos.xml with DDS Security: %zu allocations in 1000 control writes (%.1f per write)\n", allocations,
-              static_cast<double>(allocations) / 1000.0);
+  std::printf("qos.xml with DDS Security: %zu allocations in 1000 control writes (%.1f per write)\n",
+              allocations, static_cast<double>(allocations) / 1000.0);
 }
 
 }  // namespace

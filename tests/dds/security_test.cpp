@@ -43,8 +43,8 @@ TEST(Security, AFolderOfAmbPkiPassesAndBecomesThePluginProperties) {
   EXPECT_EQ(f.identity_certificate, dir + "/shore/cert.pem");
   eprosima::fastdds::dds::DomainParticipantQos qos;
   apply_security(f, qos);
-  const auto* auth = eprosima::fastrtps::rtps::PropertyPolicyHelper::find_property(qos.properties(),
-                                                                                  "dds.sec.auth.plugin");
+  const auto* auth =
+      eprosima::fastrtps::rtps::PropertyPolicyHelper::find_property(qos.properties(), "dds.sec.auth.plugin");
   ASSERT_NE(auth, nullptr);
   EXPECT_EQ(*auth, "builtin.PKI-DH");
   const auto* perm = eprosima::fastrtps::rtps::PropertyPolicyHelper::find_property(
@@ -55,8 +55,9 @@ TEST(Security, AFolderOfAmbPkiPassesAndBecomesThePluginProperties) {
   const std::size_t before = off.properties().properties().size();
   apply_security(SecurityFiles{}, off);
   EXPECT_EQ(off.properties().properties().size(), before);
-  EXPECT_EQ(eprosima::fastrtps::rtps::PropertyPolicyHelper::find_property(off.properties(), "dds.sec.auth.plugin"),
-            nullptr);
+  EXPECT_EQ(
+      eprosima::fastrtps::rtps::PropertyPolicyHelper::find_property(off.properties(), "dds.sec.auth.plugin"),
+      nullptr);
   std::filesystem::remove_all(dir);
 }
 

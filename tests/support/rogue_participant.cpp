@@ -1,7 +1,8 @@
 // amb-rogue: a hostile participant for the DDS Security tests (tests/integration/security_rogue_test.sh).
 //
 // It joins the subsea domain with the run's partition and, until --seconds pass or SIGTERM:
-//  - reads the real commands (amb_command; its own, read back, are not counted) and for each publishes a forged one, one step newer
+//  - reads the real commands (amb_command; its own, read back, are not counted) and for each publishes a
+//  forged one, one step newer
 //    (apply_step + 1) with other voltages (every channel kForgedV);
 //  - floods blind: commands at --flood-hz with apply_step 0, 1, 2, ... and every channel kFloodV;
 //  - reads the sensor samples (amb_sensor).
@@ -52,7 +53,8 @@ class CommandWriter {
     namespace fdds = eprosima::fastdds::dds;
     auto* topic = p.topic(amb::dds::kCommandTopic, fdds::TypeSupport(new CommandType()));
     fdds::DataWriterQos q;
-    if (p.publisher()->get_datawriter_qos_from_profile(profile, q) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
+    if (p.publisher()->get_datawriter_qos_from_profile(profile, q) !=
+        eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK)
       throw std::runtime_error("no QoS profile " + profile);
     q.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
     q.history().depth = 16;
@@ -113,9 +115,10 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   amb::dds::install_stop_signals();
 
-  nlohmann::json report{{"participant", "refused"}, {"command_writer", "none"},  {"command_reader", "none"},
-                        {"sensor_reader", "none"},  {"commands_read", 0},         {"sensors_read", 0},
-                        {"forged_written", 0},      {"flood_written", 0},         {"matched_command_readers", 0}};
+  nlohmann::json report{
+      {"participant", "refused"}, {"command_writer", "none"}, {"command_reader", "none"},
+      {"sensor_reader", "none"},  {"commands_read", 0},       {"sensors_read", 0},
+      {"forged_written", 0},      {"flood_written", 0},       {"matched_command_readers", 0}};
   std::unique_ptr<amb::dds::Participant> dp;
   try {
     if (!security_dir.empty()) o.security = amb::dds::load_security_files(security_dir, identity);
@@ -129,9 +132,9 @@ int main(int argc, char** argv) {
   std::string w_outcome, cr_outcome, sr_outcome;
   auto writer = try_create<CommandWriter>("command writer", w_outcome, *dp, profile);
   auto commands = try_create<amb::dds::Reader<CommandType>>("command reader", cr_outcome, *dp,
-                                                             amb::dds::kCommandTopic, profile);
-  auto sensors = try_create<amb::dds::Reader<SensorType>>("sensor reader", sr_outcome, *dp, amb::dds::kSensorTopic,
-                                                           profile);
+                                                            amb::dds::kCommandTopic, profile);
+  auto sensors = try_create<amb::dds::Reader<SensorType>>("sensor reader", sr_outcome, *dp,
+                                                          amb::dds::kSensorTopic, profile);
   report["command_writer"] = w_outcome;
   report["command_reader"] = cr_outcome;
   report["sensor_reader"] = sr_outcome;
@@ -164,7 +167,9 @@ int main(int argc, char** argv) {
       if (writer->write(out)) ++flood;
       next_flood_ns += period_ns;
     }
-    struct timespec ts{0, period_ns > 0 ? std::min<std::int64_t>(period_ns / 2, 200000) : 200000};
+    struct timespec ts {
+      0, period_ns > 0 ? std::min<std::int64_t>(period_ns / 2, 200000) : 200000
+    };
     nanosleep(&ts, nullptr);
   }
   report["commands_read"] = commands_read;
