@@ -29,6 +29,9 @@
 
 namespace {
 
+// Between the start of two processes of a secured run (see the spawn loop).
+constexpr auto kSecuredStartGap = std::chrono::milliseconds(300);
+
 namespace fs = std::filesystem;
 constexpr int kMaxRestarts = 3;  // per process and run ([run] restart)
 
@@ -107,6 +110,26 @@ int main(int argc, char** argv) {
       children.push_back(std::move(c));
     }
   }
+  // DDS Security: the identity of every process started here and amb-run's own, checked before any process
+  // starts (nothing half-secured; on several hosts each holds only the identities it starts).
+  amb::dds::SecurityFiles run_identity;
+  if (!exp.dds.security_dir.empty()) {
+    try {
+      // The domains each joins: rig subsea, shore shore, link, monitor and amb-run both.
+      auto check = [&](const std::string& id) {
+        amb::dds::SecurityFiles f = amb::dds::load_security_files(exp.dds.security_dir, id);
+        if (id != "shore") amb::dds::check_domain_granted(f, exp.dds.subsea_domain, "dds.subsea_domain");
+        if (id != "rig") amb::dds::check_domain_granted(f, exp.dds.shore_domain, "dds.shore_domain");
+        return f;
+      };
+      for (const Child& c : children) check(c.name);
+      run_identity = check("run");
+    } catch (const amb::ConfigError& e) {
+      spdlog::error("{}", e.what());
+      return amb::kExitBadInput;
+    }
+    spdlog::info("DDS Security on: identities and permissions from {}", exp.dds.security_dir);
+  }
   // The placement of the processes started here: CPUs this host has (each process applies its own entry).
   {
     cpu_set_t allowed;
@@ -150,6 +173,7 @@ int main(int argc, char** argv) {
     o.partition = partition;
     o.initial_peers = exp.dds.initial_peers;
     o.discovery_server = exp.dds.discovery_server;
+    o.security = run_identity;
     o.domain = exp.dds.subsea_domain;
     o.name = "amb-run-subsea";
     amb::dds::Participant subsea(o);
@@ -168,6 +192,10 @@ int main(int argc, char** argv) {
       c.process = spawn(bin_dir / c.binary, args, out / (c.binary + ".log"));
       spdlog::info("started {} (pid {}), log {}", c.binary, c.process.pid(),
                    (out / (c.binary + ".log")).string());
+      // Secured, one process at a time: with four started together, Fast DDS 2.9 left the monitor's log
+      // readers unmatched in 1 run of 8; 300 ms apart, in 0 of 10 lockstep and 1 of 4 realtime runs (README,
+      // "DDS Security", known problem).
+      if (run_identity.enabled() && &c != &children.back()) std::this_thread::sleep_for(kSecuredStartGap);
     }
     auto read_states = [&] {
       amb::msg::ProcessState s;

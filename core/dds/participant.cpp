@@ -1,10 +1,12 @@
 #include "core/dds/participant.hpp"
 
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
 #include <fastrtps/utils/IPLocator.h>
 
+#include <cstdlib>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -57,6 +59,9 @@ bool wait_until(const std::function<bool()>& ready, std::chrono::milliseconds ti
 }
 
 Participant::Participant(const ParticipantOptions& options) : options_(options) {
+  // AMB_FASTDDS_VERBOSE=1: Fast DDS's warnings and infos too (its security plugins explain themselves there).
+  if (std::getenv("AMB_FASTDDS_VERBOSE") != nullptr)
+    eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Kind::Info);
   load_qos_profiles(options_.qos_file);
   auto* factory = DomainParticipantFactory::get_instance();
   eprosima::fastdds::dds::DomainParticipantQos qos;
@@ -93,9 +98,15 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     discovery.discoveryProtocol = eprosima::fastrtps::rtps::DiscoveryProtocol_t::CLIENT;
     discovery.m_DiscoveryServers = discovery_server_list(options_.discovery_server);
   }
+  apply_security(options_.security, qos);
   participant_ = factory->create_participant(options_.domain, qos);
   if (participant_ == nullptr) {
-    throw std::runtime_error("create_participant failed for domain " + std::to_string(options_.domain));
+    throw std::runtime_error("create_participant failed for domain " + std::to_string(options_.domain) +
+                             (options_.security.enabled()
+                                  ? " with DDS Security as identity \"" + options_.security.identity +
+                                        "\" (are its permissions granted for this domain? see the Fast DDS "
+                                        "messages above)"
+                                  : std::string()));
   }
   eprosima::fastdds::dds::PublisherQos pq = eprosima::fastdds::dds::PUBLISHER_QOS_DEFAULT;
   eprosima::fastdds::dds::SubscriberQos sq = eprosima::fastdds::dds::SUBSCRIBER_QOS_DEFAULT;
