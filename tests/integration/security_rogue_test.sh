@@ -62,6 +62,15 @@ run() {
   sleep 0.5
   "$BIN/amb-run" "$OUT/$name.toml" --out "$OUT/$name" --timeout-s 60 >"$OUT/$name.run.log" 2>&1
   echo $? >"$OUT/$name.rc"
+  # The open secured-discovery flake of Fast DDS 2.9 (docs/performance.md, "DDS Security"): now and then a
+  # secured monitor never matches its peers. Said loudly and tried once more, so that the rogue cases are
+  # judged on a run that started.
+  if [ "$(cat "$OUT/$name.rc")" != 0 ] && grep -qE "discovery (did not complete|timed out)" "$OUT/$name.run.log" "$OUT/$name"/amb-*.log; then
+    echo "$name: WARNING: secured discovery did not complete (the known flake); running once more" >&2
+    rm -rf "${OUT:?}/$name"
+    "$BIN/amb-run" "$OUT/$name.toml" --out "$OUT/$name" --timeout-s 60 >"$OUT/$name.run.log" 2>&1
+    echo $? >"$OUT/$name.rc"
+  fi
   kill -TERM "$rogue_pid"
   for _ in $(seq 50); do kill -0 "$rogue_pid" 2>/dev/null || break; sleep 0.1; done
   kill -KILL "$rogue_pid" 2>/dev/null && echo "$name: the rogue did not stop on SIGTERM" >&2
