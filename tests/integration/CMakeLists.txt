@@ -5,6 +5,10 @@ foreach(_t run_lockstep run_realtime bad_input process_death restart)
   set_tests_properties(integration_${_t} PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
 endforeach()
 
+# amb-link killed and restarted mid-run (restart_test.sh's second case; the first kills amb-shore).
+add_test(NAME integration_restart_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/restart_test.sh ${_bin} link)
+set_tests_properties(integration_restart_link PROPERTIES LABELS "faults;integration" TIMEOUT 300 RUN_SERIAL TRUE)
+
 # The fault suite (configs/faults/, tools/amb_faults.py): the beam's every fault and two of the rotor's.
 add_test(NAME faults_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults_test.sh ${_bin})
 set_tests_properties(faults_suite PROPERTIES LABELS "faults;integration" TIMEOUT 600 RUN_SERIAL TRUE)

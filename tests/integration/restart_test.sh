@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# amb-shore killed mid-run (SIGKILL) in realtime, with [run] restart = ["shore"]: amb-run starts it again,
-# the rig's watchdog trips at once and its fallback holds the beam through the gap, the new amb-shore
-# joins, synchronizes and takes over by a blend; no touchdown, the peak well inside the clearance, and
-# the run folder shows the gap (the safety section's episode) and the handover.
+# amb-shore (or, with a second argument "link", amb-link) killed mid-run (SIGKILL) in realtime, with [run]
+# restart = ["shore", "link"]: amb-run starts it again, the rig's watchdog trips at once and its fallback
+# holds the beam through the gap, the new process joins, the shore synchronizes and takes over by a blend;
+# no touchdown, the peak well inside the clearance, and the run folder shows the gap (the safety section's
+# episode) and the handover.
 source "$(dirname "$0")/lib.sh"
 BIN=$1
+VICTIM=${2:-shore}
 OUT=$(mktemp -d /tmp/amb_it_restart.XXXXXX)
 trap 'kill $RUN 2>/dev/null; rm -rf "$OUT"' EXIT
 "$BIN/amb-run" "$CFG/beam_shore_restart.toml" --out "$OUT/run" > "$OUT/run.log" 2>&1 &
@@ -12,14 +14,14 @@ RUN=$!
 for _ in $(seq 1 300); do grep -q "all processes ready" "$OUT/run.log" && break; sleep 0.1; done
 grep -q "all processes ready" "$OUT/run.log" || { cat "$OUT/run.log"; fail "the run did not start"; }
 sleep 2.5  # lifted off (the lift-off window ends at 1.5 s)
-SHORE=$(pgrep -P $RUN -x amb-shore) || fail "no amb-shore child of amb-run"
-kill -9 "$SHORE"
+PID=$(pgrep -P $RUN -x "amb-$VICTIM") || fail "no amb-$VICTIM child of amb-run"
+kill -9 "$PID"
 wait $RUN
 rc=$?
 [ $rc = 0 ] || [ $rc = 3 ] || { cat "$OUT/run.log"; fail "amb-run exited $rc"; }
-grep -q "amb-shore died mid-run" "$OUT/run.log" || { cat "$OUT/run.log"; fail "amb-run did not see the kill"; }
-[ -s "$OUT/run/amb-shore.restart1.log" ] || fail "no log of the restarted amb-shore"
-$PY - "$OUT/run/summary.json" <<'PYEOF' || { cat "$OUT/run.log"; fail "the rig did not hold through the restart"; }
+grep -q "amb-$VICTIM died mid-run" "$OUT/run.log" || { cat "$OUT/run.log"; fail "amb-run did not see the kill"; }
+[ -s "$OUT/run/amb-$VICTIM.restart1.log" ] || fail "no log of the restarted amb-$VICTIM"
+$PY - "$OUT/run/summary.json" "$VICTIM" <<'PYEOF' || { cat "$OUT/run.log"; fail "the rig did not hold through the restart"; }
 import json, sys
 s = json.load(open(sys.argv[1]))
 sf = s["safety"]
@@ -32,7 +34,7 @@ assert sf["final_mode"] == "shore", sf
 assert s["touchdown_events"] == 0, s["touchdown_events"]
 held = [w for w in s["windows"] if w["label"] == "held"][0]
 assert held["radius_over_cmin"] < 0.3, held
-print(f"shore restarted: {e['max_command_age_steps']} samples without a command, fallback for "
+print(f"{sys.argv[2]} restarted: {e['max_command_age_steps']} samples without a command, fallback for "
       f"{sf['time_on_fallback_s']:.3f} s, back in control {e['back_in_control_s']:.3f} s after, peak "
       f"{held['radius_over_cmin']:.3f} Cmin")
 PYEOF
