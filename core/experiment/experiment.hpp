@@ -112,8 +112,9 @@ struct SafetySettings {
 /// [fault.command]: a broken shore controller, for the fault suite. Over [start_s, end_s) every command the
 /// shore sends carries NaN, +Inf or 100 times the amplifier range on every channel (after the controller).
 struct CommandFault {
-  std::string kind;  // "" (none) | "nan" | "inf" | "out_of_range"
-  std::int64_t start_step = 0, end_step = 0;
+  std::string kind;  // "" (none) | "nan" | "inf" | "out_of_range", as written
+  double value_V = 0.0;  // what every channel carries while it lasts (NaN, +Inf, 100 x the range)
+  std::int64_t start_step = 0, end_step = 0;  // end_step <= start_step: no fault
 };
 
 struct RunSettings {
@@ -193,11 +194,8 @@ inline int watchdog_threshold_steps(const Experiment& e) noexcept {
 /// REAL-TIME SAFE.
 inline void apply_command_fault(const Experiment& e, std::int64_t step, ChannelVector& command_V) noexcept {
   const CommandFault& f = e.command_fault;
-  if (f.kind.empty() || step < f.start_step || step >= f.end_step) return;
-  const double v = f.kind == "nan"   ? std::numeric_limits<double>::quiet_NaN()
-                   : f.kind == "inf" ? std::numeric_limits<double>::infinity()
-                                     : 100.0 * e.rig_info.command_limit_V;
-  for (std::size_t i = 0; i < command_V.size; ++i) command_V[i] = v;
+  if (step < f.start_step || step >= f.end_step) return;
+  for (std::size_t i = 0; i < command_V.size; ++i) command_V[i] = f.value_V;
 }
 
 /// The position reference in sensor volts at `step` (the same on every channel). REAL-TIME SAFE.

@@ -3,6 +3,7 @@
 #include "core/config/toml_reader.hpp"
 
 #include <cmath>
+#include <limits>
 #include "core/util/error.hpp"
 
 namespace amb::experiment {
@@ -43,6 +44,10 @@ toml::table read_fault(const toml::table* fault, Experiment& e) {
     const double t0 = cr.number("start_s", std::nullopt, config::in_range(0.0, e.duration_s));
     const double t1 = cr.number("end_s", std::nullopt, config::in_range(0.0, e.duration_s));
     if (!(t1 > t0)) cr.fail("end_s", config::format_number(t1), "must be after start_s = " + config::format_number(t0));
+    const std::string& k = e.command_fault.kind;
+    e.command_fault.value_V = k == "nan"   ? std::numeric_limits<double>::quiet_NaN()
+                              : k == "inf" ? std::numeric_limits<double>::infinity()
+                                           : 100.0 * e.rig_info.command_limit_V;
     e.command_fault.start_step = std::llround(t0 / e.sample_time_s);
     e.command_fault.end_step = std::llround(t1 / e.sample_time_s);
     cr.finish();

@@ -190,3 +190,41 @@ TEST(ShoreSync, SynchronizedAfterSyncTimeOfFreshSamplesAndAgainAfterAGap) {
 
 }  // namespace
 }  // namespace amb::safety
+
+namespace amb::safety {
+namespace {
+
+TEST(ShoreSync, BlindAnswersKeepTheControllerClockAndAllocateNothing) {
+  // A PID stands in for the shore's controller: the lost samples are answered with no value (its held
+  // input), only gaps within the watchdog's threshold, and without an allocation.
+  const auto e = beam("[safety]\nsync_s = 0.005\n");
+  control::PidGains g;
+  control::PidControllerOptions o;
+  o.channels = 1;
+  o.sample_time_s = e.sample_time_s;
+  control::PidController pid(g, o);
+  pid.configure();
+  pid.activate();
+  ShoreSync s(e);
+  control::ControllerInput in, blind;
+  control::ControllerOutput out;
+  in.sensor_V.size = 1;
+  std::int64_t answered_blind = 0;
+  test::AllocationCounter count;
+  for (std::int64_t k = 0; k < 2000; k += (k % 7 == 3 ? 3 : 1)) {  // two samples lost in every seven
+    const std::int64_t lost = s.blind_steps(k);
+    answered_blind += lost;
+    if (lost > 0) answer_blind(pid, k, lost, blind, out);
+    in.step = k;
+    in.sensor_V[0] = 0.01;
+    pid.update(in, out);
+    s.on_sample(k);
+  }
+  EXPECT_EQ(count.count(), 0u);
+  EXPECT_GT(answered_blind, 400);
+  EXPECT_EQ(s.blind_steps(2000 + experiment::watchdog_threshold_steps(e) + 5), 0)
+      << "a gap the watchdog sees is not answered blind";
+}
+
+}  // namespace
+}  // namespace amb::safety
