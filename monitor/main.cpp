@@ -27,11 +27,15 @@ int main(int argc, char** argv) {
         }
         const auto e = amb::experiment::load_experiment(a.config);
         const std::string out = a.out.empty() ? (std::filesystem::path("runs") / e.name).string() : a.out;
-        amb::monitorapp::MonitorApp app(e, a.partition, out);
+        amb::monitorapp::MonitorApp app(e, a.partition, out, a.resumed);
         return app.run();
       },
       [](CLI::App& app, amb::dds::ProcessArgs& a) {
         app.add_option("--out", a.out, "run folder (default runs/<experiment name>)");
         app.add_option("--replay", a.replay, "recompute the run folder from LOG.h5 (offline)");
+        app.add_option("--resumed", a.resumed,
+                       "restart N of this run's monitor (amb-run's [run] restart): keeps the log of the one "
+                       "that died as log.partN.h5 and logs on")
+            ->check(CLI::Range(1, 100));
       });
 }

@@ -9,6 +9,7 @@
 #include "core/dds/convert.hpp"
 #include "core/monitor/log_metadata.hpp"
 #include "core/monitor/run_folder.hpp"
+#include "core/rig/speed_profile.hpp"
 #include "tools/run_table.hpp"
 
 namespace amb::monitorapp {
@@ -17,8 +18,8 @@ using eprosima::fastdds::dds::ConditionSeq;
 using eprosima::fastdds::dds::WaitSet;
 
 MonitorApp::MonitorApp(const experiment::Experiment& e, const std::string& partition,
-                       const std::string& out_dir)
-    : e_(e), out_dir_(out_dir) {
+                       const std::string& out_dir, int resumed)
+    : e_(e), out_dir_(out_dir), resumed_(resumed) {
   spdlog::info("amb-monitor: placement: {}", dds::place_process(e_, "monitor"));
   subsea_ = std::make_unique<dds::Participant>(
       dds::participant_options(e_, e_.dds.subsea_domain, "amb-monitor-subsea", partition));
@@ -45,11 +46,45 @@ MonitorApp::MonitorApp(const experiment::Experiment& e, const std::string& parti
   // The log's metadata takes the rig's channel layout from the rig description.
   const plant::PlantInfo& info = e_.rig_info;
   std::filesystem::create_directories(out_dir_);
+  const std::filesystem::path log_path = std::filesystem::path(out_dir_) / "log.h5";
+  if (resumed_ > 0) {
+    // The monitor before this one died mid-run: its log (readable up to its last flush) is kept, and this
+    // one logs on in a new log.h5 from the first batch it gets. The batches in between are lost.
+    rig_batches_.count_from_first = shore_batches_.count_from_first = link_batches_.count_from_first = true;
+    if (std::filesystem::exists(log_path)) {
+      previous_log_ = "log.part" + std::to_string(resumed_) + ".h5";
+      std::filesystem::rename(log_path, std::filesystem::path(out_dir_) / previous_log_);
+    }
+    spdlog::warn("amb-monitor: restart {} of this run's monitor: logging on; the log before is {}", resumed_,
+                 previous_log_.empty() ? "lost (none was left)" : previous_log_);
+  }
   log_ = std::make_unique<monitor::SampleLogWriter>((std::filesystem::path(out_dir_) / "log.h5").string(),
                                                     monitor::log_metadata(e_));
   live_ = std::make_unique<monitor::LiveMetrics>(info.sensor_channels, info.clearance_m);
   channel_names_ = info.sensor_channels;
+  {
+    // The landing's longest simulated time, and five times that for a lockstep rig slower than real time.
+    const experiment::LandingSettings& l = e_.landing;
+    const double spin = info.max_speed_rad_s / (l.spin_down_rpm_per_s * plant::kRpmToRadS);
+    landing_wall_s_ = 5.0 * (spin + 1.0 + l.descent_s + l.settle_s + l.amplifiers_off_s + l.rest_s);
+  }
   displacement_unit_ = info.displacement_unit;
+}
+
+void MonitorApp::note_resumed(const monitor::TruthRecord& first) {
+  resumed_at_step_ = first.step;
+  if (resumed_ == 0) return;
+  // The gap is an event of the log.
+  monitor::EventRecord ev;
+  ev.time_s = first.time_s;
+  ev.step = first.step;
+  ev.value = static_cast<double>(first.step);
+  std::snprintf(ev.kind.data(), ev.kind.size(), "monitor_restart");
+  std::snprintf(ev.text.data(), ev.text.size(), "monitor restart %d: logging resumed at step %llu; before: %s",
+                resumed_, static_cast<unsigned long long>(first.step),
+                previous_log_.empty() ? "lost" : previous_log_.c_str());
+  log_->append(ev);
+  spdlog::info("amb-monitor: logging resumed at step {} ({:.3f} s)", first.step, first.time_s);
 }
 
 void MonitorApp::unpack(const amb::msg::RigLogBatch& b) {
@@ -57,14 +92,24 @@ void MonitorApp::unpack(const amb::msg::RigLogBatch& b) {
   monitor::TruthRecord t;
   monitor::SensorRecord s;
   monitor::CommandRecord c;
+  const auto steps = static_cast<std::uint64_t>(e_.steps);
   for (std::size_t i = 0; i < std::min<std::size_t>(b.step_count(), b.sensor().size()); ++i) {
-    dds::to_record(b.sensor()[i], s);
-    log_->append(monitor::Stream::kSensorSubsea, s);
-    ++sensor_subsea_count_;
+    // After the experiment's last step the rig only lands: it publishes no samples then.
+    if (b.sensor()[i].step() < steps) {
+      dds::to_record(b.sensor()[i], s);
+      log_->append(monitor::Stream::kSensorSubsea, s);
+      ++sensor_subsea_count_;
+    }
     dds::to_record(b.truth()[i], t);
-    log_->append(t);
+    if (resumed_at_step_ == UINT64_MAX) note_resumed(t);
+    log_->append(t);  // a landing row goes to the landing's own dataset
     live_->add(t.time_s, t.displacement_bearing_m.data(), t.speed_rad_s, last_link_delay_s_);
-    ++truth_count_;
+    if (t.landing_phase == amb::msg::kLandingPhaseNone) {
+      ++truth_count_;
+    } else {
+      if (landing_start_ == kNotLanding) landing_start_ = t.step;
+      if (t.landing_phase == amb::msg::kLandingPhaseLanded) landed_ = true;
+    }
   }
   for (std::size_t i = 0; i < std::min<std::size_t>(b.command_count(), b.command().size()); ++i) {
     dds::to_record(b.command()[i], c);
@@ -175,6 +220,10 @@ int MonitorApp::run() {
   auto last_flush = t0;
   std::uint64_t last_truth = 0;
   const auto expected = static_cast<std::uint64_t>(e_.steps);
+  // The truth stream ends where a landing begins (the landing's rows are in their own dataset).
+  auto expected_truth = [&] { return std::min(expected, landing_start_); };
+  // A monitor that joined mid-run (a restart) counts from the first step it got.
+  auto skipped = [&] { return resumed_ > 0 && resumed_at_step_ != UINT64_MAX ? resumed_at_step_ : 0; };
   std::chrono::steady_clock::time_point complete_at{};
   bool interrupted = false;
   while (true) {
@@ -196,15 +245,16 @@ int MonitorApp::run() {
       last_flush = now;
     }
     if (dds::stop_requested().load()) {
-      interrupted = truth_count_ < expected;
+      interrupted = truth_count_ + skipped() < expected_truth();
       break;
     }
     // Complete: every truth sample, and (lockstep, where nothing may be lost) every sample of every
     // stream accounted for: the shore got each sample the uplink delivered and answered each one, the
     // rig got one command per step, the link reported both hops. Realtime: a short grace period.
-    if (truth_count_ >= expected) {
+    if (truth_count_ + skipped() >= expected_truth()) {
       if (complete_at == std::chrono::steady_clock::time_point{}) complete_at = now;
-      bool all = sensor_subsea_count_ >= expected;
+      // With the landing on, the log ends with it: the rig lands after the experiment's last step.
+      bool all = sensor_subsea_count_ + skipped() >= expected && (!e_.landing.enabled || landed_);
       if (e_.mode == "lockstep") {
         all = all && command_subsea_count_ >= expected && uplink_events_ >= expected &&
               sensor_shore_count_ + uplink_dropped_ >= expected &&
@@ -212,7 +262,9 @@ int MonitorApp::run() {
       }
       const auto grace =
           e_.mode == "lockstep" ? std::chrono::milliseconds(50) : std::chrono::milliseconds(500);
-      if ((all && now - complete_at > grace) || now - complete_at > std::chrono::seconds(20)) {
+      const auto patience = std::chrono::seconds(20) + std::chrono::duration_cast<std::chrono::seconds>(
+          std::chrono::duration<double>(e_.landing.enabled ? landing_wall_s_ : 0.0));
+      if ((all && now - complete_at > grace) || now - complete_at > patience) {
         if (!all) spdlog::warn("amb-monitor: streams still incomplete 20 s after the last truth sample");
         break;
       }
@@ -232,6 +284,12 @@ int MonitorApp::run() {
   monitor::RunExtras extras;
   extras.summary_extra["producer"] = "amb-run";
   if (interrupted) extras.summary_extra["interrupted"] = true;
+  if (resumed_ > 0) {
+    extras.summary_extra["monitor_restart"] = {
+        {"restarts", resumed_},
+        {"previous_log", previous_log_.empty() ? nlohmann::json(nullptr) : nlohmann::json(previous_log_)},
+        {"resumed_at_step", resumed_at_step_ == UINT64_MAX ? nlohmann::json(nullptr) : nlohmann::json(resumed_at_step_)}};
+  }
   extras.summary_extra["log_batches"] = {
       {"rig", {{"received", rig_batches_.received}, {"lost", rig_batches_.lost}}},
       {"shore", {{"received", shore_batches_.received}, {"lost", shore_batches_.lost}}},

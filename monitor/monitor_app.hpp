@@ -18,12 +18,16 @@ namespace amb::monitorapp {
 
 class MonitorApp {
  public:
-  MonitorApp(const experiment::Experiment& e, const std::string& partition, const std::string& out_dir);
+  /// `resumed` > 0: the Nth restart of this run's monitor (its predecessor died mid-run): the log that one
+  /// left is kept as log.partN.h5 and this one logs on from whatever arrives, the gap an event.
+  MonitorApp(const experiment::Experiment& e, const std::string& partition, const std::string& out_dir,
+             int resumed = 0);
   int run();
 
  private:
   bool drain();  // takes everything available; true if anything was taken
   void unpack(const amb::msg::RigLogBatch& b);
+  void note_resumed(const monitor::TruthRecord& first);
   void unpack(const amb::msg::ShoreLogBatch& b);
   void unpack(const amb::msg::LinkSampleBatch& b);
 
@@ -40,6 +44,13 @@ class MonitorApp {
   std::unique_ptr<monitor::SampleLogWriter> log_;
   std::unique_ptr<monitor::LiveMetrics> live_;
   std::uint64_t truth_count_ = 0;
+  static constexpr std::uint64_t kNotLanding = UINT64_MAX;
+  std::uint64_t landing_start_ = kNotLanding;  // the step the rig's landing began
+  bool landed_ = false;                        // the landing's last row has arrived
+  int resumed_ = 0;                            // restart number (0: the run's first monitor)
+  std::string previous_log_;                   // the log the monitor before this one left
+  std::uint64_t resumed_at_step_ = UINT64_MAX;  // the first step this monitor logged
+  double landing_wall_s_ = 0.0;                // how long the monitor waits for a landing at most
   std::uint64_t sensor_subsea_count_ = 0, command_subsea_count_ = 0, uplink_events_ = 0;
   std::uint64_t sensor_shore_count_ = 0, command_shore_count_ = 0, uplink_dropped_ = 0, downlink_events_ = 0;
   // Batches of each producer by batch_seq: a lost batch is also a gap in the streams it carried.

@@ -58,6 +58,11 @@ void RigApp::publish_status(std::uint32_t state) {
   status_msg_.fallback_steps(c.safety.fallback_steps);
   status_msg_.handovers(c.safety.handovers);
   status_msg_.invalid_commands(c.invalid_commands);
+  status_msg_.landing_phase(c.landing_phase);
+  status_msg_.landing_reason(c.landing_reason);
+  status_msg_.landing_steps(c.safety.landing_steps);
+  status_msg_.landing_peak_contact_force_N(c.landing_peak_contact_force_N);
+  status_msg_.landing_contacts(c.landing_contacts);
   status_->write(status_msg_);
 }
 
@@ -117,6 +122,7 @@ int RigApp::run_lockstep() {
       }
       if (dds::stop_requested().load()) {
         spdlog::warn("amb-rig: stopped at step {}", k);
+        land(k, safety::LandingReason::kSignal);
         return 1;
       }
       if (std::chrono::steady_clock::now() > deadline) {
@@ -131,7 +137,43 @@ int RigApp::run_lockstep() {
       return 1;
     }
   }
-  return 0;
+  return land(e_.steps, safety::LandingReason::kEndOfRun) ? 0 : 1;
+}
+
+bool RigApp::land(std::int64_t k0, safety::LandingReason why) {
+  if (!e_.landing.enabled) return true;
+  loop_->request_landing(why);  // ignored if a landing is on already (it goes on)
+  const std::int64_t limit = k0 + safety::max_landing_steps(e_);
+  const bool paced = e_.mode == "realtime";
+  const std::int64_t period_ns = std::llround(e_.sample_time_s * 1e9);
+  timespec next{};
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  const std::int64_t epoch = static_cast<std::int64_t>(next.tv_sec) * 1000000000LL + next.tv_nsec + period_ns;
+  std::int64_t k = k0;
+  for (; k < limit && !loop_->landed(); ++k) {
+    if (paced) {  // the landing keeps the sample rate: it runs on the rig's own clock
+      const std::int64_t deadline = epoch + (k - k0) * period_ns;
+      next.tv_sec = deadline / 1000000000LL;
+      next.tv_nsec = deadline % 1000000000LL;
+      clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+    }
+    if (loop_->landing_step(k) != RigStep::kOk) {
+      spdlog::error("amb-rig: plant step {} failed during the landing: {}", k, plant_->last_error());
+      return false;
+    }
+  }
+  const RigCounters& c = loop_->counters();
+  if (!loop_->landed()) {
+    spdlog::error("amb-rig: the landing did not finish within {} steps", limit - k0);
+    return false;
+  }
+  spdlog::info(
+      "amb-rig: landed ({}): {} steps from step {}, peak contact force {:.1f} {}, {} contacts during the "
+      "landing",
+      safety::to_string(static_cast<safety::LandingReason>(c.landing_reason)), c.safety.landing_steps,
+      loop_->supervisor().landing_start_step(), c.landing_peak_contact_force_N,
+      plant_->info().rig == "beam" ? "N m" : "N", c.landing_contacts);
+  return true;
 }
 
 void RigApp::log_trailing_commands() {
@@ -169,7 +211,8 @@ int RigApp::run_realtime() {
       return 1;
     }
     if (dds::stop_requested().load()) {
-      spdlog::warn("amb-rig: stopped at step {}", k);
+      spdlog::warn("amb-rig: stopped at step {}: landing", k);
+      land(k + 1, safety::LandingReason::kSignal);
       return 1;
     }
     const std::int64_t now = dds::monotonic_ns(), next_deadline = epoch + (k + 1) * period_ns;
@@ -193,7 +236,7 @@ int RigApp::run_realtime() {
       c.on_time_steps, e_.steps, c.missing_commands, c.late_commands, c.rejected_commands, c.late_steps,
       1e6 * t.wake_p50_s, 1e6 * t.wake_p99_s, 1e6 * t.wake_max_s, 1e6 * t.cost_p50_s, 1e6 * t.cost_p99_s,
       1e6 * t.cost_max_s);
-  return 0;
+  return land(e_.steps, safety::LandingReason::kEndOfRun) ? 0 : 1;
 }
 
 }  // namespace amb::rig

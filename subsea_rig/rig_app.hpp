@@ -33,6 +33,9 @@ class RigApp {
   /// Realtime, after the last step: logs the commands still arriving (the link releases the answers to the
   /// last samples up to a loop delay later) until the line has been quiet for a while.
   void log_trailing_commands();
+  /// The landing from step k0 on ([landing]; core/safety/rig_supervisor.hpp), at the sample rate in realtime,
+  /// as fast as the plant steps in lockstep, until landed. False if the plant failed or it did not finish.
+  bool land(std::int64_t k0, safety::LandingReason why);
 
   const experiment::Experiment& e_;
   std::unique_ptr<plant::PlantBackend> plant_;

@@ -60,11 +60,23 @@ RigLoop::Take RigLoop::take_command_for(std::int64_t k) noexcept {
 RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   // The supervisor decides what the coils get over [t_k, t_k+1): the shore's command, the fallback's, or
   // a blend.
+  const bool was_landing = sup_.landing();
   const ChannelVector& u = sup_.step(k, m_, rc_, newest_from_);
   const auto mode = static_cast<std::uint32_t>(sup_.mode());
+  sup_.act_on(plant_);  // the landing's drive and amplifier requests, from this step on
   plant_.truth(truth_);
   dds::to_msg(truth_, m_, rc_, u, mode, e_.rig_id, k, tm_);
   tm_.newest_from_step(newest_from_ < 0 ? dds::kNoCommand : static_cast<std::uint64_t>(newest_from_));
+  if (sup_.landing()) {
+    if (!was_landing) touchdowns_before_landing_ = truth_.touchdown_events;
+    tm_.landing_phase(static_cast<std::uint32_t>(sup_.landing_phase()));
+    tm_.landing_reason(static_cast<std::uint32_t>(sup_.landing_reason()));
+    counters_.landing_phase = tm_.landing_phase();
+    counters_.landing_reason = tm_.landing_reason();
+    counters_.landing_peak_contact_force_N =
+        std::max(counters_.landing_peak_contact_force_N, truth_.contact_force_N);
+    counters_.landing_contacts = truth_.touchdown_events - touchdowns_before_landing_;
+  }
   if (realtime_) tm_.wake_late_ns(wake_late_ns_);
   const std::int64_t logged_at = dds::monotonic_ns();
   log_.append<0>(logged_at, [this](amb::msg::RigLogBatch& b, std::size_t i) {
@@ -82,7 +94,8 @@ RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   counters_.max_step_compute_s =
       std::max(counters_.max_step_compute_s, 1e-9 * static_cast<double>(dds::monotonic_ns() - t0));
   counters_.step = k + 1;
-  counters_.touchdown_events = truth_.touchdown_events;
+  // The experiment's touchdowns; the landing's contacts are counted apart.
+  counters_.touchdown_events = sup_.landing() ? touchdowns_before_landing_ : truth_.touchdown_events;
   box_.write(counters_);
   return st == plant::StepStatus::kOk ? RigStep::kOk : RigStep::kPlantFailed;
 }
@@ -139,6 +152,13 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
     next_timing_ns_ = deadline_ns + 100'000'000LL;
   }
   return st;
+}
+
+RigStep RigLoop::landing_step(std::int64_t k) noexcept {
+  while (commands_.take(cm_)) log_command(dds::monotonic_ns());  // the shore's answers to the last samples
+  plant_.measure(m_);
+  dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), false, held_, sm_);  // logged, not published
+  return apply_and_step(k);
 }
 
 int RigLoop::take_trailing_commands() noexcept {

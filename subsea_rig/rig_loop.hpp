@@ -49,6 +49,10 @@ struct RigCounters {
   double max_step_compute_s = 0.0;  // the plant step alone
   safety::SupervisorCounters safety;  // watchdog trips, handovers, steps on the fallback
   std::uint32_t rig_mode = 0;         // amb::msg::kRigMode* of the last step
+  std::uint32_t landing_phase = 0;    // amb::msg::kLandingPhase*
+  std::uint32_t landing_reason = 0;   // amb::msg::kLandingReason*
+  double landing_peak_contact_force_N = 0.0;  // during the landing (beam: N m)
+  std::uint32_t landing_contacts = 0;         // touchdowns during the landing
 };
 
 enum class RigStep { kOk, kPlantFailed };
@@ -76,6 +80,15 @@ class RigLoop {
   // Realtime.
   /// One whole step k whose deadline (CLOCK_MONOTONIC ns) has come.
   RigStep realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcept;
+  // The landing (core/safety/rig_supervisor.hpp), after the experiment's last step or after a stop:
+  /// Asks the supervisor to land from the next step on.
+  void request_landing(safety::LandingReason why) noexcept { sup_.request_landing(why); }
+  /// One step k of a landing after the experiment (no sample is published: the run is over; arriving
+  /// commands are taken and logged). Returns kOk also once landed (landed() says so).
+  RigStep landing_step(std::int64_t k) noexcept;
+  bool landed() const noexcept { return sup_.landed(); }
+  bool landing() const noexcept { return sup_.landing(); }
+
   /// Takes and logs whatever commands arrive after the last step (the answers to the last samples).
   /// Returns how many were taken.
   int take_trailing_commands() noexcept;
@@ -128,6 +141,7 @@ class RigLoop {
   LoopTimingHistograms timing_;
   TripleBuffer<LoopTimingHistograms> timing_box_;
   std::int64_t next_timing_ns_ = 0;
+  std::uint32_t touchdowns_before_landing_ = 0;
 };
 
 }  // namespace amb::rig

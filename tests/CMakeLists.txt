@@ -20,6 +20,8 @@ amb_add_tests(monitor LIBS amb_monitor)
 amb_add_tests(dds LIBS amb_dds)
 # The rig's watchdog, fallback and handover; the fallback's loop on each rig's linear plant.
 amb_add_tests(safety LIBS amb_safety amb_design amb_experiment amb_backend)
+# The landing runs whole experiments through amb-sim and judges their logs.
+target_link_libraries(landing_test PRIVATE amb_sim_runner amb_monitor)
 # The per-sample bodies of amb-rig, amb-shore and amb-link, driven in-process against peer processes.
 amb_add_tests(loops LIBS amb_rig_loop amb_shore_loop amb_link_loop amb_backend amb_design)
 # The hostile participant of the DDS Security tests (tests/integration/security_rogue_test.sh), in bin/.

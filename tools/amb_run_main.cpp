@@ -272,7 +272,10 @@ int main(int argc, char** argv) {
           const fs::path log = out / (c.binary + ".restart" + std::to_string(c.restarts) + ".log");
           spdlog::warn("{} died mid-run ({}); starting it again (restart {} of at most {}), log {}", c.binary,
                        amb::describe_wait_status(c.status()), c.restarts, kMaxRestarts, log.string());
-          c.process = spawn(bin_dir / c.binary, c.args, log);
+          std::vector<std::string> args = c.args;
+          // A new monitor keeps its predecessor's log and logs on (monitor/monitor_app.hpp).
+          if (c.name == "monitor") args.insert(args.end(), {"--resumed", std::to_string(c.restarts)});
+          c.process = spawn(bin_dir / c.binary, args, log);
           c.state = amb::msg::kStateStarting;
         }
         failure = first_failure();

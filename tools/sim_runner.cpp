@@ -55,6 +55,32 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
   monitor::LinkSampleRecord lr;
   const std::uint32_t id = e.rig_id;
   const std::int64_t tenth = std::max<std::int64_t>(1, e.steps / 10);
+  // The rig's half of step k, as amb-rig's RigLoop::apply_and_step: the supervisor decides what the coils
+  // get, the truth at t_k with that command held over [t_k, t_k+1) is logged, the plant steps.
+  auto rig_step = [&](std::int64_t k) {
+    const ChannelVector& u = supervisor.step(k, m, rc, newest_from);
+    const auto mode = static_cast<std::uint32_t>(supervisor.mode());
+    supervisor.act_on(*plant);
+    plant->truth(truth);
+    dds::to_msg(truth, m, rc, u, mode, id, k, tm);
+    tm.newest_from_step(newest_from < 0 ? dds::kNoCommand : static_cast<std::uint64_t>(newest_from));
+    if (supervisor.landing()) {
+      tm.landing_phase(static_cast<std::uint32_t>(supervisor.landing_phase()));
+      tm.landing_reason(static_cast<std::uint32_t>(supervisor.landing_reason()));
+    }
+    dds::to_record(tm, tr);
+    log.append(tr);
+    const plant::StepStatus st = plant->step(u);
+    held.from_step = rc.from_step;
+    held.command_V = u;
+    held.rig_mode = mode;
+    if (st != plant::StepStatus::kOk) {
+      out.solver_failed = true;
+      out.solver_error = "plant step " + std::to_string(k) + " failed: " + plant->last_error();
+      return false;
+    }
+    return true;
+  };
   for (std::int64_t k = 0; k < e.steps; ++k) {
     plant->measure(m);
     const std::int64_t stamp = sim_stamp_ns(k, e.sample_time_s);
@@ -104,26 +130,23 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
     } else {
       rc.apply_step = k;
     }
-    const ChannelVector& u = supervisor.step(k, m, rc, newest_from);
-    const auto mode = static_cast<std::uint32_t>(supervisor.mode());
-    // Truth at t_k with the command held over [t_k, t_k+1), then the step.
-    plant->truth(truth);
-    dds::to_msg(truth, m, rc, u, mode, id, k, tm);
-    tm.newest_from_step(newest_from < 0 ? dds::kNoCommand : static_cast<std::uint64_t>(newest_from));
-    dds::to_record(tm, tr);
-    log.append(tr);
-    const plant::StepStatus st = plant->step(u);
-    held.from_step = rc.from_step;
-    held.command_V = u;
-    held.rig_mode = mode;
+    const bool ok = rig_step(k);
     out.steps = k + 1;
-    if (st != plant::StepStatus::kOk) {
-      out.solver_failed = true;
-      out.solver_error = "plant step " + std::to_string(k) + " failed: " + plant->last_error();
-      break;
-    }
+    if (!ok) break;
     if (progress && (k + 1) % tenth == 0) progress(static_cast<double>(k + 1) / static_cast<double>(e.steps));
   }
+  // The rig lands after the experiment's last step (core/safety/rig_supervisor.hpp), as amb-rig does.
+  if (!out.solver_failed && e.landing.enabled) {
+    supervisor.request_landing(safety::LandingReason::kEndOfRun);
+    const std::int64_t limit = e.steps + safety::max_landing_steps(e);
+    for (std::int64_t k = e.steps; k < limit && !supervisor.landed(); ++k) {
+      plant->measure(m);
+      dds::to_msg(m, id, sim_stamp_ns(k, e.sample_time_s), false, held, sm);
+      if (!rig_step(k)) break;
+    }
+  }
+  out.landed = supervisor.landed();
+  out.landing_reason = safety::to_string(supervisor.landing_reason());
   log.close();
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return out;

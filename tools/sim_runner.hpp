@@ -15,6 +15,8 @@ struct SimOutcome {
   bool solver_failed = false;
   std::string solver_error;
   double wall_s = 0.0;
+  bool landed = false;             // the rig's landing finished ([landing] enabled)
+  std::string landing_reason = "none";
 };
 
 /// Runs the experiment and writes out_dir/log.h5 (the run folder's files are written by the caller

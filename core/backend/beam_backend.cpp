@@ -43,6 +43,7 @@ void BeamPlantModel::reset(BeamPlantState& s) const {
   s.rng_.seed(scenario_.noise_seed);
   s.step_ = 0;
   s.touchdowns_ = 0;
+  s.drive_ = DriveState{};
   s.in_contact_ = std::abs(x0[0]) >= ode_.parameters().rail_angle_rad;
   sample_sensor(s);
 }
@@ -63,8 +64,10 @@ void BeamPlantModel::measure(const BeamPlantState& s, Measurement& out) const no
   out.time_s = t;
   out.sensor_V.size = 1;
   out.sensor_V[0] = s.sensor_V_;
-  out.speed_rad_s = ode_.speed().speed_rad_s(t);
-  out.rotor_angle_rad = std::fmod(ode_.speed().angle_rad(t), 2.0 * 3.14159265358979323846);
+  const DriveState& d = s.drive_;
+  out.speed_rad_s = ode_.speed().speed_rad_s(t, d.spin_down_t0_s, d.spin_down_rate_rad_s2);
+  out.rotor_angle_rad = std::fmod(ode_.speed().angle_rad(t, d.spin_down_t0_s, d.spin_down_rate_rad_s2),
+                                  2.0 * 3.14159265358979323846);
   out.saturated = s.saturated_;
   out.contact = s.in_contact_;
 }
@@ -77,7 +80,10 @@ StepStatus BeamPlantModel::step(BeamPlantState& s, const ChannelVector& command_
   u = std::clamp(u, -lim, lim);
   CvodeIntegrator& integrator = *s.integrator_;
   const long roots_before = integrator.root_events();
-  const bool ok = integrator.advance(static_cast<double>(s.step_ + 1) * ts_, &u);
+  const DriveState& d = s.drive_;
+  const double held[BeamModel::kInputSize] = {u, d.spin_down_t0_s, d.spin_down_rate_rad_s2,
+                                              d.amplifiers_off_t0_s};
+  const bool ok = integrator.advance(static_cast<double>(s.step_ + 1) * ts_, held);
   ++s.step_;
   const bool contact_now = std::abs(integrator.state()[0]) >= ode_.parameters().rail_angle_rad;
   // A touchdown is the start of a contact: seen at a sample, or a bounce that began and ended inside one.
@@ -103,10 +109,25 @@ void BeamPlantModel::truth(const BeamPlantState& s, Truth& out) const noexcept {
   out.current_A[1] = x[3];
   out.force_N.size = 1;
   out.force_N[0] = ode_.magnetic_torque(x[0], x[2], x[3]);
-  out.speed_rad_s = ode_.speed().speed_rad_s(t);
-  out.rotor_angle_rad = std::fmod(ode_.speed().angle_rad(t), 2.0 * 3.14159265358979323846);
+  const DriveState& d = s.drive_;
+  out.speed_rad_s = ode_.speed().speed_rad_s(t, d.spin_down_t0_s, d.spin_down_rate_rad_s2);
+  out.rotor_angle_rad = std::fmod(ode_.speed().angle_rad(t, d.spin_down_t0_s, d.spin_down_rate_rad_s2),
+                                  2.0 * 3.14159265358979323846);
   out.contact = s.in_contact_;
   out.touchdown_events = s.touchdowns_;
+  out.contact_force_N = std::abs(ode_.contact_torque(x[0], x[1]));
+}
+
+void BeamPlantModel::spin_down(BeamPlantState& s, double rate_rad_s2) const noexcept {
+  if (std::isfinite(s.drive_.spin_down_t0_s)) return;  // braking already
+  s.drive_.spin_down_t0_s = s.integrator_->time();
+  s.drive_.spin_down_rate_rad_s2 = rate_rad_s2;
+}
+
+void BeamPlantModel::amplifiers_off(BeamPlantState& s, double ramp_s) const noexcept {
+  if (std::isfinite(s.drive_.amplifiers_off_t0_s)) return;
+  s.drive_.amplifiers_off_t0_s = s.integrator_->time();
+  s.drive_.amplifiers_off_ramp_s = ramp_s;
 }
 
 BeamBackend::BeamBackend(BeamParameters params, BeamScenario scenario, CvodeOptions options)

@@ -34,6 +34,7 @@ class BeamPlantState {
   bool in_contact_ = false;
   std::uint32_t touchdowns_ = 0;
   bool saturated_ = false;
+  DriveState drive_;
 };
 
 /// The beam rig's simulated plant, const: parameters, scenario, the ODE and the CVODE options.
@@ -57,6 +58,10 @@ class BeamPlantModel {
   void truth(const BeamPlantState& s, Truth& out) const noexcept;
   /// The integrator's message for the last failed step ("" if none). Real-time safe.
   const char* last_error(const BeamPlantState& s) const noexcept { return s.integrator().last_error(); }
+  /// The motor brakes from the current step on. Real-time safe.
+  void spin_down(BeamPlantState& s, double rate_rad_s2) const noexcept;
+  /// The coil amplifiers switch off at the current step (the coil currents decay). Real-time safe.
+  void amplifiers_off(BeamPlantState& s, double ramp_s) const noexcept;
 
   const BeamModel& ode() const { return ode_; }
   const BeamScenario& scenario() const { return scenario_; }

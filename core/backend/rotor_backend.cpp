@@ -72,6 +72,8 @@ void RotorPlantModel::reset(RotorPlantState& s) const {
   ode_.initial_state(s.x_);
   s.xa_.setZero();
   s.hold_.setZero();
+  s.drive_ = plant::DriveState{};
+  RotorContinuousModel::hold_drive(s.drive_, s.hold_.data());
   ode_.full_state(s.x_.data(), s.xa_.data(), s.x_full_.data());
   if (s.cvode_) s.cvode_->reset(0.0, s.x_);
   s.k_ = 0;
@@ -96,13 +98,12 @@ const char* RotorPlantModel::last_error(const RotorPlantState& s) const noexcept
 }
 
 void RotorPlantModel::measure(const RotorPlantState& s, plant::Measurement& out) const noexcept {
-  const RotorScenario& sc = ode_.scenario();
   out.step = s.k_;
   out.time_s = static_cast<double>(s.k_) * Ts_;
   out.sensor_V.size = 4;
   ode_.sensor_output(state_vector(s), out.sensor_V.data());
-  out.speed_rad_s = sc.speed.speed_rad_s(out.time_s);
-  out.rotor_angle_rad = std::fmod(sc.speed.angle_rad(out.time_s), 2 * std::numbers::pi);
+  out.speed_rad_s = ode_.speed_rad_s(out.time_s, s.hold_.data());
+  out.rotor_angle_rad = std::fmod(ode_.angle_rad(out.time_s, s.hold_.data()), 2 * std::numbers::pi);
   out.saturated = s.saturated_;
   RotorForces f;
   current_forces(s, f);
@@ -128,6 +129,7 @@ plant::StepStatus RotorPlantModel::step(RotorPlantState& s, const ChannelVector&
     plant::CvodeIntegrator& cvode = *s.cvode_;
     // Held input: command, amplifier state at t_k and t_k (the amplifiers are advanced exactly).
     ode_.make_held_input(u, s.xa_.data(), t_k, s.hold_.data());
+    RotorContinuousModel::hold_drive(s.drive_, s.hold_.data());
     RotorForces f;
     ode_.forces(t_k, cvode.state(), s.hold_.data(), f);
     const int before = static_cast<int>(f.contact[0]) + static_cast<int>(f.contact[1]);
@@ -157,7 +159,6 @@ plant::StepStatus RotorPlantModel::step(RotorPlantState& s, const ChannelVector&
 }
 
 void RotorPlantModel::truth(const RotorPlantState& s, plant::Truth& out) const noexcept {
-  const RotorScenario& sc = ode_.scenario();
   const double t = static_cast<double>(s.k_) * Ts_;
   out.time_s = t;
   RotorForces f;
@@ -170,10 +171,26 @@ void RotorPlantModel::truth(const RotorPlantState& s, plant::Truth& out) const n
     out.current_A[c] = f.current_A[c];
     out.force_N[c] = f.amb_force_N[c];
   }
-  out.speed_rad_s = sc.speed.speed_rad_s(t);
-  out.rotor_angle_rad = std::fmod(sc.speed.angle_rad(t), 2 * std::numbers::pi);
+  out.speed_rad_s = ode_.speed_rad_s(t, s.hold_.data());
+  out.rotor_angle_rad = std::fmod(ode_.angle_rad(t, s.hold_.data()), 2 * std::numbers::pi);
   out.contact = f.contact[0] || f.contact[1];
   out.touchdown_events = s.touchdowns_;
+  out.contact_force_N = std::max(std::hypot(f.contact_force_N[0], f.contact_force_N[1]),
+                                 std::hypot(f.contact_force_N[2], f.contact_force_N[3]));
+}
+
+void RotorPlantModel::spin_down(RotorPlantState& s, double rate_rad_s2) const noexcept {
+  if (!s.cvode_ || std::isfinite(s.drive_.spin_down_t0_s)) return;  // exact path, or braking already
+  s.drive_.spin_down_t0_s = static_cast<double>(s.k_) * Ts_;
+  s.drive_.spin_down_rate_rad_s2 = rate_rad_s2;
+  RotorContinuousModel::hold_drive(s.drive_, s.hold_.data());
+}
+
+void RotorPlantModel::amplifiers_off(RotorPlantState& s, double ramp_s) const noexcept {
+  if (!s.cvode_ || std::isfinite(s.drive_.amplifiers_off_t0_s)) return;
+  s.drive_.amplifiers_off_t0_s = static_cast<double>(s.k_) * Ts_;
+  s.drive_.amplifiers_off_ramp_s = ramp_s;
+  RotorContinuousModel::hold_drive(s.drive_, s.hold_.data());
 }
 
 const double* RotorPlantModel::state_vector(const RotorPlantState& s) const noexcept {
@@ -185,6 +202,7 @@ void RotorPlantModel::current_forces(const RotorPlantState& s, RotorForces& f) c
   Eigen::Matrix<double, RotorContinuousModel::kInputSize, 1> h;
   const double t = static_cast<double>(s.k_) * Ts_;
   ode_.make_held_input(s.hold_.data(), s.xa_.data(), t, h.data());
+  RotorContinuousModel::hold_drive(s.drive_, h.data());
   ode_.forces(t, state_vector(s), h.data(), f);
 }
 

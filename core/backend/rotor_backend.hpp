@@ -41,6 +41,7 @@ class RotorPlantState {
   long root_events_seen_ = 0;
   bool saturated_ = false;
   mutable char error_[320] = {0};  // formatted by the const last_error()
+  plant::DriveState drive_;
 };
 
 /// The rotor rig's simulated plant, const: rig, scenario, the finite-element and modal models, the
@@ -68,6 +69,12 @@ class RotorPlantModel {
   /// The solver's message and, if a bearing reached the air gap, which one (formatted into the state's
   /// buffer; "" if nothing went wrong). Real-time safe.
   const char* last_error(const RotorPlantState& s) const noexcept;
+  /// The drive brakes from the current step on (CVODE path; the exact path has a constant speed and
+  /// ignores it). Real-time safe.
+  void spin_down(RotorPlantState& s, double rate_rad_s2) const noexcept;
+  /// The amplifiers switch off at the current step, their forces falling to zero over `ramp_s` (CVODE
+  /// path; the exact path has no touchdown bearings to land on and ignores it). Real-time safe.
+  void amplifiers_off(RotorPlantState& s, double ramp_s) const noexcept;
 
   const RotorRigConfig& rig() const { return rig_; }
   const RotorScenario& scenario() const { return ode_.scenario(); }

@@ -13,6 +13,8 @@
 //   StepStatus step(State&, const ChannelVector& command_V) const noexcept;               (real-time safe)
 //   void truth(const State&, Truth&) const noexcept;                                      (real-time safe)
 //   const char* last_error(const State&) const noexcept;                                  (real-time safe)
+//   void spin_down(State&, double rate_rad_s2) const noexcept;                            (real-time safe)
+//   void amplifiers_off(State&, double ramp_s) const noexcept;                            (real-time safe)
 // and State::current_step() const noexcept. A state refers to its model: the model outlives it.
 #include <functional>
 #include <memory>
@@ -53,6 +55,10 @@ class SimulatedBackend : public PlantBackend {
   /// Real-time safe.
   const char* last_error() const noexcept override { return state_ ? model_->last_error(*state_) : ""; }
   std::int64_t current_step() const noexcept override { return state_ ? state_->current_step() : 0; }
+  /// Real-time safe.
+  void spin_down(double rate_rad_s2) noexcept override { model_->spin_down(*state_, rate_rad_s2); }
+  /// Real-time safe.
+  void amplifiers_off(double ramp_s) noexcept override { model_->amplifiers_off(*state_, ramp_s); }
 
   /// The model (after configure()), to share or to analyse.
   const std::shared_ptr<const Model>& shared_model() const { return model_; }

@@ -62,6 +62,9 @@ void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigC
   out.rotor_angle_rad(t.rotor_angle_rad);
   out.contact(t.contact);
   out.touchdown_events(t.touchdown_events);
+  out.contact_force_N(t.contact_force_N);
+  out.landing_phase(amb::msg::kLandingPhaseNone);  // the rig fills these two in a landing
+  out.landing_reason(amb::msg::kLandingReasonNone);
 }
 
 void to_msg(const LoopTimingSummary& s, amb::msg::LoopTiming& out) noexcept {
@@ -203,6 +206,9 @@ void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept {
   r.rotor_angle_rad = m.rotor_angle_rad();
   r.contact = m.contact() ? 1 : 0;
   r.touchdown_events = m.touchdown_events();
+  r.landing_phase = m.landing_phase();
+  r.landing_reason = m.landing_reason();
+  r.contact_force_N = m.contact_force_N();
 }
 
 void to_record(const amb::msg::LoopTiming& m, monitor::LoopTimingRecord& r) noexcept {
@@ -235,6 +241,11 @@ void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexce
   r.fallback_steps = m.fallback_steps();
   r.handovers = m.handovers();
   r.invalid_commands = m.invalid_commands();
+  r.landing_phase = m.landing_phase();
+  r.landing_reason = m.landing_reason();
+  r.landing_steps = m.landing_steps();
+  r.landing_peak_contact_force_N = m.landing_peak_contact_force_N();
+  r.landing_contacts = m.landing_contacts();
 }
 
 void to_record(const amb::msg::ControllerStatus& m, monitor::ControllerStatusRecord& r) noexcept {

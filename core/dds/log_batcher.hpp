@@ -174,8 +174,12 @@ struct BatchSequenceCounter {
   std::uint64_t received = 0;
   std::uint64_t lost = 0;
   std::uint64_t next_seq = 0;
+  bool count_from_first = false;  // a monitor that joined mid-run: the batches before its first are not lost to it
+  bool any = false;
 
   void add(std::uint64_t seq) noexcept {
+    if (!any && count_from_first) next_seq = seq;
+    any = true;
     if (seq > next_seq) lost += seq - next_seq;
     if (seq >= next_seq) next_seq = seq + 1;
     ++received;

@@ -15,6 +15,7 @@ struct ProcessArgs {
   std::string partition;   // overrides dds.partition
   std::string out;         // monitor: the run folder
   std::string replay;      // monitor: --replay LOG.h5
+  int resumed = 0;         // monitor: --resumed N, the Nth start of a monitor of this run (amb-run's restart)
 };
 
 /// `extra` may add process-specific options. `run` returns the exit status.

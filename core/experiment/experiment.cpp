@@ -265,6 +265,8 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
                       std::to_string(kMaxLoopSteps) + ", the longest loop a controller is designed for");
   read_safety(root.table("safety"), e);
   root.put_table("safety", safety_to_toml(e.safety));
+  read_landing(root.table("landing"), e);
+  root.put_table("landing", landing_to_toml(e.landing));
   if (toml::table f = read_fault(root.table("fault"), e); !f.empty()) root.put_table("fault", std::move(f));
   if (e.mode == "realtime" && e.loop_steps > kMaxPlayoutSteps)
     throw ConfigError("loop delay = " + std::to_string(e.loop_steps) + " samples (cable " +
@@ -377,8 +379,9 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
     e.run.restart = run.string_array("restart", std::vector<std::string>{});
     toml::array restart_resolved;
     for (const std::string& r : e.run.restart) {
-      if (r != "shore" && r != "link")
-        run.fail("restart", '"' + r + '"', "amb-run restarts \"shore\" and \"link\" only (the rig holds the plant)");
+      if (r != "shore" && r != "link" && r != "monitor")
+        run.fail("restart", '"' + r + '"',
+                 "amb-run restarts \"shore\", \"link\" and \"monitor\" only (the rig holds the plant)");
       if (e.mode != "realtime")
         run.fail("restart", '"' + r + '"', "applies to mode = \"realtime\" only (in lockstep time stops with the process)");
       restart_resolved.push_back(r);

@@ -109,6 +109,21 @@ struct SafetySettings {
   double sync_s = 50e-3;      // the shore says it is synchronized after answering fresh samples this long
 };
 
+/// [landing]: how amb-rig puts the rotor (or the beam) down (core/safety/rig_supervisor.hpp): after the
+/// experiment's last step, on SIGTERM/SIGINT, when the fallback cannot hold it, or at `at_s` (on command):
+/// the drive brakes, the reference descends to the rig file's rest position, the amplifiers switch off.
+struct LandingSettings {
+  bool enabled = true;
+  double spin_down_rpm_per_s = 20000.0;  // the drive's braking rate (where the rig drives the speed)
+  double descent_s = 0.2;                // the reference ramps from the centre to the rest position
+  double settle_s = 0.05;                // held at the rest position before the amplifiers switch off
+  double amplifiers_off_s = 0.02;        // over which the amplifiers' forces fall to zero
+  double rest_s = 0.05;                  // at rest: no sensor moved by 1 % of the clearance over this long
+  double hold_fraction = 0.5;  // on the fallback, a displacement beyond this fraction of the clearance lands
+  double at_s = -1.0;          // land at this time (on command); < 0: at the end of the experiment
+  std::vector<double> rest_V;  // the rig file's [landing] rest_V: the sensors with the rotor at rest
+};
+
 /// [fault.command]: a broken shore controller, for the fault suite. Over [start_s, end_s) every command the
 /// shore sends carries NaN, +Inf or 100 times the amplifier range on every channel (after the controller).
 struct CommandFault {
@@ -143,6 +158,7 @@ struct Experiment {
   double status_period_s = 1.0;
   RunSettings run;
   SafetySettings safety;
+  LandingSettings landing;
   CommandFault command_fault;
   rig::FallbackGains fallback_gains;  // the rig file's [fallback]
 

@@ -151,6 +151,9 @@ H5Handle truth_type() {
   AMB_H5_MEMBER(t, TruthRecord, rotor_angle_rad);
   AMB_H5_MEMBER(t, TruthRecord, contact);
   AMB_H5_MEMBER(t, TruthRecord, touchdown_events);
+  AMB_H5_MEMBER(t, TruthRecord, landing_phase);
+  AMB_H5_MEMBER(t, TruthRecord, landing_reason);
+  AMB_H5_MEMBER(t, TruthRecord, contact_force_N);
   return t;
 }
 
@@ -172,6 +175,11 @@ H5Handle rig_status_type() {
   AMB_H5_MEMBER(t, RigStatusRecord, fallback_steps);
   AMB_H5_MEMBER(t, RigStatusRecord, handovers);
   AMB_H5_MEMBER(t, RigStatusRecord, invalid_commands);
+  AMB_H5_MEMBER(t, RigStatusRecord, landing_phase);
+  AMB_H5_MEMBER(t, RigStatusRecord, landing_reason);
+  AMB_H5_MEMBER(t, RigStatusRecord, landing_steps);
+  AMB_H5_MEMBER(t, RigStatusRecord, landing_peak_contact_force_N);
+  AMB_H5_MEMBER(t, RigStatusRecord, landing_contacts);
   return t;
 }
 

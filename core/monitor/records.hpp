@@ -87,6 +87,9 @@ struct TruthRecord {
   double rotor_angle_rad = 0.0;
   std::uint8_t contact = 0;            // boolean
   std::uint32_t touchdown_events = 0;  // count since start
+  std::uint32_t landing_phase = 0;     // amb::msg::kLandingPhase* (0: not landing)
+  std::uint32_t landing_reason = 0;    // amb::msg::kLandingReason*
+  double contact_force_N = 0.0;        // largest normal contact force on a touchdown bearing (beam: N m)
 };
 
 /// amb::msg::LoopTiming: how a real-time loop kept its schedule, cumulative since its start. Stored
@@ -122,6 +125,11 @@ struct RigStatusRecord {
   std::uint64_t fallback_steps = 0;     // steps on the fallback or in a handover blend
   std::uint64_t handovers = 0;          // blends back to the shore completed
   std::uint64_t invalid_commands = 0;   // NaN, Inf or out-of-range voltages: never applied
+  std::uint32_t landing_phase = 0;      // amb::msg::kLandingPhase* now
+  std::uint32_t landing_reason = 0;
+  std::uint64_t landing_steps = 0;
+  double landing_peak_contact_force_N = 0.0;
+  std::uint32_t landing_contacts = 0;
 };
 
 /// amb::msg::ControllerStatus (Stream::kControllerStatus).

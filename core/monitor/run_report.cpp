@@ -37,6 +37,25 @@ void format_safety(std::ostringstream& r, const SafetySummary& sf) {
   }
 }
 
+/// The "Landing" section: how the rig put the rotor down, outside every judged window.
+void format_landing(std::ostringstream& r, const LandingSummary& l) {
+  const json& j = l.section;
+  r << "\n## Landing\n\n";
+  r << "- " << (l.landed ? "Landed" : "Did NOT finish landing") << " (" << l.reason << "), from "
+    << format_g(l.start_s, 6) << " s for " << format_g(j["duration_s"].get<double>(), 4) << " s, from "
+    << format_g(j["speed_at_start_rpm"].get<double>(), 5) << " rpm to "
+    << format_g(j["speed_at_end_rpm"].get<double>(), 3) << " rpm.\n";
+  r << "- Peak contact force " << format_g(l.peak_contact_force_N, 4) << " "
+    << j["contact_force_unit"].get<std::string>() << ", " << l.contacts
+    << " contacts (not counted among the experiment's touchdowns); largest displacement before the "
+       "amplifiers switched off "
+    << format_g(100.0 * j["peak_displacement_before_contact_fraction"].get<double>(), 3)
+    << " % of the clearance.\n";
+  r << "\n| phase | from (s) |\n|---|---|\n";
+  for (const json& p : j["phases"])
+    r << "| " << p["phase"].get<std::string>() << " | " << format_g(p["start_s"].get<double>(), 6) << " |\n";
+}
+
 /// The "Real time" section: per process its loop timing, the rig's steps on time, the command ages and
 /// the verdict (definitions in realtime_summary.hpp).
 void format_realtime(std::ostringstream& r, const RealtimeSummary& rt, const Plots& plots) {
@@ -197,6 +216,7 @@ std::string format_report(const RunDescription& run, const RunSummary& rs, const
   }
   if (rs.realtime) format_realtime(r, *rs.realtime, plots);
   if (rs.safety) format_safety(r, *rs.safety);
+  if (rs.landing) format_landing(r, *rs.landing);
   r << "\n## Streams\n\n| stream | expected | logged | gaps | duplicates |\n|---|---|---|---|---|\n";
   for (const auto& [name, j] : rs.streams.items()) {
     if (!j.contains("expected")) {

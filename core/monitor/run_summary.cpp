@@ -365,6 +365,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
   Completeness& total = out.total;
   bool complete = true;
   const DelayResult delays = measure_delays(reader, block);
+  out.landing = summarize_landing(reader, meta);
   const std::array<std::pair<Stream, bool>, 5> sequenced = {
       std::pair{Stream::kSensorSubsea, true}, std::pair{Stream::kSensorShore, true},
       std::pair{Stream::kCommandShore, false}, std::pair{Stream::kCommandSubsea, false},
@@ -380,7 +381,18 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
     // The shore's streams miss exactly the samples the link lost on the uplink, each an event in the log:
     // explained, not held against the log.
     const bool shore_side = s == Stream::kSensorShore || s == Stream::kCommandShore;
-    const std::uint64_t explained = shore_side ? std::min<std::uint64_t>(c.missing, delays.uplink_dropped) : 0;
+    // The truth stream ends where an early landing began: those steps are in the landing's own rows.
+    const std::uint64_t landing_rows = out.landing ? out.landing->rows_within_run : 0;
+    // A monitor restarted mid-run logged from its first step on: the steps before it are in the log its
+    // predecessor left (log.partN.h5), and the gap is an event.
+    std::uint64_t before_restart = 0;
+    if (const json& r = extras.summary_extra.contains("monitor_restart") ? extras.summary_extra["monitor_restart"]
+                                                                          : json();
+        r.is_object() && r["resumed_at_step"].is_number_unsigned())
+      before_restart = r["resumed_at_step"].get<std::uint64_t>();
+    const std::uint64_t explained = shore_side        ? std::min<std::uint64_t>(c.missing, delays.uplink_dropped)
+                                    : s == Stream::kTruth ? std::min<std::uint64_t>(c.missing, landing_rows + before_restart)
+                                                          : std::min<std::uint64_t>(c.missing, before_restart);
     j["explained"] = explained;
     streams[stream_name(s)] = j;
     // In realtime the control path is best effort by design (a late sample is worth less than the next):
@@ -398,7 +410,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
                (explained == c.missing ? c.logged + explained == c.expected : c.gaps == 0 && c.logged == c.expected);
   }
   for (Stream s : {Stream::kRigStatus, Stream::kControllerStatus, Stream::kLinkStats, Stream::kLinkSample,
-                   Stream::kEvents}) {
+                   Stream::kEvents, Stream::kLanding}) {
     streams[stream_name(s)] = {{"logged", reader.count(s)}};
   }
   if (total.expected == 0) complete = false;  // nothing logged at all
@@ -576,6 +588,17 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
     for (const std::string& r : out.realtime->reasons) why += (why.back() == ':' ? " " : "; ") + r;
     out.not_ok_reasons.push_back(why);
   }
+  if (out.landing) {
+    const LandingSummary& l = *out.landing;
+    if (!l.landed) {
+      out.ok = false;
+      out.not_ok_reasons.push_back("the landing that began at " + format_g(l.start_s, 6) + " s did not finish");
+    }
+    if (l.early && (l.reason == "cannot_hold" || l.reason == "signal")) {
+      out.ok = false;
+      out.not_ok_reasons.push_back("the rig landed early, at " + format_g(l.start_s, 6) + " s (" + l.reason + ")");
+    }
+  }
 
   // ---- summary ----
   json& summary = out.summary;
@@ -619,6 +642,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
                                  {"vib_0pk_ever_exceeded", standards.vib_0pk_ever_exceeded()}};
   summary["realtime"] = out.realtime ? out.realtime->section : json(nullptr);
   summary["safety"] = out.safety ? out.safety->section : json(nullptr);
+  summary["landing"] = out.landing ? out.landing->section : json(nullptr);
   return out;
 }
 

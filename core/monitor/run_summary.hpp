@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "core/monitor/landing_summary.hpp"
 #include "core/monitor/metrics.hpp"
 #include "core/monitor/realtime_summary.hpp"
 #include "core/monitor/safety_summary.hpp"
@@ -89,6 +90,7 @@ struct RunSummary {
   std::string sample_source;
   std::optional<RealtimeSummary> realtime;  // realtime runs only
   std::optional<SafetySummary> safety;      // logs with the rig's modes (safety_summary.hpp)
+  std::optional<LandingSummary> landing;    // logs with a landing (landing_summary.hpp)
   bool ok = false;                          // complete, and in realtime the rate sustained (when known)
   std::vector<std::string> not_ok_reasons;
 

@@ -39,6 +39,8 @@ const char* stream_name(Stream s) {
       return "link_sample";
     case Stream::kEvents:
       return "events";
+    case Stream::kLanding:
+      return "landing";
   }
   return "?";
 }
@@ -54,7 +56,7 @@ constexpr const char* kFormatName = "amb-sample-log";
 constexpr std::array<Stream, kStreamCount> kAllStreams = {
     Stream::kSensorSubsea, Stream::kSensorShore, Stream::kCommandShore,     Stream::kCommandSubsea,
     Stream::kTruth,        Stream::kRigStatus,   Stream::kControllerStatus, Stream::kLinkStats,
-    Stream::kLinkSample,   Stream::kEvents};
+    Stream::kLinkSample,   Stream::kEvents,      Stream::kLanding};
 
 /// The memory (= file) compound type of a stream's record, and its size.
 H5Handle stream_type(Stream s) {
@@ -66,6 +68,7 @@ H5Handle stream_type(Stream s) {
     case Stream::kCommandSubsea:
       return detail::command_type();
     case Stream::kTruth:
+    case Stream::kLanding:
       return detail::truth_type();
     case Stream::kRigStatus:
       return detail::rig_status_type();
@@ -90,6 +93,7 @@ std::size_t record_size(Stream s) {
     case Stream::kCommandSubsea:
       return sizeof(CommandRecord);
     case Stream::kTruth:
+    case Stream::kLanding:
       return sizeof(TruthRecord);
     case Stream::kRigStatus:
       return sizeof(RigStatusRecord);
@@ -443,7 +447,7 @@ void SampleLogWriter::append(Stream s, const CommandRecord& r) {
   impl_->append(s, r);
 }
 void SampleLogWriter::append(Stream s, const TruthRecord& r) {
-  assert(s == Stream::kTruth);
+  assert(s == Stream::kTruth || s == Stream::kLanding);
   impl_->append(s, r);
 }
 void SampleLogWriter::append(Stream s, const RigStatusRecord& r) {
@@ -538,6 +542,7 @@ struct SampleLogReader::Impl {
   template <typename R>
   std::vector<R> read_all(Stream s) const {
     std::vector<R> out(counts[static_cast<std::size_t>(s)]);
+    if (out.empty()) return out;
     read<R>(s, 0, std::span<R>(out));
     return out;
   }
@@ -561,6 +566,7 @@ SampleLogReader::SampleLogReader(const std::string& path) : impl_(std::make_uniq
   for (Stream s : kAllStreams) {
     const auto i = static_cast<std::size_t>(s);
     if (H5Lexists(f, stream_name(s), H5P_DEFAULT) <= 0) {
+      if (s == Stream::kLanding) continue;  // a log written before the rig landed: no landing rows
       throw ConfigError("sample log " + path + ": dataset /" + stream_name(s) + " is missing");
     }
     impl_->datasets[i] = H5Handle(H5Dopen2(f, stream_name(s), H5P_DEFAULT), H5Dclose, "H5Dopen2");
@@ -587,6 +593,9 @@ std::vector<CommandRecord> SampleLogReader::command(Stream s) const {
 }
 std::vector<TruthRecord> SampleLogReader::truth() const {
   return impl_->read_all<TruthRecord>(Stream::kTruth);
+}
+std::vector<TruthRecord> SampleLogReader::landing() const {
+  return impl_->read_all<TruthRecord>(Stream::kLanding);
 }
 std::vector<RigStatusRecord> SampleLogReader::rig_status() const {
   return impl_->read_all<RigStatusRecord>(Stream::kRigStatus);

@@ -27,6 +27,7 @@
 //   /sensor_subsea /sensor_shore          SensorRecord rows
 //   /command_shore /command_subsea        CommandRecord rows
 //   /truth                                TruthRecord rows
+//   /landing                              TruthRecord rows of the rig's landing (landing_phase > 0)
 //   /rig_status /controller_status        RigStatusRecord, ControllerStatusRecord rows
 //   /link_stats /link_sample              LinkStatsRecord, LinkSampleRecord rows
 //   /events                               EventRecord rows (kind char[64], text char[128])
@@ -78,8 +79,9 @@ enum class Stream {
   kLinkStats,
   kLinkSample,
   kEvents,
+  kLanding,  // TruthRecord rows of the rig's landing (rig_mode = landing): outside every judged window
 };
-inline constexpr int kStreamCount = 10;
+inline constexpr int kStreamCount = 11;
 
 /// The dataset name of a stream ("sensor_shore", ...).
 const char* stream_name(Stream s);
@@ -153,7 +155,8 @@ class SampleLogWriter {
   void append(Stream s, const LinkSampleRecord& r);
   void append(Stream s, const EventRecord& r);
   // Stream implied by the type, for the streams that have one record type.
-  void append(const TruthRecord& r) { append(Stream::kTruth, r); }
+  /// A truth row, or a landing row (landing_phase set) into the landing's own dataset.
+  void append(const TruthRecord& r) { append(r.landing_phase != 0 ? Stream::kLanding : Stream::kTruth, r); }
   void append(const RigStatusRecord& r) { append(Stream::kRigStatus, r); }
   void append(const ControllerStatusRecord& r) { append(Stream::kControllerStatus, r); }
   void append(const LinkStatsRecord& r) { append(Stream::kLinkStats, r); }
@@ -208,6 +211,7 @@ class SampleLogReader {
   std::vector<SensorRecord> sensor(Stream s) const;    // kSensorSubsea | kSensorShore
   std::vector<CommandRecord> command(Stream s) const;  // kCommandShore | kCommandSubsea
   std::vector<TruthRecord> truth() const;
+  std::vector<TruthRecord> landing() const;  // empty when the rig did not land (or an older log)
   std::vector<RigStatusRecord> rig_status() const;
   std::vector<ControllerStatusRecord> controller_status() const;
   std::vector<LinkStatsRecord> link_stats() const;

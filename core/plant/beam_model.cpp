@@ -33,16 +33,17 @@ double BeamModel::contact_torque(double theta, double theta_dot) const noexcept 
   return pen > 0.0 ? std::min(t, 0.0) : std::max(t, 0.0);
 }
 
-double BeamModel::unbalance_torque(double t) const noexcept {
-  const double w = speed_.speed_rad_s(t);
+double BeamModel::unbalance_torque(double t, double t0, double rate) const noexcept {
+  const double w = speed_.speed_rad_s(t, t0, rate);
   return p_.unbalance_mass_kg * w * w * p_.unbalance_radius_m * p_.unbalance_arm_m *
-         std::sin(speed_.angle_rad(t));
+         std::sin(speed_.angle_rad(t, t0, rate));
 }
 
-double BeamModel::acceleration(double t, double theta, double theta_dot, double i1,
-                               double i2) const noexcept {
+double BeamModel::acceleration(double t, double theta, double theta_dot, double i1, double i2, double t0,
+                               double rate) const noexcept {
   const double torque = -p_.damping_N_m_s * theta_dot + magnetic_torque(theta, i1, i2) +
-                        p_.motor_mass_torque_N_m() + unbalance_torque(t) + contact_torque(theta, theta_dot);
+                        p_.motor_mass_torque_N_m() + unbalance_torque(t, t0, rate) +
+                        contact_torque(theta, theta_dot);
   return torque / p_.total_inertia();
 }
 
@@ -55,20 +56,22 @@ bool BeamModel::derivatives(double t, const double* x, const double* u, double* 
   const double i_pert = p_.transconductance_A_per_V * cmd;
   const double ref1 = p_.bias_current_A + i_pert;
   const double ref2 = p_.bias_current_A - i_pert;
-  const double v1 = std::clamp(p_.current_loop_gain_V_per_A * (ref1 - i1), -p_.supply_V, p_.supply_V);
-  const double v2 = std::clamp(p_.current_loop_gain_V_per_A * (ref2 - i2), -p_.supply_V, p_.supply_V);
+  // Amplifiers off: no voltage across the coils, whose currents decay through their resistance.
+  const bool on = t < u[3];
+  const double v1 = on ? std::clamp(p_.current_loop_gain_V_per_A * (ref1 - i1), -p_.supply_V, p_.supply_V) : 0.0;
+  const double v2 = on ? std::clamp(p_.current_loop_gain_V_per_A * (ref2 - i2), -p_.supply_V, p_.supply_V) : 0.0;
   const double l1 = p_.inductance_H * g0 / (g0 + theta);
   const double l2 = p_.inductance_H * g0 / (g0 - theta);
   const double dl1 = -p_.inductance_H * g0 * theta_dot / ((g0 + theta) * (g0 + theta));
   const double dl2 = p_.inductance_H * g0 * theta_dot / ((g0 - theta) * (g0 - theta));
   xdot[0] = theta_dot;
-  xdot[1] = acceleration(t, theta, theta_dot, i1, i2);
+  xdot[1] = acceleration(t, theta, theta_dot, i1, i2, u[1], u[2]);
   xdot[2] = (v1 - i1 * dl1 - p_.resistance_ohm * i1) / l1;
   xdot[3] = (v2 - i2 * dl2 - p_.resistance_ohm * i2) / l2;
   return true;
 }
 
-bool BeamModel::jacobian(double /*t*/, const double* x, const double* u, double* J) const noexcept {
+bool BeamModel::jacobian(double t, const double* x, const double* u, double* J) const noexcept {
   const double theta = x[0], theta_dot = x[1], i1 = x[2], i2 = x[3];
   const double g0 = p_.gap_angle_rad, L0 = p_.inductance_H, R = p_.resistance_ohm,
                K = p_.current_loop_gain_V_per_A;
@@ -76,9 +79,11 @@ bool BeamModel::jacobian(double /*t*/, const double* x, const double* u, double*
   const double cmd = std::clamp(u[0], -p_.command_limit_V, p_.command_limit_V);
   const double i_pert = p_.transconductance_A_per_V * cmd;
   const double e1 = K * (p_.bias_current_A + i_pert - i1), e2 = K * (p_.bias_current_A - i_pert - i2);
-  const double v1 = std::clamp(e1, -p_.supply_V, p_.supply_V), v2 = std::clamp(e2, -p_.supply_V, p_.supply_V);
-  const double dv1 = std::abs(e1) < p_.supply_V ? -K : 0.0;  // d v1 / d I1 (0 while clipped)
-  const double dv2 = std::abs(e2) < p_.supply_V ? -K : 0.0;
+  const bool on = t < u[3];
+  const double v1 = on ? std::clamp(e1, -p_.supply_V, p_.supply_V) : 0.0;
+  const double v2 = on ? std::clamp(e2, -p_.supply_V, p_.supply_V) : 0.0;
+  const double dv1 = on && std::abs(e1) < p_.supply_V ? -K : 0.0;  // d v1 / d I1 (0 while clipped or off)
+  const double dv2 = on && std::abs(e2) < p_.supply_V ? -K : 0.0;
   const double gp = g0 + theta, gm = g0 - theta, Jb = p_.total_inertia(), ct = p_.torque_constant;
   for (int i = 0; i < 16; ++i) J[i] = 0.0;
   auto at = [J](int row, int col) -> double& { return J[col * 4 + row]; };

@@ -16,6 +16,8 @@
 //
 // linearized() returns (6.8): x = [theta, theta_dot], input the perturbation current I (A).
 #include <Eigen/Dense>
+#include <array>
+#include <limits>
 
 #include "core/plant/continuous_model.hpp"
 #include "core/rig/beam_rig.hpp"
@@ -33,11 +35,19 @@ struct BeamLinearModel {
 
 class BeamModel final : public ContinuousModel {
  public:
+  static constexpr double kNever = std::numeric_limits<double>::infinity();
   /// `initial_angle_rad` is theta at t = 0 (initial_state()); the rate is 0 and both coils carry I_b.
   BeamModel(BeamParameters params, SpeedProfile speed, double initial_angle_rad = 0.0);
 
   int state_size() const override { return 4; }
-  int input_size() const override { return 1; }
+  /// [command V, spin-down start s, spin-down rate rad/s^2, amplifiers-off time s] (plant::DriveState;
+  /// +Inf times: neither).
+  static constexpr int kInputSize = 4;
+  /// The held input of command `command_V` with the drive as its profile has it and the amplifiers on.
+  static std::array<double, kInputSize> held_input(double command_V) noexcept {
+    return {command_V, kNever, 0.0, kNever};
+  }
+  int input_size() const override { return kInputSize; }
   void initial_state(Eigen::Ref<Eigen::VectorXd> x0) const override;
   bool derivatives(double t, const double* x, const double* u, double* xdot) const noexcept override;
   int root_count() const override { return 2; }
@@ -51,10 +61,11 @@ class BeamModel final : public ContinuousModel {
   double magnetic_torque(double theta, double i1, double i2) const noexcept;
   /// Rail contact torque (zero off the rails). Real-time safe.
   double contact_torque(double theta, double theta_dot) const noexcept;
-  /// Unbalance torque T_d(t). Real-time safe.
-  double unbalance_torque(double t) const noexcept;
+  /// Unbalance torque T_d(t), with the drive braking from `spin_down_t0_s` on. Real-time safe.
+  double unbalance_torque(double t, double spin_down_t0_s = kNever, double rate_rad_s2 = 0.0) const noexcept;
   /// Angular acceleration for given angle, rate, coil currents and time. Real-time safe.
-  double acceleration(double t, double theta, double theta_dot, double i1, double i2) const noexcept;
+  double acceleration(double t, double theta, double theta_dot, double i1, double i2,
+                      double spin_down_t0_s = kNever, double rate_rad_s2 = 0.0) const noexcept;
 
   BeamLinearModel linearized() const;
   const BeamParameters& parameters() const { return p_; }

@@ -12,6 +12,7 @@
 // A simulated backend is one const plant model, which others may share, and one state of it
 // (core/backend/simulated_backend.hpp).
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -42,6 +43,16 @@ struct Truth {
   double rotor_angle_rad = 0.0;
   bool contact = false;
   std::uint32_t touchdown_events = 0;
+  double contact_force_N = 0.0;  // the largest normal contact force on a touchdown bearing (beam: rail, N m)
+};
+
+/// What the rig has asked of the drive and the amplifiers (its landing, core/safety/landing.hpp). A
+/// simulated plant follows it in its model; hardware brakes its motor and drops the amplifier enable.
+struct DriveState {
+  double spin_down_t0_s = std::numeric_limits<double>::infinity();  // the drive brakes from here on
+  double spin_down_rate_rad_s2 = 0.0;
+  double amplifiers_off_t0_s = std::numeric_limits<double>::infinity();  // the amplifiers switch off here
+  double amplifiers_off_ramp_s = 0.0;  // over which their currents fall to zero
 };
 
 enum class StepStatus { kOk, kSolverFailure };
@@ -71,6 +82,12 @@ class PlantBackend {
   virtual const char* last_error() const noexcept { return ""; }
   /// Current step index k (t = k * Ts).
   virtual std::int64_t current_step() const noexcept = 0;
+  /// From the current step on, the drive brakes at `rate_rad_s2` down to standstill (where the rig drives
+  /// the speed). Real-time safe.
+  virtual void spin_down(double rate_rad_s2) noexcept = 0;
+  /// From the current step on, the amplifiers are off: their currents fall to zero over `ramp_s`, and
+  /// nothing the rig commands reaches the coils any more. Real-time safe.
+  virtual void amplifiers_off(double ramp_s) noexcept = 0;
 };
 
 }  // namespace amb::plant

@@ -83,6 +83,7 @@ BeamParameters parse_beam_parameters_unlabelled(const toml::table& rig) {
     r.finish();
   }
   root.table("fallback");  // the rig's fallback controller: rig/fallback_gains.hpp
+  root.table("landing");   // the rest position of a landing: experiment/safety_settings.hpp
   root.finish();
   // The magnets must be able to hold the motor's weight and its unbalance at full speed, or no controller
   // could keep the beam off the rails at the speeds the rig file allows.

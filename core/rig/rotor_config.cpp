@@ -258,6 +258,7 @@ RotorRigConfig parse_rotor_rig(const toml::table& root) {
     s.finish();
   }
   r.table("fallback");  // the rig's fallback controller: rig/fallback_gains.hpp
+  r.table("landing");   // the rest position of a landing: experiment/safety_settings.hpp
   r.finish();
   return c;
 }

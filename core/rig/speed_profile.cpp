@@ -72,6 +72,19 @@ double SpeedProfile::angle_rad(double t) const noexcept {
   return angle_at_knot_[i - 1] + 0.5 * (w_[i - 1] + wt) * (t - t_[i - 1]);
 }
 
+double SpeedProfile::speed_rad_s(double t, double t0, double rate) const noexcept {
+  if (!(t > t0)) return speed_rad_s(t);
+  return std::max(0.0, speed_rad_s(t0) - rate * (t - t0));
+}
+
+double SpeedProfile::angle_rad(double t, double t0, double rate) const noexcept {
+  if (!(t > t0)) return angle_rad(t);
+  const double w0 = speed_rad_s(t0);
+  // Braking at a constant rate until standstill: the angle grows as w0 dt - rate dt^2 / 2 until then.
+  const double dt = rate > 0.0 ? std::min(t - t0, w0 / rate) : t - t0;
+  return angle_rad(t0) + w0 * dt - 0.5 * rate * dt * dt;
+}
+
 double SpeedProfile::max_speed_rad_s() const noexcept {
   return w_.empty() ? 0.0 : *std::max_element(w_.begin(), w_.end());
 }

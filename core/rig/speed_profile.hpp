@@ -39,6 +39,12 @@ class SpeedProfile {
   double angle_rad(double t) const noexcept;
   double max_speed_rad_s() const noexcept;
 
+  /// The speed and angle when the drive brakes from `spin_down_t0_s` on at `rate_rad_s2` down to
+  /// standstill (the rig's landing): the profile before t0, then w(t0) - rate (t - t0), never below 0.
+  /// t0 = +Inf: the profile itself. Real-time safe.
+  double speed_rad_s(double t, double spin_down_t0_s, double rate_rad_s2) const noexcept;
+  double angle_rad(double t, double spin_down_t0_s, double rate_rad_s2) const noexcept;
+
  private:
   std::vector<double> t_;
   std::vector<double> w_;

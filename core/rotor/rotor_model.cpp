@@ -147,11 +147,33 @@ void RotorContinuousModel::make_held_input(const double* u, const double* x_a, d
       hold[4 + 8 * c + 2 * k + 1] = a.imag();
     }
   }
-  hold[kInputSize - 1] = t_k;
+  hold[kTk] = t_k;
+  hold_drive(plant::DriveState{}, hold);  // the drive as the profile has it, the amplifiers on
+}
+
+void RotorContinuousModel::hold_drive(const plant::DriveState& d, double* hold) noexcept {
+  hold[kSpinDownT0] = d.spin_down_t0_s;
+  hold[kSpinDownRate] = d.spin_down_rate_rad_s2;
+  hold[kAmpsOffT0] = d.amplifiers_off_t0_s;
+  hold[kAmpsOffRamp] = d.amplifiers_off_ramp_s;
+}
+
+double RotorContinuousModel::speed_rad_s(double t, const double* u) const noexcept {
+  return scenario_.speed.speed_rad_s(t, u[kSpinDownT0], u[kSpinDownRate]);
+}
+
+double RotorContinuousModel::angle_rad(double t, const double* u) const noexcept {
+  return scenario_.speed.angle_rad(t, u[kSpinDownT0], u[kSpinDownRate]);
+}
+
+double RotorContinuousModel::amplifier_gain(double t, const double* u) noexcept {
+  if (!(t > u[kAmpsOffT0])) return 1.0;
+  const double ramp = u[kAmpsOffRamp];
+  return ramp > 0.0 ? std::max(0.0, 1.0 - (t - u[kAmpsOffT0]) / ramp) : 0.0;
 }
 
 void RotorContinuousModel::currents(double t, const double* u, double* i_A) const noexcept {
-  const double tau = std::max(0.0, t - u[kInputSize - 1]);
+  const double tau = std::max(0.0, t - u[kTk]);
   std::complex<double> e[4];
   for (int k = 0; k < 4; ++k) e[k] = std::exp(amp_lambda_[k] * tau);
   const double dc = models_.amplifier.C.row(0).dot(amp_xss_);
@@ -171,15 +193,18 @@ void RotorContinuousModel::forces(double t, const double* x, const double* u,
   out.bearing_displacement_m.noalias() = C_b_ * xm;
   currents(t, u, out.current_A.data());
   const int m = models_.modes_kept;
+  // Amplifiers switched off: the bearing forces (bias included) fall to zero over the off ramp.
+  const double gain = amplifier_gain(t, u);
   for (int c = 0; c < 4; ++c) {
     double dx = 0.0, di = 0.0;
-    out.amb_force_N[c] = amb_force(c, out.bearing_displacement_m[c], out.current_A[c], &dx, &di);
+    out.amb_force_N[c] = gain * amb_force(c, out.bearing_displacement_m[c], out.current_A[c], &dx, &di);
+    out.current_A[c] *= gain;
   }
   out.contact_force_N.setZero();
   out.contact[0] = out.contact[1] = false;
   if (!touchdown_) return;
   const TouchdownParams& td = models_.rig.touchdown;
-  const double speed = scenario_.speed.speed_rad_s(t);
+  const double speed = speed_rad_s(t, u);
   for (int b = 0; b < 2; ++b) {
     const double px = out.bearing_displacement_m[2 * b], py = out.bearing_displacement_m[2 * b + 1];
     const double r = std::hypot(px, py);
@@ -225,15 +250,14 @@ bool RotorContinuousModel::derivatives_or_violation(double t, const double* x, c
   auto xdm = xd.head(nm_);
   xdm.noalias() += B_b_ * F;
   xdm += g_modal_;
-  const double W = scenario_.speed.speed_rad_s(t);
+  const double W = speed_rad_s(t, u);
   if (scenario_.gyroscopics && W != 0.0) xdm.noalias() += W * (models_.G_m * xv.head(nm_));
   if (!scenario_.unbalance.empty()) {
     // (5.8) generalised to a varying speed: F = U (W^2 [cos; sin] + W' [sin; -cos]) of the rotor angle.
     const double h = 1e-4;
-    const double Wdot =
-        (scenario_.speed.speed_rad_s(t + h) - scenario_.speed.speed_rad_s(std::max(0.0, t - h))) /
-        (t + h - std::max(0.0, t - h));
-    const double angle = scenario_.speed.angle_rad(t);
+    const double Wdot = (speed_rad_s(t + h, u) - speed_rad_s(std::max(0.0, t - h), u)) /
+                        (t + h - std::max(0.0, t - h));
+    const double angle = angle_rad(t, u);
     for (std::size_t j = 0; j < scenario_.unbalance.size(); ++j) {
       const auto& ub = scenario_.unbalance[j];
       const double ph = angle + ub.phase_rad, c = std::cos(ph), s = std::sin(ph);
@@ -264,14 +288,16 @@ bool RotorContinuousModel::jacobian(double t, const double* x, const double* u, 
   Map<MatrixXd> Jm(J, n_, n_);
   Jm = A_base_;
   const Map<const VectorXd> xm(x, nm_);
-  const double W = scenario_.speed.speed_rad_s(t);
+  const double W = speed_rad_s(t, u);
   if (scenario_.gyroscopics && W != 0.0) Jm.topLeftCorner(nm_, nm_) += W * models_.G_m;
   double i_A[4];
   currents(t, u, i_A);  // the currents do not depend on the integrated states
+  const double gain = amplifier_gain(t, u);
   for (int c = 0; c < 4; ++c) {
     const double xb = C_b_.row(c).dot(xm);
     double dfdx = 0.0, dfdi = 0.0;
     amb_force(c, xb, i_A[c], &dfdx, &dfdi);
+    dfdx *= gain;
     for (int i = 0; i < nm_; ++i) {
       const double bi = B_b_(i, c);
       if (bi == 0.0) continue;

@@ -24,6 +24,7 @@
 #include <memory>
 
 #include "core/plant/continuous_model.hpp"
+#include "core/plant/plant.hpp"
 #include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
 
@@ -44,7 +45,10 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   /// amb::ConfigError if the scenario refers to planes or exciters the rig does not have.
   RotorContinuousModel(const RotorModels& models, const RotorScenario& scenario);
 
-  static constexpr int kInputSize = 4 + 32 + 1;
+  /// The held input: [command V (4), amplifier transient coefficients (32), t_k, then plant::DriveState:
+  /// spin-down start s, spin-down rate rad/s^2, amplifiers-off time s, amplifiers-off ramp s].
+  static constexpr int kTk = 36, kSpinDownT0 = 37, kSpinDownRate = 38, kAmpsOffT0 = 39, kAmpsOffRamp = 40;
+  static constexpr int kInputSize = 41;
   /// 76: [x_m (20), x_s (32), x_f (24)] of (3.10), the amplifier states x_a excluded (see above).
   int state_size() const override { return n_; }
   int input_size() const override { return kInputSize; }
@@ -70,6 +74,13 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   /// a_ck = (C V)_k (V^-1 (x_a,c - x_ss u_c))_k, so that i_c(t) = (C x_ss) u_c + Re sum_k a_ck e^(l_k (t -
   /// t_k)). Real-time safe.
   void make_held_input(const double* u, const double* x_a, double t_k, double* hold) const noexcept;
+  /// Writes the drive's state into a held input. Real-time safe.
+  static void hold_drive(const plant::DriveState& d, double* hold) noexcept;
+  /// Speed and angle at t under the held input's drive state. Real-time safe.
+  double speed_rad_s(double t, const double* u) const noexcept;
+  double angle_rad(double t, const double* u) const noexcept;
+  /// 1 while the amplifiers are on, falling linearly to 0 over the off ramp. Real-time safe.
+  static double amplifier_gain(double t, const double* u) noexcept;
   /// Coil perturbation currents at time t from the held input (exact amplifier response). Real-time safe.
   void currents(double t, const double* u, double* i_A) const noexcept;
   /// Exact ZOH step of one amplifier over a sample: x_a <- Phi x_a + Gamma u (4 x 4, 4 x 1).

@@ -8,6 +8,12 @@ endforeach()
 # amb-link killed and restarted mid-run (restart_test.sh's second case; the first kills amb-shore).
 add_test(NAME integration_restart_link COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/restart_test.sh ${_bin} link)
 set_tests_properties(integration_restart_link PROPERTIES LABELS "faults;integration" TIMEOUT 300 RUN_SERIAL TRUE)
+# amb-rig stopped with SIGTERM mid-run: it lands the beam before it exits.
+add_test(NAME integration_landing_signal COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/landing_signal_test.sh ${_bin})
+set_tests_properties(integration_landing_signal PROPERTIES LABELS "faults;integration" TIMEOUT 300 RUN_SERIAL TRUE)
+# amb-monitor killed and restarted mid-run: the rig and the shore undisturbed, the new monitor logs on.
+add_test(NAME integration_restart_monitor COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/restart_test.sh ${_bin} monitor)
+set_tests_properties(integration_restart_monitor PROPERTIES LABELS "faults;integration" TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The fault suite (configs/faults/, tools/amb_faults.py): the beam's every fault and two of the rotor's.
 add_test(NAME faults_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults_test.sh ${_bin})

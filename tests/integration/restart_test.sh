@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# amb-shore (or, with a second argument "link", amb-link) killed mid-run (SIGKILL) in realtime, with [run]
-# restart = ["shore", "link"]: amb-run starts it again, the rig's watchdog trips at once and its fallback
+# amb-shore (or, with a second argument "link" or "monitor", amb-link or amb-monitor) killed mid-run (SIGKILL)
+# in realtime, with [run] restart = ["shore", "link", "monitor"]: amb-run starts it again, the rig's watchdog trips at once and its fallback
 # holds the beam through the gap, the new process joins, the shore synchronizes and takes over by a blend;
 # no touchdown, the peak well inside the clearance, and the run folder shows the gap (the safety section's
 # episode) and the handover.
@@ -21,6 +21,30 @@ rc=$?
 [ $rc = 0 ] || [ $rc = 3 ] || { cat "$OUT/run.log"; fail "amb-run exited $rc"; }
 grep -q "amb-$VICTIM died mid-run" "$OUT/run.log" || { cat "$OUT/run.log"; fail "amb-run did not see the kill"; }
 [ -s "$OUT/run/amb-$VICTIM.restart1.log" ] || fail "no log of the restarted amb-$VICTIM"
+if [ "$VICTIM" = monitor ]; then
+  # The rig and the shore go on as if nothing happened; the new monitor keeps the old log and logs on.
+  [ -s "$OUT/run/log.part1.h5" ] || { ls -l "$OUT/run"; fail "the dead monitor's log was not kept"; }
+  $PY - "$OUT/run/summary.json" "$OUT/run/log.h5" <<'PYEOF' || { cat "$OUT/run.log"; fail "the monitor's restart disturbed the run or lost its gap"; }
+import json, sys, h5py
+s = json.load(open(sys.argv[1]))
+r = s["monitor_restart"]
+assert r["restarts"] == 1 and r["previous_log"] == "log.part1.h5", r
+assert r["resumed_at_step"] > 0, r
+ev = [e for e in h5py.File(sys.argv[2])["events"][:] if e["kind"].decode().startswith("monitor_restart")]
+assert len(ev) == 1 and ev[0]["step"] == r["resumed_at_step"], ev
+t = s["streams"]["truth"]
+assert t["explained"] >= r["resumed_at_step"], t  # the gap is the restart's, not a loss
+sf = s["safety"]
+# Not disturbed: no long silence of the commands (a shore kill shows hundreds of samples), the shore in
+# control at the end, no touchdown.
+assert sf["max_command_age_steps"] < 50, sf["max_command_age_steps"]
+assert sf["final_mode"] == "shore", sf["final_mode"]
+assert s["touchdown_events"] == 0, s["touchdown_events"]
+print(f"monitor restarted: logging resumed at step {r['resumed_at_step']}, largest command age "
+      f"{sf['max_command_age_steps']} samples, {sf['watchdog_trips']} watchdog trips")
+PYEOF
+  exit 0
+fi
 $PY - "$OUT/run/summary.json" "$VICTIM" <<'PYEOF' || { cat "$OUT/run.log"; fail "the rig did not hold through the restart"; }
 import json, sys
 s = json.load(open(sys.argv[1]))

@@ -178,26 +178,27 @@ TEST_F(BeamModelTest, CoilEquationsAtHandComputedPoints) {
   double xdot[4];
   // u = 0.4 V: references equal the currents, v = 0.
   //   dI1/dt = (0 + 1.2 * 0.4 - 4.8) / 0.08 = -54;  dI2/dt = (0 - 0.8 * 1.1111 - 3.2) / 0.13333 = -30.6667
-  double u = 0.4;
-  ASSERT_TRUE(model_.derivatives(0.0, x, &u, xdot));
+  auto u = BeamModel::held_input(0.4);
+  ASSERT_TRUE(model_.derivatives(0.0, x, u.data(), xdot));
   EXPECT_DOUBLE_EQ(xdot[0], 0.1);
   EXPECT_NEAR(xdot[2], -54.0, 1e-9);
   EXPECT_NEAR(xdot[3], -30.666666666666667, 1e-9);
   EXPECT_NEAR(xdot[1], model_.acceleration(0.0, 0.004, 0.1, 1.2, 0.8), 1e-15);
   // u = 1 V: K (I* - I) = +-60 V, clipped to the 48 V supply.
   //   dI1/dt = (48 + 0.48 - 4.8) / 0.08 = 546;  dI2/dt = (-48 - 0.8889 - 3.2) / 0.13333 = -390.6667
-  u = 1.0;
-  ASSERT_TRUE(model_.derivatives(0.0, x, &u, xdot));
+  u[0] = 1.0;
+  ASSERT_TRUE(model_.derivatives(0.0, x, u.data(), xdot));
   EXPECT_NEAR(xdot[2], 546.0, 1e-9);
   EXPECT_NEAR(xdot[3], -390.66666666666667, 1e-9);
   // A command beyond the amplifier range is clipped to +-2 V before it sets the references.
-  double u_big = 50.0, u_lim = 2.0, xd_big[4], xd_lim[4];
-  ASSERT_TRUE(model_.derivatives(0.0, x, &u_big, xd_big));
-  ASSERT_TRUE(model_.derivatives(0.0, x, &u_lim, xd_lim));
+  const auto u_big = BeamModel::held_input(50.0), u_lim = BeamModel::held_input(2.0);
+  double xd_big[4], xd_lim[4];
+  ASSERT_TRUE(model_.derivatives(0.0, x, u_big.data(), xd_big));
+  ASSERT_TRUE(model_.derivatives(0.0, x, u_lim.data(), xd_lim));
   for (int i = 0; i < 4; ++i) EXPECT_EQ(xd_big[i], xd_lim[i]);
   // Outside the gap the model refuses the state (CVODE then retries).
   const double closed[4] = {0.016, 0.0, 1.0, 1.0};
-  EXPECT_FALSE(model_.derivatives(0.0, closed, &u, xdot));
+  EXPECT_FALSE(model_.derivatives(0.0, closed, u.data(), xdot));
 }
 
 TEST_F(BeamModelTest, AnalyticJacobianMatchesFiniteDifferences) {
@@ -208,20 +209,20 @@ TEST_F(BeamModelTest, AnalyticJacobianMatchesFiniteDifferences) {
                               {0.008, 0.3, 1.0, 1.0, -2.0},    {r + 2e-5, 0.01, 0.98, 0.98, 0.0},
                               {-r - 3e-5, 0.2, 1.5, 0.2, 1.0}, {r + 1e-5, -0.5, 1.0, 1.0, 0.0}};
   for (const auto& s : states) {
-    const double u = s[4];
+    const auto u = BeamModel::held_input(s[4]);
     double J[16];
-    ASSERT_TRUE(model_.jacobian(0.01, s, &u, J));
+    ASSERT_TRUE(model_.jacobian(0.01, s, u.data(), J));
     const double h[4] = {1e-9, 1e-7, 1e-7, 1e-7};
     for (int col = 0; col < 4; ++col) {
       double xp[4] = {s[0], s[1], s[2], s[3]}, xm[4] = {s[0], s[1], s[2], s[3]}, fp[4], fm[4];
       xp[col] += h[col];
       xm[col] -= h[col];
-      ASSERT_TRUE(model_.derivatives(0.01, xp, &u, fp));
-      ASSERT_TRUE(model_.derivatives(0.01, xm, &u, fm));
+      ASSERT_TRUE(model_.derivatives(0.01, xp, u.data(), fp));
+      ASSERT_TRUE(model_.derivatives(0.01, xm, u.data(), fm));
       for (int row = 0; row < 4; ++row) {
         const double fd = (fp[row] - fm[row]) / (2 * h[col]);
         EXPECT_NEAR(J[col * 4 + row], fd, 1e-5 * std::max(1.0, std::abs(fd)))
-            << "d f" << row << " / d x" << col << " at theta = " << s[0] << ", u = " << u;
+            << "d f" << row << " / d x" << col << " at theta = " << s[0] << ", u = " << u[0];
       }
     }
   }
@@ -323,12 +324,13 @@ TEST_F(BeamModelTest, APushedBeamBouncesOffTheRailWithRestitutionBelowOne) {
   Eigen::VectorXd x0(4);
   x0 << 0.0, 0.3, p_.bias_current_A, p_.bias_current_A;  // from the centre, pushed towards the upper rail
   integ.reset(0.0, x0);
-  const double r = p_.rail_angle_rad, h = 1e-5, u = 0.0;
+  const double r = p_.rail_angle_rad, h = 1e-5;
+  const auto u = BeamModel::held_input(0.0);
   bool in_contact = false;
   double prev_rate = x0[1];
   std::vector<double> v_in, v_out;  // normal velocities: into the rail > 0, away from it < 0
   for (int k = 1; k <= 20000 && v_out.size() < 2; ++k) {  // up to 0.2 s
-    ASSERT_TRUE(integ.advance(k * h, &u)) << integ.last_error();
+    ASSERT_TRUE(integ.advance(k * h, u.data())) << integ.last_error();
     const double th = integ.state()[0], rate = integ.state()[1];
     const double side = th > 0 ? 1.0 : -1.0;
     if (!in_contact && std::abs(th) > r) {
