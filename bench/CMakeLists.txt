@@ -41,4 +41,4 @@ target_link_libraries(monitor_feed_bench PRIVATE amb_experiment amb_dds amb_moni
 
 # Rotor TPF controller update (both axes) against the same controller as a dense state space and the PID.
 add_executable(tpf_bench tpf_bench.cpp)
-target_link_libraries(tpf_bench PRIVATE amb_control amb_rotor benchmark::benchmark amb_warnings)
+target_link_libraries(tpf_bench PRIVATE amb_design amb_control amb_rotor benchmark::benchmark amb_warnings)

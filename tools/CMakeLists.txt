@@ -1,6 +1,6 @@
 add_library(amb_tools_common STATIC run_table.cpp)
 target_include_directories(amb_tools_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(amb_tools_common PUBLIC nlohmann_json::nlohmann_json amb_warnings)
+target_link_libraries(amb_tools_common PUBLIC amb_monitor nlohmann_json::nlohmann_json amb_warnings)
 
 # The amb-sim loop: plant, lockstep cable and controller in one process (also driven by the tests).
 add_library(amb_sim_runner STATIC sim_runner.cpp)
@@ -16,6 +16,7 @@ target_link_libraries(amb-run PRIVATE amb_experiment amb_monitor amb_dds amb_too
 add_executable(amb-discovery-server amb_discovery_server_main.cpp)
 target_link_libraries(amb-discovery-server PRIVATE amb_dds CLI11::CLI11 spdlog::spdlog amb_warnings)
 
-add_executable(amb-design amb_design_main.cpp design_model.cpp design_tpf.cpp design_margin.cpp)
+add_executable(amb-design amb_design_main.cpp design_model.cpp design_tpf.cpp design_margin.cpp
+  design_regulator.cpp)
 target_link_libraries(amb-design PRIVATE amb_rotor amb_design amb_tpf amb_monitor amb_tools_common CLI11::CLI11
                       spdlog::spdlog)

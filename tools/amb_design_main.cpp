@@ -2,6 +2,7 @@
 //   amb-design model --rig RIG.toml --out DIR             build and export the rotor models (.mat) and report
 //   amb-design tpf --model design.mat --out tpf.mat       TPF by LMI path-following (dissertation 5.1.1)
 //   amb-design margin --experiment X.toml | --tpf tpf.mat  exact delay margins (tools/design_margin.hpp)
+//   amb-design regulator --experiment X.toml --out r.mat  the unbalance regulator (tools/design_regulator.hpp)
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -9,6 +10,7 @@
 #include "core/util/error.hpp"
 #include "tools/design_margin.hpp"
 #include "tools/design_model.hpp"
+#include "tools/design_regulator.hpp"
 #include "tools/design_tpf.hpp"
 
 int main(int argc, char** argv) {
@@ -48,6 +50,11 @@ int main(int argc, char** argv) {
   margin_cmd->add_option("--nodes", margin.nodes, "TPF: Chebyshev collocation nodes")->capture_default_str();
   margin_cmd->add_option("--sample-rate-hz", margin.sample_rate_hz,
                          "TPF: sample rate for the cable length (0: none)");
+  std::string regulator_experiment, regulator_out;
+  auto* regulator_cmd = app.add_subcommand(
+      "regulator", "unbalance regulator of an experiment's [controller.regulator] (sections 4.2, 5.2)");
+  regulator_cmd->add_option("--experiment", regulator_experiment, "experiment file")->required();
+  regulator_cmd->add_option("--out", regulator_out, "output .mat (Pi, Gam, M, Kx, Kw, ...)")->required();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -58,6 +65,7 @@ int main(int argc, char** argv) {
     if (*model_cmd) return amb::tools::design_model(rig, out_dir);
     if (*tpf_cmd) return amb::tools::design_tpf(model, out_mat, tpf);
     if (*margin_cmd) return amb::tools::design_margin(margin);
+    if (*regulator_cmd) return amb::tools::design_regulator(regulator_experiment, regulator_out);
   } catch (const amb::ConfigError& e) {
     spdlog::error("{}", e.what());
     return amb::kExitBadInput;

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <string>
 
+#include "core/monitor/regulation_table.hpp"
+
 namespace amb::tools {
 
 void print_result_table(const nlohmann::json& s) {
@@ -31,6 +33,10 @@ void print_result_table(const nlohmann::json& s) {
                     scale * c.value("vib_1x_m", 0.0), c.value("ctl_pkpk_V", 0.0), c.value("ctl_1x_V", 0.0));
       }
     }
+  }
+  if (s.contains("regulation") && s["regulation"].is_object()) {
+    std::printf("regulation, before and after (table 5.1):\n%s",
+                monitor::format_regulation_text(s["regulation"]).c_str());
   }
   std::printf("ISO 14839-2 zone %s, API 617 %s\n\n", s.value("iso14839_2_zone", "?").c_str(),
               s.value("api617_ok", false) ? "ok" : "exceeded");

@@ -1,6 +1,7 @@
 #include "core/design/controller_factory.hpp"
 
 #include <cmath>
+#include <numbers>
 
 #include "core/config/toml_reader.hpp"
 #include "core/control/observer_feedback.hpp"
@@ -11,6 +12,8 @@
 #include "core/design/beam_design.hpp"
 #include "core/design/rotor_design.hpp"
 #include "core/design/rotor_hinf.hpp"
+#include "core/design/unbalance_regulator.hpp"
+#include "core/control/regulator_controller.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/numerics/model_reduction.hpp"
 #include "core/rig/beam_rig.hpp"
@@ -19,6 +22,27 @@
 #include "core/util/error.hpp"
 
 namespace amb::control {
+
+UnbalanceRegulatorOptions regulator_options(const experiment::Experiment& e) {
+  const auto& reg = e.controller.regulator;
+  UnbalanceRegulatorOptions o;
+  o.target = parse_regulator_target(reg.target);
+  o.design_speed_rad_s = reg.design_speed_rpm * 2.0 * std::numbers::pi / 60.0;
+  o.loop_delay_steps =
+      e.controller.design_loop_delay_steps > 0 ? e.controller.design_loop_delay_steps : e.loop_steps;
+  o.sample_time_s = e.sample_time_s;
+  o.process_noise = e.controller.process_noise;
+  o.sensor_noise = e.controller.sensor_noise;
+  o.exosystem_noise = reg.exosystem_noise;
+  o.integral_gain = e.controller.integral_gain;
+  o.disturbance_noise = e.controller.disturbance_noise;
+  o.notch_hz = e.controller.notch_hz;
+  o.notch_quality = e.controller.notch_quality;
+  o.predictor = parse_tpf_predictor(e.controller.predictor);
+  o.on_at_s = reg.on_at_s;
+  o.ramp_s = reg.ramp_s;
+  return o;
+}
 
 std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
   const plant::PlantInfo& info = e.rig_info;
@@ -75,6 +99,20 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
     o.disturbance_noise = e.controller.disturbance_noise;
     std::vector<std::vector<int>> axes;
     for (const auto& a : rotor::kAxisChannels) axes.push_back({a[0], a[1]});
+    if (e.controller.regulator.enabled) {
+      // The unbalance regulator with this TPF as its stabilizing part (core/design/unbalance_regulator.hpp).
+      if (e.controller.reduced_order_per_axis > 0) {
+        throw ConfigError(
+            "controller.regulator: runs the TPF's full-order observer with the exosystem; it does not combine "
+            "with reduced_order_per_axis = " + std::to_string(e.controller.reduced_order_per_axis));
+      }
+      const UnbalanceRegulatorOptions ro = regulator_options(e);
+      UnbalanceRegulatorResult r = design_unbalance_regulator(models, gain.K, ro);
+      c = std::make_unique<RegulatorController>(std::move(r.design), static_cast<int>(info.sensor_channels.size()),
+                                                info.command_limit_V, info.sensor_limit_V);
+      c->configure();
+      return c;
+    }
     TpfAxisDesign design = design_tpf_axis(axis, gain.K, o);
     if (e.controller.reduced_order_per_axis > 0) {
       // The optional Hankel reduction of section 5.1.4: the axis controller as one LTI system, its

@@ -15,6 +15,8 @@
 //                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
 //                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
+//                 [controller.regulator] target = "displacement" | "force", design_speed_rpm, on_at_s,
+//                 ramp_s, exosystem_noise (tpf: the unbalance regulator);
 //                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host),
@@ -87,6 +89,16 @@ struct ControllerSettings {
   // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.
   double reference_step = 0.0;
   double reference_step_time_s = 0.0;
+  // tpf: [controller.regulator], the unbalance regulator of sections 4.2 and 5.2
+  // (core/control/regulator_controller.hpp) with this TPF as its stabilizing part.
+  struct Regulator {
+    bool enabled = false;               // the table is present
+    std::string target;                 // "displacement" (5.11) | "force" (5.12)
+    double design_speed_rpm = 0.0;      // the exosystem's (and the gyroscopic term's) speed
+    double on_at_s = 1.0;               // the regulator term is switched on here ...
+    double ramp_s = 0.1;                // ... and reaches full strength this much later
+    double exosystem_noise = 1e-2;      // N^2 per sample: the observer's random walk on the unbalance forces
+  } regulator;
 };
 
 /// Where amb-run's processes run and at which scheduling (`[run.placement.<process>]`, process one of rig,

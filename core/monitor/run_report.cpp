@@ -1,5 +1,6 @@
 // The run folder's report.md (see run_report.hpp).
 #include "core/monitor/run_report.hpp"
+#include "core/monitor/regulation_table.hpp"
 
 #include <sstream>
 
@@ -194,6 +195,11 @@ std::string format_report(const RunDescription& run, const RunSummary& rs, const
         << format_g(o["minor_m"].get<double>() * vs) << " |";
     }
     r << "\n";
+  }
+  if (summary.contains("regulation") && summary["regulation"].is_object()) {
+    r << "\n## Regulation: before and after (table 5.1)\n\nWindow `" << kRegulatorOffWindow
+      << "` (before the regulator is switched on) against `" << kRegulatorOnWindow << "` (settled after it).\n\n"
+      << format_regulation_markdown(summary["regulation"]);
   }
   if (rs.realtime) format_realtime(r, *rs.realtime, plots);
   if (rs.safety) format_safety(r, *rs.safety);

@@ -1,5 +1,6 @@
 // The run folder's numbers (definitions of every key in run_folder.hpp).
 #include "core/monitor/run_summary.hpp"
+#include "core/monitor/regulation_table.hpp"
 
 #include <algorithm>
 #include <array>
@@ -600,6 +601,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
   summary["stable"] = stable;
   summary["touchdown_events"] = touchdowns;
   summary["windows"] = jwindows;
+  summary["regulation"] = regulation_comparison(jwindows);
   summary["iso14839_2_zone"] = zone_name(worst);
   summary["judged_windows_without_samples"] = empty_judged_windows;
   summary["api617_ok"] = api_ok;

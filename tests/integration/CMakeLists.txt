@@ -13,6 +13,10 @@ set_tests_properties(integration_restart_link PROPERTIES LABELS "faults;integrat
 add_test(NAME faults_suite COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults_test.sh ${_bin})
 set_tests_properties(faults_suite PROPERTIES LABELS "faults;integration" TIMEOUT 600 RUN_SERIAL TRUE)
 
+# Issue 16's done-when figures: the displacement and the force regulator on short amb-sim runs.
+add_test(NAME regulation_done_when COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regulation_test.sh ${_bin})
+set_tests_properties(regulation_done_when PROPERTIES LABELS integration TIMEOUT 600)
+
 # Rig, link and shore in three network namespaces joined by veth pairs (skips without the privilege).
 add_test(NAME netns_three_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)

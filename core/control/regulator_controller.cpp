@@ -1,0 +1,155 @@
+#include "core/control/regulator_controller.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "core/util/error.hpp"
+
+namespace amb::control {
+
+RegulatorTarget parse_regulator_target(const std::string& name) {
+  if (name == "displacement") return RegulatorTarget::kDisplacement;
+  if (name == "force") return RegulatorTarget::kForce;
+  throw ConfigError("controller.regulator.target = \"" + name + "\": must be \"displacement\" or \"force\"");
+}
+
+const char* to_string(RegulatorTarget t) { return t == RegulatorTarget::kForce ? "force" : "displacement"; }
+
+RegulatorController::RegulatorController(RegulatorDesign design, int channels, double command_limit_V,
+                                         double sensor_limit_V)
+    : d_(std::move(design)),
+      channels_(channels),
+      command_limit_V_(command_limit_V),
+      sensor_limit_V_(sensor_limit_V) {}
+
+void RegulatorController::configure() {
+  const auto n = d_.Phi.rows(), m = d_.Gamma.cols(), p = d_.C.rows(), s = d_.Sd.rows();
+  auto require = [](bool ok, const char* what) {
+    if (!ok) throw std::invalid_argument(std::string("RegulatorController: ") + what);
+  };
+  require(d_.Phi.cols() == n && d_.Gamma.rows() == n && d_.C.cols() == n, "Phi, Gamma, C do not agree on n");
+  require(d_.Pd.rows() == n && d_.Pd.cols() == s && d_.Sd.cols() == s, "Pd, Sd do not agree on s");
+  require(m == p && m == channels_, "the model needs as many inputs and outputs as channels");
+  require(channels_ >= 1 && channels_ <= static_cast<int>(kMaxChannels), "1 to 8 channels");
+  require(d_.M.rows() == n + s && d_.M.cols() == p, "M must be (n + s) x p");
+  require(d_.Kx.rows() == m && d_.Kx.cols() == n, "Kx must be m x n");
+  require(d_.Kw0.rows() == m && d_.Kw0.cols() == s && d_.Kw.rows() == m && d_.Kw.cols() == s,
+          "Kw0 and Kw must be m x s");
+  require(d_.CPi.rows() == p && d_.CPi.cols() == s, "CPi must be p x s");
+  require(d_.L >= 1, "L must be >= 1");
+  require(d_.Kb.size() == 0 || (d_.Kb.rows() == m && d_.Kb.cols() == d_.L * m), "Kb must be m x (L m)");
+  xp_ = Eigen::VectorXd::Zero(n);
+  xf_ = Eigen::VectorXd::Zero(n);
+  scratch_ = Eigen::VectorXd::Zero(n);
+  wp_ = Eigen::VectorXd::Zero(s);
+  wf_ = Eigen::VectorXd::Zero(s);
+  e_ = Eigen::VectorXd::Zero(p);
+  u_ = Eigen::VectorXd::Zero(m);
+  q_ = Eigen::VectorXd::Zero(p);
+  y_ = Eigen::VectorXd::Zero(p);
+  assumed_ = Eigen::VectorXd::Zero(m);
+  buffer_ = Eigen::MatrixXd::Zero(m, d_.L);
+  history_ = Eigen::MatrixXd::Zero(m, kHistory);
+  buffer_step_.assign(static_cast<std::size_t>(d_.L), -1);
+  history_step_.assign(static_cast<std::size_t>(kHistory), -1);
+  notch_z_.assign(static_cast<std::size_t>(p), BiquadState{});
+}
+
+void RegulatorController::activate() {
+  xp_.setZero();
+  wp_.setZero();
+  wf_.setZero();
+  q_.setZero();
+  buffer_.setZero();
+  history_.setZero();
+  assumed_.setZero();
+  std::fill(buffer_step_.begin(), buffer_step_.end(), -1);
+  std::fill(history_step_.begin(), history_step_.end(), -1);
+  for (auto& z : notch_z_) z = BiquadState{};
+  assumed_step_ = -1;
+  head_ = 0;
+  last_good_y_ = ChannelVector{};
+  active_ = true;
+}
+
+void RegulatorController::update(const ControllerInput& in, ControllerOutput& out) noexcept {
+  const int p = channels_;
+  const auto n = d_.Phi.rows();
+  out.command_V.size = static_cast<std::size_t>(p);
+  out.saturated = false;
+  out.input_rejected = false;
+  for (int c = 0; c < p; ++c) out.command_V[static_cast<std::size_t>(c)] = 0.0;
+  if (!active_) return;
+  // What the coils really held over the last interval, when it is not what the prediction assumed (the
+  // rig's fallback, a blend, a late or lost command): the prediction is corrected by the difference, as the
+  // TPF does (tpf_controller.hpp).
+  const std::int64_t f = in.last_applied_from_step;
+  if (in.applied_command_V.size >= static_cast<std::size_t>(p)) {
+    bool differs = false;
+    for (int i = 0; i < p; ++i) {
+      const double v = in.applied_command_V[static_cast<std::size_t>(i)];
+      e_[i] = std::isfinite(v) ? v - assumed_[i] : 0.0;
+      differs = differs || e_[i] != 0.0;
+    }
+    if (differs) xp_.noalias() += d_.Gamma * e_;
+  } else if (f >= 0 && f != assumed_step_ && history_step_[static_cast<std::size_t>(f % kHistory)] == f) {
+    e_ = history_.col(f % kHistory) - assumed_;
+    xp_.noalias() += d_.Gamma * e_;
+  }
+  std::uint32_t missing = 0;
+  for (int i = 0; i < p; ++i) {
+    const auto c = static_cast<std::size_t>(i);
+    const double raw = c < in.sensor_V.size ? in.sensor_V[c] : kNoValue;
+    bool rejected = false;
+    const double y = accept_sensor_value(raw, sensor_limit_V_, last_good_y_[c], rejected);
+    if (rejected) missing |= 1u << i;
+    out.input_rejected = out.input_rejected || rejected;
+    y_[i] = advance(d_.notch, notch_z_[c], y);
+  }
+  e_ = y_;
+  e_.noalias() -= d_.C * xp_;
+  for (int i = 0; i < p; ++i)
+    if ((missing >> i) & 1u) e_[i] = 0.0;
+  xf_ = xp_;
+  xf_.noalias() += d_.M.topRows(n) * e_;
+  wf_ = wp_;
+  wf_.noalias() += d_.M.bottomRows(wf_.size()) * e_;
+  const double sigma = regulator_switch(d_, in.step);
+  u_.noalias() = d_.Kx * xf_;
+  u_.noalias() += d_.Kw0 * wf_;
+  if (sigma > 0.0) u_.noalias() += sigma * (d_.Kw * wf_);
+  if (d_.Kb.size() > 0) {
+    const auto m = buffer_.rows();
+    for (int j = 0; j < d_.L; ++j) u_.noalias() += d_.Kb.middleCols(j * m, m) * buffer_.col((head_ + j) % d_.L);
+  }
+  if (d_.ki > 0.0) u_.noalias() -= d_.ki * q_;
+  bool saturated = false;
+  for (int i = 0; i < p; ++i) {
+    const double v = bounded_command(u_[i], command_limit_V_, saturated);
+    u_[i] = v;
+    out.command_V[static_cast<std::size_t>(i)] = v;
+  }
+  out.saturated = saturated;
+  // Conditional integration against windup, of the output less the exosystem's steady part.
+  if (d_.ki > 0.0 && !saturated) {
+    q_.noalias() += d_.Ts * y_;
+    if (sigma > 0.0) q_.noalias() -= (d_.Ts * sigma) * (d_.CPi * wf_);
+  }
+  // The plant gets u[k-L] over this sample; then that slot takes u[k].
+  scratch_.noalias() = d_.Phi * xf_;
+  scratch_.noalias() += d_.Pd * wf_;
+  scratch_.noalias() += d_.Gamma * buffer_.col(head_);
+  xp_.swap(scratch_);
+  wp_.noalias() = d_.Sd * wf_;
+  assumed_ = buffer_.col(head_);
+  buffer_.col(head_) = u_;
+  history_.col(in.step % kHistory) = u_;
+  assumed_step_ = buffer_step_[static_cast<std::size_t>(head_)];
+  buffer_step_[static_cast<std::size_t>(head_)] = in.step;
+  history_step_[static_cast<std::size_t>(in.step % kHistory)] = in.step;
+  head_ = (head_ + 1) % d_.L;
+}
+
+void RegulatorController::deactivate() noexcept { active_ = false; }
+
+}  // namespace amb::control

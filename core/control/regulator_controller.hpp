@@ -1,0 +1,109 @@
+#pragma once
+// Unbalance compensation at constant speed: the output regulator of Lemma 4.2.2 with the TPF as its
+// stabilizing part (dissertation sections 4.2 and 5.2, figure 5.12), sampled for the shore computer.
+//
+// The design (core/design/unbalance_regulator.hpp, `amb-design regulator`) works on the two-axis design
+// model with gyroscopics at the design speed, sampled with the zero-order hold together with the
+// forward-whirl exosystem (5.9) of two unbalance planes, x[k+1] = Phi x + Gamma u[k-L] + Pd w, w[k+1] = Sd w.
+// Per sample k, with L the loop delay in samples and sigma the switch of the regulator term (0 before
+// on_step, a linear ramp to 1 over ramp_steps):
+//
+//   y_n   = notch(y[k])                                the TPF's sensor notch (5.1.2)
+//   e     = y_n - C xp                                 innovation (0 on a channel without a value)
+//   xf    = xp + Mx e,   wf = wp + Mw e                the augmented observer (4.16)-(4.17a), Kalman gain M
+//   u[k]  = Kx xf + Kw0 wf + sigma Kw wf               (4.17b): Kx = K e^{A L Ts} (TPF, truncated) and
+//           + Kb u_in_flight - ki q                    Kw = Gam Sd^L - Kx Pi (Gam e^{tau S} - kappa Pi);
+//                                                      full predictor: Kx = K Phi^L, Kw0 = K [Phi_a^L]_xw,
+//                                                      Kw = (Gam - K Pi) Sd^L, Kb the commands in flight
+//   q    += Ts (y_n - sigma C Pi wf)                   the TPF's integrator against gravity, fed with the
+//                                                      output less the exosystem's steady part C Pi w, so
+//                                                      that it does not fight the regulator at 1X
+//   xp    = Phi xf + Pd wf + Gamma u[k-L],  wp = Sd wf prediction with the command the plant gets now
+//   xp   += Gamma (u_applied - u_assumed)              when the rig reports that the coils held another
+//                                                      command (as the TPF, tpf_controller.hpp)
+//
+// Steady state, with the observer converged: x = Pi w + z, z -> 0, so the regulated output
+// e = Ce x + De u[k-L] = (Ce Pi + De Gam) w = 0 by (4.13b). For the displacement target Ce is the measured
+// output itself (C), so y_1X -> 0 whatever the model's error at 1X (the observer's exosystem is an
+// internal model driven by the innovation); the force target relies on the model's force at 1X.
+//
+// update() allocates nothing: every vector is sized in configure() (tests/control/regulator_controller_test.cpp
+// counts the allocations).
+#include <Eigen/Dense>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/control/biquad.hpp"
+#include "core/control/controller.hpp"
+
+namespace amb::control {
+
+enum class RegulatorTarget { kDisplacement, kForce };
+/// "displacement" or "force"; throws amb::ConfigError naming controller.regulator.target otherwise.
+RegulatorTarget parse_regulator_target(const std::string& name);
+const char* to_string(RegulatorTarget t);
+
+/// The sampled regulator, ready to run. n plant states, s exosystem states (the unbalance's 4 and, when the
+/// observer estimates an input disturbance, its m), m inputs, p = m outputs. Pi and Gam solve (4.13) for the
+/// unbalance's 4 columns.
+struct RegulatorDesign {
+  Eigen::MatrixXd Phi, Gamma, Pd, Sd, C;  ///< n x n, n x m, n x s, s x s, p x n
+  Eigen::MatrixXd M;                      ///< (n + s) x p, Kalman filter gain of the augmented model
+  Eigen::MatrixXd Kx, Kw0, Kw;            ///< m x n, m x s, m x s
+  Eigen::MatrixXd Kb;                     ///< m x (L m), full predictor only (else empty)
+  Eigen::MatrixXd CPi;                    ///< p x s: C Pi
+  Eigen::MatrixXd Pi, Gam;                ///< the solution of (4.13), n x 4 and m x 4 (for the record)
+  double ki = 0.0;
+  double Ts = 0.0;
+  int L = 1;
+  Biquad notch;
+  std::int64_t on_step = 0;     ///< first sample with sigma > 0
+  std::int64_t ramp_steps = 0;  ///< sigma reaches 1 after this many samples (0: a step)
+  RegulatorTarget target = RegulatorTarget::kDisplacement;
+  double design_speed_rad_s = 0.0;
+};
+
+/// The regulator's switch sigma at sample `step`. REAL-TIME SAFE.
+inline double regulator_switch(const RegulatorDesign& d, std::int64_t step) noexcept {
+  if (step < d.on_step) return 0.0;
+  if (d.ramp_steps <= 0) return 1.0;
+  const double r = static_cast<double>(step - d.on_step + 1) / static_cast<double>(d.ramp_steps);
+  return r < 1.0 ? r : 1.0;
+}
+
+class RegulatorController final : public Controller {
+ public:
+  /// channels: sensor index = command index = the design model's input and output index.
+  RegulatorController(RegulatorDesign design, int channels, double command_limit_V, double sensor_limit_V);
+
+  std::string name() const override { return "tpf_regulator"; }
+  /// Validates the shapes (std::invalid_argument) and sizes every buffer.
+  void configure() override;
+  void activate() override;
+  void update(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  void deactivate() noexcept override;
+  int loop_delay_steps() const override { return d_.L; }
+  int input_size() const override { return channels_; }
+  int output_size() const override { return channels_; }
+  const RegulatorDesign& design() const { return d_; }
+  /// The exosystem estimate wf of the last update (N per plane and axis: NDE x, NDE y, DE x, DE y).
+  const Eigen::VectorXd& exosystem_estimate() const { return wf_; }
+
+ private:
+  static constexpr std::int64_t kHistory = 512;
+  RegulatorDesign d_;
+  int channels_;
+  double command_limit_V_, sensor_limit_V_;
+  Eigen::VectorXd xp_, xf_, wp_, wf_, e_, u_, q_, y_, assumed_, scratch_;
+  Eigen::MatrixXd buffer_;   ///< m x L ring: column head_ holds u[k-L]
+  Eigen::MatrixXd history_;  ///< m x kHistory ring of the commands sent
+  std::vector<std::int64_t> buffer_step_, history_step_;
+  std::vector<BiquadState> notch_z_;
+  std::int64_t assumed_step_ = -1;
+  int head_ = 0;
+  ChannelVector last_good_y_{};
+  bool active_ = false;
+};
+
+}  // namespace amb::control

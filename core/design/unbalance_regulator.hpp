@@ -1,0 +1,78 @@
+#pragma once
+// The design of the unbalance regulator (dissertation sections 4.2 and 5.2) for the flexible rotor:
+//
+//  1. The plant: the two-axis design model (3.12) with gyroscopics at the design speed W
+//     (rotor::design_model(models, W): 36 states, control V in, sensor V out, channels NDEX NDEY DEX DEY).
+//     At 6000 rpm the gyroscopic term couples x and y, so the regulator is designed on both axes together
+//     even though the stabilizing TPF gain K is the single-axis design at standstill (5.1.2).
+//  2. The exosystem (5.9): two unbalance planes at the bearings (5.2.1: the planes where the rigid-body
+//     modes are seen), each a forward whirl w = [w_x; w_y], w' = [0 -W; W 0] w, entering as forces (N) at
+//     the NDE and DE bearing stations: P = [B_f(NDE) B_f(DE)]. The regulator knows only W and the model.
+//  3. The regulated output, per experiment:
+//       displacement (5.11)  e_d = C x           the sensors' reading of the rotor at the sensor planes (V)
+//       force (5.12)         e_f = K_x C_amb x_m + K_i g_a u(t - tau)   the AMB forces at the bearings (N)
+//  4. The augmented model [x; w] sampled with the zero-order hold at Ts (the exosystem block of e^{A_a Ts}
+//     is Sd = e^{S Ts}; Pd is exact for the sinusoid), and the regulator equations (4.13) in their sampled
+//     form Pi Sd = Phi Pi + Gamma Gam + Pd, 0 = Ce Pi + De Gam, solved by numerics::solve_regulator_equations
+//     (SLICOT SB04MD); no solution (an exosystem frequency at a transmission zero) is a ConfigError.
+//  5. The delay term Gam e^{tau S} with tau = L Ts: Gam Sd^L.
+//  6. The augmented observer (4.16)-(4.17a): a steady-state Kalman filter of [x; w] with the TPF's input and
+//     sensor noise covariances and a random walk of exosystem_noise (N^2 per sample) on w.
+//     With disturbance_noise > 0 the observer's exosystem also holds a constant input disturbance d (m
+//     states, d' = 0, entering as B d), which the command cancels (u -= d, as the TPF's option does).
+//  7. The stabilizing part kappa: the TPF gain K on both axes (block-diagonal, in the two-axis state order),
+//     with the predictor e^{A L Ts} = Phi^L of the model at the design speed (truncated) or the full
+//     predictor with the commands in flight.
+#include <Eigen/Dense>
+#include <string>
+
+#include "core/control/regulator_controller.hpp"
+#include "core/control/tpf_controller.hpp"
+#include "core/rotor/rotor_models.hpp"
+
+namespace amb::control {
+
+struct UnbalanceRegulatorOptions {
+  RegulatorTarget target = RegulatorTarget::kDisplacement;
+  double design_speed_rad_s = 0.0;  ///< W of the exosystem and of the gyroscopic term, > 0
+  int loop_delay_steps = 1;
+  double sample_time_s = 1.0 / 12000.0;
+  double process_noise = 5e-2;     ///< V^2, as TpfOptions
+  double sensor_noise = 1e-5;      ///< V^2
+  double exosystem_noise = 1e-2;   ///< N^2 per sample: how fast the observer follows the unbalance forces
+  double integral_gain = 50.0;     ///< ki of the TPF's integrator
+  /// > 0: the observer also estimates a constant disturbance at each input (gravity), a random walk of this
+  /// covariance per sample (V^2), and the command cancels it (as TpfOptions::disturbance_noise).
+  double disturbance_noise = 0.0;
+  double notch_hz = 1005.0;
+  double notch_quality = 3.0;
+  TpfOptions::Predictor predictor = TpfOptions::Predictor::kTruncated;
+  double on_at_s = 1.0;  ///< the regulator term is switched on here (4.17b with sigma = 1 after ramp_s)
+  double ramp_s = 0.1;
+};
+
+/// The design plus what `amb-design regulator` writes for the record.
+struct UnbalanceRegulatorResult {
+  RegulatorDesign design;
+  numerics::StateSpace plant;  ///< the continuous two-axis design model at the design speed
+  Eigen::MatrixXd P, S;        ///< continuous exosystem input (n x 4) and exosystem (4 x 4)
+  Eigen::MatrixXd Ce, De;      ///< the regulated output of the target
+  double residual = 0.0;       ///< of (4.13), numerics::solve_regulator_equations
+  double conditioning = 0.0;
+  double observer_spectral_radius = 0.0;  ///< of (Phi_a - M... ) the observer's error dynamics, < 1
+};
+
+/// The two-axis TPF gain: K (2 x 18, the axis design model's states and inputs NDE, DE) placed on the x and y
+/// axes of design_model's 36 states. Throws amb::ConfigError when K does not fit the axis model.
+Eigen::MatrixXd two_axis_gain(const rotor::RotorModels& models, const Eigen::MatrixXd& K_axis);
+
+/// Designs the regulator. Throws amb::ConfigError for a bad option (naming controller.regulator.<key> and the
+/// value) or no solution of (4.13); std::runtime_error when a Riccati equation fails.
+UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models, const Eigen::MatrixXd& K_axis,
+                                                    const UnbalanceRegulatorOptions& options);
+
+/// Writes the design as a .mat: Phi, Gamma, Pd, Sd, C, M, Kx, Kw0, Kw, Kb, Pi, Gam, Ce, De, A, B, P, S, Ts, L,
+/// design_speed_rad_s, residual, target.
+void write_regulator_design(const std::string& path, const UnbalanceRegulatorResult& r);
+
+}  // namespace amb::control
