@@ -4,12 +4,9 @@
 
 #include <cmath>
 
-#include "core/control/tpf_controller.hpp"
 #include "core/design/controller_factory.hpp"
 #include "core/design/unbalance_regulator.hpp"
 #include "core/experiment/experiment.hpp"
-#include "core/rig/rotor_config.hpp"
-#include "core/rotor/rotor_models.hpp"
 #include "core/util/error.hpp"
 
 namespace amb::tools {
@@ -18,17 +15,12 @@ int design_regulator(const std::string& experiment_file, const std::string& out_
   try {
     const experiment::Experiment e = experiment::load_experiment(experiment_file);
     const auto& reg = e.controller.regulator;
-    if (e.controller.kind != "tpf" || !reg.enabled) {
-      throw ConfigError(experiment_file + ": no [controller.regulator] under a controller of kind = \"tpf\"");
-    }
-    const auto models = rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table));
-    const control::TpfGain gain = control::load_tpf_gain(e.controller.tpf_file);
-    const control::UnbalanceRegulatorOptions o = control::regulator_options(e);
-    const control::UnbalanceRegulatorResult r = control::design_unbalance_regulator(models, gain.K, o);
+    const control::UnbalanceRegulatorResult r = control::design_experiment_regulator(e);
+    const int L = r.design.L;
     spdlog::info(
         "regulator: target {}, design speed {} rpm, loop delay {} samples, {} predictor; plant {} states, "
         "exosystem {} states",
-        reg.target, reg.design_speed_rpm, o.loop_delay_steps, e.controller.predictor, r.plant.states(),
+        reg.target, reg.design_speed_rpm, L, r.design.Kb.size() > 0 ? "full" : "truncated", r.plant.states(),
         r.design.Sd.rows());
     spdlog::info("regulator: (4.13) residual {:.3e}, conditioning {:.3e}; observer spectral radius {:.6f}",
                  r.residual, r.conditioning, r.observer_spectral_radius);

@@ -36,7 +36,7 @@ void print_result_table(const nlohmann::json& s) {
   }
   if (s.contains("regulation") && s["regulation"].is_object()) {
     std::printf("regulation, before and after (table 5.1):\n%s",
-                monitor::format_regulation_text(s["regulation"]).c_str());
+                monitor::format_regulation_text(s["regulation"], s.value("displacement_unit", "m")).c_str());
   }
   std::printf("ISO 14839-2 zone %s, API 617 %s\n\n", s.value("iso14839_2_zone", "?").c_str(),
               s.value("api617_ok", false) ? "ok" : "exceeded");

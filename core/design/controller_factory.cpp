@@ -44,6 +44,26 @@ UnbalanceRegulatorOptions regulator_options(const experiment::Experiment& e) {
   return o;
 }
 
+UnbalanceRegulatorResult design_experiment_regulator(const experiment::Experiment& e) {
+  if (!e.controller.regulator.enabled) {
+    throw ConfigError(e.file.string() + ": no [controller.regulator] (kind = \"tpf\" on the rotor, \"lqg\" on the beam)");
+  }
+  UnbalanceRegulatorOptions ro = regulator_options(e);
+  if (e.rig == "beam") {
+    const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
+    const LqgWeights w = default_beam_weights();
+    ro.process_noise = w.process_noise(0, 0);
+    ro.sensor_noise = w.sensor_noise(0, 0);
+    ro.integral_gain = 0.0;
+    ro.disturbance_noise = kBeamDisturbanceNoise_V2;
+    ro.notch_hz = 0.0;
+    ro.predictor = TpfOptions::Predictor::kFull;
+    return design_beam_regulator(params, ro);
+  }
+  const auto models = rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table));
+  return design_unbalance_regulator(models, load_tpf_gain(e.controller.tpf_file).K, ro);
+}
+
 std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
   const plant::PlantInfo& info = e.rig_info;
   const int design_delay =
@@ -144,6 +164,11 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
     o.loop_delay_steps = 1;
     o.command_limit_V = info.command_limit_V;
     c = std::make_unique<StateSpaceController>(std::move(d.controller), o);
+  } else if (e.rig == "beam" && e.controller.regulator.enabled) {
+    // The beam's unbalance regulator (chapter 6 at constant speed): its own full-predictor LQR in place of
+    // the LQG, the observer estimating the motor's weight as an input disturbance.
+    UnbalanceRegulatorResult r = design_experiment_regulator(e);
+    c = std::make_unique<RegulatorController>(std::move(r.design), 1, info.command_limit_V, info.sensor_limit_V);
   } else if (e.rig == "beam") {
     const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
     auto design = design_beam_lqg(params, design_delay, default_beam_weights());

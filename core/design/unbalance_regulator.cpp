@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/config/toml_reader.hpp"
+#include "core/design/beam_design.hpp"
 #include "core/numerics/discretize.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/numerics/regulator_equations.hpp"
@@ -54,13 +55,14 @@ MatrixXd two_axis_gain(const rotor::RotorModels& models, const MatrixXd& K_axis)
   return K;
 }
 
-UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models, const MatrixXd& K_axis,
-                                                    const UnbalanceRegulatorOptions& o) {
-  const double max_speed = models.rig.max_speed_rpm * 2.0 * std::numbers::pi / 60.0;
-  if (!(o.design_speed_rad_s > 0.0 && o.design_speed_rad_s <= max_speed)) {
-    bad_option("design_speed_rpm", o.design_speed_rad_s * 60.0 / (2.0 * std::numbers::pi),
-               "must be in (0, the rig file's max_speed_rpm = " + config::format_number(models.rig.max_speed_rpm) +
-                   "]");
+UnbalanceRegulatorResult design_output_regulator(const OutputRegulatorProblem& problem,
+                                                 const UnbalanceRegulatorOptions& o) {
+  problem.plant.validate();
+  const long n0 = problem.plant.states(), m0 = problem.plant.inputs();
+  if (problem.P.rows() != n0 || problem.S.rows() != problem.P.cols() || problem.S.cols() != problem.S.rows() ||
+      problem.Ce.cols() != n0 || problem.De.cols() != m0 || problem.K.rows() != m0 || problem.K.cols() != n0 ||
+      problem.plant.outputs() != m0) {
+    throw std::invalid_argument("design_output_regulator: the problem's matrices do not agree in size");
   }
   if (o.loop_delay_steps < 1 || o.loop_delay_steps > 1000)
     bad_option("design_loop_delay_steps", o.loop_delay_steps, "must be in [1, 1000]");
@@ -74,30 +76,17 @@ UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& mo
   if (!(o.ramp_s >= 0.0)) bad_option("ramp_s", o.ramp_s, "must be >= 0");
 
   UnbalanceRegulatorResult r;
+  r.plant = problem.plant;
+  r.P = problem.P;
+  r.S = problem.S;
+  r.Ce = problem.Ce;
+  r.De = problem.De;
   const double W = o.design_speed_rad_s, Ts = o.sample_time_s;
   const int L = o.loop_delay_steps;
-  r.plant = rotor::design_model(models, W);
-  const int n = r.plant.states(), m = r.plant.inputs(), p = r.plant.outputs(), s = 4;
+  const int n = r.plant.states(), m = r.plant.inputs(), p = r.plant.outputs(), s = static_cast<int>(r.S.rows());
   // With disturbance_noise > 0 the observer also carries a constant input disturbance d (gravity, m states)
   // as the TPF does: the observer's exosystem is then [w (4); d (m)], d' = 0, entering as B d.
   const int sd = o.disturbance_noise > 0.0 ? m : 0, sa = s + sd;
-  // (5.9), two planes: [w_x1, w_y1, w_x2, w_y2].
-  r.S = MatrixXd::Zero(s, s);
-  for (int j = 0; j < 2; ++j) {
-    r.S(2 * j, 2 * j + 1) = -W;
-    r.S(2 * j + 1, 2 * j) = W;
-  }
-  r.P = MatrixXd::Zero(n, s);
-  r.P.topRows(models.modal_states()) = models.B_bearing;  // forces at NDEX, NDEY, DEX, DEY
-  // The regulated output.
-  if (o.target == RegulatorTarget::kDisplacement) {
-    r.Ce = r.plant.C;
-    r.De = MatrixXd::Zero(p, m);
-  } else {
-    r.Ce = MatrixXd::Zero(m, n);
-    r.Ce.leftCols(models.modal_states()) = models.k_x.asDiagonal() * models.C_bearing;
-    r.De = (models.k_i * models.rig.amplifier.dc_gain_A_V).asDiagonal();
-  }
   // The augmented model [x; w; d] sampled with the zero-order hold.
   MatrixXd Aa = MatrixXd::Zero(n + sa, n + sa), Ba = MatrixXd::Zero(n + sa, m);
   Aa.topLeftCorner(n, n) = r.plant.A;
@@ -123,7 +112,7 @@ UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& mo
   d.CPi.leftCols(s) = d.C * d.Pi;
 
   // The stabilizing part and the regulator's term, (4.17b).
-  const MatrixXd K = two_axis_gain(models, K_axis);
+  const MatrixXd& K = problem.K;
   MatrixXd SdL = MatrixXd::Identity(s, s), PhiaL = MatrixXd::Identity(n + sa, n + sa);
   for (int i = 0; i < L; ++i) {
     SdL = Sd_w * SdL;
@@ -175,6 +164,69 @@ UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& mo
   return r;
 }
 
+
+UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models, const MatrixXd& K_axis,
+                                                    const UnbalanceRegulatorOptions& o) {
+  const double max_speed = models.rig.max_speed_rpm * 2.0 * std::numbers::pi / 60.0;
+  if (!(o.design_speed_rad_s > 0.0 && o.design_speed_rad_s <= max_speed)) {
+    bad_option("design_speed_rpm", o.design_speed_rad_s * 60.0 / (2.0 * std::numbers::pi),
+               "must be in (0, the rig file's max_speed_rpm = " + config::format_number(models.rig.max_speed_rpm) +
+                   "]");
+  }
+  const double W = o.design_speed_rad_s;
+  OutputRegulatorProblem q;
+  q.plant = rotor::design_model(models, W);
+  const int n = q.plant.states(), m = q.plant.inputs(), p = q.plant.outputs(), s = 4;
+  // (5.9), two planes: [w_x1, w_y1, w_x2, w_y2].
+  q.S = MatrixXd::Zero(s, s);
+  for (int j = 0; j < 2; ++j) {
+    q.S(2 * j, 2 * j + 1) = -W;
+    q.S(2 * j + 1, 2 * j) = W;
+  }
+  q.P = MatrixXd::Zero(n, s);
+  q.P.topRows(models.modal_states()) = models.B_bearing;  // forces at NDEX, NDEY, DEX, DEY
+  // The regulated output.
+  if (o.target == RegulatorTarget::kDisplacement) {
+    q.Ce = q.plant.C;
+    q.De = MatrixXd::Zero(p, m);
+  } else {
+    q.Ce = MatrixXd::Zero(m, n);
+    q.Ce.leftCols(models.modal_states()) = models.k_x.asDiagonal() * models.C_bearing;
+    q.De = (models.k_i * models.rig.amplifier.dc_gain_A_V).asDiagonal();
+  }
+  q.K = two_axis_gain(models, K_axis);
+  return design_output_regulator(q, o);
+}
+
+UnbalanceRegulatorResult design_beam_regulator(const plant::BeamParameters& beam,
+                                               const UnbalanceRegulatorOptions& o) {
+  const double max_speed = beam.motor_max_speed_rpm * 2.0 * std::numbers::pi / 60.0;
+  if (!(o.design_speed_rad_s > 0.0 && o.design_speed_rad_s <= max_speed)) {
+    bad_option("design_speed_rpm", o.design_speed_rad_s * 60.0 / (2.0 * std::numbers::pi),
+               "must be in (0, the rig file's motor.max_speed_rpm = " +
+                   config::format_number(beam.motor_max_speed_rpm) + "]");
+  }
+  if (o.target != RegulatorTarget::kDisplacement) {
+    throw ConfigError("controller.regulator.target = \"force\": the beam regulates its tilt angle");
+  }
+  const double W = o.design_speed_rad_s;
+  OutputRegulatorProblem q;
+  q.plant = beam_design_plant(beam);
+  const plant::BeamLinearModel lin = plant::BeamModel(beam, plant::SpeedProfile()).linearized();
+  q.S = MatrixXd::Zero(2, 2);
+  q.S(0, 1) = -W;
+  q.S(1, 0) = W;
+  q.P = lin.P;  // the unbalance torque (N m) as w_1
+  q.Ce = q.plant.C;
+  q.De = MatrixXd::Zero(1, 1);
+  const auto dz = numerics::c2d_zoh(q.plant.A, q.plant.B, o.sample_time_s);
+  const Eigen::Vector2d state_weight(1.0 / (1e-3 * 1e-3), 1.0 / (0.1 * 0.1));
+  q.K = -numerics::dlqr(dz.Ad, dz.Bd, state_weight.asDiagonal().toDenseMatrix(),
+                        MatrixXd::Constant(1, 1, 1.0 / (0.3 * 0.3)))
+             .K;
+  return design_output_regulator(q, o);
+}
+
 void write_regulator_design(const std::string& path, const UnbalanceRegulatorResult& r) {
   const RegulatorDesign& d = r.design;
   numerics::MatWriter w(path);
@@ -204,7 +256,6 @@ void write_regulator_design(const std::string& path, const UnbalanceRegulatorRes
   w.put("conditioning", r.conditioning);
   w.put("observer_spectral_radius", r.observer_spectral_radius);
   w.put_string("target", to_string(d.target));
-  w.put_strings("channels", {rotor::kRotorChannels.begin(), rotor::kRotorChannels.end()});
   w.close();
 }
 

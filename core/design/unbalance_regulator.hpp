@@ -28,6 +28,7 @@
 
 #include "core/control/regulator_controller.hpp"
 #include "core/control/tpf_controller.hpp"
+#include "core/plant/beam_model.hpp"
 #include "core/rotor/rotor_models.hpp"
 
 namespace amb::control {
@@ -62,6 +63,19 @@ struct UnbalanceRegulatorResult {
   double observer_spectral_radius = 0.0;  ///< of (Phi_a - M... ) the observer's error dynamics, < 1
 };
 
+/// A regulator problem in continuous time: the plant (A, B, C: m inputs, m outputs), the exosystem w' = S w
+/// entering as P w, the regulated output e = Ce x + De u(t - tau), and the stabilizing state feedback K of
+/// the undelayed plant (u = K x; the predictor over the loop delay is added by the design).
+struct OutputRegulatorProblem {
+  numerics::StateSpace plant;
+  Eigen::MatrixXd P, S, Ce, De, K;
+};
+
+/// Steps 4-7 above for any such problem (design_unbalance_regulator and design_beam_regulator set it up).
+/// Throws as design_unbalance_regulator, and std::invalid_argument when the matrices do not agree.
+UnbalanceRegulatorResult design_output_regulator(const OutputRegulatorProblem& problem,
+                                                 const UnbalanceRegulatorOptions& options);
+
 /// The two-axis TPF gain: K (2 x 18, the axis design model's states and inputs NDE, DE) placed on the x and y
 /// axes of design_model's 36 states. Throws amb::ConfigError when K does not fit the axis model.
 Eigen::MatrixXd two_axis_gain(const rotor::RotorModels& models, const Eigen::MatrixXd& K_axis);
@@ -70,6 +84,16 @@ Eigen::MatrixXd two_axis_gain(const rotor::RotorModels& models, const Eigen::Mat
 /// value) or no solution of (4.13); std::runtime_error when a Riccati equation fails.
 UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models, const Eigen::MatrixXd& K_axis,
                                                     const UnbalanceRegulatorOptions& options);
+
+/// The balancing beam of chapter 6 at a constant motor speed: the plant (6.8) in volts
+/// (beam_design_plant), the unbalance torque m_d r_d w^2 l_d sin(phi) as the exosystem w' = [0 -W; W 0] w
+/// entering as P of (6.8), the tilt angle (the sensor's reading) regulated. The stabilizing part is an LQR on
+/// the sampled plant with Bryson's weights of default_beam_weights (1 mrad, 0.1 rad/s, 0.3 V) and the full
+/// predictor over the loop delay; the observer estimates the motor's weight torque as an input disturbance.
+/// options.target must be kDisplacement; options.predictor, integral_gain, disturbance_noise and the noise
+/// covariances are the caller's (the factory sets the beam's). Throws as design_unbalance_regulator.
+UnbalanceRegulatorResult design_beam_regulator(const plant::BeamParameters& beam,
+                                               const UnbalanceRegulatorOptions& options);
 
 /// Writes the design as a .mat: Phi, Gamma, Pd, Sd, C, M, Kx, Kw0, Kw, Kb, Pi, Gam, Ce, De, A, B, P, S, Ts, L,
 /// design_speed_rad_s, residual, target.

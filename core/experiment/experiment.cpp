@@ -235,23 +235,32 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
           c.number("disturbance_noise", t.disturbance_noise,
                    config::in_range(0.0, command_range_V2, false, false,
                                     "the square of the rig file's command range"));
-      if (c.has("regulator")) {
-        TableReader g(c.table("regulator"), "controller.regulator");
-        auto& reg = e.controller.regulator;
-        const decltype(e.controller.regulator) defaults;
-        reg.enabled = true;
-        reg.target = g.string("target", std::nullopt, {"displacement", "force"});
-        reg.design_speed_rpm = g.number(
-            "design_speed_rpm", std::nullopt,
-            config::in_range(0.0, e.rig_info.max_speed_rad_s * 60.0 / (2.0 * std::numbers::pi), true, false,
-                             "the rig file's max_speed_rpm"));
-        const config::NumberCheck within_run = config::in_range(0.0, e.duration_s, false, false, "duration_s");
-        reg.on_at_s = g.number("on_at_s", defaults.on_at_s, within_run);
-        reg.ramp_s = g.number("ramp_s", defaults.ramp_s, within_run);
-        reg.exosystem_noise = g.number("exosystem_noise", defaults.exosystem_noise, weight);
-        g.finish();
-        c.put_table("regulator", g.resolved());
+    }
+    if (c.has("regulator")) {
+      // The unbalance regulator (sections 4.2, 5.2 and 6): on the rotor over the TPF, on the beam with its
+      // own predictor feedback in place of the LQG.
+      const bool beam_lqg = e.rig == "beam" && e.controller.kind == "lqg";
+      if (e.controller.kind != "tpf" && !beam_lqg) {
+        c.fail("regulator", "{...}", "needs kind = \"tpf\" (rotor) or kind = \"lqg\" (beam), not \"" +
+                                         e.controller.kind + "\"");
       }
+      TableReader g(c.table("regulator"), "controller.regulator");
+      auto& reg = e.controller.regulator;
+      const decltype(e.controller.regulator) defaults;
+      reg.enabled = true;
+      reg.target = g.string("target", std::nullopt, {"displacement", "force"});
+      if (beam_lqg && reg.target != "displacement")
+        g.fail("target", '"' + reg.target + '"', "the beam regulates its tilt angle: \"displacement\" only");
+      reg.design_speed_rpm = g.number(
+          "design_speed_rpm", std::nullopt,
+          config::in_range(0.0, e.rig_info.max_speed_rad_s * 60.0 / (2.0 * std::numbers::pi), true, false,
+                           "the rig file's max_speed_rpm"));
+      const config::NumberCheck within_run = config::in_range(0.0, e.duration_s, false, false, "duration_s");
+      reg.on_at_s = g.number("on_at_s", defaults.on_at_s, within_run);
+      reg.ramp_s = g.number("ramp_s", defaults.ramp_s, within_run);
+      reg.exosystem_noise = g.number("exosystem_noise", defaults.exosystem_noise, weight);
+      g.finish();
+      c.put_table("regulator", g.resolved());
     }
     c.finish();
     root.put_table("controller", c.resolved());

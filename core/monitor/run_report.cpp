@@ -199,7 +199,7 @@ std::string format_report(const RunDescription& run, const RunSummary& rs, const
   if (summary.contains("regulation") && summary["regulation"].is_object()) {
     r << "\n## Regulation: before and after (table 5.1)\n\nWindow `" << kRegulatorOffWindow
       << "` (before the regulator is switched on) against `" << kRegulatorOnWindow << "` (settled after it).\n\n"
-      << format_regulation_markdown(summary["regulation"]);
+      << format_regulation_markdown(summary["regulation"], summary.value("displacement_unit", "m"));
   }
   if (rs.realtime) format_realtime(r, *rs.realtime, plots);
   if (rs.safety) format_safety(r, *rs.safety);
