@@ -6,7 +6,8 @@
 //   BM_TpfAsStateSpace/L  the same controller as one dense discrete state-space system (its linear_model()
 //                         in a StateSpaceController): what a generic implementation would cost
 //   BM_PidUpdate          the decentralized PID baseline (4 channels, notch and low-pass)
-//   BM_RegulatorUpdate/L  the unbalance regulator (regulator_controller.hpp, force target at 6000 rpm, past its
+//   BM_RegulatorUpdate/L  the unbalance regulator (regulator_controller.hpp, force target at 6000 rpm, past
+//   its
 //                         switch): the two-axis augmented observer with the exosystem (40 states) and the
 //                         control law (4.17b), both axes; issue 16 budget: at most 3 x BM_TpfUpdate/L
 //   BM_FullRegulatorUpdate/L  the same with the full predictor
@@ -15,8 +16,8 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
-#include <numbers>
 #include <memory>
+#include <numbers>
 
 #include "core/control/pid_controller.hpp"
 #include "core/control/state_space_controller.hpp"

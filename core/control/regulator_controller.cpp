@@ -120,7 +120,8 @@ void RegulatorController::update(const ControllerInput& in, ControllerOutput& ou
   if (sigma > 0.0) u_.noalias() += sigma * (d_.Kw * wf_);
   if (d_.Kb.size() > 0) {
     const auto m = buffer_.rows();
-    for (int j = 0; j < d_.L; ++j) u_.noalias() += d_.Kb.middleCols(j * m, m) * buffer_.col((head_ + j) % d_.L);
+    for (int j = 0; j < d_.L; ++j)
+      u_.noalias() += d_.Kb.middleCols(j * m, m) * buffer_.col((head_ + j) % d_.L);
   }
   if (d_.ki > 0.0) u_.noalias() -= d_.ki * q_;
   bool saturated = false;

@@ -27,8 +27,8 @@
 // output itself (C), so y_1X -> 0 whatever the model's error at 1X (the observer's exosystem is an
 // internal model driven by the innovation); the force target relies on the model's force at 1X.
 //
-// update() allocates nothing: every vector is sized in configure() (tests/control/regulator_controller_test.cpp
-// counts the allocations).
+// update() allocates nothing: every vector is sized in configure()
+// (tests/control/regulator_controller_test.cpp counts the allocations).
 #include <Eigen/Dense>
 #include <cstdint>
 #include <string>

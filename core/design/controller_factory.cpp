@@ -6,6 +6,7 @@
 #include "core/config/toml_reader.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
+#include "core/control/regulator_controller.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/control/tpf_controller.hpp"
 #include "core/design/axis_controller.hpp"
@@ -13,7 +14,6 @@
 #include "core/design/rotor_design.hpp"
 #include "core/design/rotor_hinf.hpp"
 #include "core/design/unbalance_regulator.hpp"
-#include "core/control/regulator_controller.hpp"
 #include "core/numerics/mat_file.hpp"
 #include "core/numerics/model_reduction.hpp"
 #include "core/rig/beam_rig.hpp"
@@ -46,7 +46,8 @@ UnbalanceRegulatorOptions regulator_options(const experiment::Experiment& e) {
 
 UnbalanceRegulatorResult design_experiment_regulator(const experiment::Experiment& e) {
   if (!e.controller.regulator.enabled) {
-    throw ConfigError(e.file.string() + ": no [controller.regulator] (kind = \"tpf\" on the rotor, \"lqg\" on the beam)");
+    throw ConfigError(e.file.string() +
+                      ": no [controller.regulator] (kind = \"tpf\" on the rotor, \"lqg\" on the beam)");
   }
   UnbalanceRegulatorOptions ro = regulator_options(e);
   if (e.rig == "beam") {
@@ -123,12 +124,15 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
       // The unbalance regulator with this TPF as its stabilizing part (core/design/unbalance_regulator.hpp).
       if (e.controller.reduced_order_per_axis > 0) {
         throw ConfigError(
-            "controller.regulator: runs the TPF's full-order observer with the exosystem; it does not combine "
-            "with reduced_order_per_axis = " + std::to_string(e.controller.reduced_order_per_axis));
+            "controller.regulator: runs the TPF's full-order observer with the exosystem; it does not "
+            "combine "
+            "with reduced_order_per_axis = " +
+            std::to_string(e.controller.reduced_order_per_axis));
       }
       const UnbalanceRegulatorOptions ro = regulator_options(e);
       UnbalanceRegulatorResult r = design_unbalance_regulator(models, gain.K, ro);
-      c = std::make_unique<RegulatorController>(std::move(r.design), static_cast<int>(info.sensor_channels.size()),
+      c = std::make_unique<RegulatorController>(std::move(r.design),
+                                                static_cast<int>(info.sensor_channels.size()),
                                                 info.command_limit_V, info.sensor_limit_V);
       c->configure();
       return c;
@@ -168,7 +172,8 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
     // The beam's unbalance regulator (chapter 6 at constant speed): its own full-predictor LQR in place of
     // the LQG, the observer estimating the motor's weight as an input disturbance.
     UnbalanceRegulatorResult r = design_experiment_regulator(e);
-    c = std::make_unique<RegulatorController>(std::move(r.design), 1, info.command_limit_V, info.sensor_limit_V);
+    c = std::make_unique<RegulatorController>(std::move(r.design), 1, info.command_limit_V,
+                                              info.sensor_limit_V);
   } else if (e.rig == "beam") {
     const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
     auto design = design_beam_lqg(params, design_delay, default_beam_weights());

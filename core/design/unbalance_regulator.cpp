@@ -59,9 +59,9 @@ UnbalanceRegulatorResult design_output_regulator(const OutputRegulatorProblem& p
                                                  const UnbalanceRegulatorOptions& o) {
   problem.plant.validate();
   const long n0 = problem.plant.states(), m0 = problem.plant.inputs();
-  if (problem.P.rows() != n0 || problem.S.rows() != problem.P.cols() || problem.S.cols() != problem.S.rows() ||
-      problem.Ce.cols() != n0 || problem.De.cols() != m0 || problem.K.rows() != m0 || problem.K.cols() != n0 ||
-      problem.plant.outputs() != m0) {
+  if (problem.P.rows() != n0 || problem.S.rows() != problem.P.cols() ||
+      problem.S.cols() != problem.S.rows() || problem.Ce.cols() != n0 || problem.De.cols() != m0 ||
+      problem.K.rows() != m0 || problem.K.cols() != n0 || problem.plant.outputs() != m0) {
     throw std::invalid_argument("design_output_regulator: the problem's matrices do not agree in size");
   }
   if (o.loop_delay_steps < 1 || o.loop_delay_steps > 1000)
@@ -83,7 +83,8 @@ UnbalanceRegulatorResult design_output_regulator(const OutputRegulatorProblem& p
   r.De = problem.De;
   const double W = o.design_speed_rad_s, Ts = o.sample_time_s;
   const int L = o.loop_delay_steps;
-  const int n = r.plant.states(), m = r.plant.inputs(), p = r.plant.outputs(), s = static_cast<int>(r.S.rows());
+  const int n = r.plant.states(), m = r.plant.inputs(), p = r.plant.outputs(),
+            s = static_cast<int>(r.S.rows());
   // With disturbance_noise > 0 the observer also carries a constant input disturbance d (gravity, m states)
   // as the TPF does: the observer's exosystem is then [w (4); d (m)], d' = 0, entering as B d.
   const int sd = o.disturbance_noise > 0.0 ? m : 0, sa = s + sd;
@@ -102,8 +103,8 @@ UnbalanceRegulatorResult design_output_regulator(const OutputRegulatorProblem& p
   d.Gamma = dz.Bd.topRows(n);
   d.C = r.plant.C;
   const MatrixXd Pd_w = d.Pd.leftCols(s), Sd_w = d.Sd.topLeftCorner(s, s);
-  const auto sol = numerics::solve_regulator_equations(d.Phi, d.Gamma, Pd_w, Sd_w, r.Ce, r.De,
-                                                       MatrixXd::Zero(m, s));
+  const auto sol =
+      numerics::solve_regulator_equations(d.Phi, d.Gamma, Pd_w, Sd_w, r.Ce, r.De, MatrixXd::Zero(m, s));
   d.Pi = sol.Pi;
   d.Gam = sol.Gam;
   r.residual = sol.residual;
@@ -164,14 +165,13 @@ UnbalanceRegulatorResult design_output_regulator(const OutputRegulatorProblem& p
   return r;
 }
 
-
 UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models, const MatrixXd& K_axis,
                                                     const UnbalanceRegulatorOptions& o) {
   const double max_speed = models.rig.max_speed_rpm * 2.0 * std::numbers::pi / 60.0;
   if (!(o.design_speed_rad_s > 0.0 && o.design_speed_rad_s <= max_speed)) {
     bad_option("design_speed_rpm", o.design_speed_rad_s * 60.0 / (2.0 * std::numbers::pi),
-               "must be in (0, the rig file's max_speed_rpm = " + config::format_number(models.rig.max_speed_rpm) +
-                   "]");
+               "must be in (0, the rig file's max_speed_rpm = " +
+                   config::format_number(models.rig.max_speed_rpm) + "]");
   }
   const double W = o.design_speed_rad_s;
   OutputRegulatorProblem q;

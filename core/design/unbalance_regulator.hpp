@@ -38,10 +38,10 @@ struct UnbalanceRegulatorOptions {
   double design_speed_rad_s = 0.0;  ///< W of the exosystem and of the gyroscopic term, > 0
   int loop_delay_steps = 1;
   double sample_time_s = 1.0 / 12000.0;
-  double process_noise = 5e-2;     ///< V^2, as TpfOptions
-  double sensor_noise = 1e-5;      ///< V^2
-  double exosystem_noise = 1e-2;   ///< N^2 per sample: how fast the observer follows the unbalance forces
-  double integral_gain = 50.0;     ///< ki of the TPF's integrator
+  double process_noise = 5e-2;    ///< V^2, as TpfOptions
+  double sensor_noise = 1e-5;     ///< V^2
+  double exosystem_noise = 1e-2;  ///< N^2 per sample: how fast the observer follows the unbalance forces
+  double integral_gain = 50.0;    ///< ki of the TPF's integrator
   /// > 0: the observer also estimates a constant disturbance at each input (gravity), a random walk of this
   /// covariance per sample (V^2), and the command cancels it (as TpfOptions::disturbance_noise).
   double disturbance_noise = 0.0;
@@ -82,7 +82,8 @@ Eigen::MatrixXd two_axis_gain(const rotor::RotorModels& models, const Eigen::Mat
 
 /// Designs the regulator. Throws amb::ConfigError for a bad option (naming controller.regulator.<key> and the
 /// value) or no solution of (4.13); std::runtime_error when a Riccati equation fails.
-UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models, const Eigen::MatrixXd& K_axis,
+UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models,
+                                                    const Eigen::MatrixXd& K_axis,
                                                     const UnbalanceRegulatorOptions& options);
 
 /// The balancing beam of chapter 6 at a constant motor speed: the plant (6.8) in volts
@@ -95,8 +96,8 @@ UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& mo
 UnbalanceRegulatorResult design_beam_regulator(const plant::BeamParameters& beam,
                                                const UnbalanceRegulatorOptions& options);
 
-/// Writes the design as a .mat: Phi, Gamma, Pd, Sd, C, M, Kx, Kw0, Kw, Kb, Pi, Gam, Ce, De, A, B, P, S, Ts, L,
-/// design_speed_rad_s, residual, target.
+/// Writes the design as a .mat: Phi, Gamma, Pd, Sd, C, M, Kx, Kw0, Kw, Kb, Pi, Gam, Ce, De, A, B, P, S, Ts,
+/// L, design_speed_rad_s, residual, target.
 void write_regulator_design(const std::string& path, const UnbalanceRegulatorResult& r);
 
 }  // namespace amb::control

@@ -20,7 +20,9 @@ constexpr std::array<Quantity, 5> kQuantities = {{{"vib_pkpk_m", "vib pk-pk (um)
                                                   {"ctl_1x_V", "ctl 1X (V)", "ctl 1X (V)", 1.0},
                                                   {"force_1x_N", "force 1X (N)", "torque 1X (N m)", 1.0}}};
 
-const char* title(const Quantity& q, const std::string& unit) { return unit == "rad" ? q.beam_title : q.title; }
+const char* title(const Quantity& q, const std::string& unit) {
+  return unit == "rad" ? q.beam_title : q.title;
+}
 
 const json* find_window(const json& windows, const char* label) {
   if (!windows.is_array()) return nullptr;
@@ -43,7 +45,8 @@ std::string ratio(const json& r) { return r.is_number() ? number(100.0 * r.get<d
 json regulation_comparison(const json& windows) {
   const json* off = find_window(windows, kRegulatorOffWindow);
   const json* on = find_window(windows, kRegulatorOnWindow);
-  if (off == nullptr || on == nullptr || !off->contains("channels") || !on->contains("channels")) return nullptr;
+  if (off == nullptr || on == nullptr || !off->contains("channels") || !on->contains("channels"))
+    return nullptr;
   json channels = json::object();
   for (auto it = (*off)["channels"].begin(); it != (*off)["channels"].end(); ++it) {
     if (!(*on)["channels"].contains(it.key())) continue;
@@ -68,8 +71,9 @@ std::string format_regulation_markdown(const json& reg, const std::string& unit)
   for (auto it = reg["channels"].begin(); it != reg["channels"].end(); ++it) {
     for (const Quantity& q : kQuantities) {
       const std::string k = q.key;
-      s += "| " + it.key() + " | " + title(q, unit) + " | " + number(q.scale * it.value()[k + "_off"].get<double>()) +
-           " | " + number(q.scale * it.value()[k + "_on"].get<double>()) + " | " + ratio(it.value()[k + "_ratio"]) +
+      s += "| " + it.key() + " | " + title(q, unit) + " | " +
+           number(q.scale * it.value()[k + "_off"].get<double>()) + " | " +
+           number(q.scale * it.value()[k + "_on"].get<double>()) + " | " + ratio(it.value()[k + "_ratio"]) +
            " |\n";
     }
   }
@@ -86,8 +90,8 @@ std::string format_regulation_text(const json& reg, const std::string& unit) {
     for (const Quantity& q : kQuantities) {
       const std::string k = q.key;
       std::snprintf(line, sizeof line, "%-6s %-17s %12.4g %12.4g %9s\n", it.key().c_str(), title(q, unit),
-                    q.scale * it.value()[k + "_off"].get<double>(), q.scale * it.value()[k + "_on"].get<double>(),
-                    ratio(it.value()[k + "_ratio"]).c_str());
+                    q.scale * it.value()[k + "_off"].get<double>(),
+                    q.scale * it.value()[k + "_on"].get<double>(), ratio(it.value()[k + "_ratio"]).c_str());
       s += line;
     }
   }

@@ -20,7 +20,8 @@ nlohmann::json regulation_comparison(const nlohmann::json& windows);
 
 /// The table as Markdown (report.md), or as aligned plain text (the table amb-sim and amb-run print), in um
 /// and N (displacement_unit "m") or in urad and N m (the beam, "rad"). Empty for a null comparison.
-std::string format_regulation_markdown(const nlohmann::json& regulation, const std::string& displacement_unit);
+std::string format_regulation_markdown(const nlohmann::json& regulation,
+                                       const std::string& displacement_unit);
 std::string format_regulation_text(const nlohmann::json& regulation, const std::string& displacement_unit);
 
 }  // namespace amb::monitor

@@ -29,8 +29,9 @@ std::string exosystem_eigenvalues(const Eigen::Ref<const MatrixXd>& S) {
 }  // namespace
 
 RegulatorEquationsSolution solve_regulator_equations(
-    const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B, const Eigen::Ref<const MatrixXd>& P,
-    const Eigen::Ref<const MatrixXd>& S, const Eigen::Ref<const MatrixXd>& C, const Eigen::Ref<const MatrixXd>& D,
+    const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B,
+    const Eigen::Ref<const MatrixXd>& P, const Eigen::Ref<const MatrixXd>& S,
+    const Eigen::Ref<const MatrixXd>& C, const Eigen::Ref<const MatrixXd>& D,
     const Eigen::Ref<const MatrixXd>& Q, double rank_tolerance) {
   const char* fn = "solve_regulator_equations";
   detail::require_square(fn, "A", A);
@@ -42,7 +43,12 @@ RegulatorEquationsSolution solve_regulator_equations(
   detail::require_shape(fn, "D", D, m, m, "(m x m)");
   detail::require_shape(fn, "Q", Q, m, s, "(m x s)");
   for (const auto& [name, M] : {std::pair<const char*, const Eigen::Ref<const MatrixXd>*>{"A", &A},
-                                {"B", &B}, {"P", &P}, {"S", &S}, {"C", &C}, {"D", &D}, {"Q", &Q}}) {
+                                {"B", &B},
+                                {"P", &P},
+                                {"S", &S},
+                                {"C", &C},
+                                {"D", &D},
+                                {"Q", &Q}}) {
     detail::require_finite(fn, name, *M);
   }
   if (!(rank_tolerance > 0.0 && rank_tolerance < 1.0)) {
@@ -55,8 +61,9 @@ RegulatorEquationsSolution solve_regulator_equations(
     try {
       return solve_sylvester(minus_A, S, rhs);
     } catch (const std::runtime_error& e) {
-      throw ConfigError(std::string("the regulator equations (4.13) have no solution: an exosystem eigenvalue (") +
-                        exosystem_eigenvalues(S) + ") is a pole of the plant (" + e.what() + ")");
+      throw ConfigError(
+          std::string("the regulator equations (4.13) have no solution: an exosystem eigenvalue (") +
+          exosystem_eigenvalues(S) + ") is a pole of the plant (" + e.what() + ")");
     }
   };
   const MatrixXd Pi0 = sylvester(P);
@@ -89,8 +96,10 @@ RegulatorEquationsSolution solve_regulator_equations(
   if (!(cond > rank_tolerance)) {
     std::ostringstream os;
     os.precision(4);
-    os << "the regulator equations (4.13) have no solution: an exosystem eigenvalue (" << exosystem_eigenvalues(S)
-       << ") is a transmission zero of the plant from the inputs to the regulated outputs (smallest singular value "
+    os << "the regulator equations (4.13) have no solution: an exosystem eigenvalue ("
+       << exosystem_eigenvalues(S)
+       << ") is a transmission zero of the plant from the inputs to the regulated outputs (smallest singular "
+          "value "
        << sigma_min << " against terms of size " << term_scale << ", ratio " << cond << " below "
        << rank_tolerance << ")";
     throw ConfigError(os.str());

@@ -28,8 +28,8 @@
 // Solvability (Hautus): for every eigenvalue lambda of S, [A - lambda I, B; C, D] must be nonsingular, i.e.
 // lambda is no transmission zero of (A, B, C, D). Then the m s system is nonsingular; it is singular exactly
 // when some lambda is a transmission zero (or an uncontrollable / unobservable mode meets lambda). Its
-// smallest singular value is measured against the size of the terms that make it, ||C|| max ||Pi_ij|| + ||D||:
-// at a transmission zero they cancel to rounding.
+// smallest singular value is measured against the size of the terms that make it, ||C|| max ||Pi_ij|| +
+// ||D||: at a transmission zero they cancel to rounding.
 //
 // Throws std::invalid_argument for dimension mismatches or non-finite entries; amb::ConfigError "the
 // regulator equations (4.13) have no solution: ..." when an eigenvalue of S is an eigenvalue of A (SB04MD

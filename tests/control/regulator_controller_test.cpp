@@ -32,8 +32,8 @@ class RegulatorTest : public ::testing::Test {
     delete models_;
     delete gain_;
   }
-  static UnbalanceRegulatorOptions options(RegulatorTarget target, int L,
-                                           TpfOptions::Predictor predictor = TpfOptions::Predictor::kTruncated) {
+  static UnbalanceRegulatorOptions options(
+      RegulatorTarget target, int L, TpfOptions::Predictor predictor = TpfOptions::Predictor::kTruncated) {
     UnbalanceRegulatorOptions o;
     o.target = target;
     o.design_speed_rad_s = k6000rpm;
@@ -147,7 +147,8 @@ TEST_F(RegulatorTest, SwitchIsOffBeforeOnAtAndRampsToOne) {
 
 TEST_F(RegulatorTest, UpdateDoesNotAllocate) {
   for (auto predictor : {TpfOptions::Predictor::kTruncated, TpfOptions::Predictor::kFull}) {
-    const auto r = design_unbalance_regulator(*models_, gain_->K, options(RegulatorTarget::kForce, 8, predictor));
+    const auto r =
+        design_unbalance_regulator(*models_, gain_->K, options(RegulatorTarget::kForce, 8, predictor));
     RegulatorController c(r.design, 4, 10.0, 10.0);
     c.configure();
     c.activate();

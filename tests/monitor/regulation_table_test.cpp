@@ -9,14 +9,18 @@ namespace {
 using nlohmann::json;
 
 json window(const std::string& label, double vib_1x_m, double ctl_1x_V, double force_1x_N) {
-  json c = {{"vib_pkpk_m", 2.0 * vib_1x_m}, {"vib_1x_m", vib_1x_m}, {"ctl_pkpk_V", 2.0 * ctl_1x_V},
-            {"ctl_1x_V", ctl_1x_V},         {"force_1x_N", force_1x_N}};
+  json c = {{"vib_pkpk_m", 2.0 * vib_1x_m},
+            {"vib_1x_m", vib_1x_m},
+            {"ctl_pkpk_V", 2.0 * ctl_1x_V},
+            {"ctl_1x_V", ctl_1x_V},
+            {"force_1x_N", force_1x_N}};
   return {{"label", label}, {"channels", {{"NDEX", c}, {"DEX", c}}}};
 }
 
 TEST(RegulationTable, RatiosOfTheOnWindowToTheOffWindow) {
-  const json windows = json::array({window("lift_off", 9e-6, 1.0, 9.0), window("regulator_off", 2e-6, 0.04, 10.0),
-                                    window("regulator_on", 1e-8, 0.01, 0.0)});
+  const json windows =
+      json::array({window("lift_off", 9e-6, 1.0, 9.0), window("regulator_off", 2e-6, 0.04, 10.0),
+                   window("regulator_on", 1e-8, 0.01, 0.0)});
   const json r = regulation_comparison(windows);
   ASSERT_TRUE(r.is_object());
   EXPECT_EQ(r["off_window"], "regulator_off");

@@ -34,7 +34,7 @@ TEST(RegulatorEquations, GoldenAgainstKroneckerSolve) {
   const SmallPlant p;
   const auto sol = solve_regulator_equations(p.A, p.B, p.P, p.S, p.C, p.D, p.Q);
   // An independent computation: the unknowns [vec Pi; vec Gam] of (4.13) as one Kronecker-product linear
-  // system, solved by numpy (/usr/bin/python3 with python3-numpy):
+  // system, solved by numpy (/usr/bin/python3 tests/numerics/golden/regulator_equations.py):
   //   top = [kron(S', I3) - kron(I2, A), -kron(I2, B)],  bottom = [kron(I2, C), kron(I2, D)]
   //   x = solve([top; bottom], [vec P; -vec Q])
   MatrixXd Pi(3, 2), Gam(1, 2);
@@ -80,7 +80,8 @@ TEST(RegulatorEquations, ResidualOfALargerSampledPlant) {
   MatrixXd C = MatrixXd::Zero(m, n);
   C(0, 0) = 1.0;
   C(1, 3) = 1.0;
-  const auto sol = solve_regulator_equations(Phi, Gamma, Pd, Sd, C, MatrixXd::Zero(m, m), MatrixXd::Zero(m, s));
+  const auto sol =
+      solve_regulator_equations(Phi, Gamma, Pd, Sd, C, MatrixXd::Zero(m, m), MatrixXd::Zero(m, s));
   EXPECT_LT(sol.residual, 1e-10);
   EXPECT_LT((sol.Pi * Sd - Phi * sol.Pi - Gamma * sol.Gam - Pd).norm(), 1e-10 * Pd.norm());
   EXPECT_LT((C * sol.Pi).norm(), 1e-10 * sol.Pi.norm());
