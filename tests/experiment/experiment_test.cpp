@@ -59,12 +59,29 @@ TEST(ReferenceStep, StepsAtItsTimeInSensorVolts) {
 
 TEST(Windows, TransientsAreReportedButNotJudged) {
   const Experiment e = load_experiment("configs/experiments/demo.toml");
-  ASSERT_EQ(e.windows.size(), 3u);
+  ASSERT_EQ(e.windows.size(), 5u);
   EXPECT_EQ(e.windows[0].label, "lift_off");
   EXPECT_FALSE(e.windows[0].judged);
   EXPECT_TRUE(e.windows[1].judged);
+  EXPECT_EQ(e.windows[2].label, "regulator_off");
+  EXPECT_FALSE(e.windows[3].judged);  // the regulator's switch
+  EXPECT_EQ(e.windows[4].label, "regulator_on");
   EXPECT_EQ(e.loop_steps, 8);
   EXPECT_EQ(e.rig, "rotor");
+}
+
+TEST(Regulator, TheDemoSwitchesTheForceRegulatorOnAtItsSpeed) {
+  const Experiment e = load_experiment("configs/experiments/demo.toml");
+  EXPECT_TRUE(e.controller.regulator.enabled);
+  EXPECT_EQ(e.controller.regulator.target, "force");
+  EXPECT_EQ(e.controller.regulator.design_speed_rpm, 4000.0);
+  EXPECT_EQ(e.controller.regulator.on_at_s, 2.5);
+  EXPECT_FALSE(load_experiment("configs/experiments/rotor_regulation_none.toml").controller.regulator.enabled);
+  // Without the table's defaults named: ramp and exosystem noise are filled in.
+  const Experiment f = load_experiment("configs/experiments/rotor_regulation_displacement.toml");
+  EXPECT_EQ(f.controller.regulator.ramp_s, 0.1);
+  EXPECT_EQ(f.controller.regulator.exosystem_noise, 1e-2);
+  EXPECT_NE(resolved_toml(f).find("exosystem_noise"), std::string::npos);
 }
 
 TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
@@ -202,7 +219,7 @@ TEST(Ranges, ANumberOutsideItsRangeIsRefusedNamingTheKeyTheValueAndTheRange) {
       {"demo.toml", "from_rpm = 0.0", "from_rpm = 1e308",
        {"plant.speed.from_rpm = 1e+308", "must be in [0, 18000]", "max_speed_rpm"}},
       // The root table.
-      {"demo.toml", "duration_s = 3.0", "duration_s = 1e308", {"duration_s = 1e+308", "must be in (0, 3600]"}},
+      {"demo.toml", "duration_s = 3.5", "duration_s = 1e308", {"duration_s = 1e+308", "must be in (0, 3600]"}},
       // [plant]: the rig's clearance (0.25 mm), its AMBs' load capacity, its stations.
       {"demo.toml", "force_law = \"nonlinear\"", "initial_nde_x_m = 1e-3",
        {"plant.initial_nde_x_m = 0.001", "must be in [-0.00025, 0.00025]", "touchdown.clearance_m"}},
@@ -229,6 +246,21 @@ TEST(Ranges, ANumberOutsideItsRangeIsRefusedNamingTheKeyTheValueAndTheRange) {
       {"demo.toml", "kind = \"tpf\" ", "reference_step = 0.01\nkind = \"tpf\"",
        {"controller.reference_step = 0.01", "clearance, in m"}},
       {"demo.toml", "kind = \"tpf\" ", "notch_hz = 7000\nkind = \"tpf\"", {"controller.notch_hz = 7000", "Nyquist"}},
+      // [controller.regulator]: the rig's speed, the run's times.
+      {"rotor_regulation_force.toml", "design_speed_rpm = 6000.0", "design_speed_rpm = 1e308",
+       {"controller.regulator.design_speed_rpm = 1e+308", "must be in (0, 18000]", "max_speed_rpm"}},
+      {"rotor_regulation_force.toml", "on_at_s = 1.0", "on_at_s = 1e308",
+       {"controller.regulator.on_at_s = 1e+308", "must be in [0, 2]", "duration_s"}},
+      {"rotor_regulation_force.toml", "ramp_s = 0.1", "ramp_s = 0.1\nexosystem_noise = 0",
+       {"controller.regulator.exosystem_noise = 0", "must be in [1e-08, 1e+08]"}},
+      {"rotor_regulation_force.toml", "kind = \"tpf\"\n", "kind = \"pid\"\n",
+       {"controller.regulator", "needs kind = \"tpf\" (rotor)", "not \"pid\""}},
+      {"rotor_regulation_force.toml", "target = \"force\"", "target = \"vibration\"",
+       {"controller.regulator.target = \"vibration\""}},
+      {"beam_regulation_685rpm.toml", "design_speed_rpm = 685.0", "design_speed_rpm = 1300",
+       {"controller.regulator.design_speed_rpm = 1300", "must be in (0, 1200]"}},
+      {"beam_regulation_685rpm.toml", "target = \"displacement\"", "target = \"force\"",
+       {"controller.regulator.target = \"force\"", "tilt angle"}},
       // [link.*]: delays, loss, jitter, outages, and the loop delay they make.
       {"demo.toml", "cable_length_km = 67.0", "cable_length_km = 1e308",
        {"link.uplink.cable_length_km = 1e+308", "must be in [0, 40075]"}},
@@ -242,7 +274,7 @@ TEST(Ranges, ANumberOutsideItsRangeIsRefusedNamingTheKeyTheValueAndTheRange) {
       {"demo.toml", "[[windows]]", "[link.uplink.jitter]\ndistribution = \"normal\"\nstd_s = 1e308\n[[windows]]",
        {"link.uplink.jitter.std_s = 1e+308", "must be in [0, 1]"}},
       // [[windows]], [monitor], [dds]
-      {"demo.toml", "t0_s = 2.5", "t0_s = -1e308", {"windows[2].t0_s = -1e+308", "must be in [0, 3)"}},
+      {"demo.toml", "t0_s = 2.0", "t0_s = -1e308", {"windows[2].t0_s = -1e+308", "must be in [0, 3.5)"}},
       {"demo.toml", "[[windows]]", "[monitor]\nstatus_period_s = 1e308\n[[windows]]",
        {"monitor.status_period_s = 1e+308", "must be in (0, 3600]"}},
       {"demo.toml", "[[windows]]", "[dds]\nshore_domain = 1000\n[[windows]]",

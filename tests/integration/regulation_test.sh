@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The done-when figures of issue 16 on short lockstep runs of amb-sim (tests/integration/configs/
+# The done-when figures of issue 16 on short lockstep runs of amb-sim (tests/integration/overlays/
 # regulation_short.toml over the 6000 rpm experiments, 6 samples of loop delay): in the regulator_on window
 # the regulated quantity's 1X is at most 10 % of its regulator_off value on every channel (the displacement
 # regulator: the vibration's 1X; the force regulator: the AMB force's 1X), the force regulator cuts the 1X
@@ -9,7 +9,7 @@ BIN=$1
 OUT=$(mktemp -d /tmp/amb_it_regulation.XXXXXX)
 trap 'rm -rf "$OUT"' EXIT
 for target in displacement force; do
-  "$BIN/amb-sim" "$ROOT/configs/experiments/rotor_regulation_$target.toml" --overlay "$CFG/regulation_short.toml" \
+  "$BIN/amb-sim" "$ROOT/configs/experiments/rotor_regulation_$target.toml" --overlay "$ROOT/tests/integration/overlays/regulation_short.toml" \
     --out "$OUT/$target" --no-plots > "$OUT/$target.log" 2>&1 || { cat "$OUT/$target.log"; fail "amb-sim ($target) exited $?"; }
 done
 $PY - "$OUT/displacement/summary.json" "$OUT/force/summary.json" <<'PYEOF' || fail "the regulation figures are not met"
