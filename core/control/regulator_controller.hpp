@@ -1,6 +1,7 @@
 #pragma once
 // Unbalance compensation at constant speed: the output regulator of Lemma 4.2.2 with the TPF as its
-// stabilizing part (dissertation sections 4.2 and 5.2, figure 5.12), sampled for the shore computer.
+// stabilizing part (dissertation sections 4.2 and 5.2, figure 5.12), sampled for the shore computer. The
+// same run-time law serves the beam (chapter 6), with its full-predictor LQR as the stabilizing part.
 //
 // The design (core/design/unbalance_regulator.hpp, `amb-design regulator`) works on the two-axis design
 // model with gyroscopics at the design speed, sampled with the zero-order hold together with the
@@ -14,7 +15,9 @@
 //   u[k]  = Kx xf + Kw0 wf + sigma Kw wf               (4.17b): Kx = K e^{A L Ts} (TPF, truncated) and
 //           + Kb u_in_flight - ki q                    Kw = Gam Sd^L - Kx Pi (Gam e^{tau S} - kappa Pi);
 //                                                      full predictor: Kx = K Phi^L, Kw0 = K [Phi_a^L]_xw,
-//                                                      Kw = (Gam - K Pi) Sd^L, Kb the commands in flight
+//                                                      Kw = (Gam - K Pi) Sd^L, Kb the commands in flight;
+//                                                      Kw0 holds -I on an input disturbance d (gravity)
+//                                                      when the observer carries one
 //   q    += Ts (y_n - sigma C Pi wf)                   the TPF's integrator against gravity, fed with the
 //                                                      output less the exosystem's steady part C Pi w, so
 //                                                      that it does not fight the regulator at 1X
@@ -87,7 +90,8 @@ class RegulatorController final : public Controller {
   int input_size() const override { return channels_; }
   int output_size() const override { return channels_; }
   const RegulatorDesign& design() const { return d_; }
-  /// The exosystem estimate wf of the last update (N per plane and axis: NDE x, NDE y, DE x, DE y).
+  /// The exosystem estimate wf of the last update (the rotor: N per plane and axis, NDE x, NDE y, DE x, DE y,
+  /// then the input disturbance in V when the observer carries it).
   const Eigen::VectorXd& exosystem_estimate() const { return wf_; }
 
  private:

@@ -1,5 +1,6 @@
 #pragma once
-// The design of the unbalance regulator (dissertation sections 4.2 and 5.2) for the flexible rotor:
+// The design of the unbalance regulator (dissertation sections 4.2 and 5.2) for the flexible rotor (steps
+// 4-7 serve the beam's too, design_beam_regulator below):
 //
 //  1. The plant: the two-axis design model (3.12) with gyroscopics at the design speed W
 //     (rotor::design_model(models, W): 36 states, control V in, sensor V out, channels NDEX NDEY DEX DEY).
@@ -55,12 +56,13 @@ struct UnbalanceRegulatorOptions {
 /// The design plus what `amb-design regulator` writes for the record.
 struct UnbalanceRegulatorResult {
   RegulatorDesign design;
-  numerics::StateSpace plant;  ///< the continuous two-axis design model at the design speed
-  Eigen::MatrixXd P, S;        ///< continuous exosystem input (n x 4) and exosystem (4 x 4)
+  numerics::StateSpace plant;  ///< the continuous plant (the rotor's two-axis model at the design speed)
+  Eigen::MatrixXd P, S;        ///< continuous exosystem input (n x s) and exosystem (s x s), unbalance only
   Eigen::MatrixXd Ce, De;      ///< the regulated output of the target
   double residual = 0.0;       ///< of (4.13), numerics::solve_regulator_equations
-  double conditioning = 0.0;
-  double observer_spectral_radius = 0.0;  ///< of (Phi_a - M... ) the observer's error dynamics, < 1
+  double conditioning = 0.0;   ///< of (4.13)'s linear system, numerics::solve_regulator_equations
+  /// Spectral radius of the observer's error dynamics Phi_a (I - M C_a) (Phi_a, C_a of [x; w; d]), < 1.
+  double observer_spectral_radius = 0.0;
 };
 
 /// A regulator problem in continuous time: the plant (A, B, C: m inputs, m outputs), the exosystem w' = S w

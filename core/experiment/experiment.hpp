@@ -16,7 +16,7 @@
 //                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
 //                 [controller.regulator] target = "displacement" | "force", design_speed_rpm, on_at_s,
-//                 ramp_s, exosystem_noise (tpf: the unbalance regulator);
+//                 ramp_s, exosystem_noise (the unbalance regulator: tpf on the rotor, lqg on the beam);
 //                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host),
@@ -89,8 +89,9 @@ struct ControllerSettings {
   // y - r), in the rig's displacement unit (m or rad), at reference_step_time_s. 0: regulate to centre.
   double reference_step = 0.0;
   double reference_step_time_s = 0.0;
-  // tpf: [controller.regulator], the unbalance regulator of sections 4.2 and 5.2
-  // (core/control/regulator_controller.hpp) with this TPF as its stabilizing part.
+  // [controller.regulator], the unbalance regulator of sections 4.2 and 5.2
+  // (core/control/regulator_controller.hpp): on the rotor (kind = "tpf") with this TPF as its stabilizing
+  // part, on the beam (kind = "lqg") with a full-predictor LQR in place of the LQG.
   struct Regulator {
     bool enabled = false;               // the table is present
     std::string target;                 // "displacement" (5.11) | "force" (5.12)

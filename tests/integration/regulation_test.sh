@@ -28,5 +28,22 @@ for path, quantity in ((sys.argv[1], "vib_1x_m"), (sys.argv[2], "force_1x_N")):
             ok = ok and c["ctl_1x_V_ratio"] <= 0.40
 sys.exit(0 if ok else 1)
 PYEOF
+# amb-design regulator: the design amb-shore makes, written as a .mat whose (4.13) residual is small; an
+# experiment without [controller.regulator] is bad input (exit status 2, naming the file).
+"$BIN/amb-design" regulator --experiment "$ROOT/configs/experiments/rotor_regulation_force.toml" --out "$OUT/r.mat" \
+  > "$OUT/design.log" 2>&1 || { cat "$OUT/design.log"; fail "amb-design regulator exited $?"; }
+$PY - "$OUT/r.mat" <<'PYEOF' || fail "the regulator's .mat does not solve (4.13)"
+import sys, numpy as np, scipy.io as sio
+m = sio.loadmat(sys.argv[1])
+Pi, Gam, Phi, Gamma, Sd, C, De = (m[k] for k in ("Pi", "Gam", "Phi", "Gamma", "Sd", "Ce", "De"))
+Pd, Sw = m["Pd"][:, :4], Sd[:4, :4]
+a = np.linalg.norm(Pi @ Sw - Phi @ Pi - Gamma @ Gam - Pd) / np.linalg.norm(Pd)
+b = np.linalg.norm(C @ Pi + De @ Gam) / (np.linalg.norm(C) * np.linalg.norm(Pi) + np.linalg.norm(De) * np.linalg.norm(Gam))
+print(f"(4.13) from the .mat, by numpy: {a:.2e} {b:.2e}")
+sys.exit(0 if a < 1e-8 and b < 1e-8 else 1)
+PYEOF
+"$BIN/amb-design" regulator --experiment "$ROOT/configs/experiments/rotor_regulation_none.toml" --out "$OUT/n.mat" > "$OUT/none.log" 2>&1
+rc=$?
+[ $rc -eq 2 ] && grep -q "no \[controller.regulator\]" "$OUT/none.log" || { cat "$OUT/none.log"; fail "no regulator: exit $rc"; }
 echo "regulation ok"
 exit 0
