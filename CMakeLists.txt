@@ -40,6 +40,9 @@ find_library(MATIO_LIB matio REQUIRED)
 find_library(SLICOT_LIB slicot REQUIRED)
 find_library(SDPA_LIB sdpa REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
+find_package(ZLIB REQUIRED)  # crc32 of the UDP hardware frames (core/hardware/udp_frame.cpp)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(COMEDI REQUIRED IMPORTED_TARGET comedilib)  # the DAQ backend (core/hardware/comedi_*)
 
 add_library(amb_sundials INTERFACE)
 target_link_libraries(amb_sundials INTERFACE ${SUNDIALS_CVODE} ${SUNDIALS_NVECSERIAL}

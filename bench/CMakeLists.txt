@@ -42,3 +42,9 @@ target_link_libraries(monitor_feed_bench PRIVATE amb_experiment amb_dds amb_moni
 # Rotor TPF controller update (both axes) against the same controller as a dense state space and the PID.
 add_executable(tpf_bench tpf_bench.cpp)
 target_link_libraries(tpf_bench PRIVATE amb_control amb_rotor benchmark::benchmark amb_warnings)
+
+# [hardware] kind = "udp_io": the backend's exchange per sample against amb-io-sim, against a raw UDP round
+# trip of the frames' sizes in the same run (a plain command; see the file's header).
+add_executable(udp_exchange_bench udp_exchange_bench.cpp)
+target_link_libraries(udp_exchange_bench PRIVATE amb_hardware amb_experiment amb_util CLI11::CLI11
+                      nlohmann_json::nlohmann_json amb_warnings)

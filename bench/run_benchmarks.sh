@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs every benchmark binary that exists in BUILD_DIR/bin (builds nothing: beam_bench, link_bench,
-# rotor_bench, monitor_bench, monitor_feed_bench, dds_hop_bench, link_accuracy_bench and any other
+# rotor_bench, monitor_bench, monitor_feed_bench, dds_hop_bench, link_accuracy_bench, udp_exchange_bench and any other
 # *_bench), then bench/lockstep_throughput.sh, and prints their figures and a summary block of medians and
 # ratios. dds_hop_bench and lockstep_throughput.sh also run secured (DDS Security, keys from tools/amb_pki.sh
 # in the output folder), beside the unsecured cases of the same run. Called by `./amb bench`.
@@ -96,7 +96,7 @@ EOF
 }
 
 # --- Google Benchmark binaries -------------------------------------------------------------------------
-KNOWN=(beam_bench link_bench rotor_bench monitor_bench monitor_feed_bench dds_hop_bench link_accuracy_bench)
+KNOWN=(beam_bench link_bench rotor_bench monitor_bench monitor_feed_bench dds_hop_bench link_accuracy_bench udp_exchange_bench)
 for name in beam_bench link_bench rotor_bench; do
   if [[ ! -x "$BIN/$name" ]]; then
     SKIPPED+=("$name (not built: $BIN/$name)")
@@ -190,6 +190,17 @@ if [[ -x "$BIN/link_accuracy_bench" ]]; then
 else
   SKIPPED+=("link_accuracy_bench (not built: $BIN/link_accuracy_bench)")
   banner "link_accuracy_bench: skipped, $BIN/link_accuracy_bench not found"
+fi
+
+# --- udp_exchange_bench (a plain command: UdpBackend against amb-io-sim, a raw UDP round trip beside it) ------
+if [[ -x "$BIN/udp_exchange_bench" && -x "$BIN/amb-io-sim" ]]; then
+  if run udp_exchange_bench "$BIN/udp_exchange_bench" --json "$OUT/udp_exchange_bench.json"; then
+    SUMMARY+=("udp_exchange_bench ([hardware] udp_io: step + measure against amb-io-sim vs a raw UDP round trip):")
+    while IFS= read -r line; do SUMMARY+=("  $line"); done < <(grep -E '^(udp_io_exchange|raw_udp_rtt|ratio)' "$OUT/udp_exchange_bench.txt")
+  fi
+else
+  SKIPPED+=("udp_exchange_bench (not built: $BIN/udp_exchange_bench and $BIN/amb-io-sim)")
+  banner "udp_exchange_bench: skipped, $BIN/udp_exchange_bench or $BIN/amb-io-sim not found"
 fi
 
 # --- any other benchmark binary ---------------------------------------------------------------------------

@@ -4,6 +4,7 @@
 #   numerics ; plant (interfaces, beam ODE) <- rotor (FE model) <- backend (CVODE, simulated plants) ;
 #   control (run-time controllers) <- design (rig-specific design, loop analysis, the controller factory);
 #   tpf (the LMI synthesis of the TPF gain) ;
+#   backend <- hardware (UDP board, Comedi card, the board emulator) ;
 #   link (cable, lockstep resolution) ; monitor (log, metrics, run folder) ; dds (participants, conversions).
 add_subdirectory(util)
 add_subdirectory(numerics)
@@ -14,6 +15,7 @@ add_subdirectory(experiment)
 add_subdirectory(plant)
 add_subdirectory(rotor)
 add_subdirectory(backend)
+add_subdirectory(hardware)
 add_subdirectory(control)
 add_subdirectory(tpf)
 add_subdirectory(design)

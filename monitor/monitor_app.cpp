@@ -231,6 +231,11 @@ int MonitorApp::run() {
   spdlog::info("amb-monitor: log closed with {} truth samples; writing the run folder", truth_count_);
   monitor::RunExtras extras;
   extras.summary_extra["producer"] = "amb-run";
+  // [hardware]: on a board or a card the rig has no plant truth; its truth stream carries the sensors' view.
+  extras.summary_extra["hardware"] = e_.hardware.kind;
+  extras.summary_extra["plant_truth"] = e_.hardware.simulated();
+  if (!e_.hardware.simulated())
+    extras.summary_extra["sample_source"] = "sensors (hardware " + e_.hardware.kind + ": no plant truth)";
   if (interrupted) extras.summary_extra["interrupted"] = true;
   extras.summary_extra["log_batches"] = {
       {"rig", {{"received", rig_batches_.received}, {"lost", rig_batches_.lost}}},

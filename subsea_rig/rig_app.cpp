@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "core/backend/plant_factory.hpp"
+#include "core/hardware/rig_backend.hpp"
 #include "core/dds/convert.hpp"
 #include "core/dds/placement.hpp"
 
@@ -18,7 +18,7 @@ constexpr auto kHousekeepingPeriod = std::chrono::milliseconds(100);
 
 RigApp::RigApp(const experiment::Experiment& e, const std::string& partition) : e_(e) {
   spdlog::info("amb-rig: placement: {}", dds::place_process(e_, "rig"));
-  plant_ = plant::make_plant(e_);
+  plant_ = hardware::make_rig_backend(e_);
   dp_ = std::make_unique<dds::Participant>(
       dds::participant_options(e_, e_.dds.subsea_domain, "amb-rig", partition));
   if (e_.dds.security_dir.empty())
@@ -85,8 +85,11 @@ int RigApp::run() {
     });
     hk.start();
     rc = e_.mode == "lockstep" ? run_lockstep() : run_realtime();
+    // Outputs to zero and the amplifier off at the end of every run, whatever ended it.
+    plant_->zero_outputs();
     hk.stop();
   }
+  if (!e_.hardware.simulated()) report_hardware();
   if (e_.mode != "lockstep") log_trailing_commands();
   // The partial last batch, then let the monitor acknowledge every batch before we say we are done.
   sensor_->drain(std::chrono::seconds(10));
@@ -126,12 +129,44 @@ int RigApp::run_lockstep() {
       }
       command_->wait(std::chrono::milliseconds(100));
     }
-    if (loop_->apply_and_step(k) != RigStep::kOk) {
+    if (const RigStep st = loop_->apply_and_step(k); st != RigStep::kOk) {
+      if (st == RigStep::kBackendFault) return safe_stop(k);
       spdlog::error("amb-rig: plant step {} failed: {}", k, plant_->last_error());
       return 1;
     }
   }
   return 0;
+}
+
+int RigApp::safe_stop(std::int64_t k) {
+  // The simplest safe state that works on hardware today: outputs to zero at once and the run ends.
+  plant_->zero_outputs();
+  spdlog::error("amb-rig: hardware fault at step {}: {}; outputs zeroed, amplifier disabled, run stopped", k,
+                plant_->health().fault_reason);
+  return 1;
+}
+
+void RigApp::report_hardware() {
+  const plant::BackendHealth& h = plant_->health();
+  spdlog::info(
+      "amb-rig: hardware {}: {} sensor frames ok, {} missing, {} late, {} out of sequence, {} duplicated, {} CRC "
+      "failed, {} malformed; the board refused {} command frames; fault {}",
+      e_.hardware.kind, h.frames_ok, h.missing, h.late, h.out_of_sequence, h.duplicated, h.crc_failed, h.malformed,
+      h.board_bad_frames, h.fault ? h.fault_reason : "none");
+  if (const LatencyHistogram* x = plant_->exchange_times(); x != nullptr && x->count() > 0)
+    spdlog::info("amb-rig: hardware exchange (command sent to sensor frame received) over {} samples: p50 {:.1f} us, "
+                 "p99 {:.1f} us, max {:.1f} us",
+                 x->count(), 1e-3 * static_cast<double>(x->quantile_ns(0.5)),
+                 1e-3 * static_cast<double>(x->quantile_ns(0.99)), 1e-3 * static_cast<double>(x->max_ns()));
+  // One line for scripts (tests/integration/hardware_test.sh).
+  spdlog::info(
+      "amb-rig: hardware health {{\"frames_ok\": {}, \"missing\": {}, \"late\": {}, \"out_of_sequence\": {}, "
+      "\"duplicated\": {}, \"crc_failed\": {}, \"malformed\": {}, \"board_bad_frames\": {}, \"fault\": {}, "
+      "\"exchange_p50_s\": {:.3e}, \"exchange_p99_s\": {:.3e}}}",
+      h.frames_ok, h.missing, h.late, h.out_of_sequence, h.duplicated, h.crc_failed, h.malformed, h.board_bad_frames,
+      h.fault ? "true" : "false",
+      plant_->exchange_times() ? 1e-9 * static_cast<double>(plant_->exchange_times()->quantile_ns(0.5)) : 0.0,
+      plant_->exchange_times() ? 1e-9 * static_cast<double>(plant_->exchange_times()->quantile_ns(0.99)) : 0.0);
 }
 
 void RigApp::log_trailing_commands() {
@@ -164,7 +199,8 @@ int RigApp::run_realtime() {
     next.tv_sec = deadline / 1000000000LL;
     next.tv_nsec = deadline % 1000000000LL;
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
-    if (loop_->realtime_step(k, deadline) != RigStep::kOk) {
+    if (const RigStep st = loop_->realtime_step(k, deadline); st != RigStep::kOk) {
+      if (st == RigStep::kBackendFault) return safe_stop(k);
       spdlog::error("amb-rig: plant step {} failed: {}", k, plant_->last_error());
       return 1;
     }

@@ -33,6 +33,10 @@ class RigApp {
   /// Realtime, after the last step: logs the commands still arriving (the link releases the answers to the
   /// last samples up to a loop delay later) until the line has been quiet for a while.
   void log_trailing_commands();
+  /// A hardware fault at step k (plant::BackendHealth::fault): outputs to zero, the run ends (exit 1).
+  int safe_stop(std::int64_t k);
+  /// Hardware backends: the link's counters and the exchange time, logged at the end of the run.
+  void report_hardware();
 
   const experiment::Experiment& e_;
   std::unique_ptr<plant::PlantBackend> plant_;

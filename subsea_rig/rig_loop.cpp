@@ -84,6 +84,7 @@ RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   counters_.step = k + 1;
   counters_.touchdown_events = truth_.touchdown_events;
   box_.write(counters_);
+  if (plant_.health().fault) return RigStep::kBackendFault;
   return st == plant::StepStatus::kOk ? RigStep::kOk : RigStep::kPlantFailed;
 }
 

@@ -51,7 +51,8 @@ struct RigCounters {
   std::uint32_t rig_mode = 0;         // amb::msg::kRigMode* of the last step
 };
 
-enum class RigStep { kOk, kPlantFailed };
+/// kBackendFault: the hardware backend reported a fault (plant::BackendHealth::fault): the rig's safe state.
+enum class RigStep { kOk, kPlantFailed, kBackendFault };
 
 class RigLoop {
  public:

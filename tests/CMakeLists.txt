@@ -9,6 +9,8 @@ amb_add_tests(config LIBS amb_config)
 amb_add_tests(rig LIBS amb_rig)
 amb_add_tests(plant LIBS amb_plant amb_backend)
 amb_add_tests(backend LIBS amb_backend)
+# The hardware backends: UDP frames, the UDP backend against the board emulator, Comedi through a fake card.
+amb_add_tests(hardware LIBS amb_hardware amb_backend Threads::Threads)
 amb_add_tests(rotor LIBS amb_rotor)
 amb_add_tests(control LIBS amb_control amb_design amb_tpf amb_backend)
 # The delay-margin test analyses experiment files (load_experiment, make_controller) and ISO 14839-3 zones.

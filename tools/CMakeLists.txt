@@ -19,3 +19,7 @@ target_link_libraries(amb-discovery-server PRIVATE amb_dds CLI11::CLI11 spdlog::
 add_executable(amb-design amb_design_main.cpp design_model.cpp design_tpf.cpp design_margin.cpp)
 target_link_libraries(amb-design PRIVATE amb_rotor amb_design amb_tpf amb_monitor amb_tools_common CLI11::CLI11
                       spdlog::spdlog)
+
+# The UDP I/O board emulator for [hardware] kind = "udp_io" (core/hardware/io_board.hpp).
+add_executable(amb-io-sim amb_io_sim_main.cpp)
+target_link_libraries(amb-io-sim PRIVATE amb_hardware amb_backend CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)

@@ -167,6 +167,7 @@ int main(int argc, char** argv) {
 
   int result = 0;
   std::string failure;
+  amb::Subprocess io_sim;  // amb-io-sim, for [hardware] kind = "udp_io"
   try {
     amb::dds::ParticipantOptions o;
     o.qos_file = exp.dds.qos_file;
@@ -185,6 +186,14 @@ int main(int argc, char** argv) {
     amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_subsea(subsea, amb::dds::kExperimentControlTopic, "state");
     amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_shore(shore, amb::dds::kExperimentControlTopic, "state");
 
+    // [hardware] kind = "udp_io" with io_sim.start: the board emulator first, beside the rig (it is no DDS
+    // process: it serves until the end of the run, then writes io_sim.json into the run folder).
+    const bool rig_here = std::any_of(children.begin(), children.end(), [](const Child& c) { return c.name == "rig"; });
+    if (exp.hardware.kind == "udp_io" && exp.hardware.io_sim.start && rig_here) {
+      io_sim = spawn(bin_dir / "amb-io-sim", {"--config", resolved.string(), "--out", fs::absolute(out).string()},
+                     out / "amb-io-sim.log");
+      spdlog::info("started amb-io-sim (pid {}), log {}", io_sim.pid(), (out / "amb-io-sim.log").string());
+    }
     for (auto& c : children) {
       std::vector<std::string> args{"--config", resolved.string(), "--partition", partition};
       if (c.name == "monitor") args.insert(args.end(), {"--out", fs::absolute(out).string()});
@@ -332,6 +341,11 @@ int main(int argc, char** argv) {
     for (auto& c : children) {
       c.process.wait();
     }
+  }
+  if (io_sim.pid() > 0) {  // the board emulator outlives the rig (the rig's last frame zeroes its outputs)
+    io_sim.kill(SIGTERM);
+    io_sim.wait();
+    spdlog::info("amb-io-sim: {}", io_sim.status() ? amb::describe_wait_status(*io_sim.status()) : "?");
   }
   for (auto& c : children)
     spdlog::info("{}: {}", c.binary, c.exited() ? amb::describe_wait_status(c.status()) : "not started");

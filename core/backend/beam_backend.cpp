@@ -41,6 +41,7 @@ void BeamPlantModel::reset(BeamPlantState& s) const {
   ode_.initial_state(x0);
   s.integrator_->reset(0.0, x0);
   s.rng_.seed(scenario_.noise_seed);
+  s.noise_.reset();  // a normal distribution caches its second draw: reset() restarts the sequence too
   s.step_ = 0;
   s.touchdowns_ = 0;
   s.in_contact_ = std::abs(x0[0]) >= ode_.parameters().rail_angle_rad;

@@ -71,7 +71,7 @@ void derive_loop_steps(Experiment& e) {
   e.uplink_steps = static_cast<int>(link::lockstep_delay(up.nominal_delay_s(), e.sample_time_s).steps);
   e.downlink_steps = static_cast<int>(link::lockstep_delay(dn.nominal_delay_s(), e.sample_time_s).steps);
   e.cable_loop_steps = e.uplink_steps + e.downlink_steps + 1;
-  e.loop_steps = e.cable_loop_steps + e.jitter_budget_steps;
+  e.loop_steps = e.cable_loop_steps + e.jitter_budget_steps + e.hardware.exchange_steps;
   e.min_loop_steps = (deterministic(e.link.uplink) && deterministic(e.link.downlink)) ? e.loop_steps : 1;
 }
 
@@ -257,6 +257,8 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
     r.finish();
     root.put_table("realtime", r.resolved());
   }
+  root.put_table("hardware", read_hardware(root.table("hardware"), e));
+  if (e.mode != "realtime") e.hardware.exchange_steps = 0;  // lockstep: the exchange ends before the step
   derive_loop_steps(e);
   if (e.loop_steps > kMaxLoopSteps)
     throw ConfigError("loop delay = " + std::to_string(e.loop_steps) + " samples (link.uplink " +

@@ -27,6 +27,7 @@
 //                 fallback controller (gains in the rig file's [fallback]) and the handover back to shore
 //   [fault.command] kind = "nan" | "inf" | "out_of_range", start_s, end_s: a broken shore controller
 //   [run] restart = ["shore", "link"]: realtime only, amb-run starts these again when they die mid-run
+//   [hardware]    kind = "simulated" | "udp_io" | "comedi": what amb-rig drives (hardware_settings.hpp)
 //   [run.placement.<rig|shore|link|monitor>]  cpus = [1], policy = "other" | "fifo" | "rr", priority,
 //                 dds_priority: where amb-run's processes run and at which scheduling
 #include <toml++/toml.h>
@@ -38,6 +39,7 @@
 #include <string>
 #include <vector>
 
+#include "core/experiment/hardware_settings.hpp"
 #include "core/experiment/phase_window.hpp"
 #include "core/link/link_config.hpp"
 #include "core/rig/fallback_gains.hpp"
@@ -145,11 +147,13 @@ struct Experiment {
   SafetySettings safety;
   CommandFault command_fault;
   rig::FallbackGains fallback_gains;  // the rig file's [fallback]
+  HardwareSettings hardware;          // [hardware]: the simulated plant, or a board / card behind amb-rig
 
   int uplink_steps = 0;  // nominal whole-sample delays
   int downlink_steps = 0;
   int cable_loop_steps = 0;     // uplink + downlink + 1 computation sample: the loop the cable alone makes
-  int loop_steps = 0;           // cable_loop_steps (+ jitter_budget_steps in realtime): the design loop delay
+  int loop_steps = 0;           // cable_loop_steps (+ jitter_budget_steps + hardware.exchange_steps in
+                                // realtime): the design loop delay
   int jitter_budget_steps = 0;  // realtime ([realtime] jitter_budget_steps): samples of the rig's playout
                                 // buffer beyond the cable, so that host jitter below it becomes a constant
                                 // loop delay the controller is designed for

@@ -131,7 +131,11 @@ std::string format_report(const RunDescription& run, const RunSummary& rs, const
     << " steps) |\n";
   r << "| touchdown events | " << rs.touchdowns << " |\n";
   r << "| speed | " << format_g(rs.speed_min_rpm) << " .. " << format_g(rs.speed_max_rpm) << " rpm |\n";
-  r << "| samples from | " << rs.sample_source << " |\n\n";
+  r << "| samples from | " << summary.value("sample_source", rs.sample_source) << " |\n\n";
+  if (!summary.value("plant_truth", true))
+    r << "On hardware (" << summary.value("hardware", std::string("?"))
+      << ") there is no plant truth: every figure here is judged from the sensors (displacement = sensor "
+         "voltage / sensor gain), and there is no force, current or touchdown count.\n\n";
 
   r << "## Standards\n\n";
   r << "- ISO 14839-2 zone (max orbit radius against Cmin = " << format_g(meta.clearance_m * vs) << " " << vu

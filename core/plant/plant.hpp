@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/rig/rig_description.hpp"
+#include "core/util/latency_histogram.hpp"
 #include "core/util/channels.hpp"
 
 namespace amb::plant {
@@ -46,6 +47,29 @@ struct Truth {
 
 enum class StepStatus { kOk, kSolverFailure };
 
+/// A hardware backend's account of its link to the hardware (core/hardware/), read by the rig loop each
+/// step; a simulated backend's stays all zero. A sensor frame is bad when it is missing at its sample, late
+/// (it came after its sample had passed), out of sequence, duplicated, or fails its CRC or layout check.
+struct BackendHealth {
+  std::uint64_t frames_ok = 0;         // sensor frames received in time and in sequence
+  std::uint64_t missing = 0;           // samples whose sensor frame was not there (the last one is held)
+  std::uint64_t late = 0;              // sensor frames that arrived after their sample
+  std::uint64_t out_of_sequence = 0;   // sensor frames ahead of the sequence (a board that skipped)
+  std::uint64_t duplicated = 0;        // a sensor frame received again
+  std::uint64_t crc_failed = 0;        // sensor frames that failed their CRC
+  std::uint64_t malformed = 0;         // wrong length, magic, type or channel count
+  std::uint64_t board_bad_frames = 0;  // command frames the board refused (its own count)
+  std::uint32_t consecutive_bad = 0;   // samples in a row without a good sensor frame
+  bool board_watchdog = false;         // the board's watchdog has zeroed its outputs
+  /// The rig must go to its safe state: consecutive_bad reached the threshold, or the board's watchdog
+  /// tripped, or the device failed. Latched.
+  bool fault = false;
+  const char* fault_reason = "";  // a static string
+};
+
+/// The health of a backend that has none to report (simulated plants).
+inline const BackendHealth kHealthy{};
+
 class PlantBackend {
  public:
   virtual ~PlantBackend() = default;
@@ -71,6 +95,16 @@ class PlantBackend {
   virtual const char* last_error() const noexcept { return ""; }
   /// Current step index k (t = k * Ts).
   virtual std::int64_t current_step() const noexcept = 0;
+  /// The link to the hardware (simulated: always healthy). Real-time safe.
+  virtual const BackendHealth& health() const noexcept { return kHealthy; }
+  /// Outputs to zero and the amplifier disabled, at once (the rig's safe state at a fault and at exit; a
+  /// hardware backend's destructor does it too). Real-time safe. Simulated: nothing to do.
+  virtual void zero_outputs() noexcept {}
+  /// False on hardware: truth() then reports the sensors' view (displacement = sensor_V / sensor gain, no
+  /// force or current), and the monitor judges from the sensors.
+  virtual bool has_plant_truth() const noexcept { return true; }
+  /// The time each sample's exchange with the hardware took (send to answer), or null (no exchange).
+  virtual const LatencyHistogram* exchange_times() const noexcept { return nullptr; }
 };
 
 }  // namespace amb::plant

@@ -33,3 +33,12 @@ add_test(NAME security_config COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_
 set_tests_properties(security_config PROPERTIES LABELS "integration;security" TIMEOUT 120)
 add_test(NAME security_rogue COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_rogue_test.sh ${_bin})
 set_tests_properties(security_rogue PROPERTIES LABELS "integration;security" TIMEOUT 400 RUN_SERIAL TRUE)
+
+# [hardware] kind = "udp_io" against amb-io-sim (hardware_test.sh): clean, injected faults, a silent board,
+# no board; and the board in its own network namespace (hardware_netns_test.sh; skips without the privilege).
+foreach(_c clean faults silent absent)
+  add_test(NAME hardware_udp_${_c} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hardware_test.sh ${_bin} ${_c})
+  set_tests_properties(hardware_udp_${_c} PROPERTIES LABELS "hardware;integration" TIMEOUT 300 RUN_SERIAL TRUE)
+endforeach()
+add_test(NAME hardware_udp_netns COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hardware_netns_test.sh ${_bin})
+set_tests_properties(hardware_udp_netns PROPERTIES SKIP_RETURN_CODE 77 LABELS "hardware;integration" TIMEOUT 300 RUN_SERIAL TRUE)

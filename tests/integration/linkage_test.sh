@@ -20,7 +20,11 @@ forbid amb-link 'sundials|slicot|lapack|blas|hdf5|matio' "the cable needs no sol
 forbid amb-shore 'sundials|hdf5' "the shore constructs no plant and writes no log"
 forbid amb-monitor 'sundials|slicot|lapack|blas|matio' "the monitor simulates and designs nothing"
 forbid amb-rig 'hdf5|slicot' "the rig writes no log and designs nothing"
+forbid amb-shore 'comedi' "only the rig drives hardware"
+forbid amb-link 'comedi' "only the rig drives hardware"
+forbid amb-monitor 'comedi' "only the rig drives hardware"
 require amb-rig 'sundials_cvode'
+require amb-rig 'comedi'
 require amb-shore 'slicot'
 require amb-monitor 'hdf5'
 require amb-link 'fastrtps'

@@ -1,0 +1,115 @@
+#!/usr/bin/env bash
+# [hardware] kind = "udp_io" end to end: amb-run starts amb-io-sim (the board emulator, its own process)
+# beside amb-rig, amb-link, amb-shore and amb-monitor; the beam in realtime through the board, the link and
+# the shore.
+#   clean:   levitated (summary ok and stable, or exit 3 when this host did not sustain 2 kHz, as
+#            run_realtime_test.sh allows), judged from the sensors (no plant truth on hardware);
+#   faults:  amb-io-sim loses, delays, duplicates and corrupts 1 % of its sensor frames each: the rig counts
+#            each as what it is (CRC failures exactly; every sample without its frame explained by a lost,
+#            corrupted or late answer, up to the last few on their way), the beam stays levitated;
+#   silent:  the board stops answering at 1 s: the rig's fault after fault_after_bad_frames samples, outputs
+#            zeroed and the run stopped (amb-run exit 1), the board's outputs at zero too;
+#   absent:  no board at the address: amb-rig exits 2 naming hardware.board before anything moves.
+# Usage: hardware_test.sh BIN_DIR [clean|faults|silent|absent]
+source "$(dirname "$0")/lib.sh"
+BIN=$1
+CASE=${2:-clean}
+OUT=$(mktemp -d /tmp/amb_it_hardware.XXXXXX)
+trap 'rm -rf "$OUT"' EXIT
+PORT=$((40000 + $$ % 20000))  # a port of this run: other worktrees run the same test on this host
+sed -e "s#^board = .*#board = \"127.0.0.1:$PORT\"#" \
+    -e "s#^rig_file = .*#rig_file = \"$ROOT/configs/rigs/beam.toml\"#" "$CFG/beam_hil_short.toml" >"$OUT/hil.toml"
+OVERLAY=()
+case "$CASE" in
+  clean) ;;
+  faults)
+    printf '[hardware.io_sim]\nlost_fraction = 0.01\nlate_fraction = 0.01\nlate_s = 0.002\nduplicated_fraction = 0.01\ncorrupted_fraction = 0.01\nseed = 5\n' >"$OUT/faults.toml"
+    OVERLAY=(--overlay "$OUT/faults.toml") ;;
+  silent)
+    printf '[hardware.io_sim]\nsilent_after_s = 1.0\n' >"$OUT/silent.toml"
+    OVERLAY=(--overlay "$OUT/silent.toml") ;;
+  absent)
+    printf '[hardware]\nconnect_timeout_s = 1.0\n[hardware.io_sim]\nstart = false\n' >"$OUT/absent.toml"
+    OVERLAY=(--overlay "$OUT/absent.toml") ;;
+  *) fail "unknown case $CASE" ;;
+esac
+"$BIN/amb-run" "$OUT/hil.toml" "${OVERLAY[@]}" --out "$OUT/run" >"$OUT/run.log" 2>&1
+RC=$?
+RUN=$OUT/run
+show() { cat "$OUT/run.log"; for f in "$RUN"/*.log; do echo "----- $f"; tail -n 20 "$f"; done; }
+# The rig's and the board's counts, as JSON, for the checks below.
+health() { sed -n 's/.*amb-rig: hardware health //p' "$RUN/amb-rig.log" | tail -n 1; }
+
+if [ "$CASE" = absent ]; then
+  [ "$RC" = 1 ] || { show; fail "amb-run exited $RC without a board (expected 1)"; }
+  grep -q "amb-rig failed (exit status 2)" "$OUT/run.log" || { show; fail "amb-rig did not exit 2"; }
+  grep -q "hardware.board = \"127.0.0.1:$PORT\": no answer" "$RUN/amb-rig.log" || { show; fail "the error does not name hardware.board"; }
+  echo "hardware absent: amb-rig exit 2 naming hardware.board"
+  exit 0
+fi
+[ -f "$RUN/io_sim.json" ] || { show; fail "amb-io-sim wrote no io_sim.json"; }
+H=$(health)
+[ -n "$H" ] || { show; fail "amb-rig reported no hardware health"; }
+echo "rig: $H"
+echo "board: $(tr -d ' \n' <"$RUN/io_sim.json")"
+
+if [ "$CASE" = silent ]; then
+  [ "$RC" = 1 ] || { show; fail "amb-run exited $RC when the board went silent (expected 1)"; }
+  grep -q "hardware fault at step .*outputs zeroed, amplifier disabled, run stopped" "$RUN/amb-rig.log" ||
+    { show; fail "the rig did not stop on the hardware fault"; }
+  $PY - "$H" "$RUN/io_sim.json" <<'PYEOF' || { show; fail "silent board: counts inconsistent"; }
+import json, sys
+h, b = json.loads(sys.argv[1]), json.load(open(sys.argv[2]))
+assert h["fault"] is True, h
+assert b["silent"] >= 20, b             # at least the 20 samples that made the fault
+assert b["finals"] >= 1, b              # the rig's last frame: outputs to zero, amplifier disabled
+assert h["missing"] >= 20, h
+print("fault after", h["missing"], "missing frames; the board went silent for", b["silent"], "answers")
+PYEOF
+  echo "hardware silent: fault, outputs zeroed, run stopped"
+  exit 0
+fi
+
+[ "$RC" = 0 ] || [ "$RC" = 3 ] || { show; fail "amb-run exited $RC"; }
+S=$RUN/summary.json
+[ "$(json_get "$S" "['stable']")" = True ] || { show; fail "beam not stable through udp_io"; }
+[ "$(json_get "$S" "['hardware']")" = udp_io ] || fail "summary.json does not name the hardware"
+[ "$(json_get "$S" "['plant_truth']")" = False ] || fail "summary.json claims a plant truth on hardware"
+if [ "$RC" = 0 ]; then
+  [ "$(json_get "$S" "['ok']")" = True ] || fail "exit 0 but summary ok is not true"
+else
+  echo "this host did not sustain 2 kHz under the suite's load: $(json_get "$S" "['realtime']['reasons']")"
+fi
+$PY - "$H" "$RUN/io_sim.json" "$CASE" <<'PYEOF' || { show; fail "$CASE: the rig's and the board's counts disagree"; }
+import json, sys
+h, b, case = json.loads(sys.argv[1]), json.load(open(sys.argv[2])), sys.argv[3]
+steps = 4000  # 2 s at 2 kHz
+assert h["fault"] is False, h
+assert h["frames_ok"] + h["missing"] == steps, h
+assert b["steps"] >= steps - 1, b                # every sample stepped on the board
+assert b["finals"] >= 1, b                       # the rig's last frame zeroed the board's outputs
+assert b["watchdog_trips"] == 0, b
+assert h["out_of_sequence"] == 0 and h["malformed"] == 0, h
+injected = b["lost"] + b["late"] + b["corrupted"]
+# A sample without its frame is a lost or corrupted answer, or one counted late when it came (a late answer
+# already there when the rig looks is on time; the host's own late answers count alike); the last few may
+# still be on their way at the end.
+# A duplicate that comes after the next good frame counts late, not duplicated, and is no missing sample.
+dups_late = b["duplicated"] - h["duplicated"]
+unexplained = h["missing"] - (b["lost"] + b["corrupted"] + h["late"] - dups_late)
+assert 0 <= dups_late, (h, b)
+assert 0 <= unexplained <= 4, (h, b)     # at 2 kHz a 2 ms late answer is 4 samples on its way
+if case == "clean":
+    assert injected + b["duplicated"] == 0, b
+    assert h["duplicated"] == 0 and h["crc_failed"] == 0, h
+else:
+    for k in ("lost", "late", "duplicated", "corrupted"):
+        assert b[k] > 10, (k, b)                 # 1 % of 4000
+    assert h["crc_failed"] == b["corrupted"], (h, b)   # a corrupted frame fails its CRC whenever it comes
+    assert h["duplicated"] >= b["duplicated"] // 2, (h, b)
+    assert h["late"] >= b["late"] // 4, (h, b)
+print("rig missing", h["missing"], "of which injected", injected, "; exchange p50 %.1f us p99 %.1f us"
+      % (1e6 * h["exchange_p50_s"], 1e6 * h["exchange_p99_s"]))
+PYEOF
+echo "hardware $CASE: ok"
+exit 0
