@@ -9,8 +9,10 @@
 #            corrupted or late answer, up to the last few on their way), the beam stays levitated;
 #   silent:  the board stops answering at 1 s: the rig's fault after fault_after_bad_frames samples, outputs
 #            zeroed and the run stopped (amb-run exit 1), the board's outputs at zero too;
-#   absent:  no board at the address: amb-rig exits 2 naming hardware.board before anything moves.
-# Usage: hardware_test.sh BIN_DIR [clean|faults|silent|absent]
+#   absent:  no board at the address: amb-rig exits 2 naming hardware.board before anything moves;
+#   comedi:  the same experiment on a DAQ card that is not there (kind = "comedi", a device path that does not
+#            exist): amb-rig exits 2 naming hardware.device, through comedilib itself, before anything moves.
+# Usage: hardware_test.sh BIN_DIR [clean|faults|silent|absent|comedi]
 source "$(dirname "$0")/lib.sh"
 BIN=$1
 CASE=${2:-clean}
@@ -20,6 +22,24 @@ PORT=$((40000 + $$ % 20000))  # a port of this run: other worktrees run the same
 sed -e "s#^board = .*#board = \"127.0.0.1:$PORT\"#" \
     -e "s#^rig_file = .*#rig_file = \"$ROOT/configs/rigs/beam.toml\"#" "$CFG/beam_hil_short.toml" >"$OUT/hil.toml"
 OVERLAY=()
+if [ "$CASE" = comedi ]; then
+  # One table changed: the board becomes a card.
+  $PY - "$OUT/hil.toml" "$OUT/comedi.toml" <<'PYEOF'
+import re, sys
+text = open(sys.argv[1]).read()
+card = ('[hardware]\nkind = "comedi"\ndevice = "/dev/comedi_amb_absent"\nanalog_input_subdevice = 0\n'
+        'analog_output_subdevice = 1\ndigital_subdevice = 2\namplifier_enable_channel = 0\n'
+        '[hardware.sensors]\nTHETA = 0\n[hardware.commands]\nTHETA = 0\n\n')
+text = re.sub(r"^\[hardware\].*?(?=^\[\[windows\]\])", card, text, flags=re.S | re.M)
+open(sys.argv[2], "w").write(text)
+PYEOF
+  "$BIN/amb-rig" --config "$OUT/comedi.toml" >"$OUT/rig.log" 2>&1
+  RC=$?
+  [ "$RC" = 2 ] || { cat "$OUT/rig.log"; fail "amb-rig exited $RC on a missing card (expected 2)"; }
+  grep -q 'hardware.device = "/dev/comedi_amb_absent": cannot open' "$OUT/rig.log" || { cat "$OUT/rig.log"; fail "the error does not name hardware.device"; }
+  echo "hardware comedi: amb-rig exit 2 naming hardware.device: $(grep -o 'hardware.device.*' "$OUT/rig.log" | head -1)"
+  exit 0
+fi
 case "$CASE" in
   clean) ;;
   faults)
