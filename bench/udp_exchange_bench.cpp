@@ -13,7 +13,8 @@
 // bench/run_benchmarks.sh.
 //
 //   udp_exchange_bench [--samples 20000] [--block 1000] [--json FILE]   (run from the repository top:
-//                                                                       reads configs/experiments/beam_hil.toml)
+//                                                                       reads
+//                                                                       configs/experiments/beam_hil.toml)
 #include <arpa/inet.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -40,8 +41,8 @@ namespace {
 double quantile_us(std::vector<std::int64_t> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size()) - 1,
-                                                           std::ceil(q * static_cast<double>(v.size())) - 1));
+  const auto i = static_cast<std::size_t>(
+      std::min<double>(static_cast<double>(v.size()) - 1, std::ceil(q * static_cast<double>(v.size())) - 1));
   return 1e-3 * static_cast<double>(v[i]);
 }
 
@@ -70,7 +71,8 @@ int main(int argc, char** argv) {
 
   amb::experiment::Experiment e = amb::experiment::load_experiment("configs/experiments/beam_hil.toml");
   const int port = 40000 + getpid() % 20000;
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("amb_udp_bench_" + std::to_string(getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("amb_udp_bench_" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   {
     // The board's experiment: beam_hil with this run's port.
@@ -137,22 +139,31 @@ int main(int argc, char** argv) {
   board.wait();
   std::filesystem::remove_all(dir);
 
-  const double ex50 = quantile_us(exchange, 0.5), ex99 = quantile_us(exchange, 0.99), exmax = quantile_us(exchange, 1.0);
+  const double ex50 = quantile_us(exchange, 0.5), ex99 = quantile_us(exchange, 0.99),
+               exmax = quantile_us(exchange, 1.0);
   const double rt50 = quantile_us(rtt, 0.5), rt99 = quantile_us(rtt, 0.99), rtmax = quantile_us(rtt, 1.0);
-  std::printf("udp_io_exchange (step + measure against amb-io-sim, beam): p50 %.1f us  p99 %.1f us  max %.1f us  "
-              "(%lu frames ok, %lu missing)\n",
-              ex50, ex99, exmax, h.frames_ok, h.missing);
-  std::printf("raw_udp_rtt     (92 B out, 124 B back, echo process):      p50 %.1f us  p99 %.1f us  max %.1f us  "
-              "(%lu lost)\n",
-              rt50, rt99, rtmax, raw_lost);
+  std::printf(
+      "udp_io_exchange (step + measure against amb-io-sim, beam): p50 %.1f us  p99 %.1f us  max %.1f us  "
+      "(%lu frames ok, %lu missing)\n",
+      ex50, ex99, exmax, h.frames_ok, h.missing);
+  std::printf(
+      "raw_udp_rtt     (92 B out, 124 B back, echo process):      p50 %.1f us  p99 %.1f us  max %.1f us  "
+      "(%lu lost)\n",
+      rt50, rt99, rtmax, raw_lost);
   std::printf("ratio of the medians: %.2f (the exchange's extra over a bare round trip: %.1f us at p50)\n",
               rt50 > 0 ? ex50 / rt50 : 0.0, ex50 - rt50);
   if (!json_file.empty()) {
-    nlohmann::json j = {{"udp_io_exchange", {{"p50_us", ex50}, {"p99_us", ex99}, {"max_us", exmax},
-                                             {"frames_ok", h.frames_ok}, {"missing", h.missing}}},
-                        {"raw_udp_rtt", {{"p50_us", rt50}, {"p99_us", rt99}, {"max_us", rtmax}, {"lost", raw_lost}}},
-                        {"samples", samples}};
+    nlohmann::json j = {
+        {"udp_io_exchange",
+         {{"p50_us", ex50},
+          {"p99_us", ex99},
+          {"max_us", exmax},
+          {"frames_ok", h.frames_ok},
+          {"missing", h.missing}}},
+        {"raw_udp_rtt", {{"p50_us", rt50}, {"p99_us", rt99}, {"max_us", rtmax}, {"lost", raw_lost}}},
+        {"samples", samples}};
     std::ofstream(json_file) << j.dump(2) << "\n";
   }
-  return h.missing * 100 > static_cast<std::uint64_t>(samples) ? 1 : 0;  // more than 1 % missing: not a figure
+  return h.missing * 100 > static_cast<std::uint64_t>(samples) ? 1
+                                                               : 0;  // more than 1 % missing: not a figure
 }

@@ -47,7 +47,8 @@ int main(int argc, char** argv) {
   try {
     amb::experiment::Experiment e = amb::experiment::load_experiment(config);
     if (!listen.empty())
-      amb::experiment::parse_host_port("--listen", listen, e.hardware.io_sim.listen_host, e.hardware.io_sim.listen_port);
+      amb::experiment::parse_host_port("--listen", listen, e.hardware.io_sim.listen_host,
+                                       e.hardware.io_sim.listen_port);
     amb::hardware::IoBoard board(e, amb::plant::make_plant(e));
     const amb::experiment::IoSimSettings& s = e.hardware.io_sim;
     // Where it runs: a board answers at once, so on a loaded host the emulator may need a CPU and SCHED_FIFO.
@@ -66,20 +67,28 @@ int main(int argc, char** argv) {
                      std::strerror(errno));
     }
     spdlog::info(
-        "listening on {} for the {} of {}: watchdog {} s; injecting lost {}, late {} (by {} s), duplicated {}, "
+        "listening on {} for the {} of {}: watchdog {} s; injecting lost {}, late {} (by {} s), duplicated "
+        "{}, "
         "corrupted {}{}",
         amb::hardware::to_string(board.local_address()), e.rig, e.name, s.watchdog_s, s.lost_fraction,
         s.late_fraction, s.late_s, s.duplicated_fraction, s.corrupted_fraction,
         s.silent_after_s > 0 ? "; silent after " + std::to_string(s.silent_after_s) + " s" : "");
     board.serve(g_stop);
     const amb::hardware::IoBoardCounters& c = board.counters();
-    const nlohmann::json j = {{"command_frames", c.command_frames}, {"bad_frames", c.bad_frames},
-                              {"stale_frames", c.stale_frames},     {"resets", c.resets},
-                              {"finals", c.finals},                 {"steps", c.steps},
-                              {"gap_steps", c.gap_steps},           {"answered", c.answered},
-                              {"lost", c.lost},                     {"late", c.late},
-                              {"duplicated", c.duplicated},         {"corrupted", c.corrupted},
-                              {"silent", c.silent},                 {"watchdog_trips", c.watchdog_trips},
+    const nlohmann::json j = {{"command_frames", c.command_frames},
+                              {"bad_frames", c.bad_frames},
+                              {"stale_frames", c.stale_frames},
+                              {"resets", c.resets},
+                              {"finals", c.finals},
+                              {"steps", c.steps},
+                              {"gap_steps", c.gap_steps},
+                              {"answered", c.answered},
+                              {"lost", c.lost},
+                              {"late", c.late},
+                              {"duplicated", c.duplicated},
+                              {"corrupted", c.corrupted},
+                              {"silent", c.silent},
+                              {"watchdog_trips", c.watchdog_trips},
                               {"zero_output_steps", c.zero_output_steps}};
     spdlog::info("counters {}", j.dump());
     if (!out.empty()) {

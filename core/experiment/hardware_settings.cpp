@@ -43,8 +43,7 @@ std::vector<int> read_channel_map(TableReader& hw, const std::string& key,
                  std::string(key == "sensors" ? "sensor" : "command") + " channel of the rig");
     const auto c = static_cast<int>(r.integer(ch, std::nullopt, in_range(0, 4095)));
     for (std::size_t i = 0; i < out.size(); ++i)
-      if (out[i] == c)
-        r.fail(ch, std::to_string(c), "DAQ channel already mapped to " + rig_channels[i]);
+      if (out[i] == c) r.fail(ch, std::to_string(c), "DAQ channel already mapped to " + rig_channels[i]);
     out.push_back(c);
     res.insert_or_assign(ch, c);
   }
@@ -66,8 +65,8 @@ toml::table read_hardware(const toml::table* hardware, Experiment& e) {
     parse_host_port("hardware.board", r.string("board", "127.0.0.1:47100"), u.board_host, u.board_port);
     if (u.board_port == 0) r.fail("board", "\"" + u.board_host + ":0\"", "the board's port must not be 0");
     parse_host_port("hardware.local", r.string("local", "0.0.0.0:0"), u.local_host, u.local_port);
-    u.receive_timeout_s = r.number("receive_timeout_s", 0.5 * ts,
-                                   in_range(0.0, ts, true, false, "one sample of the rig"));
+    u.receive_timeout_s =
+        r.number("receive_timeout_s", 0.5 * ts, in_range(0.0, ts, true, false, "one sample of the rig"));
     u.connect_timeout_s = r.number("connect_timeout_s", 5.0, in_range(0.0, 600.0, true));
     u.fault_after_bad_frames =
         static_cast<int>(r.integer("fault_after_bad_frames", 20, in_range(1, 1000000)));
@@ -75,8 +74,9 @@ toml::table read_hardware(const toml::table* hardware, Experiment& e) {
     TableReader s(r.table("io_sim"), "hardware.io_sim");
     IoSimSettings& io = h.io_sim;
     io.start = s.boolean("start", true);
-    parse_host_port("hardware.io_sim.listen", s.string("listen", u.board_host + ":" + std::to_string(u.board_port)),
-                    io.listen_host, io.listen_port);
+    parse_host_port("hardware.io_sim.listen",
+                    s.string("listen", u.board_host + ":" + std::to_string(u.board_port)), io.listen_host,
+                    io.listen_port);
     io.watchdog_s = s.number("watchdog_s", 0.05, in_range(ts, 60.0, false, false, "one sample .. 60 s"));
     const config::NumberCheck fraction = in_range(0.0, 1.0);
     io.lost_fraction = s.number("lost_fraction", 0.0, fraction);
@@ -85,7 +85,8 @@ toml::table read_hardware(const toml::table* hardware, Experiment& e) {
     io.duplicated_fraction = s.number("duplicated_fraction", 0.0, fraction);
     io.corrupted_fraction = s.number("corrupted_fraction", 0.0, fraction);
     io.seed = static_cast<std::uint64_t>(s.integer("seed", 1, in_range(0, 9.0e15)));
-    io.silent_after_s = s.number("silent_after_s", 0.0, in_range(0.0, e.duration_s, false, false, "duration_s"));
+    io.silent_after_s =
+        s.number("silent_after_s", 0.0, in_range(0.0, e.duration_s, false, false, "duration_s"));
     for (double c : s.number_array("cpus", std::vector<double>{}, in_range(0, 1023))) {
       if (c != std::floor(c)) s.fail("cpus", config::format_number(c), "must be CPU numbers (0..1023)");
       io.cpus.push_back(static_cast<int>(c));
@@ -106,15 +107,18 @@ toml::table read_hardware(const toml::table* hardware, Experiment& e) {
     c.output_range_V = r.number("output_range_V", 10.0, in_range(0.0, 100.0, true));
     if (c.input_range_V < e.rig_info.sensor_limit_V)
       r.fail("input_range_V", config::format_number(c.input_range_V),
-             "must cover the rig file's sensor range, " + config::format_number(e.rig_info.sensor_limit_V) + " V");
+             "must cover the rig file's sensor range, " + config::format_number(e.rig_info.sensor_limit_V) +
+                 " V");
     if (c.output_range_V < e.rig_info.command_limit_V)
       r.fail("output_range_V", config::format_number(c.output_range_V),
              "must cover the rig file's command range, " + config::format_number(e.rig_info.command_limit_V) +
                  " V");
-    c.analog_reference = r.string("analog_reference", "ground", {"ground", "common", "differential", "other"});
+    c.analog_reference =
+        r.string("analog_reference", "ground", {"ground", "common", "differential", "other"});
     c.calibration = r.string("calibration", "auto", {"auto", "none"});
     c.digital_subdevice = static_cast<int>(r.integer("digital_subdevice", std::nullopt, subdevice));
-    c.enable_channel = static_cast<int>(r.integer("amplifier_enable_channel", std::nullopt, in_range(0, 4095)));
+    c.enable_channel =
+        static_cast<int>(r.integer("amplifier_enable_channel", std::nullopt, in_range(0, 4095)));
     c.rotation = r.string("rotation", "none", {"none", "encoder", "once_per_rev"});
     if (c.rotation == "encoder") {
       c.counter_subdevice = static_cast<int>(r.integer("counter_subdevice", std::nullopt, subdevice));

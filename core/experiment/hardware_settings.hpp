@@ -65,7 +65,7 @@ struct IoSimSettings {
   std::uint64_t seed = 1;
   double silent_after_s = 0.0;  // 0: never
   std::vector<int> cpus;        // empty: every CPU
-  int priority = 0;             // 0: time-shared; 1..98: SCHED_FIFO at this priority (a board answers at once)
+  int priority = 0;  // 0: time-shared; 1..98: SCHED_FIFO at this priority (a board answers at once)
 };
 
 struct ComediSettings {

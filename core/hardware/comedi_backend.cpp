@@ -38,16 +38,17 @@ void ComediBackend::check_subdevice(const std::string& key, int subdevice, std::
                       std::to_string(n) + " subdevices (0.." + std::to_string(n - 1) + ")");
   const int t = dev_->subdevice_type(static_cast<unsigned>(subdevice));
   if (std::find(types.begin(), types.end(), t) == types.end())
-    throw ConfigError("hardware." + key + " = " + std::to_string(subdevice) + ": not " + what + " subdevice of " +
-                      s_.device + " (its comedi subdevice type is " + std::to_string(t) + ")");
+    throw ConfigError("hardware." + key + " = " + std::to_string(subdevice) + ": not " + what +
+                      " subdevice of " + s_.device + " (its comedi subdevice type is " + std::to_string(t) +
+                      ")");
 }
 
 ComediConversion ComediBackend::conversion(const std::string& key, unsigned subdevice, unsigned channel,
                                            double range_V, comedi_conversion_direction direction) {
   const int n = dev_->n_channels(subdevice);
   if (static_cast<int>(channel) >= n)
-    throw ConfigError(key + " = " + std::to_string(channel) + ": subdevice " + std::to_string(subdevice) + " of " +
-                      s_.device + " has " + std::to_string(n) + " channels");
+    throw ConfigError(key + " = " + std::to_string(channel) + ": subdevice " + std::to_string(subdevice) +
+                      " of " + s_.device + " has " + std::to_string(n) + " channels");
   ComediConversion c;
   const int r = dev_->find_range(subdevice, channel, -range_V, range_V);
   if (r < 0 || !dev_->range(subdevice, channel, static_cast<unsigned>(r), c.range))
@@ -70,11 +71,13 @@ void ComediBackend::configure() {
                       " (is the card's comedi driver loaded, and the device readable?)");
   check_subdevice("analog_input_subdevice", s_.ai_subdevice, {COMEDI_SUBD_AI}, "an analog input");
   check_subdevice("analog_output_subdevice", s_.ao_subdevice, {COMEDI_SUBD_AO}, "an analog output");
-  check_subdevice("digital_subdevice", s_.digital_subdevice, {COMEDI_SUBD_DIO, COMEDI_SUBD_DO}, "a digital output");
+  check_subdevice("digital_subdevice", s_.digital_subdevice, {COMEDI_SUBD_DIO, COMEDI_SUBD_DO},
+                  "a digital output");
   if (s_.rotation == "encoder")
     check_subdevice("counter_subdevice", s_.counter_subdevice, {COMEDI_SUBD_COUNTER}, "a counter");
   if (s_.rotation == "once_per_rev")
-    check_subdevice("pulse_subdevice", s_.pulse_subdevice, {COMEDI_SUBD_DIO, COMEDI_SUBD_DI}, "a digital input");
+    check_subdevice("pulse_subdevice", s_.pulse_subdevice, {COMEDI_SUBD_DIO, COMEDI_SUBD_DI},
+                    "a digital input");
   aref_ = s_.analog_reference == "common"         ? AREF_COMMON
           : s_.analog_reference == "differential" ? AREF_DIFF
           : s_.analog_reference == "other"        ? AREF_OTHER
@@ -82,29 +85,32 @@ void ComediBackend::configure() {
   in_.clear();
   out_.clear();
   for (std::size_t i = 0; i < s_.sensor_channels.size(); ++i)
-    in_.push_back(conversion("hardware.sensors." + info_.sensor_channels[i], static_cast<unsigned>(s_.ai_subdevice),
-                             static_cast<unsigned>(s_.sensor_channels[i]), s_.input_range_V, COMEDI_TO_PHYSICAL));
+    in_.push_back(
+        conversion("hardware.sensors." + info_.sensor_channels[i], static_cast<unsigned>(s_.ai_subdevice),
+                   static_cast<unsigned>(s_.sensor_channels[i]), s_.input_range_V, COMEDI_TO_PHYSICAL));
   for (std::size_t i = 0; i < s_.command_channels.size(); ++i)
-    out_.push_back(conversion("hardware.commands." + info_.command_channels[i],
-                              static_cast<unsigned>(s_.ao_subdevice), static_cast<unsigned>(s_.command_channels[i]),
-                              s_.output_range_V, COMEDI_FROM_PHYSICAL));
+    out_.push_back(
+        conversion("hardware.commands." + info_.command_channels[i], static_cast<unsigned>(s_.ao_subdevice),
+                   static_cast<unsigned>(s_.command_channels[i]), s_.output_range_V, COMEDI_FROM_PHYSICAL));
   const auto dig = static_cast<unsigned>(s_.digital_subdevice);
   if (dev_->n_channels(dig) <= s_.enable_channel)
     throw ConfigError("hardware.amplifier_enable_channel = " + std::to_string(s_.enable_channel) +
-                      ": digital subdevice " + std::to_string(dig) + " has " + std::to_string(dev_->n_channels(dig)) +
-                      " channels");
+                      ": digital subdevice " + std::to_string(dig) + " has " +
+                      std::to_string(dev_->n_channels(dig)) + " channels");
   if (dev_->subdevice_type(dig) == COMEDI_SUBD_DIO &&
       dev_->dio_config(dig, static_cast<unsigned>(s_.enable_channel), COMEDI_OUTPUT) < 0)
     throw ConfigError("hardware.amplifier_enable_channel = " + std::to_string(s_.enable_channel) +
                       ": cannot make it an output: " + dev_->error());
-  if (s_.rotation == "once_per_rev" && dev_->subdevice_type(static_cast<unsigned>(s_.pulse_subdevice)) == COMEDI_SUBD_DIO &&
+  if (s_.rotation == "once_per_rev" &&
+      dev_->subdevice_type(static_cast<unsigned>(s_.pulse_subdevice)) == COMEDI_SUBD_DIO &&
       dev_->dio_config(static_cast<unsigned>(s_.pulse_subdevice), static_cast<unsigned>(s_.pulse_channel),
                        COMEDI_INPUT) < 0)
     throw ConfigError("hardware.pulse_channel = " + std::to_string(s_.pulse_channel) +
                       ": cannot make it an input: " + dev_->error());
   configured_ = true;
   reset();
-  if (health_.fault) throw ConfigError(std::string("hardware.device = \"") + s_.device + "\": " + health_.fault_reason);
+  if (health_.fault)
+    throw ConfigError(std::string("hardware.device = \"") + s_.device + "\": " + health_.fault_reason);
 }
 
 void ComediBackend::reset() {
@@ -140,21 +146,25 @@ void ComediBackend::measure(plant::Measurement& out) noexcept {
   }
   if (s_.rotation == "encoder") {
     lsampl_t count = 0;
-    if (dev_->data_read(static_cast<unsigned>(s_.counter_subdevice), static_cast<unsigned>(s_.counter_channel), 0,
-                        0, &count) < 0)
+    if (dev_->data_read(static_cast<unsigned>(s_.counter_subdevice),
+                        static_cast<unsigned>(s_.counter_channel), 0, 0, &count) < 0)
       fail("comedi_data_read of the encoder counter failed");
     encoder_.update(static_cast<std::uint32_t>(count));
     speed_ = encoder_.speed_rad_s();
     angle_ = encoder_.angle_rad();
   } else if (s_.rotation == "once_per_rev") {
     unsigned bit = 0;
-    if (dev_->dio_read(static_cast<unsigned>(s_.pulse_subdevice), static_cast<unsigned>(s_.pulse_channel), &bit) < 0)
+    if (dev_->dio_read(static_cast<unsigned>(s_.pulse_subdevice), static_cast<unsigned>(s_.pulse_channel),
+                       &bit) < 0)
       fail("comedi_dio_read of the once-per-revolution pulse failed");
     pulse_.update(k_, bit != 0);
     speed_ = pulse_.speed_rad_s();
     angle_ = pulse_.angle_rad();
   }
-  if (health_.fault) ++health_.missing; else ++health_.frames_ok;
+  if (health_.fault)
+    ++health_.missing;
+  else
+    ++health_.frames_ok;
   out.step = k_;
   out.time_s = static_cast<double>(k_) * info_.sample_time_s;
   out.sensor_V = sensor_V_;
@@ -172,12 +182,14 @@ plant::StepStatus ComediBackend::step(const ChannelVector& command_V) noexcept {
     for (std::size_t i = 0; i < out_.size(); ++i) {
       const double u = i < command_V.size ? command_V[i] : 0.0;
       const double clipped = std::isfinite(u) ? std::clamp(u, -limit, limit) : 0.0;
-      if (dev_->data_write(static_cast<unsigned>(s_.ao_subdevice), static_cast<unsigned>(s_.command_channels[i]),
-                           out_[i].range_index, aref_, out_[i].from_volts(clipped)) < 0)
+      if (dev_->data_write(static_cast<unsigned>(s_.ao_subdevice),
+                           static_cast<unsigned>(s_.command_channels[i]), out_[i].range_index, aref_,
+                           out_[i].from_volts(clipped)) < 0)
         fail("comedi_data_write of a command channel failed");
     }
     if (!enabled_ && !health_.fault) {
-      if (dev_->dio_write(static_cast<unsigned>(s_.digital_subdevice), static_cast<unsigned>(s_.enable_channel), 1) < 0)
+      if (dev_->dio_write(static_cast<unsigned>(s_.digital_subdevice),
+                          static_cast<unsigned>(s_.enable_channel), 1) < 0)
         fail("comedi_dio_write of the amplifier enable failed");
       else
         enabled_ = true;
@@ -195,7 +207,8 @@ void ComediBackend::truth(plant::Truth& out) const noexcept {
 void ComediBackend::zero_outputs() noexcept {
   if (!configured_) return;
   // The enable line first: with the amplifier off, whatever the DACs still hold drives nothing.
-  if (enabled_) dev_->dio_write(static_cast<unsigned>(s_.digital_subdevice), static_cast<unsigned>(s_.enable_channel), 0);
+  if (enabled_)
+    dev_->dio_write(static_cast<unsigned>(s_.digital_subdevice), static_cast<unsigned>(s_.enable_channel), 0);
   enabled_ = false;
   for (std::size_t i = 0; i < out_.size(); ++i)
     dev_->data_write(static_cast<unsigned>(s_.ao_subdevice), static_cast<unsigned>(s_.command_channels[i]),

@@ -41,7 +41,8 @@ struct ComediConversion {
 
 class ComediBackend : public plant::PlantBackend {
  public:
-  ComediBackend(plant::PlantInfo info, experiment::ComediSettings settings, std::unique_ptr<ComediDevice> device);
+  ComediBackend(plant::PlantInfo info, experiment::ComediSettings settings,
+                std::unique_ptr<ComediDevice> device);
   ~ComediBackend() override;
 
   void configure() override;
@@ -64,7 +65,8 @@ class ComediBackend : public plant::PlantBackend {
  private:
   ComediConversion conversion(const std::string& key, unsigned subdevice, unsigned channel, double range_V,
                               comedi_conversion_direction direction);
-  void check_subdevice(const std::string& key, int subdevice, std::initializer_list<int> types, const char* what);
+  void check_subdevice(const std::string& key, int subdevice, std::initializer_list<int> types,
+                       const char* what);
   void fail(const char* reason) noexcept;
 
   plant::PlantInfo info_;

@@ -34,8 +34,8 @@ class ComediDevice {
   virtual lsampl_t maxdata(unsigned subdevice, unsigned channel) = 0;
   /// The card's software calibration for one channel and range: comedi_get_default_calibration_path,
   /// comedi_parse_calibration_file, comedi_get_softcal_converter. False when the card has none.
-  virtual bool softcal(unsigned subdevice, unsigned channel, unsigned range, comedi_conversion_direction direction,
-                       comedi_polynomial_t& out) = 0;
+  virtual bool softcal(unsigned subdevice, unsigned channel, unsigned range,
+                       comedi_conversion_direction direction, comedi_polynomial_t& out) = 0;
   /// comedi_dio_config (COMEDI_INPUT / COMEDI_OUTPUT). Negative on error.
   virtual int dio_config(unsigned subdevice, unsigned channel, unsigned direction) = 0;
 

@@ -39,7 +39,8 @@ class ComedilibDevice final : public ComediDevice {
     return true;
   }
   lsampl_t maxdata(unsigned s, unsigned c) override { return comedi_get_maxdata(dev_, s, c); }
-  bool softcal(unsigned s, unsigned c, unsigned r, comedi_conversion_direction d, comedi_polynomial_t& out) override {
+  bool softcal(unsigned s, unsigned c, unsigned r, comedi_conversion_direction d,
+               comedi_polynomial_t& out) override {
     return calibration_ != nullptr && comedi_get_softcal_converter(s, c, r, d, calibration_, &out) == 0;
   }
   int dio_config(unsigned s, unsigned c, unsigned d) override { return comedi_dio_config(dev_, s, c, d); }
@@ -49,8 +50,12 @@ class ComedilibDevice final : public ComediDevice {
   int data_write(unsigned s, unsigned c, unsigned r, unsigned a, lsampl_t data) noexcept override {
     return comedi_data_write(dev_, s, c, r, a, data);
   }
-  int dio_read(unsigned s, unsigned c, unsigned* bit) noexcept override { return comedi_dio_read(dev_, s, c, bit); }
-  int dio_write(unsigned s, unsigned c, unsigned bit) noexcept override { return comedi_dio_write(dev_, s, c, bit); }
+  int dio_read(unsigned s, unsigned c, unsigned* bit) noexcept override {
+    return comedi_dio_read(dev_, s, c, bit);
+  }
+  int dio_write(unsigned s, unsigned c, unsigned bit) noexcept override {
+    return comedi_dio_write(dev_, s, c, bit);
+  }
 
  private:
   comedi_t* dev_ = nullptr;

@@ -13,7 +13,8 @@ IoBoard::IoBoard(const experiment::Experiment& e, std::unique_ptr<plant::PlantBa
   if (e.hardware.kind != "udp_io")
     throw ConfigError("hardware.kind = \"" + e.hardware.kind +
                       "\": amb-io-sim emulates a board for kind = \"udp_io\" only");
-  socket_ = UdpSocket("hardware.io_sim.listen", ipv4_address("hardware.io_sim.listen", s_.listen_host, s_.listen_port));
+  socket_ = UdpSocket("hardware.io_sim.listen",
+                      ipv4_address("hardware.io_sim.listen", s_.listen_host, s_.listen_port));
   zero_.size = plant_->info().command_channels.size();
   held_ = zero_;
   plant_->measure(m_);
@@ -35,12 +36,12 @@ void IoBoard::answer(std::uint64_t echo_ts, const sockaddr_in& to, std::int64_t 
   out_.sensor_V = m_.sensor_V;
   out_.speed_rad_s = m_.speed_rad_s;
   out_.rotor_angle_rad = m_.rotor_angle_rad;
-  out_.status = (tripped_ ? kWatchdogTripped : 0u) | (m_.saturated ? kSaturated : 0u) | (m_.contact ? kContact : 0u);
+  out_.status =
+      (tripped_ ? kWatchdogTripped : 0u) | (m_.saturated ? kSaturated : 0u) | (m_.contact ? kContact : 0u);
   out_.bad_frames = static_cast<std::uint32_t>(c_.bad_frames);
   encode(out_, out_bytes_);
   if (inject) {
-    if (s_.silent_after_s > 0.0 &&
-        static_cast<double>(board_step_) * e_.sample_time_s >= s_.silent_after_s) {
+    if (s_.silent_after_s > 0.0 && static_cast<double>(board_step_) * e_.sample_time_s >= s_.silent_after_s) {
       ++c_.silent;
       return;
     }

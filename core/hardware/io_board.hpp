@@ -29,14 +29,14 @@ struct IoBoardCounters {
   std::uint64_t stale_frames = 0;    // a command older than the board's step (late or duplicated on the way)
   std::uint64_t resets = 0;
   std::uint64_t finals = 0;
-  std::uint64_t steps = 0;           // plant steps
-  std::uint64_t gap_steps = 0;       // of them, stepped with the command held (a command frame missing)
-  std::uint64_t answered = 0;        // sensor frames sent (duplicates once)
-  std::uint64_t lost = 0;            // injected
+  std::uint64_t steps = 0;      // plant steps
+  std::uint64_t gap_steps = 0;  // of them, stepped with the command held (a command frame missing)
+  std::uint64_t answered = 0;   // sensor frames sent (duplicates once)
+  std::uint64_t lost = 0;       // injected
   std::uint64_t late = 0;
   std::uint64_t duplicated = 0;
   std::uint64_t corrupted = 0;
-  std::uint64_t silent = 0;          // not answered: silent_after_s had passed
+  std::uint64_t silent = 0;  // not answered: silent_after_s had passed
   std::uint64_t watchdog_trips = 0;
   std::uint64_t zero_output_steps = 0;  // plant steps with the outputs zeroed (watchdog, disabled amplifier)
 };
@@ -75,7 +75,7 @@ class IoBoard {
   SensorBytes out_bytes_{};
   CommandFrame in_;
   std::array<std::uint8_t, 256> rx_{};
-  ChannelVector held_;      // what the outputs drive
+  ChannelVector held_;  // what the outputs drive
   ChannelVector zero_;
   std::uint64_t board_step_ = 0;
   bool armed_ = false, tripped_ = false, enabled_ = false;

@@ -5,9 +5,9 @@
 //                      speed = 2 pi (n_k - n_k-1) / (N Ts), the difference taken modulo 2^32 (the counter
 //                      wraps). The key mark is count 0.
 //   PulseRotation:     a once-per-revolution pulse on a digital input. At a rising edge the revolution that
-//                      ended took P samples: speed = 2 pi / (P Ts); between edges angle = 2 pi (k - k_edge) / P
-//                      (below 2 pi), and when no edge comes for longer than P the speed falls as
-//                      2 pi / ((k - k_edge) Ts), an upper bound of a slowing rotor. 0 before two edges.
+//                      ended took P samples: speed = 2 pi / (P Ts); between edges angle = 2 pi (k - k_edge) /
+//                      P (below 2 pi), and when no edge comes for longer than P the speed falls as 2 pi / ((k
+//                      - k_edge) Ts), an upper bound of a slowing rotor. 0 before two edges.
 //
 // Both REAL-TIME SAFE (arithmetic on a few members).
 #include <algorithm>

@@ -46,7 +46,8 @@ void UdpBackend::handshake() {
   if (!answered)
     throw ConfigError("hardware.board = \"" + s_.board_host + ":" + std::to_string(s_.board_port) +
                       "\": no answer to the reset frame within hardware.connect_timeout_s = " +
-                      std::to_string(s_.connect_timeout_s) + " s (is the board, or amb-io-sim, running there?)");
+                      std::to_string(s_.connect_timeout_s) +
+                      " s (is the board, or amb-io-sim, running there?)");
   last_ = in_;
   // Answers to the repeated reset frames, if any, are not part of the run.
   const std::int64_t settle = now_ns() + 20'000'000LL;
@@ -154,8 +155,8 @@ plant::StepStatus UdpBackend::step(const ChannelVector& command_V) noexcept {
 }
 
 void UdpBackend::truth(plant::Truth& out) const noexcept {
-  sensor_truth(info_, k_, last_.sensor_V, last_.speed_rad_s, last_.rotor_angle_rad, (last_.status & kContact) != 0,
-               out);
+  sensor_truth(info_, k_, last_.sensor_V, last_.speed_rad_s, last_.rotor_angle_rad,
+               (last_.status & kContact) != 0, out);
 }
 
 void UdpBackend::zero_outputs() noexcept {

@@ -14,8 +14,8 @@
 //                and fault_after_bad_frames samples in a row without a good frame (or the board's watchdog
 //                flag) set health().fault: the rig's cue for its safe state.
 //   zero_outputs() and the destructor: a kFinal frame (zero volts, amplifier disabled).
-// Everything but configure(), reset() and the destructor is REAL-TIME SAFE (tests/hardware/udp_backend_test.cpp
-// counts allocations).
+// Everything but configure(), reset() and the destructor is REAL-TIME SAFE
+// (tests/hardware/udp_backend_test.cpp counts allocations).
 #include "core/experiment/hardware_settings.hpp"
 #include "core/hardware/udp_frame.hpp"
 #include "core/hardware/udp_socket.hpp"
@@ -62,8 +62,8 @@ class UdpBackend : public plant::PlantBackend {
   SensorFrame last_;  // the newest good sensor frame (its values are held when one is missing)
   std::array<std::uint8_t, 256> rx_{};
   std::int64_t k_ = 0;
-  bool have_ = false;                      // sensor frame k_ is in last_
-  std::int64_t measured_ = -1;             // the step measure() last counted
+  bool have_ = false;                           // sensor frame k_ is in last_
+  std::int64_t measured_ = -1;                  // the step measure() last counted
   std::uint64_t last_seq_ = ~std::uint64_t{0};  // the newest good sequence number received
   plant::BackendHealth health_;
   LatencyHistogram exchange_;

@@ -80,7 +80,8 @@ void encode(const SensorFrame& f, SensorBytes& out) noexcept {
   put<std::uint32_t>(p, kSensorFrameBytes - 4, crc_of(p, kSensorFrameBytes - 4));
 }
 
-Decode decode(const std::uint8_t* p, std::size_t size, std::size_t expected_channels, CommandFrame& out) noexcept {
+Decode decode(const std::uint8_t* p, std::size_t size, std::size_t expected_channels,
+              CommandFrame& out) noexcept {
   const Decode d = check(p, size, kCommandFrameBytes, kCommandType, expected_channels);
   if (d != Decode::kOk) return d;
   out.flags = get<std::uint16_t>(p, 6);
@@ -90,7 +91,8 @@ Decode decode(const std::uint8_t* p, std::size_t size, std::size_t expected_chan
   return Decode::kOk;
 }
 
-Decode decode(const std::uint8_t* p, std::size_t size, std::size_t expected_channels, SensorFrame& out) noexcept {
+Decode decode(const std::uint8_t* p, std::size_t size, std::size_t expected_channels,
+              SensorFrame& out) noexcept {
   const Decode d = check(p, size, kSensorFrameBytes, kSensorType, expected_channels);
   if (d != Decode::kOk) return d;
   out.seq = get<std::uint64_t>(p, 8);
@@ -106,12 +108,18 @@ Decode decode(const std::uint8_t* p, std::size_t size, std::size_t expected_chan
 
 const char* decode_name(Decode d) noexcept {
   switch (d) {
-    case Decode::kOk: return "ok";
-    case Decode::kShort: return "wrong length";
-    case Decode::kMagic: return "wrong magic";
-    case Decode::kType: return "wrong frame type";
-    case Decode::kChannels: return "wrong channel count";
-    case Decode::kCrc: return "CRC mismatch";
+    case Decode::kOk:
+      return "ok";
+    case Decode::kShort:
+      return "wrong length";
+    case Decode::kMagic:
+      return "wrong magic";
+    case Decode::kType:
+      return "wrong frame type";
+    case Decode::kChannels:
+      return "wrong channel count";
+    case Decode::kCrc:
+      return "CRC mismatch";
   }
   return "?";
 }

@@ -81,11 +81,13 @@ bool UdpSocket::send_to(const std::uint8_t* data, std::size_t size, const sockad
          static_cast<ssize_t>(size);
 }
 
-long UdpSocket::receive(std::uint8_t* data, std::size_t capacity, std::int64_t deadline_ns, sockaddr_in* from) noexcept {
+long UdpSocket::receive(std::uint8_t* data, std::size_t capacity, std::int64_t deadline_ns,
+                        sockaddr_in* from) noexcept {
   for (;;) {
     sockaddr_in src{};
     socklen_t n = sizeof(src);
-    const ssize_t r = ::recvfrom(fd_, data, capacity, MSG_DONTWAIT | MSG_TRUNC, reinterpret_cast<sockaddr*>(&src), &n);
+    const ssize_t r =
+        ::recvfrom(fd_, data, capacity, MSG_DONTWAIT | MSG_TRUNC, reinterpret_cast<sockaddr*>(&src), &n);
     if (r >= 0) {
       if (from != nullptr) *from = src;
       return static_cast<long>(r);

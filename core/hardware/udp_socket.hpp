@@ -38,7 +38,8 @@ class UdpSocket {
   /// One datagram, waiting until `deadline_ns` (CLOCK_MONOTONIC; in the past: do not wait). Returns its size,
   /// or -1 when none came by the deadline. `from` (optional) receives the sender. A datagram longer than
   /// `capacity` is truncated and reported with its full length. REAL-TIME SAFE.
-  long receive(std::uint8_t* data, std::size_t capacity, std::int64_t deadline_ns, sockaddr_in* from = nullptr) noexcept;
+  long receive(std::uint8_t* data, std::size_t capacity, std::int64_t deadline_ns,
+               sockaddr_in* from = nullptr) noexcept;
 
  private:
   int fd_ = -1;

@@ -5,12 +5,11 @@
 #include "core/hardware/comedi_backend.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
-
 #include <map>
 
 #include "core/experiment/experiment.hpp"
@@ -25,11 +24,11 @@ constexpr double kTs = 1.0 / 12000.0;
 
 /// What the fake card saw and holds; outlives the backend (which owns the card).
 struct CardState {
-  std::map<unsigned, lsampl_t> ai;          // raw value per AI channel
-  std::map<unsigned, lsampl_t> ao;          // last raw value written per AO channel
-  std::map<unsigned, unsigned> dio;         // digital levels
-  std::map<unsigned, unsigned> dio_dir;     // configured directions
-  std::vector<std::string> events;          // "ao 1 = 32768", "dio 0 = 1", in order
+  std::map<unsigned, lsampl_t> ai;       // raw value per AI channel
+  std::map<unsigned, lsampl_t> ao;       // last raw value written per AO channel
+  std::map<unsigned, unsigned> dio;      // digital levels
+  std::map<unsigned, unsigned> dio_dir;  // configured directions
+  std::vector<std::string> events;       // "ao 1 = 32768", "dio 0 = 1", in order
   lsampl_t counter = 0;
   bool opens = true, soft_calibrated = false, has_calibration = false, fail_reads = false;
   comedi_polynomial_t to_poly{}, from_poly{};
@@ -69,7 +68,8 @@ class FakeCard final : public ComediDevice {
     return r <= 1;
   }
   lsampl_t maxdata(unsigned s, unsigned) override { return s == 3 ? 0xffffffffu : kMax; }
-  bool softcal(unsigned, unsigned, unsigned, comedi_conversion_direction d, comedi_polynomial_t& out) override {
+  bool softcal(unsigned, unsigned, unsigned, comedi_conversion_direction d,
+               comedi_polynomial_t& out) override {
     if (!s_.has_calibration) return false;
     out = d == COMEDI_TO_PHYSICAL ? s_.to_poly : s_.from_poly;
     return true;
@@ -172,7 +172,8 @@ TEST(ComediBackend, MapsEveryRigChannelToItsDaqChannel) {
 TEST(ComediBackend, TheCardsCalibrationPolynomialBothWays) {
   CardState card;
   card.soft_calibrated = card.has_calibration = true;
-  // to volts: v = 0.01 + 3.06e-4 (raw - 32767.5); from volts: raw = 32767.5 + (v - 0.01) / 3.06e-4 + 2e-3 (v - 0.01)^2
+  // to volts: v = 0.01 + 3.06e-4 (raw - 32767.5); from volts: raw = 32767.5 + (v - 0.01) / 3.06e-4 + 2e-3 (v
+  // - 0.01)^2
   card.to_poly.order = 1;
   card.to_poly.expansion_origin = 32767.5;
   card.to_poly.coefficients[0] = 0.01;
@@ -214,7 +215,7 @@ TEST(ComediBackend, SaturationIsFlaggedAndCommandsClippedToTheAmplifierRange) {
   card.ai = {{3, kMax}, {0, 32768}, {7, 32768}, {5, 32768}};  // +10 V: the card's end of range
   b->measure(m);
   EXPECT_TRUE(m.saturated);
-  EXPECT_EQ(m.sensor_V[0], 8.0);  // clipped to the rig's sensor range
+  EXPECT_EQ(m.sensor_V[0], 8.0);                         // clipped to the rig's sensor range
   card.ai[3] = static_cast<lsampl_t>(linear_raw(-9.0));  // inside the card's range, beyond the probes'
   b->measure(m);
   EXPECT_TRUE(m.saturated);
@@ -226,8 +227,8 @@ TEST(ComediBackend, SaturationIsFlaggedAndCommandsClippedToTheAmplifierRange) {
   b->measure(m);
   EXPECT_FALSE(m.saturated);
   b->step(four(100.0, -100.0, std::nan(""), INFINITY));
-  EXPECT_EQ(card.ao[1], kMax);  // +10 V, the amplifier's limit
-  EXPECT_EQ(card.ao[0], 0u);    // -10 V
+  EXPECT_EQ(card.ao[1], kMax);                    // +10 V, the amplifier's limit
+  EXPECT_EQ(card.ao[0], 0u);                      // -10 V
   EXPECT_NEAR(card.ao[3], linear_raw(0.0), 1.0);  // NaN -> 0 V
   EXPECT_NEAR(card.ao[2], linear_raw(0.0), 1.0);  // Inf -> 0 V
   // A narrower amplifier range on the card: +-5 V found.
@@ -352,8 +353,9 @@ TEST(ComediBackend, ConfigurationErrorsNameTheKeyAndTheValue) {
             std::string::npos);
   s = settings();
   s.sensor_channels[2] = 20;
-  EXPECT_NE(config_error(ok, s).find("hardware.sensors.DEX = 20: subdevice 0 of /dev/comedi0 has 16 channels"),
-            std::string::npos)
+  EXPECT_NE(
+      config_error(ok, s).find("hardware.sensors.DEX = 20: subdevice 0 of /dev/comedi0 has 16 channels"),
+      std::string::npos)
       << config_error(ok, s);
   s = settings();
   s.input_range_V = 50.0;
@@ -400,19 +402,24 @@ TEST(ComediSettings, TheChannelMapMustCoverEveryChannel) {
       "[hardware]\nkind = \"comedi\"\nanalog_input_subdevice = 0\nanalog_output_subdevice = 1\n"
       "digital_subdevice = 2\namplifier_enable_channel = 0\nrotation = \"once_per_rev\"\npulse_channel = 1\n";
   const std::string commands = "[hardware.commands]\nNDEX = 0\nNDEY = 1\nDEX = 2\nDEY = 3\n";
-  EXPECT_EQ(load_error(base + "[hardware.sensors]\nNDEX = 0\nNDEY = 1\nDEX = 2\nDEY = 3\n" + commands), "(no error)");
-  const std::string missing = load_error(base + "[hardware.sensors]\nNDEX = 0\nNDEY = 1\nDEX = 2\n" + commands);
+  EXPECT_EQ(load_error(base + "[hardware.sensors]\nNDEX = 0\nNDEY = 1\nDEX = 2\nDEY = 3\n" + commands),
+            "(no error)");
+  const std::string missing =
+      load_error(base + "[hardware.sensors]\nNDEX = 0\nNDEY = 1\nDEX = 2\n" + commands);
   EXPECT_NE(missing.find("hardware.sensors.DEY"), std::string::npos) << missing;
   EXPECT_NE(missing.find("every sensor channel"), std::string::npos) << missing;
-  const std::string twice = load_error(base + "[hardware.sensors]\nNDEX = 0\nNDEY = 0\nDEX = 2\nDEY = 3\n" + commands);
-  EXPECT_NE(twice.find("hardware.sensors.NDEY = 0: DAQ channel already mapped to NDEX"), std::string::npos) << twice;
+  const std::string twice =
+      load_error(base + "[hardware.sensors]\nNDEX = 0\nNDEY = 0\nDEX = 2\nDEY = 3\n" + commands);
+  EXPECT_NE(twice.find("hardware.sensors.NDEY = 0: DAQ channel already mapped to NDEX"), std::string::npos)
+      << twice;
   const std::string extra =
       load_error(base + "[hardware.sensors]\nNDEX = 0\nNDEY = 1\nDEX = 2\nDEY = 3\nFOO = 4\n" + commands);
   EXPECT_NE(extra.find("FOO"), std::string::npos) << extra;
   const std::string no_rotation = load_error(
       "[hardware]\nkind = \"comedi\"\nanalog_input_subdevice = 0\nanalog_output_subdevice = 1\n"
       "digital_subdevice = 2\namplifier_enable_channel = 0\n[hardware.sensors]\nNDEX = 0\nNDEY = 1\nDEX = 2\n"
-      "DEY = 3\n" + commands);
+      "DEY = 3\n" +
+      commands);
   EXPECT_NE(no_rotation.find("hardware.rotation = \"none\""), std::string::npos) << no_rotation;
   const std::string kind = load_error("[hardware]\nkind = \"daq\"\n");
   EXPECT_NE(kind.find("hardware.kind"), std::string::npos) << kind;

@@ -29,9 +29,11 @@ std::string edited(const std::string& from, const std::string& to, Experiment* o
   EXPECT_NE(at, std::string::npos) << from;
   text.replace(at, from.size(), to);
   const std::string rig = "rig_file = \"../rigs/beam.toml\"";
-  text.replace(text.find(rig), rig.size(),
-               "rig_file = \"" + (std::filesystem::current_path() / "configs/rigs/beam.toml").string() + "\"");
-  const auto file = std::filesystem::temp_directory_path() / ("beam_hil_test_" + std::to_string(::getpid()) + ".toml");
+  text.replace(
+      text.find(rig), rig.size(),
+      "rig_file = \"" + (std::filesystem::current_path() / "configs/rigs/beam.toml").string() + "\"");
+  const auto file =
+      std::filesystem::temp_directory_path() / ("beam_hil_test_" + std::to_string(::getpid()) + ".toml");
   std::ofstream(file) << text;
   std::string err;
   try {
@@ -61,7 +63,9 @@ TEST(HardwareSettings, TheExchangeCountsInTheLoopDelay) {
   EXPECT_EQ(sim.loop_steps, e.loop_steps - 1);
   // A whole sample of wait: still one; lockstep: none (the exchange ends before the step).
   Experiment full;
-  EXPECT_EQ(edited("fault_after_bad_frames = 100", "fault_after_bad_frames = 100\nreceive_timeout_s = 5e-4", &full), "");
+  EXPECT_EQ(
+      edited("fault_after_bad_frames = 100", "fault_after_bad_frames = 100\nreceive_timeout_s = 5e-4", &full),
+      "");
   EXPECT_EQ(full.hardware.exchange_steps, 1);
   Experiment lockstep;
   EXPECT_EQ(edited("mode = \"realtime\"", "mode = \"lockstep\"", &lockstep), "");
@@ -75,7 +79,8 @@ TEST(HardwareSettings, BadUdpKeysNameTheKeyAndTheValue) {
             std::string::npos);
   EXPECT_NE(edited("board = \"127.0.0.1:47100\"", "board = \"127.0.0.1:70000\"").find("hardware.board"),
             std::string::npos);
-  EXPECT_NE(edited("fault_after_bad_frames = 100", "fault_after_bad_frames = 0").find("hardware.fault_after_bad_frames = 0"),
+  EXPECT_NE(edited("fault_after_bad_frames = 100", "fault_after_bad_frames = 0")
+                .find("hardware.fault_after_bad_frames = 0"),
             std::string::npos);
   const std::string timeout = edited("fault_after_bad_frames = 100", "receive_timeout_s = 0.001");
   EXPECT_NE(timeout.find("hardware.receive_timeout_s = 0.001: must be in (0, 5e-04] (one sample of the rig)"),
@@ -89,7 +94,8 @@ TEST(HardwareSettings, BadUdpKeysNameTheKeyAndTheValue) {
   // The keys of one kind are no keys of another.
   EXPECT_NE(edited("\nkind = \"udp_io\"", "\nkind = \"simulated\"").find("hardware.board: unknown key"),
             std::string::npos);
-  EXPECT_NE(edited("priority = 52", "priority = 99").find("hardware.io_sim.priority = 99"), std::string::npos);
+  EXPECT_NE(edited("priority = 52", "priority = 99").find("hardware.io_sim.priority = 99"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -136,9 +136,10 @@ TEST(UdpBackend, InjectedFaultsAreEachCountedAsWhatTheyAre) {
   hw->step(one(0.0));  // drains them, counted late
   const plant::BackendHealth h = hw->health();
   const IoBoardCounters c = b.halt();
-  std::printf("board: lost %lu late %lu duplicated %lu corrupted %lu; rig: missing %lu late %lu duplicated %lu "
-              "crc %lu ok %lu\n",
-              c.lost, c.late, c.duplicated, c.corrupted, h.missing, h.late, h.duplicated, h.crc_failed, h.frames_ok);
+  std::printf(
+      "board: lost %lu late %lu duplicated %lu corrupted %lu; rig: missing %lu late %lu duplicated %lu "
+      "crc %lu ok %lu\n",
+      c.lost, c.late, c.duplicated, c.corrupted, h.missing, h.late, h.duplicated, h.crc_failed, h.frames_ok);
   EXPECT_GT(c.lost, 50u);
   EXPECT_GT(c.late, 50u);
   EXPECT_GT(c.duplicated, 50u);
