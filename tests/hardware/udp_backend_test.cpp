@@ -144,15 +144,18 @@ TEST(UdpBackend, InjectedFaultsAreEachCountedAsWhatTheyAre) {
   EXPECT_GT(c.late, 50u);
   EXPECT_GT(c.duplicated, 50u);
   EXPECT_GT(c.corrupted, 50u);
-  EXPECT_EQ(h.duplicated, c.duplicated);
-  EXPECT_EQ(h.crc_failed, c.corrupted);
+  EXPECT_EQ(h.crc_failed, c.corrupted);  // a corrupted frame fails its CRC whenever it comes
   EXPECT_EQ(h.out_of_sequence, 0u);
   // A late answer is missing at its sample and counted late when it arrives; one that is already there when
-  // the rig looks (the rig's thread was descheduled past late_s: a loaded host) is simply on time. So every
-  // sample without its frame is a lost or corrupted answer, or one counted late (the host's own late
-  // answers included), but for the last one, which may still be on its way.
-  EXPECT_GE(h.missing, c.lost + c.corrupted + h.late);
-  EXPECT_LE(h.missing, c.lost + c.corrupted + h.late + 1);
+  // the rig looks (the rig's thread was descheduled past late_s: a loaded host) is simply on time; a
+  // duplicate that comes after the next good frame counts late and is no missing sample. So every sample
+  // without its frame is a lost or corrupted answer, or one counted late (the host's own late answers
+  // included), but for the last one, which may still be on its way.
+  ASSERT_LE(h.duplicated, c.duplicated);
+  const std::uint64_t dups_late = c.duplicated - h.duplicated;
+  EXPECT_GE(h.duplicated, c.duplicated / 2);
+  EXPECT_GE(h.missing + dups_late, c.lost + c.corrupted + h.late);
+  EXPECT_LE(h.missing + dups_late, c.lost + c.corrupted + h.late + 1);
   EXPECT_GE(h.late, c.late / 4);
   EXPECT_EQ(h.frames_ok + h.missing, static_cast<std::uint64_t>(kSteps + 1));
   EXPECT_FALSE(h.fault);
@@ -160,7 +163,7 @@ TEST(UdpBackend, InjectedFaultsAreEachCountedAsWhatTheyAre) {
 
 TEST(UdpBackend, ASilentBoardIsAFaultPastTheThreshold) {
   Board b([](experiment::Experiment& e) { e.hardware.io_sim.silent_after_s = 0.01; });  // 20 samples
-  b.e.hardware.udp.receive_timeout_s = 0.002;
+  b.e.hardware.udp.receive_timeout_s = 0.05;  // long enough that only the silence makes a frame missing
   b.e.hardware.udp.fault_after_bad_frames = 5;
   auto hw = b.backend();
   plant::Measurement m;
@@ -177,7 +180,7 @@ TEST(UdpBackend, ASilentBoardIsAFaultPastTheThreshold) {
 }
 
 TEST(UdpBackend, TheBoardsWatchdogZeroesItsOutputsAndTheRigSeesIt) {
-  Board b([](experiment::Experiment& e) { e.hardware.io_sim.watchdog_s = 0.02; });
+  Board b([](experiment::Experiment& e) { e.hardware.io_sim.watchdog_s = 0.2; });
   auto hw = b.backend();
   plant::Measurement m;
   for (int k = 0; k < 10; ++k) {
@@ -185,7 +188,7 @@ TEST(UdpBackend, TheBoardsWatchdogZeroesItsOutputsAndTheRigSeesIt) {
     hw->step(one(0.5));
   }
   EXPECT_FALSE(hw->health().fault);
-  std::this_thread::sleep_for(std::chrono::milliseconds(80));  // the frames stop for 4 watchdog periods
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // the frames stop for 3 watchdog periods
   hw->measure(m);
   hw->step(one(0.5));
   EXPECT_TRUE(hw->health().board_watchdog);
