@@ -58,6 +58,22 @@ amb::Subprocess spawn(const fs::path& binary, const std::vector<std::string>& ar
   return amb::Subprocess::spawn(all, o);
 }
 
+/// [hardware]: the rig's counts of its sensor frames (the last "hardware health {...}" line of amb-rig.log)
+/// and amb-io-sim's (io_sim.json), when this host has them, into summary.json as `hardware_counts`.
+void merge_hardware_counts(const fs::path& out, nlohmann::json& summary) {
+  nlohmann::json counts = nlohmann::json::object();
+  std::ifstream rig_log(out / "amb-rig.log");
+  const std::string tag = "amb-rig: hardware health ";
+  for (std::string line; std::getline(rig_log, line);) {
+    const auto at = line.find(tag);
+    if (at != std::string::npos) counts["rig"] = nlohmann::json::parse(line.substr(at + tag.size()), nullptr, false);
+  }
+  if (std::ifstream board(out / "io_sim.json"); board) counts["board"] = nlohmann::json::parse(board, nullptr, false);
+  if (counts.empty()) return;
+  summary["hardware_counts"] = counts;
+  std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
+}
+
 void reap(std::vector<Child>& children) {
   for (auto& c : children) c.process.poll();
 }
@@ -361,6 +377,7 @@ int main(int argc, char** argv) {
     nlohmann::json summary;
     try {
       in >> summary;
+      if (!exp.hardware.simulated()) merge_hardware_counts(out, summary);
       amb::tools::print_result_table(summary);
       if (!summary.value("ok", false)) {
         // Only the realtime verdict failed: say so apart from a failed run.

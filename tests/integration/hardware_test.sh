@@ -95,6 +95,9 @@ S=$RUN/summary.json
 [ "$(json_get "$S" "['stable']")" = True ] || { show; fail "beam not stable through udp_io"; }
 [ "$(json_get "$S" "['hardware']")" = udp_io ] || fail "summary.json does not name the hardware"
 [ "$(json_get "$S" "['plant_truth']")" = False ] || fail "summary.json claims a plant truth on hardware"
+[ "$(json_get "$S" "['hardware_counts']['rig']['frames_ok']")" = "$(echo "$H" | $PY -c 'import json,sys; print(json.load(sys.stdin)["frames_ok"])')" ] ||
+  fail "summary.json's hardware_counts are not the rig's"
+[ "$(json_get "$S" "['hardware_counts']['board']['steps']")" -ge 3999 ] || fail "summary.json has no board counts"
 if [ "$RC" = 0 ]; then
   [ "$(json_get "$S" "['ok']")" = True ] || fail "exit 0 but summary ok is not true"
 else
