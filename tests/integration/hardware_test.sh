@@ -53,7 +53,9 @@ case "$CASE" in
     OVERLAY=(--overlay "$OUT/absent.toml") ;;
   *) fail "unknown case $CASE" ;;
 esac
-"$BIN/amb-run" "$OUT/hil.toml" "${OVERLAY[@]}" --out "$OUT/run" >"$OUT/run.log" 2>&1
+ONLY=()
+[ "$CASE" = absent ] && ONLY=(--only rig)  # the rig alone: it fails before it would meet the others
+"$BIN/amb-run" "$OUT/hil.toml" "${OVERLAY[@]}" "${ONLY[@]}" --out "$OUT/run" >"$OUT/run.log" 2>&1
 RC=$?
 RUN=$OUT/run
 show() { cat "$OUT/run.log"; for f in "$RUN"/*.log; do echo "----- $f"; tail -n 20 "$f"; done; }
