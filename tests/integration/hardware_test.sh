@@ -9,10 +9,11 @@
 #            corrupted or late answer, up to the last few on their way), the beam stays levitated;
 #   silent:  the board stops answering at 1 s: the rig's fault after fault_after_bad_frames samples, outputs
 #            zeroed and the run stopped (amb-run exit 1), the board's outputs at zero too;
+#   sigterm: amb-rig gets SIGTERM mid-run: the run stops, and its last frame zeroes the board's outputs;
 #   absent:  no board at the address: amb-rig exits 2 naming hardware.board before anything moves;
 #   comedi:  the same experiment on a DAQ card that is not there (kind = "comedi", a device path that does not
 #            exist): amb-rig exits 2 naming hardware.device, through comedilib itself, before anything moves.
-# Usage: hardware_test.sh BIN_DIR [clean|faults|silent|absent|comedi]
+# Usage: hardware_test.sh BIN_DIR [clean|faults|silent|sigterm|absent|comedi]
 source "$(dirname "$0")/lib.sh"
 BIN=$1
 CASE=${2:-clean}
@@ -41,7 +42,7 @@ PYEOF
   exit 0
 fi
 case "$CASE" in
-  clean) ;;
+  clean | sigterm) ;;
   faults)
     printf '[hardware.io_sim]\nlost_fraction = 0.01\nlate_fraction = 0.01\nlate_s = 0.002\nduplicated_fraction = 0.01\ncorrupted_fraction = 0.01\nseed = 5\n' >"$OUT/faults.toml"
     OVERLAY=(--overlay "$OUT/faults.toml") ;;
@@ -55,9 +56,19 @@ case "$CASE" in
 esac
 ONLY=()
 [ "$CASE" = absent ] && ONLY=(--only rig)  # the rig alone: it fails before it would meet the others
-"$BIN/amb-run" "$OUT/hil.toml" "${OVERLAY[@]}" "${ONLY[@]}" --out "$OUT/run" >"$OUT/run.log" 2>&1
-RC=$?
+"$BIN/amb-run" "$OUT/hil.toml" "${OVERLAY[@]}" "${ONLY[@]}" --out "$OUT/run" >"$OUT/run.log" 2>&1 &
+RUN_PID=$!
 RUN=$OUT/run
+if [ "$CASE" = sigterm ]; then
+  # One second into the run, SIGTERM to amb-rig alone (its pid from amb-run's log).
+  for _ in $(seq 1 300); do grep -q "all processes ready" "$OUT/run.log" && break; sleep 0.1; done
+  sleep 1
+  RIG_PID=$(sed -n 's/.*started amb-rig (pid \([0-9]*\)).*/\1/p' "$OUT/run.log")
+  [ -n "$RIG_PID" ] || { kill "$RUN_PID"; wait "$RUN_PID"; cat "$OUT/run.log"; fail "no amb-rig pid in amb-run's log"; }
+  kill -TERM "$RIG_PID"
+fi
+wait "$RUN_PID"
+RC=$?
 show() { cat "$OUT/run.log"; for f in "$RUN"/*.log; do echo "----- $f"; tail -n 20 "$f"; done; }
 # The rig's and the board's counts, as JSON, for the checks below.
 health() { sed -n 's/.*amb-rig: hardware health //p' "$RUN/amb-rig.log" | tail -n 1; }
@@ -75,6 +86,20 @@ H=$(health)
 echo "rig: $H"
 echo "board: $(tr -d ' \n' <"$RUN/io_sim.json")"
 
+if [ "$CASE" = sigterm ]; then
+  [ "$RC" = 1 ] || { show; fail "amb-run exited $RC after amb-rig's SIGTERM (expected 1)"; }
+  grep -q "amb-rig: stopped at step" "$RUN/amb-rig.log" || { show; fail "amb-rig did not stop on SIGTERM"; }
+  $PY - "$H" "$RUN/io_sim.json" <<'PYEOF' || { show; fail "sigterm: the board's outputs were not zeroed"; }
+import json, sys
+h, b = json.loads(sys.argv[1]), json.load(open(sys.argv[2]))
+assert b["finals"] == 1, b               # the rig's last frame: zero volts, amplifier disabled
+assert 1000 < b["steps"] < 4000, b       # stopped mid-run
+assert b["watchdog_trips"] == 0, b       # zeroed by the rig, before the board's own watchdog had to
+print("stopped after", b["steps"], "board steps; the rig's final frame zeroed the board's outputs")
+PYEOF
+  echo "hardware sigterm: outputs zeroed, run stopped"
+  exit 0
+fi
 if [ "$CASE" = silent ]; then
   [ "$RC" = 1 ] || { show; fail "amb-run exited $RC when the board went silent (expected 1)"; }
   grep -q "hardware fault at step .*outputs zeroed, amplifier disabled, run stopped" "$RUN/amb-rig.log" ||
