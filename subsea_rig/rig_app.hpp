@@ -36,6 +36,10 @@ class RigApp {
   /// The landing from step k0 on ([landing]; core/safety/rig_supervisor.hpp), at the sample rate in realtime,
   /// as fast as the plant steps in lockstep, until landed. False if the plant failed or it did not finish.
   bool land(std::int64_t k0, safety::LandingReason why);
+  /// A hardware fault at step k (plant::BackendHealth::fault): outputs to zero, the run ends (exit 1).
+  int safe_stop(std::int64_t k);
+  /// Hardware backends: the link's counters and the exchange time, logged at the end of the run.
+  void report_hardware();
 
   const experiment::Experiment& e_;
   std::unique_ptr<plant::PlantBackend> plant_;

@@ -97,6 +97,7 @@ RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   // The experiment's touchdowns; the landing's contacts are counted apart.
   counters_.touchdown_events = sup_.landing() ? touchdowns_before_landing_ : truth_.touchdown_events;
   box_.write(counters_);
+  if (plant_.health().fault) return RigStep::kBackendFault;
   return st == plant::StepStatus::kOk ? RigStep::kOk : RigStep::kPlantFailed;
 }
 

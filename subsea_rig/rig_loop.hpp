@@ -55,7 +55,8 @@ struct RigCounters {
   std::uint32_t landing_contacts = 0;         // touchdowns during the landing
 };
 
-enum class RigStep { kOk, kPlantFailed };
+/// kBackendFault: the hardware backend reported a fault (plant::BackendHealth::fault): the rig's safe state.
+enum class RigStep { kOk, kPlantFailed, kBackendFault };
 
 class RigLoop {
  public:

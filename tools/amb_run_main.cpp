@@ -58,6 +58,22 @@ amb::Subprocess spawn(const fs::path& binary, const std::vector<std::string>& ar
   return amb::Subprocess::spawn(all, o);
 }
 
+/// [hardware]: the rig's counts of its sensor frames (the last "hardware health {...}" line of amb-rig.log)
+/// and amb-io-sim's (io_sim.json), when this host has them, into summary.json as `hardware_counts`.
+void merge_hardware_counts(const fs::path& out, nlohmann::json& summary) {
+  nlohmann::json counts = nlohmann::json::object();
+  std::ifstream rig_log(out / "amb-rig.log");
+  const std::string tag = "amb-rig: hardware health ";
+  for (std::string line; std::getline(rig_log, line);) {
+    const auto at = line.find(tag);
+    if (at != std::string::npos) counts["rig"] = nlohmann::json::parse(line.substr(at + tag.size()), nullptr, false);
+  }
+  if (std::ifstream board(out / "io_sim.json"); board) counts["board"] = nlohmann::json::parse(board, nullptr, false);
+  if (counts.empty()) return;
+  summary["hardware_counts"] = counts;
+  std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
+}
+
 void reap(std::vector<Child>& children) {
   for (auto& c : children) c.process.poll();
 }
@@ -167,6 +183,7 @@ int main(int argc, char** argv) {
 
   int result = 0;
   std::string failure;
+  amb::Subprocess io_sim;  // amb-io-sim, for [hardware] kind = "udp_io"
   try {
     amb::dds::ParticipantOptions o;
     o.qos_file = exp.dds.qos_file;
@@ -185,6 +202,14 @@ int main(int argc, char** argv) {
     amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_subsea(subsea, amb::dds::kExperimentControlTopic, "state");
     amb::dds::Writer<amb::msg::ExperimentControlPubSubType> control_shore(shore, amb::dds::kExperimentControlTopic, "state");
 
+    // [hardware] kind = "udp_io" with io_sim.start: the board emulator first, beside the rig (it is no DDS
+    // process: it serves until the end of the run, then writes io_sim.json into the run folder).
+    const bool rig_here = std::any_of(children.begin(), children.end(), [](const Child& c) { return c.name == "rig"; });
+    if (exp.hardware.kind == "udp_io" && exp.hardware.io_sim.start && rig_here) {
+      io_sim = spawn(bin_dir / "amb-io-sim", {"--config", resolved.string(), "--out", fs::absolute(out).string()},
+                     out / "amb-io-sim.log");
+      spdlog::info("started amb-io-sim (pid {}), log {}", io_sim.pid(), (out / "amb-io-sim.log").string());
+    }
     for (auto& c : children) {
       std::vector<std::string> args{"--config", resolved.string(), "--partition", partition};
       if (c.name == "monitor") args.insert(args.end(), {"--out", fs::absolute(out).string()});
@@ -336,6 +361,11 @@ int main(int argc, char** argv) {
       c.process.wait();
     }
   }
+  if (io_sim.pid() > 0) {  // the board emulator outlives the rig (the rig's last frame zeroes its outputs)
+    io_sim.kill(SIGTERM);
+    io_sim.wait();
+    spdlog::info("amb-io-sim: {}", io_sim.status() ? amb::describe_wait_status(*io_sim.status()) : "?");
+  }
   for (auto& c : children)
     spdlog::info("{}: {}", c.binary, c.exited() ? amb::describe_wait_status(c.status()) : "not started");
 
@@ -350,6 +380,7 @@ int main(int argc, char** argv) {
     nlohmann::json summary;
     try {
       in >> summary;
+      if (!exp.hardware.simulated()) merge_hardware_counts(out, summary);
       amb::tools::print_result_table(summary);
       if (!summary.value("ok", false)) {
         // Only the realtime verdict failed: say so apart from a failed run.
