@@ -87,6 +87,13 @@ int RigApp::run() {
     dds::Housekeeping hk(kHousekeepingPeriod, [this] {
       life_->poll_control();
       publish_status(amb::msg::kStateRunning);
+      // Lockstep loses no log batch: with the monitor gone (or too slow) the loop waits, and says so.
+      const bool waiting = log_->waiting_for_reader();
+      if (waiting && !said_waiting_)
+        spdlog::warn("amb-rig: waiting for the monitor to take the log batches (a lockstep log must be whole; "
+                     "is amb-monitor running?)");
+      if (!waiting && said_waiting_) spdlog::info("amb-rig: the monitor takes the log batches again");
+      said_waiting_ = waiting;
     });
     hk.start();
     rc = e_.mode == "lockstep" ? run_lockstep() : run_realtime();

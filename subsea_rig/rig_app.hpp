@@ -51,6 +51,7 @@ class RigApp {
   std::unique_ptr<dds::ProcessLifecycle> life_;
   std::unique_ptr<RigLoop> loop_;
   amb::msg::RigStatus status_msg_;  // housekeeping thread only
+  bool said_waiting_ = false;       // housekeeping thread only: "waiting for the monitor" said
   std::unique_ptr<LoopTimingHistograms> timing_ = std::make_unique<LoopTimingHistograms>();  // its copy
 };
 

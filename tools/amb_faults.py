@@ -67,10 +67,12 @@ def truth_checks(log_h5, lift_off_s, limit_V):
 def gaps(summary):
     """Log gaps of the streams, and the samples missing that no event explains (the monitor counts the
     shore's streams' misses against the uplink's dropped LinkSampleEvents; the rig's streams must miss
-    nothing)."""
+    nothing). In realtime the control path is best effort by design and the monitor judges the log on its
+    truth stream alone (the streams' "judged"): the link's faults drop control-path samples there, which
+    are gaps but not losses of the log."""
     s = [v for v in summary["streams"].values() if isinstance(v, dict) and "expected" in v]
     total = sum(v.get("gaps", 0) for v in s)
-    unexplained = sum(v.get("missing", 0) - v.get("explained", 0) for v in s)
+    unexplained = sum(v.get("missing", 0) - v.get("explained", 0) for v in s if v.get("judged", True))
     return total, unexplained
 
 

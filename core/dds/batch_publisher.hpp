@@ -70,13 +70,19 @@ class BatchPublisher {
         ++dropped_;
         return false;
       }
+      waiting_.store(true, std::memory_order_relaxed);  // kWait: the reader has stopped taking batches
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
+    waiting_.store(false, std::memory_order_relaxed);
     ring_[head % ring_.size()] = b;
     head_.store(head + 1, std::memory_order_release);
     sem_post(&ready_);
     return true;
   }
+
+  /// kWait: the producer is waiting for a free slot now (its reader, the monitor, is not taking the
+  /// batches). Read by another thread, to say so.
+  bool waiting() const noexcept { return waiting_.load(std::memory_order_relaxed); }
 
   /// Waits until the thread has handed every queued batch to the writer (end of the run; not real-time
   /// safe). False on timeout.
@@ -156,6 +162,7 @@ class BatchPublisher {
   std::atomic<std::size_t> head_{0};  // next slot the loop fills (written by push only)
   std::atomic<std::size_t> tail_{0};  // next slot the thread writes (written by the thread only)
   std::atomic<bool> stopping_{false};
+  std::atomic<bool> waiting_{false};
   std::atomic<std::uint64_t> written_{0}, failed_{0}, dropped_{0};
   sem_t ready_{};
   std::thread thread_;

@@ -40,6 +40,8 @@ class LogPath {
   LogPath& operator=(const LogPath&) = delete;
 
   LogBatcher<Batch>& batcher() noexcept { return batcher_; }
+  /// Lockstep: the loop is waiting for the monitor to take the batches (the ring is full).
+  bool waiting_for_reader() const noexcept { return publisher_.waiting(); }
   Writer<PubSubType>& writer() noexcept { return writer_; }
 
   /// The end of the run: the partial last batch, then every queued batch handed to DDS (the caller then
