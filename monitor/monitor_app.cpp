@@ -9,7 +9,7 @@
 #include "core/dds/convert.hpp"
 #include "core/monitor/log_metadata.hpp"
 #include "core/monitor/run_folder.hpp"
-#include "core/rig/speed_profile.hpp"
+#include "core/safety/rig_supervisor.hpp"
 #include "tools/run_table.hpp"
 
 namespace amb::monitorapp {
@@ -62,12 +62,9 @@ MonitorApp::MonitorApp(const experiment::Experiment& e, const std::string& parti
                                                     monitor::log_metadata(e_));
   live_ = std::make_unique<monitor::LiveMetrics>(info.sensor_channels, info.clearance_m);
   channel_names_ = info.sensor_channels;
-  {
-    // The landing's longest simulated time, and five times that for a lockstep rig slower than real time.
-    const experiment::LandingSettings& l = e_.landing;
-    const double spin = info.max_speed_rad_s / (l.spin_down_rpm_per_s * plant::kRpmToRadS);
-    landing_wall_s_ = 5.0 * (spin + 1.0 + l.descent_s + l.settle_s + l.amplifiers_off_s + l.rest_s);
-  }
+  // The rig's longest landing in simulated time (its own bound), and five times that for a lockstep rig
+  // slower than real time.
+  landing_wall_s_ = 5.0 * static_cast<double>(safety::max_landing_steps(e_)) * e_.sample_time_s;
   displacement_unit_ = info.displacement_unit;
 }
 

@@ -128,8 +128,7 @@ plant::StepStatus RotorPlantModel::step(RotorPlantState& s, const ChannelVector&
   if (s.cvode_) {
     plant::CvodeIntegrator& cvode = *s.cvode_;
     // Held input: command, amplifier state at t_k and t_k (the amplifiers are advanced exactly).
-    ode_.make_held_input(u, s.xa_.data(), t_k, s.hold_.data());
-    RotorContinuousModel::hold_drive(s.drive_, s.hold_.data());
+    ode_.make_held_input(u, s.xa_.data(), t_k, s.drive_, s.hold_.data());
     RotorForces f;
     ode_.forces(t_k, cvode.state(), s.hold_.data(), f);
     const int before = static_cast<int>(f.contact[0]) + static_cast<int>(f.contact[1]);
@@ -201,8 +200,7 @@ const double* RotorPlantModel::state_vector(const RotorPlantState& s) const noex
 void RotorPlantModel::current_forces(const RotorPlantState& s, RotorForces& f) const noexcept {
   Eigen::Matrix<double, RotorContinuousModel::kInputSize, 1> h;
   const double t = static_cast<double>(s.k_) * Ts_;
-  ode_.make_held_input(s.hold_.data(), s.xa_.data(), t, h.data());
-  RotorContinuousModel::hold_drive(s.drive_, h.data());
+  ode_.make_held_input(s.hold_.data(), s.xa_.data(), t, s.drive_, h.data());
   ode_.forces(t, state_vector(s), h.data(), f);
 }
 

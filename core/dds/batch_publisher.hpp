@@ -73,7 +73,7 @@ class BatchPublisher {
       waiting_.store(true, std::memory_order_relaxed);  // kWait: the reader has stopped taking batches
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
-    waiting_.store(false, std::memory_order_relaxed);
+    if (overflow_ == Overflow::kWait) waiting_.store(false, std::memory_order_relaxed);
     ring_[head % ring_.size()] = b;
     head_.store(head + 1, std::memory_order_release);
     sem_post(&ready_);

@@ -136,7 +136,7 @@ double RotorContinuousModel::amb_force(int c, double x, double i, double* dfdx, 
 }
 
 void RotorContinuousModel::make_held_input(const double* u, const double* x_a, double t_k,
-                                           double* hold) const noexcept {
+                                           const plant::DriveState& drive, double* hold) const noexcept {
   for (int c = 0; c < 4; ++c) {
     hold[c] = u[c];
     const Eigen::Vector4d d = Map<const Eigen::Vector4d>(x_a + 4 * c) - amp_xss_ * u[c];
@@ -148,7 +148,7 @@ void RotorContinuousModel::make_held_input(const double* u, const double* x_a, d
     }
   }
   hold[kTk] = t_k;
-  hold_drive(plant::DriveState{}, hold);  // the drive as the profile has it, the amplifiers on
+  hold_drive(drive, hold);
 }
 
 void RotorContinuousModel::hold_drive(const plant::DriveState& d, double* hold) noexcept {

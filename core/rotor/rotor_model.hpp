@@ -15,7 +15,7 @@
 // stays valid across sample instants (with the command in CVODE's right-hand side every sample instant
 // is a kink that costs ~16 steps and several Jacobian factorisations per sample). The held input of
 // the ContinuousModel is therefore [command V (4), modal coefficients of the amplifier transients at t_k
-// (4 channels x 4 modes, complex: 32), t_k (1)], filled once per sample by make_held_input().
+// (4 channels x 4 modes, complex: 32), t_k (1), the drive state (4)], filled once per sample by make_held_input().
 // The backend that steps it (CVODE, or the exact ZOH discretisation) is core/backend/rotor_backend.hpp.
 //
 // Channels (sensor and command): NDEX, NDEY, DEX, DEY; sensor in V (8 mV/um through the electronics),
@@ -73,7 +73,9 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   /// The held input for a sample starting at t_k with command u (4) and amplifier states x_a (16):
   /// a_ck = (C V)_k (V^-1 (x_a,c - x_ss u_c))_k, so that i_c(t) = (C x_ss) u_c + Re sum_k a_ck e^(l_k (t -
   /// t_k)). Real-time safe.
-  void make_held_input(const double* u, const double* x_a, double t_k, double* hold) const noexcept;
+  /// `drive`: what the rig asked of the drive and the amplifiers (plant::DriveState{}: nothing).
+  void make_held_input(const double* u, const double* x_a, double t_k, const plant::DriveState& drive,
+                       double* hold) const noexcept;
   /// Writes the drive's state into a held input. Real-time safe.
   static void hold_drive(const plant::DriveState& d, double* hold) noexcept;
   /// Speed and angle at t under the held input's drive state. Real-time safe.

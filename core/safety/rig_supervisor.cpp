@@ -206,16 +206,12 @@ void RigSupervisor::landing_step(std::int64_t k, const plant::Measurement& m, do
   for (std::size_t i = 0; i < in_.sensor_V.size; ++i)
     in_.sensor_V[i] = i < m.sensor_V.size ? polarity_ * (m.sensor_V[i] - ((1.0 - s) * ref + s * rest_V_[i]))
                                           : kNoValue;
-  ++ramp_;
-  const double a = std::min(1.0, static_cast<double>(ramp_) / takeover_steps_);
   switch (phase_) {
     case LandingPhase::kNone:
     case LandingPhase::kSpinDown:
     case LandingPhase::kDescent:
     case LandingPhase::kSettle:
-      for (std::size_t i = 0; i < out_.size; ++i) out_[i] = (1.0 - a) * from_V_[i] + a * fallback_next_[i];
-      pid_.update(in_, pid_out_);
-      fallback_next_ = pid_out_.command_V;
+      fallback_step();
       break;
     case LandingPhase::kAmplifiersOff: {
       // The command ramps to zero as the amplifiers switch off; the PID no longer acts.
@@ -274,6 +270,15 @@ void RigSupervisor::enter_fallback(bool start_pid) noexcept {
   mode_ = RigMode::kFallback;
 }
 
+void RigSupervisor::fallback_step() noexcept {
+  // The coils get the takeover ramp from the last command applied to the PID's; the PID computes the next.
+  ++ramp_;
+  const double a = std::min(1.0, static_cast<double>(ramp_) / takeover_steps_);
+  for (std::size_t i = 0; i < out_.size; ++i) out_[i] = (1.0 - a) * from_V_[i] + a * fallback_next_[i];
+  pid_.update(in_, pid_out_);
+  fallback_next_ = pid_out_.command_V;
+}
+
 void RigSupervisor::step_modes(bool over, bool fresh, bool synchronized, const link::RigCommand& shore) noexcept {
   switch (mode_) {
     case RigMode::kShore:
@@ -286,11 +291,7 @@ void RigSupervisor::step_modes(bool over, bool fresh, bool synchronized, const l
       }
       break;
     case RigMode::kFallback: {
-      ++ramp_;
-      const double a = std::min(1.0, static_cast<double>(ramp_) / takeover_steps_);
-      for (std::size_t i = 0; i < out_.size; ++i) out_[i] = (1.0 - a) * from_V_[i] + a * fallback_next_[i];
-      pid_.update(in_, pid_out_);
-      fallback_next_ = pid_out_.command_V;
+      fallback_step();
       if (!over && fresh && synchronized) {
         mode_ = RigMode::kHandover;
         ramp_ = 0;
@@ -300,11 +301,7 @@ void RigSupervisor::step_modes(bool over, bool fresh, bool synchronized, const l
     case RigMode::kHandover: {
       if (over) {
         enter_fallback(false);  // the PID is in the loop already: ramp to it from the blend
-        ++ramp_;
-        const double a = std::min(1.0, static_cast<double>(ramp_) / takeover_steps_);
-        for (std::size_t i = 0; i < out_.size; ++i) out_[i] = (1.0 - a) * from_V_[i] + a * fallback_next_[i];
-        pid_.update(in_, pid_out_);
-        fallback_next_ = pid_out_.command_V;
+        fallback_step();
         break;
       }
       ++ramp_;

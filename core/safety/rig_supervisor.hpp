@@ -119,6 +119,8 @@ class RigSupervisor {
  private:
   void enter_fallback(bool start_pid) noexcept;
   void enter_landing(std::int64_t k) noexcept;
+  /// One step of the PID in control, ramped from from_V_ over the takeover (the fallback and the landing).
+  void fallback_step() noexcept;
   void step_modes(bool over, bool fresh, bool synchronized, const link::RigCommand& shore) noexcept;
   void landing_step(std::int64_t k, const plant::Measurement& m, double ref) noexcept;
   void next_phase(LandingPhase p, std::int64_t k) noexcept;
