@@ -63,6 +63,13 @@ void RigApp::publish_status(std::uint32_t state) {
   status_msg_.landing_steps(c.safety.landing_steps);
   status_msg_.landing_peak_contact_force_N(c.landing_peak_contact_force_N);
   status_msg_.landing_contacts(c.landing_contacts);
+  const std::uint64_t lost = command_->liveliness_lost();
+  if (lost > status_msg_.command_liveliness_lost())
+    spdlog::warn("amb-rig: DDS declared the command writer not alive ({} time(s) in all; {} alive now): "
+                 "amb-link is gone or its host is stalled",
+                 lost, command_->writers_alive());
+  status_msg_.command_liveliness_lost(lost);
+  status_msg_.command_writers_alive(static_cast<std::uint32_t>(command_->writers_alive()));
   status_->write(status_msg_);
 }
 

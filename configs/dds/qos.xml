@@ -14,6 +14,15 @@
                     the simulated-time pipeline is ever lost (determinism needs every one).
   control_realtime  sensor and command topics in realtime: best effort, keep-last; a late sample is
                     worth less than the next one.
+                    Both control profiles carry a Liveliness lease (AUTOMATIC, 1 s, asserted every 0.2 s by
+                    the writer's participant), and the participant's discovery lease is 3 s (announced every
+                    0.5 s): a reader hears when a writer's process is gone, within the 3 s (Fast DDS 2.9
+                    holds an AUTOMATIC writer alive while its participant is; amb-rig counts the event for
+                    amb-link's command writer, tests/integration/restart_test.sh checks it). No Deadline QoS: Fast DDS 2.9 restarts a
+                    deadline timer on every write and every reception, which wakes its event thread per
+                    sample (measured in dds_hop_bench: a round trip 27-32 % slower with a 10 ms deadline),
+                    and times it in whole milliseconds; the rig's watchdog measures the same silence as the
+                    age of the newest command, in samples, for free.
   log               statuses and link statistics: reliable keep-all; the monitor's log loses nothing.
   log_batch         the log batches (RigLogBatch, ShoreLogBatch, LinkSampleBatch: every per-sample record
                     the monitor logs, 24 steps per message): reliable keep-all, histories sized in batches.
@@ -34,8 +43,8 @@
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
-            <leaseDuration><sec>10</sec></leaseDuration>
-            <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+            <leaseDuration><sec>3</sec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>500000000</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>
       </rtps>
@@ -52,6 +61,11 @@
         </resourceLimitsQos>
       </topic>
       <qos>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>200000000</nanosec></announcement_period>
+        </liveliness>
         <reliability>
           <kind>RELIABLE</kind>
           <max_blocking_time><sec>5</sec></max_blocking_time>
@@ -72,6 +86,10 @@
         </resourceLimitsQos>
       </topic>
       <qos>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec></lease_duration>
+        </liveliness>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
@@ -83,6 +101,11 @@
         <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
       </topic>
       <qos>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec></lease_duration>
+          <announcement_period><sec>0</sec><nanosec>200000000</nanosec></announcement_period>
+        </liveliness>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
@@ -94,6 +117,10 @@
         <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
       </topic>
       <qos>
+        <liveliness>
+          <kind>AUTOMATIC</kind>
+          <lease_duration><sec>1</sec></lease_duration>
+        </liveliness>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>

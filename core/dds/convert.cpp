@@ -246,6 +246,8 @@ void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexce
   r.landing_steps = m.landing_steps();
   r.landing_peak_contact_force_N = m.landing_peak_contact_force_N();
   r.landing_contacts = m.landing_contacts();
+  r.command_liveliness_lost = m.command_liveliness_lost();
+  r.command_writers_alive = m.command_writers_alive();
 }
 
 void to_record(const amb::msg::ControllerStatus& m, monitor::ControllerStatusRecord& r) noexcept {

@@ -98,10 +98,22 @@ class Participant {
   std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
 };
 
-/// Counts matched remote endpoints.
+/// Counts matched remote endpoints, and for a reader the Liveliness QoS's events (configs/dds/qos.xml
+/// gives the control topics a lease): each time DDS declares a matched writer not alive, and how many are
+/// alive now. Called on Fast DDS's threads; read from any thread.
 class MatchCounter : public eprosima::fastdds::dds::DataWriterListener,
                      public eprosima::fastdds::dds::DataReaderListener {
  public:
+  void on_liveliness_changed(eprosima::fastdds::dds::DataReader*,
+                             const eprosima::fastdds::dds::LivelinessChangedStatus& s) override {
+    // A writer leaves the alive set when its lease passes (not alive) or when discovery drops its
+    // participant (the participant lease, configs/dds/qos.xml): Fast DDS 2.9 keeps an AUTOMATIC writer of a
+    // killed process alive until the latter.
+    if (s.alive_count_change < 0) liveliness_lost_.fetch_add(static_cast<std::uint64_t>(-s.alive_count_change));
+    alive_.store(s.alive_count);
+  }
+  std::uint64_t liveliness_lost() const { return liveliness_lost_.load(); }
+  int alive() const { return alive_.load(); }
   void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
                               const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
     matched_.store(s.current_count);
@@ -114,6 +126,8 @@ class MatchCounter : public eprosima::fastdds::dds::DataWriterListener,
 
  private:
   std::atomic<int> matched_{0};
+  std::atomic<std::uint64_t> liveliness_lost_{0};
+  std::atomic<int> alive_{0};
 };
 
 /// Waits until `ready()` or the timeout; returns ready().
@@ -169,8 +183,9 @@ class Reader {
   Reader(Participant& p, const std::string& topic_name, const std::string& profile, bool own_waitset = true)
       : own_waitset_(own_waitset) {
     auto* topic = p.topic(topic_name, eprosima::fastdds::dds::TypeSupport(new PubSubType()));
-    reader_ = p.subscriber()->create_datareader_with_profile(
-        topic, profile, &listener_, eprosima::fastdds::dds::StatusMask::subscription_matched());
+    eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::subscription_matched();
+    mask << eprosima::fastdds::dds::StatusMask::liveliness_changed();
+    reader_ = p.subscriber()->create_datareader_with_profile(topic, profile, &listener_, mask);
     if (reader_ == nullptr) {
       throw std::runtime_error("create_datareader failed for topic " + topic_name + " with QoS profile \"" + profile +
                                "\" (is the profile in " + p.options().qos_file + "?)");
@@ -224,6 +239,9 @@ class Reader {
   /// Interrupts a wait() from another thread (for shutdown).
   void wake() { wake_.set_trigger_value(true); }
   int matched() const { return listener_.matched(); }
+  /// Liveliness QoS events of the matched writers (MatchCounter).
+  std::uint64_t liveliness_lost() const { return listener_.liveliness_lost(); }
+  int writers_alive() const { return listener_.alive(); }
   bool wait_matched(int n, std::chrono::milliseconds timeout) const {
     return wait_until([&] { return matched() >= n; }, timeout);
   }

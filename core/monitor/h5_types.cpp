@@ -180,6 +180,8 @@ H5Handle rig_status_type() {
   AMB_H5_MEMBER(t, RigStatusRecord, landing_steps);
   AMB_H5_MEMBER(t, RigStatusRecord, landing_peak_contact_force_N);
   AMB_H5_MEMBER(t, RigStatusRecord, landing_contacts);
+  AMB_H5_MEMBER(t, RigStatusRecord, command_liveliness_lost);
+  AMB_H5_MEMBER(t, RigStatusRecord, command_writers_alive);
   return t;
 }
 

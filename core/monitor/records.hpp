@@ -130,6 +130,8 @@ struct RigStatusRecord {
   std::uint64_t landing_steps = 0;
   double landing_peak_contact_force_N = 0.0;
   std::uint32_t landing_contacts = 0;
+  std::uint64_t command_liveliness_lost = 0;  // DDS Liveliness: a matched command writer declared not alive
+  std::uint32_t command_writers_alive = 0;
 };
 
 /// amb::msg::ControllerStatus (Stream::kControllerStatus).

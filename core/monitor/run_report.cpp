@@ -20,7 +20,8 @@ void format_safety(std::ostringstream& r, const SafetySummary& sf) {
     << j["watchdog_steps"] << " samples; " << sf.watchdog_trips << " trips, " << sf.handovers
     << " handovers back to the shore, " << format_g(sf.fallback_s, 4) << " s on the fallback or blending; "
     << "largest command age " << j["max_command_age_steps"] << " samples; the run ended with the "
-    << j["final_mode"].get<std::string>() << " in control.\n";
+    << j["final_mode"].get<std::string>() << " in control; DDS declared amb-link's command writer not alive "
+    << sf.command_liveliness_lost << " times.\n";
   if (!sf.episodes.empty()) {
     r << "\n| start (s) | detection delay (samples) | largest age (samples) | back in control after the fault (s) |\n"
          "|---|---|---|---|\n";

@@ -87,6 +87,7 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
                                                   : json(nullptr)},
                         {"max_command_age_steps", e.max_age_steps}});
   }
+  if (reader.count(Stream::kRigStatus) > 0) out.command_liveliness_lost = reader.rig_status().back().command_liveliness_lost;
   out.section = {{"fallback_enabled", meta.fallback},
                  {"watchdog_steps", threshold >= 0 ? json(threshold) : json(nullptr)},
                  {"watchdog_trips", out.watchdog_trips},
@@ -94,6 +95,7 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
                  {"time_on_fallback_s", out.fallback_s},
                  {"final_mode", mode_name(mode)},
                  {"max_command_age_steps", max_age},
+                 {"command_liveliness_lost", out.command_liveliness_lost},
                  {"episodes", episodes},
                  {"mode_changes", events}};
   return out;

@@ -9,7 +9,8 @@
 //   detection delay = the step the rig's mode left "shore" minus the episode's first step, in samples;
 //   fault end       = the first step after the trip whose age is within the loop delay again;
 //   back in control = the step the mode returned to "shore" minus the fault end, in seconds.
-// Mode changes are listed as events (time_s, step, from, to).
+// Mode changes are listed as events (time_s, step, from, to). command_liveliness_lost counts the DDS
+// Liveliness events of the rig's command reader (amb-link's process gone or silent for its 1 s lease).
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -32,6 +33,9 @@ struct SafetySummary {
   std::uint64_t watchdog_trips = 0;  // episodes: the age passed the threshold (with or without a fallback)
   std::uint64_t handovers = 0;
   double fallback_s = 0.0;  // time on the fallback or in a handover blend
+  // DDS Liveliness: times the rig's reader declared a command writer (amb-link's) not alive, from the rig's
+  // last status (0 without one).
+  std::uint64_t command_liveliness_lost = 0;
   std::vector<SafetyEpisode> episodes;
 };
 

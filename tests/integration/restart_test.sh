@@ -40,6 +40,7 @@ sf = s["safety"]
 assert sf["max_command_age_steps"] < 50, sf["max_command_age_steps"]
 assert sf["final_mode"] == "shore", sf["final_mode"]
 assert s["touchdown_events"] == 0, s["touchdown_events"]
+assert sf["command_liveliness_lost"] == 0, sf["command_liveliness_lost"]
 print(f"monitor restarted: logging resumed at step {r['resumed_at_step']}, largest command age "
       f"{sf['max_command_age_steps']} samples, {sf['watchdog_trips']} watchdog trips")
 PYEOF
@@ -56,10 +57,14 @@ assert e["max_command_age_steps"] > 100, e  # the gap: the new amb-shore needs a
 assert e["back_in_control_s"] is not None and e["back_in_control_s"] <= 0.1, e
 assert sf["final_mode"] == "shore", sf
 assert s["touchdown_events"] == 0, s["touchdown_events"]
+# DDS Liveliness (configs/dds/qos.xml, 1 s lease): the rig hears that amb-link's command writer died; a dead
+# amb-shore leaves amb-link's writer alive.
+lost = sf["command_liveliness_lost"]
+assert (lost >= 1) if sys.argv[2] == "link" else (lost == 0), (sys.argv[2], lost)
 held = [w for w in s["windows"] if w["label"] == "held"][0]
 assert held["radius_over_cmin"] < 0.3, held
 print(f"{sys.argv[2]} restarted: {e['max_command_age_steps']} samples without a command, fallback for "
       f"{sf['time_on_fallback_s']:.3f} s, back in control {e['back_in_control_s']:.3f} s after, peak "
-      f"{held['radius_over_cmin']:.3f} Cmin")
+      f"{held['radius_over_cmin']:.3f} Cmin, command writer liveliness lost {lost} times")
 PYEOF
 exit 0
