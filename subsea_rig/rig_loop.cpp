@@ -97,7 +97,10 @@ RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   // The experiment's touchdowns; the landing's contacts are counted apart.
   counters_.touchdown_events = sup_.landing() ? touchdowns_before_landing_ : truth_.touchdown_events;
   box_.write(counters_);
-  if (plant_.health().fault) return RigStep::kBackendFault;
+  const plant::BackendHealth& health = plant_.health();
+  if (health.fault) return RigStep::kBackendFault;  // nothing left to land with: the outputs go to zero
+  // A link that still answers but loses too many frames: land on the fallback while the frames still come.
+  if (health.degraded) sup_.request_landing(safety::LandingReason::kHardware);
   return st == plant::StepStatus::kOk ? RigStep::kOk : RigStep::kPlantFailed;
 }
 

@@ -70,6 +70,9 @@ toml::table read_hardware(const toml::table* hardware, Experiment& e) {
     u.connect_timeout_s = r.number("connect_timeout_s", 5.0, in_range(0.0, 600.0, true));
     u.fault_after_bad_frames =
         static_cast<int>(r.integer("fault_after_bad_frames", 20, in_range(1, 1000000)));
+    u.land_after_bad_fraction = r.number("land_after_bad_fraction", 0.1, in_range(0.0, 1.0, true, false));
+    u.land_window_s = r.number("land_window_s", 0.1,
+                               in_range(ts, kMaxLandWindowSamples * ts, false, false, "one sample .. 65536 samples"));
     h.exchange_steps = static_cast<int>(std::ceil(u.receive_timeout_s / ts - 1e-9));
     TableReader s(r.table("io_sim"), "hardware.io_sim");
     IoSimSettings& io = h.io_sim;
@@ -87,6 +90,7 @@ toml::table read_hardware(const toml::table* hardware, Experiment& e) {
     io.seed = static_cast<std::uint64_t>(s.integer("seed", 1, in_range(0, 9.0e15)));
     io.silent_after_s =
         s.number("silent_after_s", 0.0, in_range(0.0, e.duration_s, false, false, "duration_s"));
+    io.faults_from_s = s.number("faults_from_s", 0.0, in_range(0.0, e.duration_s, false, false, "duration_s"));
     for (double c : s.number_array("cpus", std::vector<double>{}, in_range(0, 1023))) {
       if (c != std::floor(c)) s.fail("cpus", config::format_number(c), "must be CPU numbers (0..1023)");
       io.cpus.push_back(static_cast<int>(c));

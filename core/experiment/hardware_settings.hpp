@@ -12,12 +12,15 @@
 //   receive_timeout_s = 0.5 Ts    # the longest amb-rig waits for a sensor frame after its command frame
 //   connect_timeout_s = 5.0       # configure(): the board's first answer
 //   fault_after_bad_frames = 20   # consecutive bad sensor frames that make the backend report a fault
+//   land_after_bad_fraction = 0.1 # this fraction of the samples of the last land_window_s without a good
+//   land_window_s = 0.1           #   frame: the link is degraded, the rig lands (on its fallback)
 //   [hardware.io_sim]             # amb-io-sim, the board emulator (ignored by amb-rig)
 //   start = true                  # amb-run starts amb-io-sim beside the four processes
 //   listen = board                # where amb-io-sim listens
 //   watchdog_s = 0.05             # no command frame this long: the board's outputs go to zero (latched)
 //   lost_fraction, late_fraction, duplicated_fraction, corrupted_fraction = 0   # fault injection
 //   late_s = 2 Ts, seed = 1, silent_after_s = 0 (0: never; else the board stops answering then)
+//   faults_from_s = 0             # the injected faults start here (a link that degrades mid-run)
 //   cpus = [], priority = 0       # where amb-io-sim runs; priority 1..98: SCHED_FIFO
 //   # comedi
 //   device = "/dev/comedi0"
@@ -41,6 +44,9 @@ namespace amb::experiment {
 
 struct Experiment;
 
+/// The longest window of hardware.land_window_s, in samples (the backend sizes its record once).
+inline constexpr double kMaxLandWindowSamples = 65536;
+
 struct UdpIoSettings {
   std::string board_host = "127.0.0.1";
   int board_port = 47100;
@@ -49,6 +55,10 @@ struct UdpIoSettings {
   double receive_timeout_s = 0.0;  // resolved: 0.5 Ts by default
   double connect_timeout_s = 5.0;
   int fault_after_bad_frames = 20;
+  // A link that still answers but loses many frames: at least this fraction of the samples of the last
+  // land_window_s without a good frame sets health().degraded, and the rig lands on its fallback.
+  double land_after_bad_fraction = 0.1;
+  double land_window_s = 0.1;
 };
 
 /// amb-io-sim's own settings: its watchdog and the faults it injects into the sensor frames it sends.
@@ -64,6 +74,7 @@ struct IoSimSettings {
   double corrupted_fraction = 0.0;
   std::uint64_t seed = 1;
   double silent_after_s = 0.0;  // 0: never
+  double faults_from_s = 0.0;   // the injected faults (lost .. corrupted) start here
   std::vector<int> cpus;        // empty: every CPU
   int priority = 0;  // 0: time-shared; 1..98: SCHED_FIFO at this priority (a board answers at once)
 };

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <limits>
 
 #include "core/util/error.hpp"
 
@@ -45,7 +46,9 @@ void IoBoard::answer(std::uint64_t echo_ts, const sockaddr_in& to, std::int64_t 
       ++c_.silent;
       return;
     }
-    double u = uniform_(rng_);
+    double u = static_cast<double>(board_step_) * e_.sample_time_s >= s_.faults_from_s
+                   ? uniform_(rng_)
+                   : std::numeric_limits<double>::infinity();  // before faults_from_s: none
     if ((u -= s_.lost_fraction) < 0.0) {
       ++c_.lost;
       return;

@@ -17,6 +17,9 @@ void UdpBackend::configure() {
   socket_ = UdpSocket("hardware.local", ipv4_address("hardware.local", s_.local_host, s_.local_port));
   socket_.connect("hardware.board", ipv4_address("hardware.board", s_.board_host, s_.board_port));
   cmd_.command_V.size = info_.command_channels.size();
+  const auto window = static_cast<std::size_t>(std::max(1.0, std::round(s_.land_window_s / info_.sample_time_s)));
+  window_.assign(window, 0);
+  degraded_after_ = static_cast<std::uint32_t>(std::max(1.0, std::ceil(s_.land_after_bad_fraction * static_cast<double>(window) - 1e-9)));
   handshake();
 }
 
@@ -61,6 +64,8 @@ void UdpBackend::handshake() {
   measured_ = -1;
   last_seq_ = 0;
   health_ = plant::BackendHealth{};
+  std::fill(window_.begin(), window_.end(), std::uint8_t{0});
+  window_at_ = 0;
   exchange_.reset();
   final_sent_ = false;
 }
@@ -71,6 +76,15 @@ void UdpBackend::count_bad_sample() noexcept {
     health_.fault = true;
     health_.fault_reason = "sensor frames missing, late or refused past hardware.fault_after_bad_frames";
   }
+}
+
+void UdpBackend::record_window(bool bad) noexcept {
+  if (window_.empty()) return;
+  health_.bad_in_window -= window_[window_at_];
+  window_[window_at_] = bad ? 1 : 0;
+  health_.bad_in_window += window_[window_at_];
+  window_at_ = window_at_ + 1 == window_.size() ? 0 : window_at_ + 1;
+  if (!health_.degraded && health_.bad_in_window >= degraded_after_) health_.degraded = true;
 }
 
 bool UdpBackend::receive_until(std::uint64_t want, std::int64_t deadline_ns) noexcept {
@@ -120,6 +134,7 @@ void UdpBackend::measure(plant::Measurement& out) noexcept {
       ++health_.missing;
       count_bad_sample();
     }
+    record_window(!have_);
   }
   out.step = k_;
   out.time_s = static_cast<double>(k_) * info_.sample_time_s;

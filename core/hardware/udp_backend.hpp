@@ -12,7 +12,9 @@
 //                recorded). A frame that comes after its sample is late; one ahead of the sequence, out of
 //                sequence; one seen twice, duplicated; one failing its CRC or layout, refused. Each counts,
 //                and fault_after_bad_frames samples in a row without a good frame (or the board's watchdog
-//                flag) set health().fault: the rig's cue for its safe state.
+//                flag) set health().fault: the board is gone, the outputs go to zero. A link that still
+//                answers but leaves land_after_bad_fraction of the last land_window_s without a good frame
+//                sets health().degraded: the rig lands on its fallback with the frames that still come.
 //   zero_outputs() and the destructor: a kFinal frame (zero volts, amplifier disabled).
 // Everything but configure(), reset() and the destructor is REAL-TIME SAFE
 // (tests/hardware/udp_backend_test.cpp counts allocations).
@@ -21,6 +23,9 @@
 #include "core/hardware/udp_socket.hpp"
 #include "core/plant/plant.hpp"
 #include "core/util/latency_histogram.hpp"
+
+#include <cstdint>
+#include <vector>
 
 namespace amb::hardware {
 
@@ -56,6 +61,8 @@ class UdpBackend : public plant::PlantBackend {
   /// Receives until sensor frame `want` or the deadline; every other frame is counted. True: got it.
   bool receive_until(std::uint64_t want, std::int64_t deadline_ns) noexcept;
   void count_bad_sample() noexcept;
+  /// The sample's verdict into the window of the last land_window_s (health_.degraded past the fraction).
+  void record_window(bool bad) noexcept;
   void handshake();
 
   plant::PlantInfo info_;
@@ -72,6 +79,9 @@ class UdpBackend : public plant::PlantBackend {
   std::int64_t measured_ = -1;                  // the step measure() last counted
   std::uint64_t last_seq_ = ~std::uint64_t{0};  // the newest good sequence number received
   plant::BackendHealth health_;
+  std::vector<std::uint8_t> window_;  // 1: that sample had no good frame; a ring sized in configure()
+  std::size_t window_at_ = 0;
+  std::uint32_t degraded_after_ = 0;  // bad samples in a full window that make the link degraded
   LatencyHistogram exchange_;
   bool final_sent_ = false;
 };

@@ -13,7 +13,7 @@ const char* landing_phase_name(std::uint32_t phase) {
 }
 
 const char* landing_reason_name(std::uint32_t reason) {
-  static constexpr const char* kNames[] = {"none", "end_of_run", "signal", "cannot_hold", "command"};
+  static constexpr const char* kNames[] = {"none", "end_of_run", "signal", "cannot_hold", "command", "hardware"};
   return reason < std::size(kNames) ? kNames[reason] : "?";
 }
 

@@ -15,7 +15,7 @@ namespace amb::monitor {
 
 struct LandingSummary {
   nlohmann::json section;  // summary.json's `landing`
-  std::string reason;      // "end_of_run" | "signal" | "cannot_hold" | "command"
+  std::string reason;      // "end_of_run" | "signal" | "cannot_hold" | "command" | "hardware"
   bool landed = false;     // its last phase was reached
   bool early = false;      // it began before the experiment's last step
   double start_s = 0.0;

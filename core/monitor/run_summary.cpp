@@ -595,7 +595,7 @@ RunSummary summarize_run(const SampleLogReader& reader, const RunDescription& ru
       out.ok = false;
       out.not_ok_reasons.push_back("the landing that began at " + format_g(l.start_s, 6) + " s did not finish");
     }
-    if (l.early && (l.reason == "cannot_hold" || l.reason == "signal")) {
+    if (l.early && (l.reason == "cannot_hold" || l.reason == "signal" || l.reason == "hardware")) {
       out.ok = false;
       out.not_ok_reasons.push_back("the rig landed early, at " + format_g(l.start_s, 6) + " s (" + l.reason + ")");
     }

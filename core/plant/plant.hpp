@@ -76,6 +76,10 @@ struct BackendHealth {
   /// tripped, or the device failed. Latched.
   bool fault = false;
   const char* fault_reason = "";  // a static string
+  /// The link still answers but loses too many frames (udp_io: hardware.land_after_bad_fraction of the
+  /// last land_window_s): the rig lands on its fallback, on the frames that still come. Latched.
+  bool degraded = false;
+  std::uint32_t bad_in_window = 0;  // samples without a good frame among the last land_window_s
 };
 
 /// The health of a backend that has none to report (simulated plants).

@@ -101,6 +101,8 @@ const char* to_string(LandingReason r) noexcept {
       return "cannot_hold";
     case LandingReason::kCommand:
       return "command";
+    case LandingReason::kHardware:
+      return "hardware";
   }
   return "?";
 }

@@ -61,7 +61,14 @@ enum class LandingPhase : std::uint32_t {
   kNone = 0, kSpinDown = 1, kDescent = 2, kSettle = 3, kAmplifiersOff = 4, kLanded = 5
 };
 /// Why the rig lands: the values of amb::msg::kLandingReason*.
-enum class LandingReason : std::uint32_t { kNone = 0, kEndOfRun = 1, kSignal = 2, kCannotHold = 3, kCommand = 4 };
+enum class LandingReason : std::uint32_t {
+  kNone = 0,
+  kEndOfRun = 1,
+  kSignal = 2,
+  kCannotHold = 3,
+  kCommand = 4,
+  kHardware = 5,  // the hardware link is degraded (plant::BackendHealth::degraded)
+};
 
 const char* to_string(RigMode m) noexcept;
 const char* to_string(LandingPhase p) noexcept;

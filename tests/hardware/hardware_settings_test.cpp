@@ -82,6 +82,14 @@ TEST(HardwareSettings, BadUdpKeysNameTheKeyAndTheValue) {
   EXPECT_NE(edited("fault_after_bad_frames = 100", "fault_after_bad_frames = 0")
                 .find("hardware.fault_after_bad_frames = 0"),
             std::string::npos);
+  EXPECT_NE(edited("fault_after_bad_frames = 100", "fault_after_bad_frames = 100\nland_after_bad_fraction = 0")
+                .find("hardware.land_after_bad_fraction = 0: must be in (0, 1]"),
+            std::string::npos);
+  EXPECT_NE(edited("fault_after_bad_frames = 100", "fault_after_bad_frames = 100\nland_window_s = 1e-5")
+                .find("hardware.land_window_s = 1e-05"),
+            std::string::npos);
+  EXPECT_NE(edited("watchdog_s = 0.05", "watchdog_s = 0.05\nfaults_from_s = -1").find("hardware.io_sim.faults_from_s = -1"),
+            std::string::npos);
   const std::string timeout = edited("fault_after_bad_frames = 100", "receive_timeout_s = 0.001");
   EXPECT_NE(timeout.find("hardware.receive_timeout_s = 0.001: must be in (0, 5e-04] (one sample of the rig)"),
             std::string::npos)

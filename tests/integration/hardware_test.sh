@@ -7,13 +7,17 @@
 #   faults:  amb-io-sim loses, delays, duplicates and corrupts 1 % of its sensor frames each: the rig counts
 #            each as what it is (CRC failures exactly; every sample without its frame explained by a lost,
 #            corrupted or late answer, up to the last few on their way), the beam stays levitated;
+#   degraded: from 1.2 s on amb-io-sim loses 40 % of its sensor frames (never fault_after_bad_frames in a
+#            row): the link is degraded (hardware.land_after_bad_fraction of land_window_s), the rig lands
+#            the beam on its fallback with the frames that still come (landing reason "hardware"), and the
+#            run is not ok (an early landing);
 #   silent:  the board stops answering at 1 s: the rig's fault after fault_after_bad_frames samples, outputs
 #            zeroed and the run stopped (amb-run exit 1), the board's outputs at zero too;
 #   sigterm: amb-rig gets SIGTERM mid-run: the run stops, and its last frame zeroes the board's outputs;
 #   absent:  no board at the address: amb-rig exits 2 naming hardware.board before anything moves;
 #   comedi:  the same experiment on a DAQ card that is not there (kind = "comedi", a device path that does not
 #            exist): amb-rig exits 2 naming hardware.device, through comedilib itself, before anything moves.
-# Usage: hardware_test.sh BIN_DIR [clean|faults|silent|sigterm|absent|comedi]
+# Usage: hardware_test.sh BIN_DIR [clean|faults|degraded|silent|sigterm|absent|comedi]
 source "$(dirname "$0")/lib.sh"
 BIN=$1
 CASE=${2:-clean}
@@ -46,6 +50,9 @@ case "$CASE" in
   faults)
     printf '[hardware.io_sim]\nlost_fraction = 0.01\nlate_fraction = 0.01\nlate_s = 0.002\nduplicated_fraction = 0.01\ncorrupted_fraction = 0.01\nseed = 5\n' >"$OUT/faults.toml"
     OVERLAY=(--overlay "$OUT/faults.toml") ;;
+  degraded)
+    printf '[hardware.io_sim]\nlost_fraction = 0.4\nfaults_from_s = 1.2\nseed = 5\n' >"$OUT/degraded.toml"
+    OVERLAY=(--overlay "$OUT/degraded.toml") ;;
   silent)
     printf '[hardware.io_sim]\nsilent_after_s = 1.0\n' >"$OUT/silent.toml"
     OVERLAY=(--overlay "$OUT/silent.toml") ;;
@@ -98,6 +105,25 @@ assert b["watchdog_trips"] == 0, b       # zeroed by the rig, before the board's
 print("stopped after", b["steps"], "board steps; the rig's final frame zeroed the board's outputs")
 PYEOF
   echo "hardware sigterm: outputs zeroed, run stopped"
+  exit 0
+fi
+if [ "$CASE" = degraded ]; then
+  [ "$RC" = 1 ] || [ "$RC" = 3 ] || { show; fail "amb-run exited $RC on a degraded link (expected 1 or 3: not ok)"; }
+  grep -q "amb-rig: landed (hardware)" "$RUN/amb-rig.log" || { show; fail "the rig did not land for the degraded link"; }
+  $PY - "$H" "$RUN/io_sim.json" "$RUN/summary.json" <<'PYEOF' || { show; fail "degraded link: not a safe landing"; }
+import json, sys
+h, b, s = json.loads(sys.argv[1]), json.load(open(sys.argv[2])), json.load(open(sys.argv[3]))
+assert h["fault"] is False, h            # the board kept answering: a landing, not outputs to zero
+assert b["lost"] > 20, b
+l = s["landing"]
+assert l["reason"] == "hardware" and l["landed"], l
+assert 1.2 <= l["start_s"] < 1.5, l      # soon after the losses began
+assert s["touchdown_events"] == 0, s["touchdown_events"]   # none before the landing
+assert s["ok"] is False and any("landed early" in r for r in s["not_ok_reasons"]), s["not_ok_reasons"]
+print("landed from", l["start_s"], "s; the board lost", b["lost"],
+      "answers, the rig missed", h["missing"])
+PYEOF
+  echo "hardware degraded: landed on the fallback"
   exit 0
 fi
 if [ "$CASE" = silent ]; then
