@@ -1,6 +1,6 @@
-add_library(amb_tools_common STATIC run_table.cpp)
+add_library(amb_tools_common STATIC run_table.cpp host_check.cpp)
 target_include_directories(amb_tools_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(amb_tools_common PUBLIC amb_monitor nlohmann_json::nlohmann_json amb_warnings)
+target_link_libraries(amb_tools_common PUBLIC amb_monitor amb_util nlohmann_json::nlohmann_json amb_warnings)
 
 # The amb-sim loop: plant, lockstep cable and controller in one process (also driven by the tests).
 add_library(amb_sim_runner STATIC sim_runner.cpp)
@@ -24,3 +24,7 @@ target_link_libraries(amb-design PRIVATE amb_rotor amb_design amb_tpf amb_monito
 # The UDP I/O board emulator for [hardware] kind = "udp_io" (core/hardware/io_board.hpp).
 add_executable(amb-io-sim amb_io_sim_main.cpp)
 target_link_libraries(amb-io-sim PRIVATE amb_hardware amb_backend CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json)
+
+# What this host gives a real-time loop, before a realtime run (core/util/host_probe.hpp).
+add_executable(amb-hostcheck amb_hostcheck_main.cpp)
+target_link_libraries(amb-hostcheck PRIVATE amb_tools_common CLI11::CLI11 spdlog::spdlog tomlplusplus::tomlplusplus)

@@ -25,6 +25,7 @@
 #include "core/experiment/experiment.hpp"
 #include "core/util/error.hpp"
 #include "core/util/subprocess.hpp"
+#include "tools/host_check.hpp"
 #include "tools/run_table.hpp"
 
 namespace {
@@ -72,6 +73,37 @@ void merge_hardware_counts(const fs::path& out, nlohmann::json& summary) {
   if (counts.empty()) return;
   summary["hardware_counts"] = counts;
   std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
+}
+
+/// `[run] host_check_s`: what this host gives a bare real-time loop at the rig's rate, probed before any of
+/// the processes starts (host_check.json); merged after the run into summary.json as `host_check` and into
+/// report.md, beside the run's own timing.
+nlohmann::json check_host(const amb::experiment::Experiment& exp, const fs::path& out) {
+  amb::HostProbeOptions o;
+  o.seconds = exp.run.host_check_s;
+  o.rate_hz = 1.0 / exp.sample_time_s;
+  if (const auto it = exp.run.placement.find("rig"); it != exp.run.placement.end() && it->second.priority > 0)
+    o.priority = it->second.priority;
+  spdlog::info("host check: probing this host for {:.1f} s at {:.0f} Hz before the run", o.seconds, o.rate_hz);
+  const amb::HostProbe p = amb::probe_host(o);
+  for (std::istringstream lines(amb::tools::describe_host_probe(p)); !lines.eof();) {
+    std::string line;
+    std::getline(lines, line);
+    if (!line.empty()) spdlog::info("{}", line);
+  }
+  nlohmann::json j = amb::tools::host_probe_json(p);
+  std::ofstream(out / "host_check.json") << j.dump(2) << "\n";
+  j["text"] = amb::tools::describe_host_probe(p);
+  return j;
+}
+
+void merge_host_check(const fs::path& out, nlohmann::json& summary, nlohmann::json host) {
+  const std::string text = host.value("text", "");
+  host.erase("text");
+  summary["host_check"] = host;
+  std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
+  std::ofstream report(out / "report.md", std::ios::app);
+  report << "\n## Host check (before the run)\n\n```\n" << text << "```\n";
 }
 
 void reap(std::vector<Child>& children) {
@@ -176,6 +208,8 @@ int main(int argc, char** argv) {
   const fs::path resolved = fs::absolute(out / "config.resolved.toml");
   std::ofstream(resolved) << amb::experiment::resolved_toml(exp);
   std::remove((out / "summary.json").c_str());
+  nlohmann::json host_check;
+  if (exp.run.host_check_s > 0.0) host_check = check_host(exp, out);
   const std::string partition =
       exp.dds.partition.empty() ? "amb-" + std::to_string(getpid()) + "-" + std::to_string(amb::dds::monotonic_ns() % 1000000007)
                                 : exp.dds.partition;
@@ -381,6 +415,7 @@ int main(int argc, char** argv) {
     try {
       in >> summary;
       if (!exp.hardware.simulated()) merge_hardware_counts(out, summary);
+      if (!host_check.is_null()) merge_host_check(out, summary, host_check);
       amb::tools::print_result_table(summary);
       if (!summary.value("ok", false)) {
         // Only the realtime verdict failed: say so apart from a failed run.

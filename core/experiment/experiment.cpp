@@ -415,10 +415,17 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
         run.fail("restart", '"' + r + '"', "applies to mode = \"realtime\" only (in lockstep time stops with the process)");
       restart_resolved.push_back(r);
     }
+    e.run.host_check_s = run.number("host_check_s", 0.0, config::in_range(0.0, 600.0));
+    if (e.run.host_check_s > 0.0 && e.mode != "realtime")
+      run.fail("host_check_s", config::format_number(e.run.host_check_s),
+               "applies to mode = \"realtime\" only (lockstep does not depend on the host's timing)");
+    if (e.run.host_check_s > 0.0 && e.run.host_check_s < 0.1)
+      run.fail("host_check_s", config::format_number(e.run.host_check_s), "must be 0 (off) or at least 0.1 s");
     run.finish();
     toml::table run_resolved;
     if (!placement_resolved.empty()) run_resolved.insert_or_assign("placement", placement_resolved);
     if (!restart_resolved.empty()) run_resolved.insert_or_assign("restart", restart_resolved);
+    if (e.run.host_check_s > 0.0) run_resolved.insert_or_assign("host_check_s", e.run.host_check_s);
     if (!run_resolved.empty()) root.put_table("run", std::move(run_resolved));
   }
   root.finish();

@@ -29,6 +29,7 @@
 //                 fallback controller (gains in the rig file's [fallback]) and the handover back to shore
 //   [fault.command] kind = "nan" | "inf" | "out_of_range", start_s, end_s: a broken shore controller
 //   [run] restart = ["shore", "link"]: realtime only, amb-run starts these again when they die mid-run
+//   [run] host_check_s = 5: realtime only, amb-run probes the host at the rig's rate first (host_check.json)
 //   [hardware]    kind = "simulated" | "udp_io" | "comedi": what amb-rig drives (hardware_settings.hpp)
 //   [run.placement.<rig|shore|link|monitor>]  cpus = [1], policy = "other" | "fifo" | "rr", priority,
 //                 dds_priority: where amb-run's processes run and at which scheduling
@@ -150,6 +151,8 @@ struct CommandFault {
 struct RunSettings {
   std::map<std::string, Placement> placement;  // by process name; absent: default scheduling, every CPU
   std::vector<std::string> restart;  // realtime: processes amb-run starts again when they die ("shore", "link")
+  // realtime: amb-run first probes the host this long at the rig's rate (core/util/host_probe.hpp), 0: not.
+  double host_check_s = 0.0;
 };
 
 struct Experiment {

@@ -33,6 +33,7 @@ mk 's/^duration_s = 1.0/duration_s = 0/' zero_duration;                         
 mk 's/^cable_length_km = 100.0/cable_length_km = 100.0\nvelocity_factor = 1.4/' vf; check vf "link.uplink.velocity_factor = 1.4" "$T/vf.toml"
 mk 's/^cable_length_km = 200.0/delay_s = -0.001/' neg_delay;                       check neg_delay "link.downlink.delay_s = -0.001" "$T/neg_delay.toml"
 mk 's|^rig_file = .*|rig_file = "/nonexistent/beam.toml"|' missing_rig;             check missing_rig '/nonexistent/beam.toml' "$T/missing_rig.toml"
+mk '$a [run]\nhost_check_s = 2' host_check_lockstep;       check host_check_lockstep "run.host_check_s = 2: applies to mode = \"realtime\" only" "$T/host_check_lockstep.toml"
 # A rig file with a zero sample rate.
 sed 's/^sample_rate_hz = 2000.0/sample_rate_hz = 0.0/' "$ROOT/configs/rigs/beam.toml" > "$T/beam_bad.toml"
 sed "s|^rig_file = .*|rig_file = \"$T/beam_bad.toml\"|" "$BASE" > "$T/bad_rate.toml";  check bad_rate "sampling.sample_rate_hz = 0: must be > 0" "$T/bad_rate.toml"

@@ -8,7 +8,8 @@ source "$(dirname "$0")/lib.sh"
 BIN=$1
 OUT=$(mktemp -d /tmp/amb_it_realtime.XXXXXX)
 trap 'rm -rf "$OUT"' EXIT
-"$BIN/amb-run" "$CFG/beam_short_realtime.toml" --out "$OUT/rt" > "$OUT/run.log" 2>&1
+printf '[run]\nhost_check_s = 0.5\n' >"$OUT/host_check.toml"  # the host probed first, at the rig's 2 kHz
+"$BIN/amb-run" "$CFG/beam_short_realtime.toml" --overlay "$OUT/host_check.toml" --out "$OUT/rt" > "$OUT/run.log" 2>&1
 RC=$?
 [ "$RC" = 0 ] || [ "$RC" = 3 ] || { cat "$OUT/run.log"; cat "$OUT"/rt/*.log; fail "amb-run exited $RC"; }
 S=$OUT/rt/summary.json
@@ -31,6 +32,21 @@ assert r["rig"]["on_time_steps"] == on["on_time_steps"], (r["rig"], on)   # the 
 assert r["processes"]["rig"]["iterations"] == r["steps"], r["processes"]["rig"]
 assert r["loop_steps"] == r["cable_loop_steps"] + r["jitter_budget_steps"], r
 print("on time", on["fraction"], "needed budget", r["needed_jitter_budget_steps"], "of", r["jitter_budget_steps"])
+PYEOF
+$PY - "$S" "$OUT/rt/host_check.json" "$OUT/rt/report.md" <<'PYEOF' || fail "host check missing or inconsistent"
+import json, os, sys
+h, f = json.load(open(sys.argv[1]))["host_check"], json.load(open(sys.argv[2]))
+assert h == f, "summary.json's host_check is not host_check.json"
+assert h["rate_hz"] == 2000 and h["seconds"] == 0.5, h
+assert len(h["cpus"]) == os.cpu_count(), h["cpus"]
+for c in h["cpus"]:
+    assert 900 <= c["wakes"] <= 1001, c         # 0.5 s at 2 kHz, fewer when the schedule slipped
+    assert 0 < c["wake_p50_s"] <= c["wake_p99_s"] <= c["wake_max_s"], c
+    assert c["behind_schedule"] <= c["wakes"], c
+assert h["needed_jitter_budget_steps"] >= 1 and h["preemption"], h
+assert "## Host check" in open(sys.argv[3]).read()
+print("host check: preemption", h["preemption"], "worst behind", h["worst_behind_schedule_fraction"],
+      "budget", h["needed_jitter_budget_steps"])
 PYEOF
 [ "$(json_get "$S" "['stable']")" = True ] || fail "beam not stable in realtime"
 [ "$(json_get "$S" "['mode']")" = realtime ] || fail "mode"

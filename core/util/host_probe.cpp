@@ -1,0 +1,166 @@
+#include "core/util/host_probe.hpp"
+
+#include <fcntl.h>
+#include <pthread.h>
+#include <sched.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <ctime>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+namespace amb {
+
+namespace {
+
+std::int64_t monotonic_ns() {
+  timespec t{};
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return static_cast<std::int64_t>(t.tv_sec) * 1000000000LL + t.tv_nsec;
+}
+
+/// Steal time of all CPUs in seconds (the 8th field of /proc/stat's "cpu" line, in USER_HZ ticks).
+double steal_s() {
+  std::ifstream f("/proc/stat");
+  std::string cpu;
+  std::uint64_t v[8] = {};
+  f >> cpu >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5] >> v[6] >> v[7];
+  const long hz = sysconf(_SC_CLK_TCK);
+  return f && hz > 0 ? static_cast<double>(v[7]) / static_cast<double>(hz) : 0.0;
+}
+
+std::string first_line(const char* path) {
+  std::ifstream f(path);
+  std::string line;
+  std::getline(f, line);
+  return line;
+}
+
+void run_cpu(HostProbeCpu& out, const HostProbeOptions& o) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(out.cpu, &set);
+  pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+  sched_param p{};
+  p.sched_priority = o.priority;
+  out.fifo = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) == 0;
+  const auto period = static_cast<std::int64_t>(std::llround(1e9 / o.rate_hz));
+  const std::int64_t start = monotonic_ns() + 10'000'000LL;
+  const std::int64_t end = start + static_cast<std::int64_t>(std::llround(o.seconds * 1e9));
+  for (std::int64_t deadline = start; deadline < end; deadline += period) {
+    timespec ts{};
+    ts.tv_sec = deadline / 1000000000LL;
+    ts.tv_nsec = deadline % 1000000000LL;
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    const std::int64_t late = monotonic_ns() - deadline;
+    out.wake.record(late);
+    if (late > period) {
+      ++out.behind_schedule;
+      deadline += (late / period) * period;  // as the rig's loop does: the schedule slips, no catch-up burst
+    }
+    out.over_1ms += late > 1'000'000 ? 1 : 0;
+    out.over_3ms += late > 3'000'000 ? 1 : 0;
+    out.over_10ms += late > 10'000'000 ? 1 : 0;
+  }
+}
+
+}  // namespace
+
+void read_preemption_model(std::string& model, std::string& source) {
+  const std::string version = first_line("/proc/sys/kernel/version");
+  if (version.find("PREEMPT_RT") != std::string::npos || first_line("/sys/kernel/realtime") == "1") {
+    model = "rt";
+    source = "the kernel is PREEMPT_RT";
+    return;
+  }
+  // PREEMPT_DYNAMIC: debugfs lists the modes with the current one in parentheses.
+  const std::string modes = first_line("/sys/kernel/debug/sched/preempt");
+  if (const auto open = modes.find('('); open != std::string::npos) {
+    model = modes.substr(open + 1, modes.find(')', open) - open - 1);
+    source = "/sys/kernel/debug/sched/preempt";
+    return;
+  }
+  // The boot log says it too ("Dynamic Preempt: none"); /dev/kmsg, read without blocking, needs root.
+  const int fd = open("/dev/kmsg", O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd >= 0) {
+    char buf[8192];
+    for (;;) {
+      const ssize_t n = read(fd, buf, sizeof buf - 1);
+      if (n < 0 && errno == EPIPE) continue;  // a record overwritten while reading: go on
+      if (n <= 0) break;
+      buf[n] = '\0';
+      const std::string rec(buf);
+      const std::string tag = "Dynamic Preempt: ";
+      if (const auto at = rec.find(tag); at != std::string::npos) {
+        model = rec.substr(at + tag.size());
+        model.erase(model.find_last_not_of(" \n") + 1);
+        source = "the kernel log (\"Dynamic Preempt\")";
+        close(fd);
+        return;
+      }
+    }
+    close(fd);
+  }
+  if (version.find("PREEMPT_DYNAMIC") != std::string::npos) {
+    model = "unknown";
+    source = "PREEMPT_DYNAMIC, mode not readable (debugfs and the kernel log closed to this process)";
+  } else if (version.find("PREEMPT") != std::string::npos) {
+    model = "full";
+    source = "/proc/sys/kernel/version";
+  } else {
+    model = "unknown";
+    source = "/proc/sys/kernel/version";
+  }
+}
+
+double HostProbe::worst_behind_fraction() const {
+  double worst = 0.0;
+  for (const HostProbeCpu& c : cpus)
+    if (c.wake.count() > 0)
+      worst = std::max(worst, static_cast<double>(c.behind_schedule) / static_cast<double>(c.wake.count()));
+  return worst;
+}
+
+std::int64_t HostProbe::needed_jitter_budget_steps() const {
+  std::int64_t worst = 0;
+  for (const HostProbeCpu& c : cpus) worst = std::max(worst, c.wake.quantile_ns(0.999));
+  const double period_ns = 1e9 / options.rate_hz;
+  return static_cast<std::int64_t>(std::ceil(static_cast<double>(worst) / period_ns)) + 1;
+}
+
+HostProbe probe_host(const HostProbeOptions& options) {
+  if (!(options.rate_hz >= 1.0 && options.rate_hz <= 100000.0))
+    throw std::invalid_argument("rate_hz = " + std::to_string(options.rate_hz) + ": must be in [1, 100000]");
+  if (!(options.seconds >= 0.1 && options.seconds <= 3600.0))
+    throw std::invalid_argument("seconds = " + std::to_string(options.seconds) + ": must be in [0.1, 3600]");
+  if (options.priority < 1 || options.priority > 98)
+    throw std::invalid_argument("priority = " + std::to_string(options.priority) + ": must be in [1, 98]");
+  HostProbe out;
+  out.options = options;
+  std::vector<int> cpus = options.cpus;
+  if (cpus.empty()) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    sched_getaffinity(0, sizeof set, &set);
+    for (int c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  }
+  out.cpus.resize(cpus.size());
+  for (std::size_t i = 0; i < cpus.size(); ++i) out.cpus[i].cpu = cpus[i];
+  out.kernel = first_line("/proc/sys/kernel/osrelease") + " " + first_line("/proc/sys/kernel/version");
+  read_preemption_model(out.preemption, out.preemption_source);
+  const double steal0 = steal_s();
+  std::vector<std::thread> threads;
+  threads.reserve(out.cpus.size());
+  for (HostProbeCpu& c : out.cpus) threads.emplace_back(run_cpu, std::ref(c), std::cref(options));
+  for (std::thread& t : threads) t.join();
+  out.steal_s = steal_s() - steal0;
+  return out;
+}
+
+}  // namespace amb

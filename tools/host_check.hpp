@@ -1,0 +1,19 @@
+#pragma once
+// amb::HostProbe (core/util/host_probe.hpp) as JSON and as lines for a user: used by amb-hostcheck and by
+// amb-run's `[run] host_check_s` (host_check.json in the run folder, `host_check` in summary.json).
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "core/util/host_probe.hpp"
+
+namespace amb::tools {
+
+/// {rate_hz, seconds, priority, kernel, preemption, preemption_source, steal_s, cpus: [{cpu, fifo, wakes,
+/// wake_p50_s, wake_p99_s, wake_p999_s, wake_max_s, behind_schedule, behind_schedule_fraction, over_1ms,
+/// over_3ms, over_10ms}], worst_behind_schedule_fraction, needed_jitter_budget_steps, sustains_999}.
+nlohmann::json host_probe_json(const HostProbe& p);
+
+/// A few lines: per CPU the wake-up latency and the misses, then the verdict and the budget.
+std::string describe_host_probe(const HostProbe& p);
+
+}  // namespace amb::tools
