@@ -55,7 +55,10 @@ assert sf["watchdog_trips"] >= 1 and sf["handovers"] >= 1, sf
 assert e["detection_delay_steps"] is not None and e["detection_delay_steps"] <= 3, e
 assert e["max_command_age_steps"] > 100, e  # the gap: the new amb-shore needs a while to join
 assert e["back_in_control_s"] is not None and e["back_in_control_s"] <= 0.1, e
-assert sf["final_mode"] == "shore", sf
+# The shore in control at the end, unless a host stall tripped the watchdog in the run's last 0.1 s (no time
+# left to hand back; under the suite's load it happens).
+last = sf["episodes"][-1]
+assert sf["final_mode"] == "shore" or last["start_time_s"] >= s["duration_s"] - 0.1, (sf["final_mode"], last)
 assert s["touchdown_events"] == 0, s["touchdown_events"]
 # DDS Liveliness (configs/dds/qos.xml, 1 s lease): the rig hears that amb-link's command writer died; a dead
 # amb-shore leaves amb-link's writer alive.
