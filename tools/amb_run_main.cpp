@@ -97,9 +97,31 @@ nlohmann::json check_host(const amb::experiment::Experiment& exp, const fs::path
   return j;
 }
 
-void merge_host_check(const fs::path& out, nlohmann::json& summary, nlohmann::json host) {
-  const std::string text = host.value("text", "");
+void merge_host_check(const amb::experiment::Experiment& exp, const fs::path& out, nlohmann::json& summary,
+                      nlohmann::json host) {
+  std::string text = host.value("text", "");
   host.erase("text");
+  // The empty loop's misses on the rig's CPUs (its placement, or every CPU) beside the rig loop's own.
+  std::vector<int> rig_cpus;
+  if (const auto it = exp.run.placement.find("rig"); it != exp.run.placement.end()) rig_cpus = it->second.cpus;
+  double floor = 0.0;
+  for (const auto& c : host["cpus"])
+    if (rig_cpus.empty() || std::find(rig_cpus.begin(), rig_cpus.end(), c["cpu"].get<int>()) != rig_cpus.end())
+      floor = std::max(floor, c["behind_schedule_fraction"].get<double>());
+  host["rig_cpus_behind_schedule_fraction"] = floor;
+  if (summary.contains("realtime") && summary["realtime"].contains("processes")) {
+    const auto& rig = summary["realtime"]["processes"]["rig"];
+    if (rig.is_object() && rig.contains("behind_schedule_fraction")) {
+      const double behind = rig["behind_schedule_fraction"].get<double>();
+      char line[256];
+      std::snprintf(line, sizeof line,
+                    "  the rig loop: %.3f %% of its steps behind schedule, the empty loop on its CPUs %.3f %%\n",
+                    100.0 * behind, 100.0 * floor);
+      text += line;
+      spdlog::info("host check: the rig loop {:.3f} % of its steps behind schedule, an empty loop on its CPUs {:.3f} %",
+                   100.0 * behind, 100.0 * floor);
+    }
+  }
   summary["host_check"] = host;
   std::ofstream(out / "summary.json") << summary.dump(2) << "\n";
   std::ofstream report(out / "report.md", std::ios::app);
@@ -415,7 +437,7 @@ int main(int argc, char** argv) {
     try {
       in >> summary;
       if (!exp.hardware.simulated()) merge_hardware_counts(out, summary);
-      if (!host_check.is_null()) merge_host_check(out, summary, host_check);
+      if (!host_check.is_null()) merge_host_check(exp, out, summary, host_check);
       amb::tools::print_result_table(summary);
       if (!summary.value("ok", false)) {
         // Only the realtime verdict failed: say so apart from a failed run.

@@ -36,7 +36,9 @@ PYEOF
 $PY - "$S" "$OUT/rt/host_check.json" "$OUT/rt/report.md" <<'PYEOF' || fail "host check missing or inconsistent"
 import json, os, sys
 h, f = json.load(open(sys.argv[1]))["host_check"], json.load(open(sys.argv[2]))
-assert h == f, "summary.json's host_check is not host_check.json"
+h_file = dict(h); h_file.pop("rig_cpus_behind_schedule_fraction")
+assert h_file == f, "summary.json's host_check is not host_check.json"
+assert h["rig_cpus_behind_schedule_fraction"] == max(c["behind_schedule_fraction"] for c in h["cpus"]), h
 assert h["rate_hz"] == 2000 and h["seconds"] == 0.5, h
 assert len(h["cpus"]) == os.cpu_count(), h["cpus"]
 for c in h["cpus"]:
