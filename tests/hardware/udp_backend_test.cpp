@@ -179,31 +179,38 @@ TEST(UdpBackend, ASilentBoardIsAFaultPastTheThreshold) {
   EXPECT_NE(std::string(hw->health().fault_reason).find("fault_after_bad_frames"), std::string::npos);
 }
 
-/// Steps the backend until health() is degraded or at fault, or `steps` pass; returns the steps taken.
-int run_until_unhealthy(UdpBackend& hw, int steps) {
-  plant::Measurement m;
-  int k = 0;
-  for (; k < steps && !hw.health().degraded && !hw.health().fault; ++k) {
-    hw.measure(m);
-    hw.step(one(0.0));
+/// A board that loses `lost` of its answers from `from_s` on, and a backend that calls the link degraded at
+/// 0.2 of the last 0.05 s (100 samples) without a good frame.
+struct LossyBoard : Board {
+  LossyBoard(double lost, double from_s)
+      : Board([=](experiment::Experiment& e) {
+          e.hardware.io_sim.lost_fraction = lost;
+          e.hardware.io_sim.faults_from_s = from_s;
+          e.hardware.io_sim.seed = 3;
+        }) {
+    e.hardware.udp.receive_timeout_s = 0.01;  // a lost answer is waited for this long: below the board's
+                                              // watchdog, above a loaded host's delays
+    e.hardware.udp.land_after_bad_fraction = 0.2;
+    e.hardware.udp.land_window_s = 0.05;
   }
-  return k;
-}
+  /// Steps until health() is degraded or at fault, or `steps` pass; returns the steps taken.
+  int run_until_unhealthy(UdpBackend& hw, int steps) {
+    plant::Measurement m;
+    int k = 0;
+    for (; k < steps && !hw.health().degraded && !hw.health().fault; ++k) {
+      hw.measure(m);
+      hw.step(one(0.0));
+    }
+    return k;
+  }
+};
 
 TEST(UdpBackend, ALinkThatLosesTooManyFramesIsDegradedNotAFault) {
   // 30 % of the answers lost from 0.1 s on (sample 200): never 20 in a row, but 20 of the last 100 samples
-  // (hardware.land_after_bad_fraction = 0.2 of land_window_s = 0.05 s) well within the next 100 samples.
-  Board b([](experiment::Experiment& e) {
-    e.hardware.io_sim.lost_fraction = 0.3;
-    e.hardware.io_sim.faults_from_s = 0.1;
-    e.hardware.io_sim.seed = 3;
-  });
-  b.e.hardware.udp.receive_timeout_s = 0.01;  // a lost answer is waited for this long: below the board's
-                                              // watchdog, above a loaded host's delays
-  b.e.hardware.udp.land_after_bad_fraction = 0.2;
-  b.e.hardware.udp.land_window_s = 0.05;
+  // well within the next 100 samples.
+  LossyBoard b(0.3, 0.1);
   auto hw = b.backend();
-  const int k = run_until_unhealthy(*hw, 2000);
+  const int k = b.run_until_unhealthy(*hw, 2000);
   EXPECT_TRUE(hw->health().degraded);
   EXPECT_FALSE(hw->health().fault);
   EXPECT_EQ(hw->health().bad_in_window, 20u);  // the sample that crossed the line
@@ -212,16 +219,9 @@ TEST(UdpBackend, ALinkThatLosesTooManyFramesIsDegradedNotAFault) {
 }
 
 TEST(UdpBackend, ALinkThatLosesAFewFramesStaysHealthy) {
-  Board b([](experiment::Experiment& e) {
-    e.hardware.io_sim.lost_fraction = 0.02;
-    e.hardware.io_sim.seed = 3;
-  });
-  b.e.hardware.udp.receive_timeout_s = 0.01;  // a lost answer is waited for this long: below the board's
-                                              // watchdog, above a loaded host's delays
-  b.e.hardware.udp.land_after_bad_fraction = 0.2;
-  b.e.hardware.udp.land_window_s = 0.05;
+  LossyBoard b(0.02, 0.0);
   auto hw = b.backend();
-  EXPECT_EQ(run_until_unhealthy(*hw, 3000), 3000);
+  EXPECT_EQ(b.run_until_unhealthy(*hw, 3000), 3000);
   EXPECT_FALSE(hw->health().degraded);
   EXPECT_GT(hw->health().missing, 20u);  // the losses were there, just not dense enough
 }
