@@ -20,8 +20,8 @@
                     holds an AUTOMATIC writer alive while its participant is; amb-rig counts the event for
                     amb-link's command writer, tests/integration/restart_test.sh checks it). No Deadline QoS: Fast DDS 2.9 restarts a
                     deadline timer on every write and every reception, which wakes its event thread per
-                    sample (measured in dds_hop_bench: a round trip 27-32 % slower with a 10 ms deadline),
-                    and times it in whole milliseconds; the rig's watchdog measures the same silence as the
+                    sample (bench/dds_deadline_bench.cpp: 1.54 times the CPU per sample at 12 kHz with a
+                    10 ms deadline), and times it in whole milliseconds; the rig's watchdog measures the same silence as the
                     age of the newest command, in samples, for free.
   log               statuses and link statistics: reliable keep-all; the monitor's log loses nothing.
   log_batch         the log batches (RigLogBatch, ShoreLogBatch, LinkSampleBatch: every per-sample record
