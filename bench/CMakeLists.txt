@@ -6,6 +6,10 @@
 add_executable(beam_bench beam_bench.cpp)
 target_link_libraries(beam_bench PRIVATE amb_design amb_control amb_backend benchmark::benchmark amb_warnings)
 
+# The differential regulator's update (issue 17: p99 at most 30 us on the rotor's design model).
+add_executable(dre_bench dre_bench.cpp)
+target_link_libraries(dre_bench PRIVATE amb_design amb_control benchmark::benchmark amb_warnings)
+
 # Link emulator's real-time path.
 add_executable(link_bench link_bench.cpp)
 target_link_libraries(link_bench PRIVATE amb_link benchmark::benchmark amb_warnings)

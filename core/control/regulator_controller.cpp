@@ -10,10 +10,21 @@ namespace amb::control {
 RegulatorTarget parse_regulator_target(const std::string& name) {
   if (name == "displacement") return RegulatorTarget::kDisplacement;
   if (name == "force") return RegulatorTarget::kForce;
-  throw ConfigError("controller.regulator.target = \"" + name + "\": must be \"displacement\" or \"force\"");
+  if (name == "voltage") return RegulatorTarget::kVoltage;
+  throw ConfigError("controller.regulator.target = \"" + name +
+                    "\": must be \"displacement\", \"force\" or \"voltage\"");
 }
 
-const char* to_string(RegulatorTarget t) { return t == RegulatorTarget::kForce ? "force" : "displacement"; }
+const char* to_string(RegulatorTarget t) {
+  switch (t) {
+    case RegulatorTarget::kForce:
+      return "force";
+    case RegulatorTarget::kVoltage:
+      return "voltage";
+    default:
+      return "displacement";
+  }
+}
 
 RegulatorController::RegulatorController(RegulatorDesign design, int channels, double command_limit_V,
                                          double sensor_limit_V)

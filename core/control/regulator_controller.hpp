@@ -42,8 +42,8 @@
 
 namespace amb::control {
 
-enum class RegulatorTarget { kDisplacement, kForce };
-/// "displacement" or "force"; throws amb::ConfigError naming controller.regulator.target otherwise.
+enum class RegulatorTarget { kDisplacement, kForce, kVoltage };
+/// "displacement", "force" or "voltage"; throws amb::ConfigError naming controller.regulator.target otherwise.
 RegulatorTarget parse_regulator_target(const std::string& name);
 const char* to_string(RegulatorTarget t);
 

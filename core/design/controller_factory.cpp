@@ -6,6 +6,7 @@
 #include "core/config/toml_reader.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
+#include "core/control/dre_controller.hpp"
 #include "core/control/regulator_controller.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/control/tpf_controller.hpp"
@@ -44,6 +45,48 @@ UnbalanceRegulatorOptions regulator_options(const experiment::Experiment& e) {
   return o;
 }
 
+namespace {
+
+/// The beam's fixed choices over regulator_options (design_experiment_regulator's comment).
+void set_beam_regulator_options(UnbalanceRegulatorOptions& ro) {
+  const LqgWeights w = default_beam_weights();
+  ro.process_noise = w.process_noise(0, 0);
+  ro.sensor_noise = w.sensor_noise(0, 0);
+  ro.integral_gain = 0.0;
+  ro.disturbance_noise = kBeamDisturbanceNoise_V2;
+  ro.notch_hz = 0.0;
+  ro.predictor = TpfOptions::Predictor::kFull;
+}
+
+}  // namespace
+
+bool uses_dre_regulator(const experiment::Experiment& e) {
+  return e.controller.regulator.enabled && e.controller.regulator.method != "constant";
+}
+
+DreRegulatorResult design_experiment_dre_regulator(const experiment::Experiment& e) {
+  if (!uses_dre_regulator(e)) {
+    throw ConfigError(e.file.string() + ": [controller.regulator] method = \"" + e.controller.regulator.method +
+                      "\": not a time-varying regulator (\"dre\", \"frozen\" or \"table\")");
+  }
+  const auto& reg = e.controller.regulator;
+  const double rpm = 2.0 * std::numbers::pi / 60.0;
+  DreRegulatorOptions o;
+  o.base = regulator_options(e);
+  o.method = parse_dre_method(reg.method);
+  o.min_speed_rad_s = reg.min_speed_rpm * rpm;
+  o.max_speed_rad_s = reg.max_speed_rpm * rpm;
+  o.table_step_rad_s = reg.table_step_rpm * rpm;
+  o.min_decay_rad_s = reg.min_decay_rad_s;
+  if (e.rig == "beam") {
+    set_beam_regulator_options(o.base);
+    return design_dre_beam_regulator(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()),
+                                     o);
+  }
+  const auto models = rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table));
+  return design_dre_unbalance_regulator(models, load_tpf_gain(e.controller.tpf_file).K, o);
+}
+
 UnbalanceRegulatorResult design_experiment_regulator(const experiment::Experiment& e) {
   if (!e.controller.regulator.enabled) {
     throw ConfigError(e.file.string() +
@@ -52,13 +95,7 @@ UnbalanceRegulatorResult design_experiment_regulator(const experiment::Experimen
   UnbalanceRegulatorOptions ro = regulator_options(e);
   if (e.rig == "beam") {
     const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
-    const LqgWeights w = default_beam_weights();
-    ro.process_noise = w.process_noise(0, 0);
-    ro.sensor_noise = w.sensor_noise(0, 0);
-    ro.integral_gain = 0.0;
-    ro.disturbance_noise = kBeamDisturbanceNoise_V2;
-    ro.notch_hz = 0.0;
-    ro.predictor = TpfOptions::Predictor::kFull;
+    set_beam_regulator_options(ro);
     return design_beam_regulator(params, ro);
   }
   const auto models = rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table));
@@ -129,6 +166,15 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
             "with reduced_order_per_axis = " +
             std::to_string(e.controller.reduced_order_per_axis));
       }
+      if (uses_dre_regulator(e)) {
+        // At time-varying speed (core/design/dre_regulator.hpp, core/control/dre_controller.hpp).
+        DreRegulatorResult r = design_experiment_dre_regulator(e);
+        c = std::make_unique<DreRegulatorController>(std::move(r.design),
+                                                     static_cast<int>(info.sensor_channels.size()),
+                                                     info.command_limit_V, info.sensor_limit_V);
+        c->configure();
+        return c;
+      }
       const UnbalanceRegulatorOptions ro = regulator_options(e);
       UnbalanceRegulatorResult r = design_unbalance_regulator(models, gain.K, ro);
       c = std::make_unique<RegulatorController>(std::move(r.design),
@@ -168,6 +214,11 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
     o.loop_delay_steps = 1;
     o.command_limit_V = info.command_limit_V;
     c = std::make_unique<StateSpaceController>(std::move(d.controller), o);
+  } else if (e.rig == "beam" && uses_dre_regulator(e)) {
+    // The beam at time-varying motor speed (chapter 6): the DRE regulator over the full-predictor LQR.
+    DreRegulatorResult r = design_experiment_dre_regulator(e);
+    c = std::make_unique<DreRegulatorController>(std::move(r.design), 1, info.command_limit_V,
+                                                 info.sensor_limit_V);
   } else if (e.rig == "beam" && e.controller.regulator.enabled) {
     // The beam's unbalance regulator (chapter 6 at constant speed): its own full-predictor LQR in place of
     // the LQG, the observer estimating the motor's weight as an input disturbance.

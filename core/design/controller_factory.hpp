@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "core/control/controller.hpp"
+#include "core/design/dre_regulator.hpp"
 #include "core/design/unbalance_regulator.hpp"
 #include "core/experiment/experiment.hpp"
 
@@ -25,5 +26,13 @@ UnbalanceRegulatorOptions regulator_options(const experiment::Experiment& e);
 /// noise covariances, no integrator, the motor's weight estimated). Throws ConfigError without
 /// [controller.regulator].
 UnbalanceRegulatorResult design_experiment_regulator(const experiment::Experiment& e);
+
+/// True when [controller.regulator] method is "dre", "frozen" or "table" (the time-varying regulators).
+bool uses_dre_regulator(const experiment::Experiment& e);
+
+/// The time-varying regulator as make_controller designs it (core/design/dre_regulator.hpp), with the
+/// options of design_experiment_regulator and the speed range, method and table step of
+/// [controller.regulator]. Throws ConfigError without a time-varying method.
+DreRegulatorResult design_experiment_dre_regulator(const experiment::Experiment& e);
 
 }  // namespace amb::control

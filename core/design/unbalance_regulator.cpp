@@ -165,8 +165,8 @@ UnbalanceRegulatorResult design_output_regulator(const OutputRegulatorProblem& p
   return r;
 }
 
-UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models, const MatrixXd& K_axis,
-                                                    const UnbalanceRegulatorOptions& o) {
+OutputRegulatorProblem unbalance_regulator_problem(const rotor::RotorModels& models, const MatrixXd& K_axis,
+                                                   const UnbalanceRegulatorOptions& o) {
   const double max_speed = models.rig.max_speed_rpm * 2.0 * std::numbers::pi / 60.0;
   if (!(o.design_speed_rad_s > 0.0 && o.design_speed_rad_s <= max_speed)) {
     bad_option("design_speed_rpm", o.design_speed_rad_s * 60.0 / (2.0 * std::numbers::pi),
@@ -189,17 +189,26 @@ UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& mo
   if (o.target == RegulatorTarget::kDisplacement) {
     q.Ce = q.plant.C;
     q.De = MatrixXd::Zero(p, m);
-  } else {
+  } else if (o.target == RegulatorTarget::kForce) {
     q.Ce = MatrixXd::Zero(m, n);
     q.Ce.leftCols(models.modal_states()) = models.k_x.asDiagonal() * models.C_bearing;
     q.De = (models.k_i * models.rig.amplifier.dc_gain_A_V).asDiagonal();
+  } else {
+    // The control voltage itself (autobalancing as section 6.1 regulates it): e = u(t - tau).
+    q.Ce = MatrixXd::Zero(m, n);
+    q.De = MatrixXd::Identity(m, m);
   }
   q.K = two_axis_gain(models, K_axis);
-  return design_output_regulator(q, o);
+  return q;
 }
 
-UnbalanceRegulatorResult design_beam_regulator(const plant::BeamParameters& beam,
-                                               const UnbalanceRegulatorOptions& o) {
+UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& models, const MatrixXd& K_axis,
+                                                    const UnbalanceRegulatorOptions& o) {
+  return design_output_regulator(unbalance_regulator_problem(models, K_axis, o), o);
+}
+
+OutputRegulatorProblem beam_regulator_problem(const plant::BeamParameters& beam,
+                                              const UnbalanceRegulatorOptions& o) {
   const double max_speed = beam.motor_max_speed_rpm * 2.0 * std::numbers::pi / 60.0;
   if (!(o.design_speed_rad_s > 0.0 && o.design_speed_rad_s <= max_speed)) {
     bad_option("design_speed_rpm", o.design_speed_rad_s * 60.0 / (2.0 * std::numbers::pi),
@@ -207,7 +216,8 @@ UnbalanceRegulatorResult design_beam_regulator(const plant::BeamParameters& beam
                    config::format_number(beam.motor_max_speed_rpm) + "]");
   }
   if (o.target != RegulatorTarget::kDisplacement) {
-    throw ConfigError("controller.regulator.target = \"force\": the beam regulates its tilt angle");
+    throw ConfigError(std::string("controller.regulator.target = \"") + to_string(o.target) +
+                      "\": the beam regulates its tilt angle");
   }
   const double W = o.design_speed_rad_s;
   OutputRegulatorProblem q;
@@ -224,7 +234,12 @@ UnbalanceRegulatorResult design_beam_regulator(const plant::BeamParameters& beam
   q.K = -numerics::dlqr(dz.Ad, dz.Bd, state_weight.asDiagonal().toDenseMatrix(),
                         MatrixXd::Constant(1, 1, 1.0 / (0.3 * 0.3)))
              .K;
-  return design_output_regulator(q, o);
+  return q;
+}
+
+UnbalanceRegulatorResult design_beam_regulator(const plant::BeamParameters& beam,
+                                               const UnbalanceRegulatorOptions& o) {
+  return design_output_regulator(beam_regulator_problem(beam, o), o);
 }
 
 void write_regulator_design(const std::string& path, const UnbalanceRegulatorResult& r) {

@@ -98,6 +98,14 @@ UnbalanceRegulatorResult design_unbalance_regulator(const rotor::RotorModels& mo
 UnbalanceRegulatorResult design_beam_regulator(const plant::BeamParameters& beam,
                                                const UnbalanceRegulatorOptions& options);
 
+/// The problems design_unbalance_regulator and design_beam_regulator solve (their checks of the options
+/// included), for the DRE regulator's design (core/design/dre_regulator.hpp) too.
+OutputRegulatorProblem unbalance_regulator_problem(const rotor::RotorModels& models,
+                                                   const Eigen::MatrixXd& K_axis,
+                                                   const UnbalanceRegulatorOptions& options);
+OutputRegulatorProblem beam_regulator_problem(const plant::BeamParameters& beam,
+                                              const UnbalanceRegulatorOptions& options);
+
 /// Writes the design as a .mat: Phi, Gamma, Pd, Sd, C, M, Kx, Kw0, Kw, Kb, Pi, Gam, Ce, De, A, B, P, S, Ts,
 /// L, design_speed_rad_s, residual, target.
 void write_regulator_design(const std::string& path, const UnbalanceRegulatorResult& r);

@@ -248,7 +248,7 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
       auto& reg = e.controller.regulator;
       const decltype(e.controller.regulator) defaults;
       reg.enabled = true;
-      reg.target = g.string("target", std::nullopt, {"displacement", "force"});
+      reg.target = g.string("target", std::nullopt, {"displacement", "force", "voltage"});
       if (beam_lqg && reg.target != "displacement")
         g.fail("target", '"' + reg.target + '"', "the beam regulates its tilt angle: \"displacement\" only");
       reg.design_speed_rpm = g.number(
@@ -259,6 +259,19 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
       reg.on_at_s = g.number("on_at_s", defaults.on_at_s, within_run);
       reg.ramp_s = g.number("ramp_s", defaults.ramp_s, within_run);
       reg.exosystem_noise = g.number("exosystem_noise", defaults.exosystem_noise, weight);
+      reg.method = g.string("method", defaults.method, {"constant", "dre", "frozen", "table"});
+      const double max_rpm = e.rig_info.max_speed_rad_s * 60.0 / (2.0 * std::numbers::pi);
+      const config::NumberCheck rig_speed =
+          config::in_range(0.0, max_rpm, true, false, "the rig file's max_speed_rpm");
+      reg.min_speed_rpm = g.number("min_speed_rpm", reg.design_speed_rpm / 4.0, rig_speed);
+      reg.max_speed_rpm = g.number("max_speed_rpm", max_rpm, rig_speed);
+      if (reg.max_speed_rpm < reg.min_speed_rpm) {
+        g.fail("max_speed_rpm", config::format_number(reg.max_speed_rpm),
+               "must be >= min_speed_rpm = " + config::format_number(reg.min_speed_rpm));
+      }
+      reg.table_step_rpm = g.number("table_step_rpm", defaults.table_step_rpm, rig_speed);
+      reg.min_decay_rad_s = g.number("min_decay_rad_s", defaults.min_decay_rad_s,
+                                     config::in_range(0.0, 1e5, true, false, "1e5 rad/s"));
       g.finish();
       c.put_table("regulator", g.resolved());
     }

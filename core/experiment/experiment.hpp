@@ -101,6 +101,14 @@ struct ControllerSettings {
     double on_at_s = 1.0;               // the regulator term is switched on here ...
     double ramp_s = 0.1;                // ... and reaches full strength this much later
     double exosystem_noise = 1e-2;      // N^2 per sample: the observer's random walk on the unbalance forces
+    // At time-varying speed (section 4.3, core/control/dre_controller.hpp): "constant" (the regulator of
+    // 4.2 at design_speed_rpm), "dre", "frozen" (Pi(omega) without the DRE's dynamics) or "table"
+    // (constant-speed regulators every table_step_rpm, switched by speed).
+    std::string method = "constant";
+    double min_speed_rpm = 0.0;         // the observer's schedule (0: design_speed_rpm / 4)
+    double max_speed_rpm = 0.0;         // (0: the rig's max_speed_rpm)
+    double table_step_rpm = 250.0;      // method = "table"
+    double min_decay_rad_s = 20.0;      // the mirrored zero-dynamics poles' least decay
   } regulator;
 };
 

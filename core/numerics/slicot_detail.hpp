@@ -85,6 +85,12 @@ void tb01id_(const char* job, const int* n, const int* m, const int* p, double* 
 void dgebal_(const char* job, const int* n, double* a, const int* lda, int* ilo, int* ihi, double* scale,
              int* info, std::size_t);
 
+// Additive spectral decomposition (A block-diagonalised, the leading block's eigenvalues in a domain): TB01KD.
+void tb01kd_(const char* dico, const char* stdom, const char* joba, const int* n, const int* m, const int* p,
+             const double* alpha, double* a, const int* lda, double* b, const int* ldb, double* c,
+             const int* ldc, int* ndim, double* u, const int* ldu, double* wr, double* wi, double* dwork,
+             const int* ldwork, int* info, std::size_t, std::size_t, std::size_t);
+
 // LAPACK ZGEES: complex Schur factorisation A = Q T Q^H.
 void zgees_(const char* jobvs, const char* sort, void* select, const int* n, std::complex<double>* a,
             const int* lda, int* sdim, std::complex<double>* w, std::complex<double>* vs, const int* ldvs,
