@@ -23,6 +23,10 @@ set_tests_properties(faults_suite PROPERTIES LABELS "faults;integration" TIMEOUT
 add_test(NAME regulation_done_when COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regulation_test.sh ${_bin})
 set_tests_properties(regulation_done_when PROPERTIES LABELS integration TIMEOUT 600)
 
+# Issue 17's rotor figure: the differential regulator on a shortened sweep in amb-sim, its design's report.
+add_test(NAME dre_done_when COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dre_test.sh ${_bin})
+set_tests_properties(dre_done_when PROPERTIES LABELS integration TIMEOUT 600)
+
 # Rig, link and shore in three network namespaces joined by veth pairs (skips without the privilege).
 add_test(NAME netns_three_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
