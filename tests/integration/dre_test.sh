@@ -2,10 +2,10 @@
 # Issue 17's rotor figure on a shortened sweep in lockstep amb-sim (tests/integration/overlays/
 # dre_sweep_short.toml over rotor_dre_sweep.toml and rotor_sweep_none.toml: 2000 rpm, the differential
 # regulator switched on at 0.5 s, then 2000 -> 4500 rpm at 1250 rpm/s): the 1X control voltage with the
-# regulator against without it, per window and channel. Held: at most 30 % from 3250 rpm up, at most 55 %
-# at 2000-3250 rpm (at 2000 rpm the AMB-force target leaves the current that cancels the negative
-# stiffness, about half of the unregulated 1X voltage: README, "The differential regulator"); the AMB
-# force's 1X at most 25 % once converged; both runs stable without touchdown. Then amb-design regulator
+# regulator against without it, per window and channel. Held: at most 30 % from 3250 rpm up, at most 40 %
+# over 2000-3250 rpm and 55 % at a constant 2000 rpm (there the AMB-force target leaves the current that
+# cancels the negative stiffness, about half of the unregulated 1X voltage: README, "The differential
+# regulator"); the AMB force's 1X at most 15 %; both runs stable without touchdown. Then amb-design regulator
 # writes the DRE design (J1, iterations, K_r placing the mirrored poles), and a bad method is bad input.
 source "$(dirname "$0")/lib.sh"
 BIN=$1
@@ -22,7 +22,7 @@ for s in (none, dre):
     assert s["stable"] and s["touchdown_events"] == 0, (s["name"], s["stable"], s["touchdown_events"])
 wn = {w["label"]: w for w in none["windows"]}
 ok = True
-limits = {"regulator_on": (0.55, 0.25), "sweep_2000_3250rpm": (0.55, 0.25), "sweep_3250_4500rpm": (0.30, 0.25)}
+limits = {"regulator_on": (0.55, 0.15), "sweep_2000_3250rpm": (0.40, 0.15), "sweep_3250_4500rpm": (0.30, 0.15)}
 for w in dre["windows"]:
     if w["label"] not in limits:
         continue
