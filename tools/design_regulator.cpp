@@ -25,12 +25,14 @@ int design_dre(const experiment::Experiment& e, const std::string& out_mat) {
   spdlog::info("regulator: normal form: relative degree ({}), zero dynamics {} states, {} anti-stable", rd,
                nf.zero_dynamics(), nf.anti_stable);
   if (nf.anti_stable > 0) {
-    spdlog::info("regulator: K_r by the unified gradient method: {} iterations, J1 {:.4e} (start {:.4e}), "
-                 "scale-free gradient {:.2e}{}",
-                 r.kr.iterations, r.kr.J1, r.kr.J1_start, r.kr.gradient, r.kr.converged ? "" : " (not converged)");
+    spdlog::info(
+        "regulator: K_r by the unified gradient method: {} iterations, J1 {:.4e} (start {:.4e}), "
+        "scale-free gradient {:.2e}{}",
+        r.kr.iterations, r.kr.J1, r.kr.J1_start, r.kr.gradient, r.kr.converged ? "" : " (not converged)");
   }
-  spdlog::info("regulator: F's eigenvectors' condition {:.3e}; scheduled observer's worst spectral radius {:.6f}",
-               r.mode_conditioning, r.worst_observer_radius);
+  spdlog::info(
+      "regulator: F's eigenvectors' condition {:.3e}; scheduled observer's worst spectral radius {:.6f}",
+      r.mode_conditioning, r.worst_observer_radius);
   control::write_dre_design(out_mat, r);
   spdlog::info("regulator: wrote {}", out_mat);
   return 0;

@@ -197,11 +197,12 @@ void DreRegulatorController::update(const ControllerInput& in, ControllerOutput&
     started_ = true;
   }
 
-  const double sigma = d_.on_step <= in.step
-                           ? (d_.ramp_steps <= 0 ? 1.0
-                                                 : std::min(1.0, static_cast<double>(in.step - d_.on_step + 1) /
-                                                                     static_cast<double>(d_.ramp_steps)))
-                           : 0.0;
+  const double sigma =
+      d_.on_step <= in.step
+          ? (d_.ramp_steps <= 0 ? 1.0
+                                : std::min(1.0, static_cast<double>(in.step - d_.on_step + 1) /
+                                                    static_cast<double>(d_.ramp_steps)))
+          : 0.0;
   u_.noalias() = d_.Kx * xf_;
   u_.noalias() += Kw0_ * wf_;
   if (d_.Kb.size() > 0) {

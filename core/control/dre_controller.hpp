@@ -60,24 +60,24 @@ const char* to_string(DreMethod m);
 /// The sampled DRE regulator, ready to run: n plant states, `planes` unbalance planes (s_w = 2 planes
 /// exosystem states), s_d input-disturbance states (0 or m), nz = dim of the zero dynamics, m = p channels.
 struct DreDesign {
-  Eigen::MatrixXd Phi, Gamma, C;      ///< n x n, n x m, p x n (plant at the design speed)
-  Eigen::MatrixXd Pd0, Pd1, Pd2;      ///< n x s_w
-  Eigen::MatrixXd Pd_d;               ///< n x s_d
+  Eigen::MatrixXd Phi, Gamma, C;  ///< n x n, n x m, p x n (plant at the design speed)
+  Eigen::MatrixXd Pd0, Pd1, Pd2;  ///< n x s_w
+  Eigen::MatrixXd Pd_d;           ///< n x s_d
   int planes = 2;
-  std::vector<double> grid_speed_rad_s;  ///< ascending, the observer's schedule
-  std::vector<Eigen::MatrixXd> M_grid;   ///< (n + s_w + s_d) x p per grid speed
-  std::vector<Eigen::MatrixXd> Kw0_grid; ///< m x (s_w + s_d) per grid speed
-  Eigen::MatrixXd Kx, Kb;                ///< m x n, m x (L m) (full predictor only, else empty)
+  std::vector<double> grid_speed_rad_s;   ///< ascending, the observer's schedule
+  std::vector<Eigen::MatrixXd> M_grid;    ///< (n + s_w + s_d) x p per grid speed
+  std::vector<Eigen::MatrixXd> Kw0_grid;  ///< m x (s_w + s_d) per grid speed
+  Eigen::MatrixXd Kx, Kb;                 ///< m x n, m x (L m) (full predictor only, else empty)
   bool full_predictor = false;
   // The DRE in the eigenvectors of F.
-  Eigen::VectorXcd mode;        ///< nz: d_j
-  Eigen::MatrixXcd theta;       ///< nz x planes: th per plane
-  Eigen::MatrixXcd W;           ///< n x nz: Pi columns of plane j = Re, Im of W q_j
-  Eigen::MatrixXcd H_R;         ///< m x nz
-  Eigen::MatrixXcd H_K;         ///< m x nz: Kx W
-  Eigen::MatrixXcd H_C;         ///< p x nz: C W
-  Eigen::MatrixXcd H_e;         ///< p x nz: the residual of (4.23b), e = Re/Im of H_e q (K_r Pi_beta)
-  Eigen::MatrixXd R0;           ///< m x s_w
+  Eigen::VectorXcd mode;   ///< nz: d_j
+  Eigen::MatrixXcd theta;  ///< nz x planes: th per plane
+  Eigen::MatrixXcd W;      ///< n x nz: Pi columns of plane j = Re, Im of W q_j
+  Eigen::MatrixXcd H_R;    ///< m x nz
+  Eigen::MatrixXcd H_K;    ///< m x nz: Kx W
+  Eigen::MatrixXcd H_C;    ///< p x nz: C W
+  Eigen::MatrixXcd H_e;    ///< p x nz: the residual of (4.23b), e = Re/Im of H_e q (K_r Pi_beta)
+  Eigen::MatrixXd R0;      ///< m x s_w
   DreMethod method = DreMethod::kDre;
   double table_step_rad_s = 0.0;
   double ki = 0.0;
@@ -122,8 +122,8 @@ class DreRegulatorController final : public Controller {
   static constexpr std::int64_t kHistory = 512;
   Eigen::VectorXd xp_, xf_, wp_, wf_, e_, u_, qi_, y_, assumed_, scratch_;
   Eigen::MatrixXd M_, Kw0_;
-  Eigen::MatrixXcd q_;        ///< nz x planes
-  Eigen::VectorXcd decay_;    ///< e^{d_j Ts}
+  Eigen::MatrixXcd q_;      ///< nz x planes
+  Eigen::VectorXcd decay_;  ///< e^{d_j Ts}
   Eigen::VectorXcd hR_, hK_, hC_;
   Eigen::MatrixXd buffer_, history_;
   std::vector<std::int64_t> buffer_step_, history_step_;

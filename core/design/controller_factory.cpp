@@ -4,9 +4,9 @@
 #include <numbers>
 
 #include "core/config/toml_reader.hpp"
+#include "core/control/dre_controller.hpp"
 #include "core/control/observer_feedback.hpp"
 #include "core/control/pid_controller.hpp"
-#include "core/control/dre_controller.hpp"
 #include "core/control/regulator_controller.hpp"
 #include "core/control/state_space_controller.hpp"
 #include "core/control/tpf_controller.hpp"
@@ -66,7 +66,8 @@ bool uses_dre_regulator(const experiment::Experiment& e) {
 
 DreRegulatorResult design_experiment_dre_regulator(const experiment::Experiment& e) {
   if (!uses_dre_regulator(e)) {
-    throw ConfigError(e.file.string() + ": [controller.regulator] method = \"" + e.controller.regulator.method +
+    throw ConfigError(e.file.string() + ": [controller.regulator] method = \"" +
+                      e.controller.regulator.method +
                       "\": not a time-varying regulator (\"dre\", \"frozen\" or \"table\")");
   }
   const auto& reg = e.controller.regulator;
@@ -80,8 +81,8 @@ DreRegulatorResult design_experiment_dre_regulator(const experiment::Experiment&
   o.min_decay_rad_s = reg.min_decay_rad_s;
   if (e.rig == "beam") {
     set_beam_regulator_options(o.base);
-    return design_dre_beam_regulator(plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()),
-                                     o);
+    return design_dre_beam_regulator(
+        plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string()), o);
   }
   const auto models = rotor::build_rotor_models(rotor::parse_rotor_rig(e.rig_table));
   return design_dre_unbalance_regulator(models, load_tpf_gain(e.controller.tpf_file).K, o);

@@ -45,8 +45,8 @@ DreNormalForm dre_normal_form(const MatrixXd& A, const MatrixXd& B, const Matrix
                               const MatrixXd& P) {
   const long n = A.rows(), m = B.cols(), p = Ce.rows(), s = P.cols();
   if (p != m) {
-    throw ConfigError("DRE normal form: " + std::to_string(p) + " regulated outputs and " + std::to_string(m) +
-                      " inputs; Assumption 5 needs as many of each here");
+    throw ConfigError("DRE normal form: " + std::to_string(p) + " regulated outputs and " +
+                      std::to_string(m) + " inputs; Assumption 5 needs as many of each here");
   }
   DreNormalForm nf;
   nf.relative_degree.assign(static_cast<std::size_t>(p), 0);
@@ -58,9 +58,10 @@ DreNormalForm dre_normal_form(const MatrixXd& A, const MatrixXd& B, const Matrix
     const Eigen::JacobiSVD<MatrixXd> svd(De);
     const double smin = svd.singularValues().tail(1)(0), smax = svd.singularValues()(0);
     if (!(smin > 1e-10 * smax)) {
-      throw ConfigError("DRE normal form (Assumption 5): the feedthrough De is neither invertible nor zero "
-                        "(singular values " + fmt(smax) + " ... " + fmt(smin) +
-                        "): a mixed relative degree is not supported");
+      throw ConfigError(
+          "DRE normal form (Assumption 5): the feedthrough De is neither invertible nor zero "
+          "(singular values " +
+          fmt(smax) + " ... " + fmt(smin) + "): a mixed relative degree is not supported");
     }
     const MatrixXd Dinv = De.inverse();
     Gbar = A - B * Dinv * Ce;
@@ -87,9 +88,10 @@ DreNormalForm dre_normal_form(const MatrixXd& A, const MatrixXd& B, const Matrix
           break;
         }
         if ((tau * P).norm() > 1e-9 * tau.norm() * std::max(P.norm(), 1e-300)) {
-          throw ConfigError("DRE normal form: the exosystem enters output " + std::to_string(i) +
-                            " within its relative degree (C_i A^" + std::to_string(j - 1) +
-                            " P != 0 before the input appears): T^w would depend on the speed; not supported");
+          throw ConfigError(
+              "DRE normal form: the exosystem enters output " + std::to_string(i) +
+              " within its relative degree (C_i A^" + std::to_string(j - 1) +
+              " P != 0 before the input appears): T^w would depend on the speed; not supported");
         }
         low.conservativeResize(low.rows() + 1, n);
         low.row(low.rows() - 1) = tau;
@@ -97,7 +99,8 @@ DreNormalForm dre_normal_form(const MatrixXd& A, const MatrixXd& B, const Matrix
       }
       if (ri == 0) {
         throw ConfigError("DRE normal form (Assumption 5): output " + std::to_string(i) +
-                          " has no relative degree (C_i A^j B = 0 for every j < n = " + std::to_string(n) + ")");
+                          " has no relative degree (C_i A^j B = 0 for every j < n = " + std::to_string(n) +
+                          ")");
       }
       nf.relative_degree[static_cast<std::size_t>(i)] = ri;
       r += ri;
@@ -106,8 +109,9 @@ DreNormalForm dre_normal_form(const MatrixXd& A, const MatrixXd& B, const Matrix
     }
     const Eigen::FullPivLU<MatrixXd> plu(Psi);
     if (plu.rank() < p) {
-      throw ConfigError("DRE normal form (Assumption 5): Psi = [tau_r B] has rank " + std::to_string(plu.rank()) +
-                        " < " + std::to_string(p) + " (the outputs' highest derivatives depend on the inputs "
+      throw ConfigError("DRE normal form (Assumption 5): Psi = [tau_r B] has rank " +
+                        std::to_string(plu.rank()) + " < " + std::to_string(p) +
+                        " (the outputs' highest derivatives depend on the inputs "
                         "in fewer directions than there are outputs)");
     }
     // zeta in the order output by output, derivative by derivative: tau_1^1 .. tau_r1^1, tau_1^2 ...
@@ -206,9 +210,10 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
   bool all_one = true;
   for (int ri : nf.relative_degree) all_one = all_one && ri == 1;
   if (k > 0 && !rd0 && !all_one) {
-    throw ConfigError("DRE regulator: " + std::to_string(k) +
-                      " anti-stable zero dynamics with a relative degree above 1: K_r of (4.34) needs zeta = e "
-                      "(relative degree 0 or 1 on every output)");
+    throw ConfigError(
+        "DRE regulator: " + std::to_string(k) +
+        " anti-stable zero dynamics with a relative degree above 1: K_r of (4.34) needs zeta = e "
+        "(relative degree 0 or 1 on every output)");
   }
   // K_r on the anti-stable part (4.36)-(4.42).
   r.K_r = MatrixXd::Zero(p, nz);
@@ -228,11 +233,14 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
         if (attempt >= 3) {
           std::string ev;
           const Eigen::VectorXcd g = Ga.eigenvalues(), w = r.desired_poles.eigenvalues();
-          for (long i = 0; i < k; ++i) ev += " " + fmt(g[i].real()) + (g[i].imag() >= 0 ? "+" : "") + fmt(g[i].imag()) + "i";
+          for (long i = 0; i < k; ++i)
+            ev += " " + fmt(g[i].real()) + (g[i].imag() >= 0 ? "+" : "") + fmt(g[i].imag()) + "i";
           std::string dp;
-          for (long i = 0; i < k; ++i) dp += " " + fmt(w[i].real()) + (w[i].imag() >= 0 ? "+" : "") + fmt(w[i].imag()) + "i";
+          for (long i = 0; i < k; ++i)
+            dp += " " + fmt(w[i].real()) + (w[i].imag() >= 0 ? "+" : "") + fmt(w[i].imag()) + "i";
           throw ConfigError(std::string("DRE regulator: no stabilizing K_r for the ") + std::to_string(k) +
-                            " anti-stable zero dynamics (eigenvalues" + ev + "; desired poles" + dp + "): " + e.what());
+                            " anti-stable zero dynamics (eigenvalues" + ev + "; desired poles" + dp +
+                            "): " + e.what());
         }
         for (long i = 0; i < U0.size(); ++i) U0.data()[i] = uni(gen);
       }
@@ -241,8 +249,9 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
   }
   r.F = nf.Gamma + nf.Lambda * r.K_r;
   if (nz > 0 && !(r.F.eigenvalues().real().maxCoeff() < 0.0)) {
-    throw ConfigError("DRE regulator: no stabilizing K_r: Gamma + Lambda K_r has an eigenvalue with real part " +
-                      fmt(r.F.eigenvalues().real().maxCoeff()));
+    throw ConfigError(
+        "DRE regulator: no stabilizing K_r: Gamma + Lambda K_r has an eigenvalue with real part " +
+        fmt(r.F.eigenvalues().real().maxCoeff()));
   }
   // F's eigenvectors.
   DreDesign& d = r.design;
@@ -255,8 +264,9 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
     const Eigen::JacobiSVD<MatrixXcd> svd(V);
     r.mode_conditioning = svd.singularValues()(0) / svd.singularValues().tail(1)(0);
     if (!(r.mode_conditioning < 1e10)) {
-      throw ConfigError("DRE regulator: Gamma + Lambda K_r is too close to defective (eigenvector condition " +
-                        fmt(r.mode_conditioning) + ") for the modal DRE");
+      throw ConfigError(
+          "DRE regulator: Gamma + Lambda K_r is too close to defective (eigenvector condition " +
+          fmt(r.mode_conditioning) + ") for the modal DRE");
     }
   } else {
     d.mode = Eigen::VectorXcd(0);
@@ -264,8 +274,8 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
   const MatrixXcd Vinv = nz > 0 ? MatrixXcd(V.inverse()) : MatrixXcd(0, 0);
   d.theta = MatrixXcd(nz, planes);
   for (int j = 0; j < planes; ++j) {
-    const Eigen::VectorXcd th =
-        nf.Theta.col(2 * j).cast<std::complex<double>>() + std::complex<double>(0, 1) * nf.Theta.col(2 * j + 1);
+    const Eigen::VectorXcd th = nf.Theta.col(2 * j).cast<std::complex<double>>() +
+                                std::complex<double>(0, 1) * nf.Theta.col(2 * j + 1);
     d.theta.col(j) = Vinv * th;
   }
   // Pi = Tx^{-1} [Pi_beta; zeta part], R (4.32) with K_r.
@@ -358,7 +368,8 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
     try {
       M = numerics::dkalman(Ad, G, Ca, Qn, Rn).M;
     } catch (const std::runtime_error& e) {
-      throw ConfigError("DRE regulator: the observer's Kalman filter at " + fmt(to_rpm(w)) + " rpm: " + e.what());
+      throw ConfigError("DRE regulator: the observer's Kalman filter at " + fmt(to_rpm(w)) +
+                        " rpm: " + e.what());
     }
     d.grid_speed_rad_s.push_back(w);
     d.M_grid.push_back(M);
@@ -375,7 +386,8 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
   const MatrixXd I = MatrixXd::Identity(n + s, n + s);
   for (std::size_t i = 0; i < d.grid_speed_rad_s.size(); ++i) {
     for (int half = 0; half < (i + 1 < d.grid_speed_rad_s.size() ? 2 : 1); ++half) {
-      const double w = half == 0 ? d.grid_speed_rad_s[i] : 0.5 * (d.grid_speed_rad_s[i] + d.grid_speed_rad_s[i + 1]);
+      const double w =
+          half == 0 ? d.grid_speed_rad_s[i] : 0.5 * (d.grid_speed_rad_s[i] + d.grid_speed_rad_s[i + 1]);
       const MatrixXd M = half == 0 ? d.M_grid[i] : MatrixXd(0.5 * (d.M_grid[i] + d.M_grid[i + 1]));
       const double rho = (augmented(w) * (I - M * Ca)).eigenvalues().cwiseAbs().maxCoeff();
       r.worst_observer_radius = std::max(r.worst_observer_radius, rho);
@@ -402,7 +414,8 @@ DreRegulatorResult design_dre_unbalance_regulator(const rotor::RotorModels& mode
   return design_dre_regulator(unbalance_regulator_problem(models, K_axis, o.base), o);
 }
 
-DreRegulatorResult design_dre_beam_regulator(const plant::BeamParameters& beam, const DreRegulatorOptions& o) {
+DreRegulatorResult design_dre_beam_regulator(const plant::BeamParameters& beam,
+                                             const DreRegulatorOptions& o) {
   return design_dre_regulator(beam_regulator_problem(beam, o.base), o);
 }
 
@@ -422,7 +435,8 @@ void write_dre_design(const std::string& path, const DreRegulatorResult& r) {
   w.put("J1_start", r.kr.J1_start);
   w.put("iterations", static_cast<double>(r.kr.iterations));
   Eigen::VectorXd rd(static_cast<long>(nf.relative_degree.size()));
-  for (std::size_t i = 0; i < nf.relative_degree.size(); ++i) rd[static_cast<long>(i)] = nf.relative_degree[i];
+  for (std::size_t i = 0; i < nf.relative_degree.size(); ++i)
+    rd[static_cast<long>(i)] = nf.relative_degree[i];
   w.put("relative_degree", MatrixXd(rd));
   w.put("anti_stable", static_cast<double>(nf.anti_stable));
   w.put("Phi", d.Phi);

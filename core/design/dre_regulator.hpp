@@ -40,11 +40,11 @@ namespace amb::control {
 struct DreRegulatorOptions {
   UnbalanceRegulatorOptions base;  ///< design speed (the plant's gyroscopic term), delay, noises, switch
   DreMethod method = DreMethod::kDre;
-  double min_speed_rad_s = 0.0;    ///< the observer's schedule, > 0
-  double max_speed_rad_s = 0.0;    ///< >= min_speed_rad_s
+  double min_speed_rad_s = 0.0;  ///< the observer's schedule, > 0
+  double max_speed_rad_s = 0.0;  ///< >= min_speed_rad_s
   int schedule_points = 12;
-  double table_step_rad_s = 0.0;   ///< method = table: the spacing of the constant-speed regulators
-  double min_decay_rad_s = 20.0;   ///< a mirrored pole's real part is at most -min_decay
+  double table_step_rad_s = 0.0;  ///< method = table: the spacing of the constant-speed regulators
+  double min_decay_rad_s = 20.0;  ///< a mirrored pole's real part is at most -min_decay
   numerics::H2PoleAssignmentOptions h2;
 };
 
@@ -89,7 +89,8 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
 
 /// The rotor (unbalance_regulator_problem) and the beam (beam_regulator_problem).
 DreRegulatorResult design_dre_unbalance_regulator(const rotor::RotorModels& models,
-                                                  const Eigen::MatrixXd& K_axis, const DreRegulatorOptions& o);
+                                                  const Eigen::MatrixXd& K_axis,
+                                                  const DreRegulatorOptions& o);
 DreRegulatorResult design_dre_beam_regulator(const plant::BeamParameters& beam, const DreRegulatorOptions& o);
 
 /// The design as a .mat: Tx, Gamma, Lambda, Theta, K_r, F, desired_poles, J1, J1_start, iterations,

@@ -3,16 +3,16 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <numbers>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 #include "core/config/limits.hpp"
 #include "core/config/toml_reader.hpp"
-#include "core/experiment/safety_settings.hpp"
 #include "core/control/lqg_tuning.hpp"
 #include "core/control/pid_controller.hpp"
 #include "core/control/tpf_controller.hpp"
+#include "core/experiment/safety_settings.hpp"
 #include "core/link/lockstep_channel.hpp"
 #include "core/rig/beam_rig.hpp"
 #include "core/rig/rotor_config.hpp"
@@ -107,7 +107,8 @@ void merge_onto(toml::table& base, const toml::table& overlay) {
 }
 }  // namespace
 
-Experiment load_experiment(const std::filesystem::path& file, const std::vector<std::filesystem::path>& overlays) {
+Experiment load_experiment(const std::filesystem::path& file,
+                           const std::vector<std::filesystem::path>& overlays) {
   Experiment e;
   e.file = file;
   e.base_dir = std::filesystem::absolute(file).parent_path();
@@ -241,8 +242,8 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
       // own predictor feedback in place of the LQG.
       const bool beam_lqg = e.rig == "beam" && e.controller.kind == "lqg";
       if (e.controller.kind != "tpf" && !beam_lqg) {
-        c.fail("regulator", "{...}", "needs kind = \"tpf\" (rotor) or kind = \"lqg\" (beam), not \"" +
-                                         e.controller.kind + "\"");
+        c.fail("regulator", "{...}",
+               "needs kind = \"tpf\" (rotor) or kind = \"lqg\" (beam), not \"" + e.controller.kind + "\"");
       }
       TableReader g(c.table("regulator"), "controller.regulator");
       auto& reg = e.controller.regulator;
@@ -251,10 +252,10 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
       reg.target = g.string("target", std::nullopt, {"displacement", "force", "voltage"});
       if (beam_lqg && reg.target != "displacement")
         g.fail("target", '"' + reg.target + '"', "the beam regulates its tilt angle: \"displacement\" only");
-      reg.design_speed_rpm = g.number(
-          "design_speed_rpm", std::nullopt,
-          config::in_range(0.0, e.rig_info.max_speed_rad_s * 60.0 / (2.0 * std::numbers::pi), true, false,
-                           "the rig file's max_speed_rpm"));
+      reg.design_speed_rpm =
+          g.number("design_speed_rpm", std::nullopt,
+                   config::in_range(0.0, e.rig_info.max_speed_rad_s * 60.0 / (2.0 * std::numbers::pi), true,
+                                    false, "the rig file's max_speed_rpm"));
       const config::NumberCheck within_run = config::in_range(0.0, e.duration_s, false, false, "duration_s");
       reg.on_at_s = g.number("on_at_s", defaults.on_at_s, within_run);
       reg.ramp_s = g.number("ramp_s", defaults.ramp_s, within_run);
@@ -425,7 +426,8 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
         run.fail("restart", '"' + r + '"',
                  "amb-run restarts \"shore\", \"link\" and \"monitor\" only (the rig holds the plant)");
       if (e.mode != "realtime")
-        run.fail("restart", '"' + r + '"', "applies to mode = \"realtime\" only (in lockstep time stops with the process)");
+        run.fail("restart", '"' + r + '"',
+                 "applies to mode = \"realtime\" only (in lockstep time stops with the process)");
       restart_resolved.push_back(r);
     }
     run.finish();

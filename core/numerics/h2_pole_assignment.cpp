@@ -21,7 +21,8 @@ void check_sizes(const Eigen::Ref<const MatrixXd>& Gamma, const Eigen::Ref<const
   const long k = Gamma.rows();
   if (Gamma.cols() != k || Lambda.rows() != k || Theta.rows() != k || Lambda_r.rows() != k ||
       Lambda_r.cols() != k || U.rows() != Lambda.cols() || U.cols() != k) {
-    throw std::invalid_argument("h2_pole_assignment: Gamma, Lambda, Theta, Lambda_r and U do not agree in size");
+    throw std::invalid_argument(
+        "h2_pole_assignment: Gamma, Lambda, Theta, Lambda_r and U do not agree in size");
   }
 }
 
@@ -40,9 +41,10 @@ H2PoleAssignmentPoint evaluate_h2_pole_assignment(const Eigen::Ref<const MatrixX
   const Eigen::JacobiSVD<MatrixXd> svd(r.V);
   const double smax = svd.singularValues()(0), smin = svd.singularValues().tail(1)(0);
   if (!(smin > 1e-12 * smax)) {
-    throw std::runtime_error("h2_pole_assignment: V of Gamma V - V Lambda_r = -Lambda U is singular (condition " +
-                             std::to_string(smax / std::max(smin, 1e-300)) +
-                             "): (Gamma, Lambda) is not controllable or U is a bad start");
+    throw std::runtime_error(
+        "h2_pole_assignment: V of Gamma V - V Lambda_r = -Lambda U is singular (condition " +
+        std::to_string(smax / std::max(smin, 1e-300)) +
+        "): (Gamma, Lambda) is not controllable or U is a bad start");
   }
   const MatrixXd V_inv = lu.inverse();
   r.K = U * V_inv;
@@ -76,8 +78,14 @@ H2PoleAssignmentResult minimize_h2_pole_assignment(const Eigen::Ref<const Matrix
     return p.J1 > 0.0 ? p.gradient_U.norm() * U.norm() / p.J1 : 0.0;
   };
   int it = 0, stalled = 0;
+  std::vector<double> history;  // J1 after each iteration
   for (; it < o.max_iterations; ++it) {
-    if (scale_free(at) < o.tolerance || stalled >= 5) {
+    // Converged: the scale-free gradient is small, or J1 fell by less than o.stall of itself over the last
+    // o.stall_window iterations (steepest descent creeps along a flat valley long after J1 has settled).
+    const bool settled =
+        static_cast<int>(history.size()) > o.stall_window &&
+        history[history.size() - 1 - static_cast<std::size_t>(o.stall_window)] - at.J1 < o.stall * at.J1;
+    if (scale_free(at) < o.tolerance || stalled >= 5 || settled) {
       r.converged = true;
       break;
     }
@@ -93,7 +101,7 @@ H2PoleAssignmentResult minimize_h2_pole_assignment(const Eigen::Ref<const Matrix
         H2PoleAssignmentPoint next = evaluate_h2_pole_assignment(Gamma, Lambda, Theta, Lambda_r, Un);
         if (next.J1 <= at.J1 - 1e-4 * t * g2) {
           // Five steps in a row that lower J1 by less than o.stall of itself: a minimum to rounding.
-          stalled = at.J1 - next.J1 < o.stall * at.J1 ? stalled + 1 : 0;
+          stalled = at.J1 - next.J1 < 1e-12 * at.J1 ? stalled + 1 : 0;
           U = Un;
           at = std::move(next);
           improved = true;
@@ -105,6 +113,7 @@ H2PoleAssignmentResult minimize_h2_pole_assignment(const Eigen::Ref<const Matrix
       }
       step *= 0.5;
     }
+    history.push_back(at.J1);
     if (!improved) {
       r.converged = true;  // no descent left at rounding
       break;
@@ -145,7 +154,8 @@ MatrixXd mirrored_poles(const Eigen::Ref<const MatrixXd>& Gamma, double min_deca
       if (used[static_cast<std::size_t>(j)]) continue;
       if (best < 0 || std::abs(ev[j] - std::conj(ev[i])) < std::abs(ev[best] - std::conj(ev[i]))) best = j;
     }
-    if (best < 0 || at + 1 >= k) throw std::invalid_argument("mirrored_poles: an unpaired complex eigenvalue");
+    if (best < 0 || at + 1 >= k)
+      throw std::invalid_argument("mirrored_poles: an unpaired complex eigenvalue");
     used[static_cast<std::size_t>(best)] = true;
     L(at, at) = re;
     L(at, at + 1) = im;

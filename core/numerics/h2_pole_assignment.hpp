@@ -25,8 +25,9 @@
 //
 // Method: steepest descent on U with a backtracking (Armijo) line search; K_r is invariant to the scale of U,
 // so U is kept at unit Frobenius norm. The Sylvester equations by SLICOT SB04MD, the Lyapunov equations by
-// SB03MD. Stops (converged) when the scale-free gradient ||dJ1/dU|| ||U|| / J1 is below `tolerance`, or when
-// five steps in a row lower J1 by less than `stall` of itself, or no step lowers it (a minimum to rounding).
+// SB03MD. Stops (converged) when the scale-free gradient ||dJ1/dU|| ||U|| / J1 is below `tolerance`, when J1
+// has fallen by less than `stall` of itself over the last `stall_window` iterations (steepest descent creeps
+// along a flat valley long after J1 has settled), or when no step lowers it (a minimum to rounding).
 //
 // Throws std::invalid_argument for sizes that do not agree or a Lambda_r that is not Hurwitz;
 // std::runtime_error "... V is singular ..." when the starting U gives no invertible V (the pair
@@ -36,18 +37,19 @@
 namespace amb::numerics {
 
 struct H2PoleAssignmentOptions {
-  int max_iterations = 1000;
+  int max_iterations = 5000;
   double tolerance = 1e-6;
-  double stall = 1e-9;
+  double stall = 1e-6;  ///< J1's relative fall over stall_window iterations below which it has settled
+  int stall_window = 50;
 };
 
 struct H2PoleAssignmentResult {
-  Eigen::MatrixXd K, U;       ///< m x k
-  double J1 = 0.0;            ///< (4.36) at K
-  double J1_start = 0.0;      ///< at the starting U
+  Eigen::MatrixXd K, U;   ///< m x k
+  double J1 = 0.0;        ///< (4.36) at K
+  double J1_start = 0.0;  ///< at the starting U
   int iterations = 0;
-  double gradient = 0.0;      ///< the scale-free gradient at the end
-  bool converged = false;     ///< a stopping test met (else the iterations ran out)
+  double gradient = 0.0;   ///< the scale-free gradient at the end
+  bool converged = false;  ///< a stopping test met (else the iterations ran out)
 };
 
 /// J1 and its gradient in U at one U (what an iteration evaluates; for tests). Throws as above.
@@ -71,8 +73,8 @@ H2PoleAssignmentResult minimize_h2_pole_assignment(const Eigen::Ref<const Eigen:
 /// Lambda_r of the dissertation's choice (section 6.1.1): the stable eigenvalues of Gamma kept, the
 /// anti-stable ones mirrored (real part times -1); a mirrored real part above -min_decay (an eigenvalue on
 /// or near the imaginary axis) becomes -min_decay, the next such -1.1 min_decay, and so on (distinct poles
-/// for repeated eigenvalues such as a rigid body's double zero). Real block-diagonal: a 1x1 block per real eigenvalue,
-/// [a b; -b a] per pair a +- ib.
+/// for repeated eigenvalues such as a rigid body's double zero). Real block-diagonal: a 1x1 block per real
+/// eigenvalue, [a b; -b a] per pair a +- ib.
 Eigen::MatrixXd mirrored_poles(const Eigen::Ref<const Eigen::MatrixXd>& Gamma, double min_decay);
 
 }  // namespace amb::numerics

@@ -10,9 +10,9 @@
 #include <cstdlib>
 #include <numbers>
 
-#include "core/design/dre_regulator.hpp"
-#include "core/design/beam_design.hpp"
 #include "core/config/toml_reader.hpp"
+#include "core/design/beam_design.hpp"
+#include "core/design/dre_regulator.hpp"
 #include "core/rig/beam_rig.hpp"
 #include "core/rig/rotor_config.hpp"
 #include "core/rotor/rotor_models.hpp"
@@ -100,9 +100,10 @@ TEST_F(DreTest, NormalFormOfTheVoltageTargetAndTheStabilizedZeroDynamics) {
     EXPECT_LT((want.array() - fa[i]).abs().minCoeff(), 1e-6 * std::max(1.0, std::abs(fa[i])));
   }
   EXPECT_LT(r.F.eigenvalues().real().maxCoeff(), 0.0);
-  std::printf("anti-stable %d, J1 %.4e -> %.4e in %d iterations, gradient %.2e, worst observer %.6f, modes %.2e\n",
-              nf.anti_stable, r.kr.J1_start, r.kr.J1, r.kr.iterations, r.kr.gradient, r.worst_observer_radius,
-              r.mode_conditioning);
+  std::printf(
+      "anti-stable %d, J1 %.4e -> %.4e in %d iterations, gradient %.2e, worst observer %.6f, modes %.2e\n",
+      nf.anti_stable, r.kr.J1_start, r.kr.J1, r.kr.iterations, r.kr.gradient, r.worst_observer_radius,
+      r.mode_conditioning);
 }
 
 /// Pi(t) of the online DRE (the controller's exponential step) against a fine RK4 of (4.23a) in the
@@ -118,7 +119,7 @@ TEST_F(DreTest, OnlineDreFollowsAnIndependentIntegrationAndSatisfiesTheDre) {
   const MatrixXd S1 = r.problem.S / (4000.0 * kRpm);
   // R = De^{-1} (K_r Tx Pi - Ce Pi): the residual of (4.23b) is K_r beta.
   const MatrixXd RPi = r.problem.De.inverse() * (r.K_r * r.normal_form.Tx - r.problem.Ce);
-  const double rate = 6500.0 * kRpm / 0.5;         // 1000 -> 7500 rpm in 0.5 s: 13000 rpm/s
+  const double rate = 6500.0 * kRpm / 0.5;  // 1000 -> 7500 rpm in 0.5 s: 13000 rpm/s
   auto speed = [&](double t) { return 1000.0 * kRpm + rate * t; };
   const Eigen::VectorXcd ev = (A + B * RPi).eigenvalues();
   const int sub = static_cast<int>(std::ceil(kTs * ev.cwiseAbs().maxCoeff() / 0.5)) + 1;
@@ -163,8 +164,8 @@ TEST_F(DreTest, OnlineDreFollowsAnIndependentIntegrationAndSatisfiesTheDre) {
     Pi_k = Pi_next;
     R_k = c.R();
   }
-  std::printf("substeps %d: worst |Pi - Pi_rk4| %.2e, (4.23a) %.2e, (4.23b) %.2e\n", sub, worst_ref, worst_dre,
-              worst_res);
+  std::printf("substeps %d: worst |Pi - Pi_rk4| %.2e, (4.23a) %.2e, (4.23b) %.2e\n", sub, worst_ref,
+              worst_dre, worst_res);
   EXPECT_LT(worst_ref, 1e-3);
   EXPECT_LT(worst_dre, 1e-3);
   EXPECT_LT(worst_res, 1e-9);
@@ -314,19 +315,19 @@ TEST(DreNormalForm, AssumptionsThatFailSayWhich) {
   Au.row(0).setZero();
   Au.col(0).setZero();
   Au(0, 0) = -1.0;  // state 0 decoupled from the rest
-  expect_config_error([&] { dre_normal_form(Au, B, (MatrixXd(1, 3) << 1, 0, 0).finished(), MatrixXd::Zero(1, 1), P); },
-                      "no relative degree");
+  expect_config_error(
+      [&] { dre_normal_form(Au, B, (MatrixXd(1, 3) << 1, 0, 0).finished(), MatrixXd::Zero(1, 1), P); },
+      "no relative degree");
   // Rank deficiency: two outputs, one input path (p = m = 2, Psi of rank 1).
   MatrixXd B2(3, 2);
   B2 << 0, 0, 0, 0, 1, 2;
   MatrixXd C2(2, 3);
   C2 << 1, 0, 0, 2, 0, 0;
-  expect_config_error([&] { dre_normal_form(A, B2, C2, MatrixXd::Zero(2, 2), MatrixXd::Zero(3, 2)); }, "rank");
+  expect_config_error([&] { dre_normal_form(A, B2, C2, MatrixXd::Zero(2, 2), MatrixXd::Zero(3, 2)); },
+                      "rank");
   // A feedthrough neither invertible nor zero.
   expect_config_error(
-      [&] {
-        dre_normal_form(A, B2, C2, (MatrixXd(2, 2) << 1, 0, 0, 0).finished(), MatrixXd::Zero(3, 2));
-      },
+      [&] { dre_normal_form(A, B2, C2, (MatrixXd(2, 2) << 1, 0, 0, 0).finished(), MatrixXd::Zero(3, 2)); },
       "neither invertible nor zero");
 }
 
