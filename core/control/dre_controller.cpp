@@ -74,7 +74,6 @@ void DreRegulatorController::configure() {
   u_ = Eigen::VectorXd::Zero(m);
   qi_ = Eigen::VectorXd::Zero(p);
   y_ = Eigen::VectorXd::Zero(p);
-  assumed_ = Eigen::VectorXd::Zero(m);
   M_ = d_.M_grid.front();
   Kw0_ = d_.Kw0_grid.front();
   q_ = Eigen::MatrixXcd::Zero(nz, d_.planes);
@@ -83,11 +82,7 @@ void DreRegulatorController::configure() {
   hR_ = Eigen::VectorXcd::Zero(m);
   hK_ = Eigen::VectorXcd::Zero(m);
   hC_ = Eigen::VectorXcd::Zero(p);
-  buffer_ = Eigen::MatrixXd::Zero(m, d_.L);
-  history_ = Eigen::MatrixXd::Zero(m, kHistory);
-  buffer_step_.assign(static_cast<std::size_t>(d_.L), -1);
-  history_step_.assign(static_cast<std::size_t>(kHistory), -1);
-  notch_z_.assign(static_cast<std::size_t>(p), BiquadState{});
+  io_.configure(static_cast<int>(m), d_.L);
 }
 
 void DreRegulatorController::activate() {
@@ -96,17 +91,9 @@ void DreRegulatorController::activate() {
   wf_.setZero();
   qi_.setZero();
   q_.setZero();
-  buffer_.setZero();
-  history_.setZero();
-  assumed_.setZero();
-  std::fill(buffer_step_.begin(), buffer_step_.end(), -1);
-  std::fill(history_step_.begin(), history_step_.end(), -1);
-  for (auto& z : notch_z_) z = BiquadState{};
-  assumed_step_ = -1;
-  head_ = 0;
+  io_.reset();
   omega_ = 0.0;
   started_ = false;
-  last_good_y_ = ChannelVector{};
   active_ = true;
 }
 
@@ -146,30 +133,11 @@ void DreRegulatorController::update(const ControllerInput& in, ControllerOutput&
   if (d_.method == DreMethod::kTable) omega = std::round(omega / d_.table_step_rad_s) * d_.table_step_rad_s;
   omega_ = omega;
   schedule(omega);
-  // What the coils really held (as RegulatorController and the TPF).
-  const std::int64_t f = in.last_applied_from_step;
-  if (in.applied_command_V.size >= static_cast<std::size_t>(p)) {
-    bool differs = false;
-    for (int i = 0; i < p; ++i) {
-      const double v = in.applied_command_V[static_cast<std::size_t>(i)];
-      e_[i] = std::isfinite(v) ? v - assumed_[i] : 0.0;
-      differs = differs || e_[i] != 0.0;
-    }
-    if (differs) xp_.noalias() += d_.Gamma * e_;
-  } else if (f >= 0 && f != assumed_step_ && history_step_[static_cast<std::size_t>(f % kHistory)] == f) {
-    e_ = history_.col(f % kHistory) - assumed_;
-    xp_.noalias() += d_.Gamma * e_;
-  }
-  std::uint32_t missing = 0;
-  for (int i = 0; i < p; ++i) {
-    const auto c = static_cast<std::size_t>(i);
-    const double raw = c < in.sensor_V.size ? in.sensor_V[c] : kNoValue;
-    bool rejected = false;
-    const double y = accept_sensor_value(raw, sensor_limit_V_, last_good_y_[c], rejected);
-    if (rejected) missing |= 1u << i;
-    out.input_rejected = out.input_rejected || rejected;
-    y_[i] = advance(d_.notch, notch_z_[c], y);
-  }
+  // What the coils really held, when not what the prediction assumed (regulator_io.hpp).
+  if (io_.applied_delta(in, e_)) xp_.noalias() += d_.Gamma * e_;
+  bool rejected = false;
+  const std::uint32_t missing = io_.read_sensors(in, d_.notch, sensor_limit_V_, y_, rejected);
+  out.input_rejected = rejected;
   e_ = y_;
   e_.noalias() -= d_.C * xp_;
   for (int i = 0; i < p; ++i)
@@ -197,18 +165,12 @@ void DreRegulatorController::update(const ControllerInput& in, ControllerOutput&
     started_ = true;
   }
 
-  const double sigma =
-      d_.on_step <= in.step
-          ? (d_.ramp_steps <= 0 ? 1.0
-                                : std::min(1.0, static_cast<double>(in.step - d_.on_step + 1) /
-                                                    static_cast<double>(d_.ramp_steps)))
-          : 0.0;
+  const double sigma = regulator_switch(d_.on_step, d_.ramp_steps, in.step);
   u_.noalias() = d_.Kx * xf_;
   u_.noalias() += Kw0_ * wf_;
   if (d_.Kb.size() > 0) {
-    const auto m = buffer_.rows();
-    for (int j = 0; j < d_.L; ++j)
-      u_.noalias() += d_.Kb.middleCols(j * m, m) * buffer_.col((head_ + j) % d_.L);
+    const auto m = u_.size();
+    for (int j = 0; j < d_.L; ++j) u_.noalias() += d_.Kb.middleCols(j * m, m) * io_.in_flight(j);
   }
   if (d_.ki > 0.0) u_.noalias() -= d_.ki * qi_;
   // (4.26b)'s regulator term and the integrator's 1X part, per plane: with wc = w_1 + i w_2 the plane's
@@ -250,7 +212,7 @@ void DreRegulatorController::update(const ControllerInput& in, ControllerOutput&
   scratch_.noalias() += omega * (d_.Pd1 * wf_.head(sw));
   scratch_.noalias() += (omega * omega) * (d_.Pd2 * wf_.head(sw));
   if (d_.Pd_d.cols() > 0) scratch_.noalias() += d_.Pd_d * wf_.tail(d_.Pd_d.cols());
-  scratch_.noalias() += d_.Gamma * buffer_.col(head_);
+  scratch_.noalias() += d_.Gamma * io_.oldest();
   xp_.swap(scratch_);
   const double c = std::cos(omega * d_.Ts), s = std::sin(omega * d_.Ts);
   for (int j = 0; j < d_.planes; ++j) {
@@ -259,13 +221,7 @@ void DreRegulatorController::update(const ControllerInput& in, ControllerOutput&
     wp_[2 * j + 1] = s * w1 + c * w2;
   }
   if (d_.Pd_d.cols() > 0) wp_.tail(d_.Pd_d.cols()) = wf_.tail(d_.Pd_d.cols());
-  assumed_ = buffer_.col(head_);
-  buffer_.col(head_) = u_;
-  history_.col(in.step % kHistory) = u_;
-  assumed_step_ = buffer_step_[static_cast<std::size_t>(head_)];
-  buffer_step_[static_cast<std::size_t>(head_)] = in.step;
-  history_step_[static_cast<std::size_t>(in.step % kHistory)] = in.step;
-  head_ = (head_ + 1) % d_.L;
+  io_.push(u_, in.step);
 }
 
 void DreRegulatorController::deactivate() noexcept { active_ = false; }

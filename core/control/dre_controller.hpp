@@ -49,6 +49,7 @@
 #include "core/control/biquad.hpp"
 #include "core/control/controller.hpp"
 #include "core/control/regulator_controller.hpp"
+#include "core/control/regulator_io.hpp"
 
 namespace amb::control {
 
@@ -119,20 +120,14 @@ class DreRegulatorController final : public Controller {
   DreDesign d_;
   int channels_;
   double command_limit_V_, sensor_limit_V_;
-  static constexpr std::int64_t kHistory = 512;
-  Eigen::VectorXd xp_, xf_, wp_, wf_, e_, u_, qi_, y_, assumed_, scratch_;
+  Eigen::VectorXd xp_, xf_, wp_, wf_, e_, u_, qi_, y_, scratch_;
   Eigen::MatrixXd M_, Kw0_;
   Eigen::MatrixXcd q_;      ///< nz x planes
   Eigen::VectorXcd decay_;  ///< e^{d_j Ts}
   Eigen::VectorXcd hR_, hK_, hC_;
-  Eigen::MatrixXd buffer_, history_;
-  std::vector<std::int64_t> buffer_step_, history_step_;
-  std::vector<BiquadState> notch_z_;
-  std::int64_t assumed_step_ = -1;
-  int head_ = 0;
+  RegulatorIo io_;
   double omega_ = 0.0;
   bool started_ = false;
-  ChannelVector last_good_y_{};
   bool active_ = false;
 };
 

@@ -58,12 +58,7 @@ void RegulatorController::configure() {
   u_ = Eigen::VectorXd::Zero(m);
   q_ = Eigen::VectorXd::Zero(p);
   y_ = Eigen::VectorXd::Zero(p);
-  assumed_ = Eigen::VectorXd::Zero(m);
-  buffer_ = Eigen::MatrixXd::Zero(m, d_.L);
-  history_ = Eigen::MatrixXd::Zero(m, kHistory);
-  buffer_step_.assign(static_cast<std::size_t>(d_.L), -1);
-  history_step_.assign(static_cast<std::size_t>(kHistory), -1);
-  notch_z_.assign(static_cast<std::size_t>(p), BiquadState{});
+  io_.configure(static_cast<int>(m), d_.L);
 }
 
 void RegulatorController::activate() {
@@ -71,15 +66,7 @@ void RegulatorController::activate() {
   wp_.setZero();
   wf_.setZero();
   q_.setZero();
-  buffer_.setZero();
-  history_.setZero();
-  assumed_.setZero();
-  std::fill(buffer_step_.begin(), buffer_step_.end(), -1);
-  std::fill(history_step_.begin(), history_step_.end(), -1);
-  for (auto& z : notch_z_) z = BiquadState{};
-  assumed_step_ = -1;
-  head_ = 0;
-  last_good_y_ = ChannelVector{};
+  io_.reset();
   active_ = true;
 }
 
@@ -94,29 +81,10 @@ void RegulatorController::update(const ControllerInput& in, ControllerOutput& ou
   // What the coils really held over the last interval, when it is not what the prediction assumed (the
   // rig's fallback, a blend, a late or lost command): the prediction is corrected by the difference, as the
   // TPF does (tpf_controller.hpp).
-  const std::int64_t f = in.last_applied_from_step;
-  if (in.applied_command_V.size >= static_cast<std::size_t>(p)) {
-    bool differs = false;
-    for (int i = 0; i < p; ++i) {
-      const double v = in.applied_command_V[static_cast<std::size_t>(i)];
-      e_[i] = std::isfinite(v) ? v - assumed_[i] : 0.0;
-      differs = differs || e_[i] != 0.0;
-    }
-    if (differs) xp_.noalias() += d_.Gamma * e_;
-  } else if (f >= 0 && f != assumed_step_ && history_step_[static_cast<std::size_t>(f % kHistory)] == f) {
-    e_ = history_.col(f % kHistory) - assumed_;
-    xp_.noalias() += d_.Gamma * e_;
-  }
-  std::uint32_t missing = 0;
-  for (int i = 0; i < p; ++i) {
-    const auto c = static_cast<std::size_t>(i);
-    const double raw = c < in.sensor_V.size ? in.sensor_V[c] : kNoValue;
-    bool rejected = false;
-    const double y = accept_sensor_value(raw, sensor_limit_V_, last_good_y_[c], rejected);
-    if (rejected) missing |= 1u << i;
-    out.input_rejected = out.input_rejected || rejected;
-    y_[i] = advance(d_.notch, notch_z_[c], y);
-  }
+  if (io_.applied_delta(in, e_)) xp_.noalias() += d_.Gamma * e_;
+  bool rejected = false;
+  const std::uint32_t missing = io_.read_sensors(in, d_.notch, sensor_limit_V_, y_, rejected);
+  out.input_rejected = rejected;
   e_ = y_;
   e_.noalias() -= d_.C * xp_;
   for (int i = 0; i < p; ++i)
@@ -130,9 +98,8 @@ void RegulatorController::update(const ControllerInput& in, ControllerOutput& ou
   u_.noalias() += d_.Kw0 * wf_;
   if (sigma > 0.0) u_.noalias() += sigma * (d_.Kw * wf_);
   if (d_.Kb.size() > 0) {
-    const auto m = buffer_.rows();
-    for (int j = 0; j < d_.L; ++j)
-      u_.noalias() += d_.Kb.middleCols(j * m, m) * buffer_.col((head_ + j) % d_.L);
+    const auto m = u_.size();
+    for (int j = 0; j < d_.L; ++j) u_.noalias() += d_.Kb.middleCols(j * m, m) * io_.in_flight(j);
   }
   if (d_.ki > 0.0) u_.noalias() -= d_.ki * q_;
   bool saturated = false;
@@ -150,16 +117,10 @@ void RegulatorController::update(const ControllerInput& in, ControllerOutput& ou
   // The plant gets u[k-L] over this sample; then that slot takes u[k].
   scratch_.noalias() = d_.Phi * xf_;
   scratch_.noalias() += d_.Pd * wf_;
-  scratch_.noalias() += d_.Gamma * buffer_.col(head_);
+  scratch_.noalias() += d_.Gamma * io_.oldest();
   xp_.swap(scratch_);
   wp_.noalias() = d_.Sd * wf_;
-  assumed_ = buffer_.col(head_);
-  buffer_.col(head_) = u_;
-  history_.col(in.step % kHistory) = u_;
-  assumed_step_ = buffer_step_[static_cast<std::size_t>(head_)];
-  buffer_step_[static_cast<std::size_t>(head_)] = in.step;
-  history_step_[static_cast<std::size_t>(in.step % kHistory)] = in.step;
-  head_ = (head_ + 1) % d_.L;
+  io_.push(u_, in.step);
 }
 
 void RegulatorController::deactivate() noexcept { active_ = false; }

@@ -39,11 +39,13 @@
 
 #include "core/control/biquad.hpp"
 #include "core/control/controller.hpp"
+#include "core/control/regulator_io.hpp"
 
 namespace amb::control {
 
 enum class RegulatorTarget { kDisplacement, kForce, kVoltage };
-/// "displacement", "force" or "voltage"; throws amb::ConfigError naming controller.regulator.target otherwise.
+/// "displacement", "force" or "voltage"; throws amb::ConfigError naming controller.regulator.target
+/// otherwise.
 RegulatorTarget parse_regulator_target(const std::string& name);
 const char* to_string(RegulatorTarget t);
 
@@ -67,12 +69,16 @@ struct RegulatorDesign {
   double design_speed_rad_s = 0.0;
 };
 
-/// The regulator's switch sigma at sample `step`. REAL-TIME SAFE.
-inline double regulator_switch(const RegulatorDesign& d, std::int64_t step) noexcept {
-  if (step < d.on_step) return 0.0;
-  if (d.ramp_steps <= 0) return 1.0;
-  const double r = static_cast<double>(step - d.on_step + 1) / static_cast<double>(d.ramp_steps);
+/// A regulator's switch sigma at sample `step`: 0 before on_step, a linear ramp to 1 over ramp_steps (0: a
+/// step). REAL-TIME SAFE.
+inline double regulator_switch(std::int64_t on_step, std::int64_t ramp_steps, std::int64_t step) noexcept {
+  if (step < on_step) return 0.0;
+  if (ramp_steps <= 0) return 1.0;
+  const double r = static_cast<double>(step - on_step + 1) / static_cast<double>(ramp_steps);
   return r < 1.0 ? r : 1.0;
+}
+inline double regulator_switch(const RegulatorDesign& d, std::int64_t step) noexcept {
+  return regulator_switch(d.on_step, d.ramp_steps, step);
 }
 
 class RegulatorController final : public Controller {
@@ -95,18 +101,11 @@ class RegulatorController final : public Controller {
   const Eigen::VectorXd& exosystem_estimate() const { return wf_; }
 
  private:
-  static constexpr std::int64_t kHistory = 512;
   RegulatorDesign d_;
   int channels_;
   double command_limit_V_, sensor_limit_V_;
-  Eigen::VectorXd xp_, xf_, wp_, wf_, e_, u_, q_, y_, assumed_, scratch_;
-  Eigen::MatrixXd buffer_;   ///< m x L ring: column head_ holds u[k-L]
-  Eigen::MatrixXd history_;  ///< m x kHistory ring of the commands sent
-  std::vector<std::int64_t> buffer_step_, history_step_;
-  std::vector<BiquadState> notch_z_;
-  std::int64_t assumed_step_ = -1;
-  int head_ = 0;
-  ChannelVector last_good_y_{};
+  Eigen::VectorXd xp_, xf_, wp_, wf_, e_, u_, q_, y_, scratch_;
+  RegulatorIo io_;
   bool active_ = false;
 };
 
