@@ -15,8 +15,10 @@
 //                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
 //                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
-//                 [controller.regulator] target = "displacement" | "force", design_speed_rpm, on_at_s,
-//                 ramp_s, exosystem_noise (the unbalance regulator: tpf on the rotor, lqg on the beam);
+//                 [controller.regulator] target = "displacement" | "force" | "voltage", design_speed_rpm,
+//                 on_at_s, ramp_s, exosystem_noise, method = "constant" | "dre" | "frozen" | "table",
+//                 min_speed_rpm, max_speed_rpm, table_step_rpm, min_decay_rad_s (the unbalance regulator:
+//                 tpf on the rotor, lqg on the beam);
 //                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host),
