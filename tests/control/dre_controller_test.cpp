@@ -61,6 +61,7 @@ class DreTest : public ::testing::Test {
     o.max_speed_rad_s = 7500.0 * kRpm;
     o.schedule_points = 8;
     o.table_step_rad_s = 500.0 * kRpm;
+    // DRE_DECAY=<rad/s> sets min_decay_rad_s (the README quotes a run with 1).
     if (const char* v = std::getenv("DRE_DECAY")) o.min_decay_rad_s = std::atof(v);
     return o;
   }
@@ -72,14 +73,15 @@ rotor::RotorModels* DreTest::models_ = nullptr;
 TpfGain* DreTest::gain_ = nullptr;
 DreRegulatorResult* DreTest::result_ = nullptr;
 
-TEST_F(DreTest, NormalFormOfTheVoltageTargetAndTheStabilizedZeroDynamics) {
+TEST_F(DreTest, NormalFormOfTheForceTargetAndTheStabilizedZeroDynamics) {
   const DreRegulatorResult& r = *result_;
   const DreNormalForm& nf = r.normal_form;
   const long n = r.problem.plant.states();
   for (int ri : nf.relative_degree) EXPECT_EQ(ri, 0);
   EXPECT_EQ(nf.zero_dynamics(), n);
-  // The negative stiffness makes the rigid-body modes anti-stable.
-  EXPECT_GE(nf.anti_stable, 2);
+  // With the AMB forces regulated the zero dynamics are the free rotor: its rigid-body modes (zeros) are
+  // anti-stable.
+  EXPECT_EQ(nf.anti_stable, 8);  // 4 rigid-body degrees of freedom, 2 states each
   // Tx maps the zero dynamics: Gamma = Tx (A - B De^{-1} Ce) Tx^{-1}, block diagonal by the split.
   const MatrixXd& A = r.problem.plant.A;
   const MatrixXd& B = r.problem.plant.B;

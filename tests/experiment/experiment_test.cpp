@@ -76,7 +76,8 @@ TEST(Regulator, TheDemoSwitchesTheForceRegulatorOnAtItsSpeed) {
   EXPECT_EQ(e.controller.regulator.target, "force");
   EXPECT_EQ(e.controller.regulator.design_speed_rpm, 4000.0);
   EXPECT_EQ(e.controller.regulator.on_at_s, 2.5);
-  EXPECT_FALSE(load_experiment("configs/experiments/rotor_regulation_none.toml").controller.regulator.enabled);
+  EXPECT_FALSE(
+      load_experiment("configs/experiments/rotor_regulation_none.toml").controller.regulator.enabled);
   // Without the table's defaults named: ramp and exosystem noise are filled in.
   const Experiment f = load_experiment("configs/experiments/rotor_regulation_displacement.toml");
   EXPECT_EQ(f.controller.regulator.ramp_s, 0.1);
