@@ -333,6 +333,33 @@ TEST(DreNormalForm, AssumptionsThatFailSayWhich) {
       "neither invertible nor zero");
 }
 
+TEST(DreNormalForm, TheExosystemWithinTheRelativeDegreeAndAntiStableZerosAboveDegreeOneSayWhich) {
+  // x1' = x2 + w1, x2' = u: the disturbance reaches e = x1 before the input does (T^w would hold S).
+  MatrixXd A(2, 2), B(2, 1), P(2, 2), C(1, 2);
+  A << 0, 1, 0, 0;
+  B << 0, 1;
+  P << 1, 0, 0, 0;
+  C << 1, 0;
+  expect_config_error([&] { dre_normal_form(A, B, C, MatrixXd::Zero(1, 1), P); },
+                      "within its relative degree");
+  // (s - 1) / (s^3 + 2 s^2 + 2 s + 1): relative degree 2 and a zero at +1, anti-stable zero dynamics.
+  OutputRegulatorProblem q;
+  q.plant.A = (MatrixXd(3, 3) << 0, 1, 0, 0, 0, 1, -1, -2, -2).finished();
+  q.plant.B = (MatrixXd(3, 1) << 0, 0, 1).finished();
+  q.plant.C = (MatrixXd(1, 3) << -1, 1, 0).finished();
+  q.plant.D = MatrixXd::Zero(1, 1);
+  q.P = (MatrixXd(3, 2) << 0, 0, 0, 0, 1, 0).finished();
+  q.S = (MatrixXd(2, 2) << 0.0, -100.0, 100.0, 0.0).finished();
+  q.Ce = q.plant.C;
+  q.De = MatrixXd::Zero(1, 1);
+  q.K = MatrixXd::Zero(1, 3);
+  DreRegulatorOptions o;
+  o.base.design_speed_rad_s = 100.0;
+  o.min_speed_rad_s = 50.0;
+  o.max_speed_rad_s = 150.0;
+  expect_config_error([&] { design_dre_regulator(q, o); }, "relative degree above 1");
+}
+
 TEST(DreNormalForm, NoStabilizingKrWhenTheAntiStablePartIsUnreachable) {
   // Relative degree 0 (e = u): the zero dynamics are A itself; its anti-stable mode at +1 is not reachable.
   OutputRegulatorProblem q;
