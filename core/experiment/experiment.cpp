@@ -3,16 +3,16 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <numbers>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 #include "core/config/limits.hpp"
 #include "core/config/toml_reader.hpp"
-#include "core/experiment/safety_settings.hpp"
 #include "core/control/lqg_tuning.hpp"
 #include "core/control/pid_controller.hpp"
 #include "core/control/tpf_controller.hpp"
+#include "core/experiment/safety_settings.hpp"
 #include "core/link/lockstep_channel.hpp"
 #include "core/rig/beam_rig.hpp"
 #include "core/rig/rotor_config.hpp"
@@ -107,7 +107,8 @@ void merge_onto(toml::table& base, const toml::table& overlay) {
 }
 }  // namespace
 
-Experiment load_experiment(const std::filesystem::path& file, const std::vector<std::filesystem::path>& overlays) {
+Experiment load_experiment(const std::filesystem::path& file,
+                           const std::vector<std::filesystem::path>& overlays) {
   Experiment e;
   e.file = file;
   e.base_dir = std::filesystem::absolute(file).parent_path();
@@ -241,24 +242,37 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
       // own predictor feedback in place of the LQG.
       const bool beam_lqg = e.rig == "beam" && e.controller.kind == "lqg";
       if (e.controller.kind != "tpf" && !beam_lqg) {
-        c.fail("regulator", "{...}", "needs kind = \"tpf\" (rotor) or kind = \"lqg\" (beam), not \"" +
-                                         e.controller.kind + "\"");
+        c.fail("regulator", "{...}",
+               "needs kind = \"tpf\" (rotor) or kind = \"lqg\" (beam), not \"" + e.controller.kind + "\"");
       }
       TableReader g(c.table("regulator"), "controller.regulator");
       auto& reg = e.controller.regulator;
       const decltype(e.controller.regulator) defaults;
       reg.enabled = true;
-      reg.target = g.string("target", std::nullopt, {"displacement", "force"});
+      reg.target = g.string("target", std::nullopt, {"displacement", "force", "voltage"});
       if (beam_lqg && reg.target != "displacement")
         g.fail("target", '"' + reg.target + '"', "the beam regulates its tilt angle: \"displacement\" only");
-      reg.design_speed_rpm = g.number(
-          "design_speed_rpm", std::nullopt,
-          config::in_range(0.0, e.rig_info.max_speed_rad_s * 60.0 / (2.0 * std::numbers::pi), true, false,
-                           "the rig file's max_speed_rpm"));
+      reg.design_speed_rpm =
+          g.number("design_speed_rpm", std::nullopt,
+                   config::in_range(0.0, e.rig_info.max_speed_rad_s * 60.0 / (2.0 * std::numbers::pi), true,
+                                    false, "the rig file's max_speed_rpm"));
       const config::NumberCheck within_run = config::in_range(0.0, e.duration_s, false, false, "duration_s");
       reg.on_at_s = g.number("on_at_s", defaults.on_at_s, within_run);
       reg.ramp_s = g.number("ramp_s", defaults.ramp_s, within_run);
       reg.exosystem_noise = g.number("exosystem_noise", defaults.exosystem_noise, weight);
+      reg.method = g.string("method", defaults.method, {"constant", "dre", "frozen", "table"});
+      const double max_rpm = e.rig_info.max_speed_rad_s * 60.0 / (2.0 * std::numbers::pi);
+      const config::NumberCheck rig_speed =
+          config::in_range(0.0, max_rpm, true, false, "the rig file's max_speed_rpm");
+      reg.min_speed_rpm = g.number("min_speed_rpm", reg.design_speed_rpm / 4.0, rig_speed);
+      reg.max_speed_rpm = g.number("max_speed_rpm", max_rpm, rig_speed);
+      if (reg.max_speed_rpm < reg.min_speed_rpm) {
+        g.fail("max_speed_rpm", config::format_number(reg.max_speed_rpm),
+               "must be >= min_speed_rpm = " + config::format_number(reg.min_speed_rpm));
+      }
+      reg.table_step_rpm = g.number("table_step_rpm", defaults.table_step_rpm, rig_speed);
+      reg.min_decay_rad_s = g.number("min_decay_rad_s", defaults.min_decay_rad_s,
+                                     config::in_range(0.0, 1e5, true, false, "1e5 rad/s"));
       g.finish();
       c.put_table("regulator", g.resolved());
     }
@@ -412,7 +426,8 @@ Experiment load_experiment(const std::filesystem::path& file, const std::vector<
         run.fail("restart", '"' + r + '"',
                  "amb-run restarts \"shore\", \"link\" and \"monitor\" only (the rig holds the plant)");
       if (e.mode != "realtime")
-        run.fail("restart", '"' + r + '"', "applies to mode = \"realtime\" only (in lockstep time stops with the process)");
+        run.fail("restart", '"' + r + '"',
+                 "applies to mode = \"realtime\" only (in lockstep time stops with the process)");
       restart_resolved.push_back(r);
     }
     e.run.host_check_s = run.number("host_check_s", 0.0, config::in_range(0.0, 600.0));

@@ -15,8 +15,10 @@
 //                 kp, ki, kd, derivative_filter_s, lowpass_hz, notch_hz, notch_quality (pid);
 //                 tpf_file, process_noise, sensor_noise, integral_gain, notch_hz, notch_quality,
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
-//                 [controller.regulator] target = "displacement" | "force", design_speed_rpm, on_at_s,
-//                 ramp_s, exosystem_noise (the unbalance regulator: tpf on the rotor, lqg on the beam);
+//                 [controller.regulator] target = "displacement" | "force" | "voltage", design_speed_rpm,
+//                 on_at_s, ramp_s, exosystem_noise, method = "constant" | "dre" | "frozen" | "table",
+//                 min_speed_rpm, max_speed_rpm, table_step_rpm, min_decay_rad_s (the unbalance regulator:
+//                 tpf on the rotor, lqg on the beam);
 //                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host),
@@ -102,6 +104,14 @@ struct ControllerSettings {
     double on_at_s = 1.0;               // the regulator term is switched on here ...
     double ramp_s = 0.1;                // ... and reaches full strength this much later
     double exosystem_noise = 1e-2;      // N^2 per sample: the observer's random walk on the unbalance forces
+    // At time-varying speed (section 4.3, core/control/dre_controller.hpp): "constant" (the regulator of
+    // 4.2 at design_speed_rpm), "dre", "frozen" (Pi(omega) without the DRE's dynamics) or "table"
+    // (constant-speed regulators every table_step_rpm, switched by speed).
+    std::string method = "constant";
+    double min_speed_rpm = 0.0;         // the observer's schedule (0: design_speed_rpm / 4)
+    double max_speed_rpm = 0.0;         // (0: the rig's max_speed_rpm)
+    double table_step_rpm = 250.0;      // method = "table"
+    double min_decay_rad_s = 20.0;      // the mirrored zero-dynamics poles' least decay
   } regulator;
 };
 

@@ -76,7 +76,8 @@ TEST(Regulator, TheDemoSwitchesTheForceRegulatorOnAtItsSpeed) {
   EXPECT_EQ(e.controller.regulator.target, "force");
   EXPECT_EQ(e.controller.regulator.design_speed_rpm, 4000.0);
   EXPECT_EQ(e.controller.regulator.on_at_s, 2.5);
-  EXPECT_FALSE(load_experiment("configs/experiments/rotor_regulation_none.toml").controller.regulator.enabled);
+  EXPECT_FALSE(
+      load_experiment("configs/experiments/rotor_regulation_none.toml").controller.regulator.enabled);
   // Without the table's defaults named: ramp and exosystem noise are filled in.
   const Experiment f = load_experiment("configs/experiments/rotor_regulation_displacement.toml");
   EXPECT_EQ(f.controller.regulator.ramp_s, 0.1);
@@ -257,6 +258,17 @@ TEST(Ranges, ANumberOutsideItsRangeIsRefusedNamingTheKeyTheValueAndTheRange) {
        {"controller.regulator", "needs kind = \"tpf\" (rotor)", "not \"pid\""}},
       {"rotor_regulation_force.toml", "target = \"force\"", "target = \"vibration\"",
        {"controller.regulator.target = \"vibration\""}},
+      // The differential regulator's keys (issue 17).
+      {"rotor_dre_sweep.toml", "method = \"dre\"", "method = \"spline\"",
+       {"controller.regulator.method = \"spline\"", "dre"}},
+      {"rotor_dre_sweep.toml", "max_speed_rpm = 8000.0", "max_speed_rpm = 500.0",
+       {"controller.regulator.max_speed_rpm = 500", "must be >= min_speed_rpm = 800"}},
+      {"rotor_dre_sweep.toml", "min_speed_rpm = 800.0", "min_speed_rpm = 0.0",
+       {"controller.regulator.min_speed_rpm = 0", "must be in (0, 18000]"}},
+      {"rotor_dre_sweep.toml", "min_decay_rad_s = 5.0", "min_decay_rad_s = -1",
+       {"controller.regulator.min_decay_rad_s = -1", "must be in (0, 1e+05]"}},
+      {"rotor_lut_sweep.toml", "table_step_rpm = 500.0", "table_step_rpm = 1e308",
+       {"controller.regulator.table_step_rpm = 1e+308", "max_speed_rpm"}},
       {"beam_regulation_685rpm.toml", "design_speed_rpm = 685.0", "design_speed_rpm = 1300",
        {"controller.regulator.design_speed_rpm = 1300", "must be in (0, 1200]"}},
       {"beam_regulation_685rpm.toml", "target = \"displacement\"", "target = \"force\"",
