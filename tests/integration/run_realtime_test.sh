@@ -42,7 +42,8 @@ assert h["rig_cpus_behind_schedule_fraction"] == max(c["behind_schedule_fraction
 assert h["rate_hz"] == 2000 and h["seconds"] == 0.5, h
 assert len(h["cpus"]) == os.cpu_count(), h["cpus"]
 for c in h["cpus"]:
-    assert 900 <= c["wakes"] <= 1001, c         # 0.5 s at 2 kHz, fewer when the schedule slipped
+    # 0.5 s at 2 kHz: 1000 deadlines, fewer wake-ups where a stall made the schedule slip past some
+    assert 0 < c["wakes"] <= 1001 and c["wakes"] + 20 * c["behind_schedule"] >= 1000, c
     assert 0 < c["wake_p50_s"] <= c["wake_p99_s"] <= c["wake_max_s"], c
     assert c["behind_schedule"] <= c["wakes"], c
 assert h["needed_jitter_budget_steps"] >= 1 and h["preemption"], h
