@@ -15,9 +15,10 @@
   control_realtime  sensor and command topics in realtime: best effort, keep-last; a late sample is
                     worth less than the next one.
                     Both control profiles carry a Liveliness lease (AUTOMATIC, 1 s, asserted every 0.2 s by
-                    the writer's participant), and the participant's discovery lease is 3 s (announced every
-                    0.5 s): a reader hears when a writer's process is gone, within the 3 s (Fast DDS 2.9
-                    holds an AUTOMATIC writer alive while its participant is; amb-rig counts the event for
+                    the writer's participant), and the participant's discovery lease is 10 s (announced every
+                    second; 3 s made a loaded host drop discovery-server clients): a reader hears when a
+                    writer's process is gone within the 10 s (Fast DDS 2.9 holds an AUTOMATIC writer alive
+                    while its participant is; amb-rig counts the event for
                     amb-link's command writer, tests/integration/restart_test.sh checks it). A client of a discovery
                     server keeps a 10 s lease (core/dds/participant.cpp). No Deadline QoS: Fast DDS 2.9 restarts a
                     deadline timer on every write and every reception, which wakes its event thread per
