@@ -19,8 +19,7 @@
                     second; 3 s made a loaded host drop discovery-server clients): a reader hears when a
                     writer's process is gone within the 10 s (Fast DDS 2.9 holds an AUTOMATIC writer alive
                     while its participant is; amb-rig counts the event for
-                    amb-link's command writer, tests/integration/restart_test.sh checks it). A client of a discovery
-                    server keeps a 10 s lease (core/dds/participant.cpp). No Deadline QoS: Fast DDS 2.9 restarts a
+                    amb-link's command writer). No Deadline QoS: Fast DDS 2.9 restarts a
                     deadline timer on every write and every reception, which wakes its event thread per
                     sample (bench/dds_deadline_bench.cpp: 1.54 times the CPU per sample at 12 kHz with a
                     10 ms deadline), and times it in whole milliseconds; the rig's watchdog measures the same silence as the

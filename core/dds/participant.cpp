@@ -97,11 +97,6 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     auto& discovery = qos.wire_protocol().builtin.discovery_config;
     discovery.discoveryProtocol = eprosima::fastrtps::rtps::DiscoveryProtocol_t::CLIENT;
     discovery.m_DiscoveryServers = discovery_server_list(options_.discovery_server);
-    // A client of a discovery server keeps a 10 s lease (announced every second) whatever the profile says:
-    // with 3 s a loaded host made the server drop a client mid-run and amb-link hang at its end
-    // (netns_three_hosts_discovery_server under the suite's load).
-    discovery.leaseDuration = eprosima::fastrtps::Duration_t(10, 0);
-    discovery.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(1, 0);
   }
   apply_security(options_.security, qos);
   participant_ = factory->create_participant(options_.domain, qos);
