@@ -5,10 +5,11 @@ regulator experiment of configs/experiments/ through amb-sim (lockstep), and the
   ./amb dre [--out DIR] [--only GLOB] [--json FILE]
 
 Table 1: the rotor sweep 1000 -> 7500 rpm at 1000 rpm/s, per window of 1000 rpm, the 1X control voltage
-and the AMB force's 1X with the differential regulator (rotor_dre_sweep), the frozen-speed regulator
-(rotor_frozen_sweep) and the table of constant-speed regulators every 500 rpm (rotor_lut_sweep) over
-without a regulator (rotor_sweep_none), the worst channel each (done when: above 2000 rpm, the DRE's at
-most 30 %). Table 2: the largest transient deviation during the sweep (t >= 1 s) of each: the largest |control
+and the AMB force's 1X with the differential regulator (rotor_dre_sweep: the voltage regulated, the
+anti-stable zero dynamics on their bounded solution), the dissertation's K_r-stabilized DRE regulating the
+force (rotor_dre_sweep_stabilized), the frozen-speed regulator (rotor_frozen_sweep) and the table of
+constant-speed regulators every 500 rpm (rotor_lut_sweep) over without a regulator (rotor_sweep_none), the
+worst channel each (done when: above 2000 rpm, the DRE's at most 30 %). Table 2: the largest transient deviation during the sweep (t >= 1 s) of each: the largest |control
 voltage| and |AMB force| from log.h5, and the largest 1X force ratio of any sweep window. Table 3: the
 rotor at 7500 rpm, the regulator switched on at 2 s (its regulator_on over regulator_off). Table 4: the
 beam, the 1X tilt with the regulator over without (done when: at most 20 %, and no rail touched after the
@@ -35,7 +36,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXPERIMENTS = os.path.join(ROOT, "configs", "experiments")
 RAIL_RAD = 0.013
 
-ROTOR_SWEEP = ["rotor_sweep_none", "rotor_dre_sweep", "rotor_frozen_sweep", "rotor_lut_sweep"]
+ROTOR_SWEEP = ["rotor_sweep_none", "rotor_dre_sweep", "rotor_dre_sweep_stabilized", "rotor_frozen_sweep",
+               "rotor_lut_sweep"]
+ROTOR_REGULATED = ROTOR_SWEEP[1:]
 RUNS = ROTOR_SWEEP + ["rotor_dre_7500rpm", "beam_ramp_1200_none", "beam_dre_ramp_1200", "beam_updown_685_none",
                       "beam_dre_updown_685", "beam_dre_980rpm", "beam_dre_685rpm"]
 BEAM_PAIRS = [("beam_dre_ramp_1200", "beam_ramp_1200_none"), ("beam_dre_updown_685", "beam_updown_685_none")]
@@ -95,12 +98,12 @@ def main():
         labels = [w["label"] for w in base["windows"] if w["label"].startswith(("sweep_", "hold_"))]
         print("\nTable 1: rotor sweep 1000 -> 7500 rpm at 1000 rpm/s; 1X control voltage / AMB force 1X over "
               "without a regulator, worst channel\n")
-        print("| window | DRE ctl 1X | DRE force 1X | frozen ctl 1X | frozen force 1X | table ctl 1X | "
-              "table force 1X | DRE done when (<= 30 % above 2000 rpm) |")
-        print("|---|---|---|---|---|---|---|---|")
+        print("| window | DRE ctl 1X | DRE force 1X | DRE with K_r (force) ctl 1X | force 1X | frozen ctl 1X | "
+              "frozen force 1X | table ctl 1X | table force 1X | DRE done when (<= 30 % above 2000 rpm) |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
         for lab in labels:
             row = [lab]
-            for run in ("rotor_dre_sweep", "rotor_frozen_sweep", "rotor_lut_sweep"):
+            for run in ROTOR_REGULATED:
                 row += [pct(max(ratios(s[run], base, lab, "ctl_1x_V"))),
                         pct(max(ratios(s[run], base, lab, "force_1x_N")))]
             above = not lab.startswith("sweep_1000")
@@ -110,7 +113,7 @@ def main():
             figures.setdefault("rotor_sweep", {})[lab] = {
                 run: {"ctl_1x": max(ratios(s[run], base, lab, "ctl_1x_V")),
                       "force_1x": max(ratios(s[run], base, lab, "force_1x_N"))}
-                for run in ("rotor_dre_sweep", "rotor_frozen_sweep", "rotor_lut_sweep")}
+                for run in ROTOR_REGULATED}
             print("| " + " | ".join(row) + f" | {verdict} |")
         print("\nTable 2: the largest transient deviation during the sweep (t >= 1 s)\n")
         print("| run | largest |command| (V) | largest |AMB force| (N) | largest 0-pk vibration (um) |"

@@ -64,7 +64,9 @@ void DreRegulatorController::configure() {
   require(d_.L >= 1, "L must be >= 1");
   require(d_.Kb.size() == 0 || (d_.Kb.rows() == m && d_.Kb.cols() == d_.L * m), "Kb must be m x (L m)");
   require(d_.method != DreMethod::kTable || d_.table_step_rad_s > 0.0, "the table needs a step > 0");
-  for (long j = 0; j < nz; ++j) require(d_.mode[j].real() < 0.0, "F must be Hurwitz");
+  require(d_.bounded.empty() || static_cast<long>(d_.bounded.size()) == nz, "bounded must be empty or nz");
+  for (long j = 0; j < nz; ++j)
+    require(d_.mode[j].real() < 0.0 || is_bounded(j), "F must be Hurwitz outside the bounded modes");
   xp_ = Eigen::VectorXd::Zero(n);
   xf_ = Eigen::VectorXd::Zero(n);
   scratch_ = Eigen::VectorXd::Zero(n);
@@ -154,8 +156,16 @@ void DreRegulatorController::update(const ControllerInput& in, ControllerOutput&
     const std::complex<double> turn = std::exp(iw * d_.Ts);
     for (int j = 0; j < d_.planes; ++j) {
       for (long i = 0; i < nz; ++i) {
-        const std::complex<double> lam = d_.mode[i] + iw, a = decay_[i] * turn;
-        q_(i, j) = a * q_(i, j) + (a - 1.0) / lam * d_.theta(i, j);
+        const std::complex<double> lam = d_.mode[i] + iw;
+        if (is_bounded(i)) {
+          // An anti-stable mode: integrated forward it would grow from any error, so it takes the bounded
+          // solution of q' = lam q + theta at the speed of this sample. Its error against the exact one is
+          // of order omega' / |lam|^2 of it (1000 rpm/s on the rotor's rigid-body modes: about 1e-3).
+          q_(i, j) = -d_.theta(i, j) / lam;
+        } else {
+          const std::complex<double> a = decay_[i] * turn;
+          q_(i, j) = a * q_(i, j) + (a - 1.0) / lam * d_.theta(i, j);
+        }
       }
     }
   } else {

@@ -25,6 +25,13 @@
 //   table   q_j = -th_j / (d_j + i omega_n), omega_n the measured speed rounded to the table's step, and the
 //           observer's exosystem at omega_n too: a table of constant-speed regulators switched by speed
 //
+// anti_stable = "bounded" (DreDesign::bounded) leaves K_r out (F = Gamma, its anti-stable modes kept):
+// integrated forward, those modes would grow from any error, and stabilized by K_r they leave e = K_r beta
+// (on the rotor with the voltage as the regulated output, 60-75 % of the unregulated 1X). Each anti-stable
+// mode takes instead the bounded solution of its equation at the sample's speed, q_j = -th_j / (d_j + i
+// omega), exact at constant speed and within omega' / |d_j + i omega|^2 of it while the speed changes; the
+// stable modes keep the DRE's dynamics above.
+//
 // Per sample k (as RegulatorController, regulator_controller.hpp, with the speed-dependent parts):
 //
 //   y_n   = notch(y[k]);  e = y_n - C xp
@@ -71,7 +78,10 @@ struct DreDesign {
   Eigen::MatrixXd Kx, Kb;                 ///< m x n, m x (L m) (full predictor only, else empty)
   bool full_predictor = false;
   // The DRE in the eigenvectors of F.
-  Eigen::VectorXcd mode;   ///< nz: d_j
+  Eigen::VectorXcd mode;  ///< nz: d_j
+  /// nz, or empty: 1 marks an anti-stable mode of Gamma (anti_stable = "bounded", no K_r) that takes its
+  /// bounded solution at the measured speed instead of being integrated; every other mode is Hurwitz.
+  std::vector<std::uint8_t> bounded;
   Eigen::MatrixXcd theta;  ///< nz x planes: th per plane
   Eigen::MatrixXcd W;      ///< n x nz: Pi columns of plane j = Re, Im of W q_j
   Eigen::MatrixXcd H_R;    ///< m x nz
@@ -117,6 +127,9 @@ class DreRegulatorController final : public Controller {
 
  private:
   void schedule(double omega) noexcept;  // M_, Kw0_ at omega
+  bool is_bounded(long mode) const noexcept {
+    return !d_.bounded.empty() && d_.bounded[static_cast<std::size_t>(mode)] != 0;
+  }
   DreDesign d_;
   int channels_;
   double command_limit_V_, sensor_limit_V_;

@@ -79,6 +79,7 @@ DreRegulatorResult design_experiment_dre_regulator(const experiment::Experiment&
   o.max_speed_rad_s = reg.max_speed_rpm * rpm;
   o.table_step_rad_s = reg.table_step_rpm * rpm;
   o.min_decay_rad_s = reg.min_decay_rad_s;
+  o.bounded_anti_stable = reg.anti_stable == "bounded";
   if (e.rig == "beam") {
     set_beam_regulator_options(o.base);
     return design_dre_beam_regulator(

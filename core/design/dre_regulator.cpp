@@ -209,7 +209,8 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
   const bool rd0 = problem.De.norm() > 0.0;
   bool all_one = true;
   for (int ri : nf.relative_degree) all_one = all_one && ri == 1;
-  if (k > 0 && !rd0 && !all_one) {
+  const bool bounded = o.bounded_anti_stable;
+  if (k > 0 && !bounded && !rd0 && !all_one) {
     throw ConfigError(
         "DRE regulator: " + std::to_string(k) +
         " anti-stable zero dynamics with a relative degree above 1: K_r of (4.34) needs zeta = e "
@@ -217,7 +218,7 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
   }
   // K_r on the anti-stable part (4.36)-(4.42).
   r.K_r = MatrixXd::Zero(p, nz);
-  if (k > 0) {
+  if (k > 0 && !bounded) {
     const MatrixXd Ga = nf.Gamma.topLeftCorner(k, k), La = nf.Lambda.topRows(k), Tha = nf.Theta.topRows(k);
     r.desired_poles = numerics::mirrored_poles(Ga, o.min_decay_rad_s);
     // The dissertation starts from U = 1 (every entry); a symmetric plant (the rotor's x and y planes)
@@ -248,7 +249,7 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
     r.K_r.leftCols(k) = r.kr.K;
   }
   r.F = nf.Gamma + nf.Lambda * r.K_r;
-  if (nz > 0 && !(r.F.eigenvalues().real().maxCoeff() < 0.0)) {
+  if (!bounded && nz > 0 && !(r.F.eigenvalues().real().maxCoeff() < 0.0)) {
     throw ConfigError(
         "DRE regulator: no stabilizing K_r: Gamma + Lambda K_r has an eigenvalue with real part " +
         fmt(r.F.eigenvalues().real().maxCoeff()));
@@ -261,6 +262,23 @@ DreRegulatorResult design_dre_regulator(const OutputRegulatorProblem& problem, c
     const Eigen::EigenSolver<MatrixXd> es(r.F);
     d.mode = es.eigenvalues();
     V = es.eigenvectors();
+    if (bounded) {
+      // The modes the spectral split called anti-stable (its threshold) take their bounded solution.
+      const double alpha = -1e-8 * std::max(1.0, nf.Gamma.norm());
+      d.bounded.assign(static_cast<std::size_t>(nz), 0);
+      int count = 0;
+      for (long i = 0; i < nz; ++i) {
+        if (d.mode[i].real() >= alpha) {
+          d.bounded[static_cast<std::size_t>(i)] = 1;
+          ++count;
+        }
+      }
+      if (count != k) {
+        throw ConfigError("DRE regulator (anti_stable = \"bounded\"): " + std::to_string(count) +
+                          " of the zero dynamics' modes are anti-stable, the spectral split found " +
+                          std::to_string(k));
+      }
+    }
     const Eigen::JacobiSVD<MatrixXcd> svd(V);
     r.mode_conditioning = svd.singularValues()(0) / svd.singularValues().tail(1)(0);
     if (!(r.mode_conditioning < 1e10)) {
@@ -439,6 +457,7 @@ void write_dre_design(const std::string& path, const DreRegulatorResult& r) {
     rd[static_cast<long>(i)] = nf.relative_degree[i];
   w.put("relative_degree", MatrixXd(rd));
   w.put("anti_stable", static_cast<double>(nf.anti_stable));
+  w.put_string("anti_stable_solution", d.bounded.empty() ? "stabilized" : "bounded");
   w.put("Phi", d.Phi);
   w.put("Gamma_u", d.Gamma);
   w.put("C", d.C);

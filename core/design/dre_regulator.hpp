@@ -45,6 +45,10 @@ struct DreRegulatorOptions {
   int schedule_points = 12;
   double table_step_rad_s = 0.0;  ///< method = table: the spacing of the constant-speed regulators
   double min_decay_rad_s = 20.0;  ///< a mirrored pole's real part is at most -min_decay
+  /// false: K_r stabilizes the anti-stable zero dynamics (step 3), e = K_r beta is what is left of the
+  /// regulation. true: no K_r (F = Gamma); the run-time law gives each anti-stable mode its bounded solution
+  /// at the measured speed (step 4b), so e = 0 at constant speed.
+  bool bounded_anti_stable = false;
   numerics::H2PoleAssignmentOptions h2;
 };
 

@@ -273,6 +273,9 @@ Experiment load_experiment(const std::filesystem::path& file,
       reg.table_step_rpm = g.number("table_step_rpm", defaults.table_step_rpm, rig_speed);
       reg.min_decay_rad_s = g.number("min_decay_rad_s", defaults.min_decay_rad_s,
                                      config::in_range(0.0, 1e5, true, false, "1e5 rad/s"));
+      reg.anti_stable = g.string("anti_stable", defaults.anti_stable, {"stabilized", "bounded"});
+      if (reg.anti_stable == "bounded" && reg.method == "constant")
+        g.fail("anti_stable", "\"bounded\"", "applies to method = \"dre\", \"frozen\" or \"table\"");
       g.finish();
       c.put_table("regulator", g.resolved());
     }
@@ -435,7 +438,8 @@ Experiment load_experiment(const std::filesystem::path& file,
       run.fail("host_check_s", config::format_number(e.run.host_check_s),
                "applies to mode = \"realtime\" only (lockstep does not depend on the host's timing)");
     if (e.run.host_check_s > 0.0 && e.run.host_check_s < 0.1)
-      run.fail("host_check_s", config::format_number(e.run.host_check_s), "must be 0 (off) or at least 0.1 s");
+      run.fail("host_check_s", config::format_number(e.run.host_check_s),
+               "must be 0 (off) or at least 0.1 s");
     run.finish();
     toml::table run_resolved;
     if (!placement_resolved.empty()) run_resolved.insert_or_assign("placement", placement_resolved);

@@ -17,9 +17,9 @@
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
 //                 [controller.regulator] target = "displacement" | "force" | "voltage", design_speed_rpm,
 //                 on_at_s, ramp_s, exosystem_noise, method = "constant" | "dre" | "frozen" | "table",
-//                 min_speed_rpm, max_speed_rpm, table_step_rpm, min_decay_rad_s (the unbalance regulator:
-//                 tpf on the rotor, lqg on the beam);
-//                 output_weight, input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
+//                 min_speed_rpm, max_speed_rpm, table_step_rpm, min_decay_rad_s, anti_stable (the unbalance
+//                 regulator: tpf on the rotor, lqg on the beam); output_weight, input_weight,
+//                 integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host),
 //                 security_dir (DDS Security)
@@ -38,8 +38,8 @@
 #include <toml++/toml.h>
 
 #include <cmath>
-#include <limits>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -98,20 +98,23 @@ struct ControllerSettings {
   // (core/control/regulator_controller.hpp): on the rotor (kind = "tpf") with this TPF as its stabilizing
   // part, on the beam (kind = "lqg") with a full-predictor LQR in place of the LQG.
   struct Regulator {
-    bool enabled = false;               // the table is present
-    std::string target;                 // "displacement" (5.11) | "force" (5.12)
-    double design_speed_rpm = 0.0;      // the exosystem's (and the gyroscopic term's) speed
-    double on_at_s = 1.0;               // the regulator term is switched on here ...
-    double ramp_s = 0.1;                // ... and reaches full strength this much later
-    double exosystem_noise = 1e-2;      // N^2 per sample: the observer's random walk on the unbalance forces
+    bool enabled = false;           // the table is present
+    std::string target;             // "displacement" (5.11) | "force" (5.12)
+    double design_speed_rpm = 0.0;  // the exosystem's (and the gyroscopic term's) speed
+    double on_at_s = 1.0;           // the regulator term is switched on here ...
+    double ramp_s = 0.1;            // ... and reaches full strength this much later
+    double exosystem_noise = 1e-2;  // N^2 per sample: the observer's random walk on the unbalance forces
     // At time-varying speed (section 4.3, core/control/dre_controller.hpp): "constant" (the regulator of
     // 4.2 at design_speed_rpm), "dre", "frozen" (Pi(omega) without the DRE's dynamics) or "table"
     // (constant-speed regulators every table_step_rpm, switched by speed).
     std::string method = "constant";
-    double min_speed_rpm = 0.0;         // the observer's schedule (0: design_speed_rpm / 4)
-    double max_speed_rpm = 0.0;         // (0: the rig's max_speed_rpm)
-    double table_step_rpm = 250.0;      // method = "table"
-    double min_decay_rad_s = 20.0;      // the mirrored zero-dynamics poles' least decay
+    double min_speed_rpm = 0.0;     // the observer's schedule (0: design_speed_rpm / 4)
+    double max_speed_rpm = 0.0;     // (0: the rig's max_speed_rpm)
+    double table_step_rpm = 250.0;  // method = "table"
+    double min_decay_rad_s = 20.0;  // the mirrored zero-dynamics poles' least decay
+    // The anti-stable zero dynamics: "stabilized" (K_r of (4.34): e = K_r beta, what the dissertation
+    // builds) or "bounded" (no K_r: their bounded solution at the measured speed, e = 0 at constant speed).
+    std::string anti_stable = "stabilized";
   } regulator;
 };
 
@@ -153,14 +156,15 @@ struct LandingSettings {
 /// [fault.command]: a broken shore controller, for the fault suite. Over [start_s, end_s) every command the
 /// shore sends carries NaN, +Inf or 100 times the amplifier range on every channel (after the controller).
 struct CommandFault {
-  std::string kind;  // "" (none) | "nan" | "inf" | "out_of_range", as written
+  std::string kind;      // "" (none) | "nan" | "inf" | "out_of_range", as written
   double value_V = 0.0;  // what every channel carries while it lasts (NaN, +Inf, 100 x the range)
   std::int64_t start_step = 0, end_step = 0;  // end_step <= start_step: no fault
 };
 
 struct RunSettings {
   std::map<std::string, Placement> placement;  // by process name; absent: default scheduling, every CPU
-  std::vector<std::string> restart;  // realtime: processes amb-run starts again when they die ("shore", "link")
+  std::vector<std::string>
+      restart;  // realtime: processes amb-run starts again when they die ("shore", "link")
   // realtime: amb-run first probes the host this long at the rig's rate (core/util/host_probe.hpp), 0: not.
   double host_check_s = 0.0;
 };

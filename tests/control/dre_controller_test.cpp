@@ -380,5 +380,103 @@ TEST(DreNormalForm, NoStabilizingKrWhenTheAntiStablePartIsUnreachable) {
   expect_config_error([&] { design_dre_regulator(q, o); }, "no stabilizing K_r");
 }
 
+/// The voltage as the regulated output (autobalancing as section 6.1 regulates it) with the anti-stable
+/// zero dynamics on their bounded solution (anti_stable = "bounded"): no K_r, and the regulator equations
+/// (4.23) of the constant-speed problem solved exactly, where K_r's stabilized solution leaves e = K_r beta.
+DreRegulatorResult voltage_design(bool bounded) {
+  static const rotor::RotorModels models =
+      rotor::build_rotor_models(rotor::load_rotor_rig("configs/rigs/rotor.toml"));
+  static const TpfGain gain = load_tpf_gain("configs/controllers/rotor_tpf_axis.mat");
+  DreRegulatorOptions o;
+  o.base.target = RegulatorTarget::kVoltage;
+  o.base.design_speed_rad_s = 4000.0 * kRpm;
+  o.base.loop_delay_steps = 3;
+  o.base.on_at_s = 0.05;
+  o.base.ramp_s = 0.0;
+  o.min_speed_rad_s = 1000.0 * kRpm;
+  o.max_speed_rad_s = 7500.0 * kRpm;
+  o.schedule_points = 8;
+  o.bounded_anti_stable = bounded;
+  return design_dre_unbalance_regulator(models, gain.K, o);
+}
+
+TEST(DreBounded, SolvesTheRegulatorEquationsExactlyAtConstantSpeed) {
+  const DreRegulatorResult bounded = voltage_design(true), stabilized = voltage_design(false);
+  const DreNormalForm& nf = bounded.normal_form;
+  // e = u: the zero dynamics are the plant itself, its 4 rigid-body modes anti-stable (negative stiffness).
+  EXPECT_EQ(nf.anti_stable, 4);
+  EXPECT_EQ(bounded.K_r.norm(), 0.0);
+  EXPECT_EQ(bounded.kr.iterations, 0);
+  ASSERT_EQ(static_cast<long>(bounded.design.bounded.size()), nf.zero_dynamics());
+  int flagged = 0;
+  for (long i = 0; i < nf.zero_dynamics(); ++i) {
+    const bool b = bounded.design.bounded[static_cast<std::size_t>(i)] != 0;
+    flagged += b;
+    EXPECT_EQ(b, bounded.design.mode[i].real() > 0.0) << "mode " << i;
+  }
+  EXPECT_EQ(flagged, nf.anti_stable);
+  EXPECT_TRUE(stabilized.design.bounded.empty());
+  // At the design speed after the DRE settles: A Pi + B R + P = Pi S and e = Ce Pi + De R = 0 (here R = 0).
+  const MatrixXd& A = bounded.problem.plant.A;
+  const MatrixXd& B = bounded.problem.plant.B;
+  const MatrixXd& P = bounded.problem.P;
+  const MatrixXd& S = bounded.problem.S;
+  double res_e[2] = {0.0, 0.0};
+  for (int which = 0; which < 2; ++which) {
+    // frozen: the constant-speed solution at once (the DRE's lightly damped stable modes settle slowly).
+    DreDesign d = (which == 0 ? bounded : stabilized).design;
+    d.method = DreMethod::kFrozen;
+    DreRegulatorController c(d, 4, 10.0, 10.0);
+    c.configure();
+    c.activate();
+    ControllerInput in;
+    ControllerOutput out;
+    in.sensor_V.size = 4;
+    for (std::int64_t k = 0; k < 20; ++k) {
+      in.step = k;
+      in.speed_rad_s = (k < 10 ? 3000.0 : 4000.0) * kRpm;
+      c.update(in, out);
+    }
+    const MatrixXd Pi = c.Pi(), R = c.R();
+    const double sylvester = (A * Pi + B * R + P - Pi * S).norm() / ((A * Pi).norm() + P.norm());
+    // e in volts per unit of Pi: 0 when the regulation is exact.
+    res_e[which] = c.residual().norm() / (Pi.norm() + 1e-300);
+    std::printf("%s: (4.23a) %.2e, |e| / |Pi| %.2e\n", which == 0 ? "bounded" : "stabilized", sylvester,
+                res_e[which]);
+    EXPECT_LT(sylvester, 1e-9);
+  }
+  EXPECT_LT(res_e[0], 1e-9);            // bounded: exact regulation, e = 0
+  EXPECT_GT(res_e[1], 1e3 * res_e[0]);  // K_r's stabilized solution leaves e = K_r beta
+}
+
+TEST(DreBounded, RegulatesTheVoltageDuringASweepOnTheDesignModel) {
+  const DreRegulatorResult r = voltage_design(true);
+  // 3000 -> 6000 rpm in 0.4 s (7500 rpm/s); the voltage is the regulated output.
+  const Swept off = swept(r, DreMethod::kDre, false, 3000.0, 6000.0);
+  const Swept on = swept(r, DreMethod::kDre, true, 3000.0, 6000.0);
+  std::printf("design model, 3000 -> 6000 rpm, bounded voltage: %.4f V (off %.4f)\n", on.voltage_V,
+              off.voltage_V);
+  EXPECT_LT(on.voltage_V, 0.1 * off.voltage_V);
+}
+
+TEST(DreBounded, UpdateAllocatesNothing) {
+  DreDesign d = voltage_design(true).design;
+  d.on_step = 0;
+  DreRegulatorController c(d, 4, 10.0, 10.0);
+  c.configure();
+  c.activate();
+  ControllerInput in;
+  ControllerOutput out;
+  in.sensor_V.size = 4;
+  in.applied_command_V.size = 4;
+  test::AllocationCounter counter;
+  for (std::int64_t k = 0; k < 200; ++k) {
+    in.step = k;
+    in.speed_rad_s = (2000.0 + 10.0 * k) * kRpm;
+    c.update(in, out);
+  }
+  EXPECT_EQ(counter.count(), 0);
+}
+
 }  // namespace
 }  // namespace amb::control
