@@ -4,7 +4,8 @@
 // Issue 17's budget: p99 at most 30 us. Each update is timed on its own (steady_clock); the counters give
 // the median, the 99th percentile and the largest, in microseconds.
 //
-//   BM_DreUpdate/M/L   M: 0 dre, 1 frozen, 2 table; L the loop delay in samples
+//   BM_DreUpdate/M/L/B   M: 0 dre, 1 frozen, 2 table; L the loop delay in samples; B: 0 the zero dynamics
+//                        stabilized by K_r, 1 their anti-stable part bounded (anti_stable = "bounded")
 //
 //   build/bin/dre_bench --benchmark_min_time=2   (run from the repository top: reads configs/)
 #include <benchmark/benchmark.h>
@@ -25,7 +26,7 @@ namespace {
 using namespace amb;
 constexpr double kRpm = 2.0 * std::numbers::pi / 60.0;
 
-std::unique_ptr<control::DreRegulatorController> make_dre(control::DreMethod method, int L) {
+std::unique_ptr<control::DreRegulatorController> make_dre(control::DreMethod method, int L, bool bounded) {
   static const rotor::RotorModels models =
       rotor::build_rotor_models(rotor::load_rotor_rig("configs/rigs/rotor.toml"));
   static const control::TpfGain gain = control::load_tpf_gain("configs/controllers/rotor_tpf_axis.mat");
@@ -39,6 +40,7 @@ std::unique_ptr<control::DreRegulatorController> make_dre(control::DreMethod met
   o.min_speed_rad_s = 800.0 * kRpm;
   o.max_speed_rad_s = 8000.0 * kRpm;
   o.table_step_rad_s = 500.0 * kRpm;
+  o.bounded_anti_stable = bounded;
   auto c = std::make_unique<control::DreRegulatorController>(
       control::design_dre_unbalance_regulator(models, gain.K, o).design, 4, 10.0, 10.0);
   c->configure();
@@ -47,7 +49,8 @@ std::unique_ptr<control::DreRegulatorController> make_dre(control::DreMethod met
 }
 
 void BM_DreUpdate(benchmark::State& state) {
-  auto c = make_dre(static_cast<control::DreMethod>(state.range(0)), static_cast<int>(state.range(1)));
+  auto c = make_dre(static_cast<control::DreMethod>(state.range(0)), static_cast<int>(state.range(1)),
+                    state.range(2) != 0);
   control::ControllerInput in;
   in.sensor_V.size = 4;
   control::ControllerOutput out;
@@ -76,7 +79,12 @@ void BM_DreUpdate(benchmark::State& state) {
   state.counters["p99_us"] = q(0.99);
   state.counters["max_us"] = us.empty() ? 0.0 : us.back();
 }
-BENCHMARK(BM_DreUpdate)->Args({0, 3})->Args({0, 8})->Args({1, 3})->Args({2, 3});
+BENCHMARK(BM_DreUpdate)
+    ->Args({0, 3, 0})
+    ->Args({0, 3, 1})
+    ->Args({0, 8, 1})
+    ->Args({1, 3, 1})
+    ->Args({2, 3, 1});
 
 }  // namespace
 
