@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
 #include <numbers>
 
 #include "core/config/toml_reader.hpp"
@@ -34,6 +35,44 @@ void expect_config_error(Fn fn, const std::string& part) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
   }
+}
+
+/// A controller of design d, configured and active, after `steps` updates at the speed speed_rpm(k) with
+/// the sensors at 0.
+template <typename SpeedRpm>
+std::unique_ptr<DreRegulatorController> driven(const DreDesign& d, std::int64_t steps, SpeedRpm speed_rpm) {
+  auto c = std::make_unique<DreRegulatorController>(d, 4, 10.0, 10.0);
+  c->configure();
+  c->activate();
+  ControllerInput in;
+  ControllerOutput out;
+  in.sensor_V.size = 4;
+  for (std::int64_t k = 0; k < steps; ++k) {
+    in.step = k;
+    in.speed_rad_s = speed_rpm(k) * kRpm;
+    c->update(in, out);
+  }
+  return c;
+}
+
+/// Allocations in 200 updates along a ramp from 2000 rpm, the regulator's term on from the first sample.
+long allocations_in_updates(DreDesign d) {
+  d.on_step = 0;
+  DreRegulatorController c(d, 4, 10.0, 10.0);
+  c.configure();
+  c.activate();
+  ControllerInput in;
+  ControllerOutput out;
+  in.sensor_V.size = 4;
+  in.applied_command_V.size = 4;
+  for (int i = 0; i < 4; ++i) in.sensor_V[static_cast<std::size_t>(i)] = 0.01 * i;
+  test::AllocationCounter counter;
+  for (std::int64_t k = 0; k < 200; ++k) {
+    in.step = k;
+    in.speed_rad_s = (2000.0 + 10.0 * k) * kRpm;
+    c.update(in, out);
+  }
+  return counter.count();
 }
 
 class DreTest : public ::testing::Test {
@@ -241,22 +280,7 @@ TEST_F(DreTest, UpdateAllocatesNothing) {
     DreDesign d = result_->design;
     d.method = m;
     d.table_step_rad_s = 500.0 * kRpm;
-    d.on_step = 0;
-    DreRegulatorController c(d, 4, 10.0, 10.0);
-    c.configure();
-    c.activate();
-    ControllerInput in;
-    ControllerOutput out;
-    in.sensor_V.size = 4;
-    in.applied_command_V.size = 4;
-    for (int i = 0; i < 4; ++i) in.sensor_V[static_cast<std::size_t>(i)] = 0.01 * i;
-    test::AllocationCounter counter;
-    for (std::int64_t k = 0; k < 200; ++k) {
-      in.step = k;
-      in.speed_rad_s = (2000.0 + 10.0 * k) * kRpm;
-      c.update(in, out);
-    }
-    EXPECT_EQ(counter.count(), 0) << to_string(m);
+    EXPECT_EQ(allocations_in_updates(d), 0) << to_string(m);
   }
 }
 
@@ -268,18 +292,7 @@ TEST_F(DreTest, FrozenAndTableSolveTheConstantSpeedEquation) {
     DreDesign d = result_->design;
     d.method = m;
     d.table_step_rad_s = 500.0 * kRpm;
-    DreRegulatorController c(d, 4, 10.0, 10.0);
-    c.configure();
-    c.activate();
-    ControllerInput in;
-    ControllerOutput out;
-    in.sensor_V.size = 4;
-    for (std::int64_t k = 0; k < 12000; ++k) {
-      in.step = k;
-      in.speed_rad_s = k < 10 ? 3000.0 * kRpm : 5000.0 * kRpm;
-      c.update(in, out);
-    }
-    Pi[i++] = c.Pi();
+    Pi[i++] = driven(d, 12000, [](std::int64_t k) { return k < 10 ? 3000.0 : 5000.0; })->Pi();
   }
   EXPECT_LT((Pi[0] - Pi[1]).norm() / Pi[1].norm(), 1e-4);  // the lightly damped stable modes still settling
   EXPECT_LT((Pi[2] - Pi[1]).norm() / Pi[1].norm(), 1e-12);
@@ -426,21 +439,11 @@ TEST(DreBounded, SolvesTheRegulatorEquationsExactlyAtConstantSpeed) {
     // frozen: the constant-speed solution at once (the DRE's lightly damped stable modes settle slowly).
     DreDesign d = (which == 0 ? bounded : stabilized).design;
     d.method = DreMethod::kFrozen;
-    DreRegulatorController c(d, 4, 10.0, 10.0);
-    c.configure();
-    c.activate();
-    ControllerInput in;
-    ControllerOutput out;
-    in.sensor_V.size = 4;
-    for (std::int64_t k = 0; k < 20; ++k) {
-      in.step = k;
-      in.speed_rad_s = (k < 10 ? 3000.0 : 4000.0) * kRpm;
-      c.update(in, out);
-    }
-    const MatrixXd Pi = c.Pi(), R = c.R();
+    const auto c = driven(d, 20, [](std::int64_t k) { return k < 10 ? 3000.0 : 4000.0; });
+    const MatrixXd Pi = c->Pi(), R = c->R();
     const double sylvester = (A * Pi + B * R + P - Pi * S).norm() / ((A * Pi).norm() + P.norm());
     // e in volts per unit of Pi: 0 when the regulation is exact.
-    res_e[which] = c.residual().norm() / (Pi.norm() + 1e-300);
+    res_e[which] = c->residual().norm() / (Pi.norm() + 1e-300);
     std::printf("%s: (4.23a) %.2e, |e| / |Pi| %.2e\n", which == 0 ? "bounded" : "stabilized", sylvester,
                 res_e[which]);
     EXPECT_LT(sylvester, 1e-9);
@@ -460,22 +463,7 @@ TEST(DreBounded, RegulatesTheVoltageDuringASweepOnTheDesignModel) {
 }
 
 TEST(DreBounded, UpdateAllocatesNothing) {
-  DreDesign d = voltage_design(true).design;
-  d.on_step = 0;
-  DreRegulatorController c(d, 4, 10.0, 10.0);
-  c.configure();
-  c.activate();
-  ControllerInput in;
-  ControllerOutput out;
-  in.sensor_V.size = 4;
-  in.applied_command_V.size = 4;
-  test::AllocationCounter counter;
-  for (std::int64_t k = 0; k < 200; ++k) {
-    in.step = k;
-    in.speed_rad_s = (2000.0 + 10.0 * k) * kRpm;
-    c.update(in, out);
-  }
-  EXPECT_EQ(counter.count(), 0);
+  EXPECT_EQ(allocations_in_updates(voltage_design(true).design), 0);
 }
 
 }  // namespace
