@@ -36,6 +36,12 @@ find_library(SUNDIALS_CVODE sundials_cvode REQUIRED)
 find_library(SUNDIALS_NVECSERIAL sundials_nvecserial REQUIRED)
 find_library(SUNDIALS_SUNLINSOLDENSE sundials_sunlinsoldense REQUIRED)
 find_library(SUNDIALS_SUNMATDENSE sundials_sunmatrixdense REQUIRED)
+# The sparse direct solver for the rotor's Newton matrix: SUNDIALS' KLU interface on SuiteSparse's KLU
+# (libsuitesparse-dev; sunlinsol_klu.h includes <klu.h> from include/suitesparse).
+find_library(SUNDIALS_SUNLINSOLKLU sundials_sunlinsolklu REQUIRED)
+find_library(SUNDIALS_SUNMATSPARSE sundials_sunmatrixsparse REQUIRED)
+find_library(KLU_LIB klu REQUIRED)
+find_path(KLU_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(MATIO_LIB matio REQUIRED)
 find_library(SLICOT_LIB slicot REQUIRED)
 find_library(SDPA_LIB sdpa REQUIRED)
@@ -46,7 +52,9 @@ pkg_check_modules(COMEDI REQUIRED IMPORTED_TARGET comedilib)  # the DAQ backend 
 
 add_library(amb_sundials INTERFACE)
 target_link_libraries(amb_sundials INTERFACE ${SUNDIALS_CVODE} ${SUNDIALS_NVECSERIAL}
-                      ${SUNDIALS_SUNLINSOLDENSE} ${SUNDIALS_SUNMATDENSE})
+                      ${SUNDIALS_SUNLINSOLDENSE} ${SUNDIALS_SUNMATDENSE}
+                      ${SUNDIALS_SUNLINSOLKLU} ${SUNDIALS_SUNMATSPARSE} ${KLU_LIB})
+target_include_directories(amb_sundials SYSTEM INTERFACE ${KLU_INCLUDE_DIR})
 add_library(amb_matio INTERFACE)
 target_link_libraries(amb_matio INTERFACE ${MATIO_LIB})
 add_library(amb_slicot INTERFACE)

@@ -8,6 +8,11 @@
 // the manual per-sample timing below adds the median and the 99th percentile as counters, both in wall
 // time (steady_clock) and in thread CPU time (CLOCK_THREAD_CPUTIME_ID: what the sample costs without the
 // preemption of a shared machine), and main() prints the ratio nonlinear / exact.
+//
+// CVODE's Newton matrix is factored by KLU on the sparse Jacobian (the default) or by the dense LU
+// (BM_RotorNonlinearSample/0: dense, /1: KLU). main() then steps a dense and a KLU plant alternately, in
+// blocks of 500 samples, in the same run (so both see the same machine load), and prints both medians, their
+// ratio and CVODE's work per sample (steps, Newton iterations, linear setups, Jacobian evaluations).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -16,6 +21,7 @@
 #include <cstdio>
 #include <ctime>
 #include <numbers>
+#include <tuple>
 #include <vector>
 
 #include "core/rig/rotor_config.hpp"
@@ -37,6 +43,43 @@ double thread_cpu_us() {
   return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
 }
 Percentiles g_nonlinear, g_exact;
+
+RotorScenario nonlinear_scenario(LinearSolverKind solver) {
+  RotorScenario sc;
+  sc.linear_solver = solver;
+  sc.force_law = ForceLaw::kNonlinear;
+  sc.touchdown = true;
+  sc.gyroscopics = true;
+  sc.speed = amb::plant::SpeedProfile::constant(3000.0 * std::numbers::pi / 30.0);
+  sc.unbalance.push_back({0.4, 2e-5, 0.0});
+  // No gravity: this simple PD loop is soft enough that the static sag would bring the rotor close to
+  // the touchdown bearings, and the benchmark is about levitated operation.
+  sc.gravity_m_s2 = 0.0;
+  return sc;
+}
+
+// One plant with its PD loop, stepped by the alternating comparison in main().
+struct Stepper {
+  explicit Stepper(const RotorRigConfig& rig, LinearSolverKind solver)
+      : model(rig, nonlinear_scenario(solver)), state(model.make_state()) {
+    model.reset(state);
+  }
+  void step() {
+    model.measure(state, m);
+    ChannelVector u;
+    u.size = 4;
+    for (int c = 0; c < 4; ++c) {
+      const double y = m.sensor_V[c];
+      u[c] = -0.8 * y - 6e-4 * 12000.0 * (y - prev[c]);
+      prev[c] = y;
+    }
+    benchmark::DoNotOptimize(model.step(state, u));
+  }
+  RotorPlantModel model;
+  RotorPlantState state;
+  amb::plant::Measurement m;
+  double prev[4] = {0, 0, 0, 0};
+};
 
 Percentiles percentiles(std::vector<double>& v) {
   std::sort(v.begin(), v.end());
@@ -94,18 +137,13 @@ void run_samples(benchmark::State& state, RotorScenario sc, Percentiles& out) {
 }
 
 void BM_RotorNonlinearSample(benchmark::State& state) {
-  RotorScenario sc;
-  sc.force_law = ForceLaw::kNonlinear;
-  sc.touchdown = true;
-  sc.gyroscopics = true;
-  sc.speed = amb::plant::SpeedProfile::constant(3000.0 * std::numbers::pi / 30.0);
-  sc.unbalance.push_back({0.4, 2e-5, 0.0});
-  // No gravity: this simple PD loop is soft enough that the static sag would bring the rotor close to
-  // the touchdown bearings, and the benchmark is about levitated operation.
-  sc.gravity_m_s2 = 0.0;
-  run_samples(state, sc, g_nonlinear);
+  const bool klu = state.range(0) == 1;
+  state.SetLabel(klu ? "klu" : "dense");
+  Percentiles p;
+  run_samples(state, nonlinear_scenario(klu ? LinearSolverKind::kKlu : LinearSolverKind::kDense), p);
+  if (klu) g_nonlinear = p;
 }
-BENCHMARK(BM_RotorNonlinearSample)->Iterations(24000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RotorNonlinearSample)->Arg(0)->Arg(1)->Iterations(24000)->Unit(benchmark::kMicrosecond);
 
 void BM_RotorExactLinearSample(benchmark::State& state) {
   RotorScenario sc;
@@ -125,9 +163,45 @@ int main(int argc, char** argv) {
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
+  {
+    // Dense and KLU alternately, 24 blocks of 500 samples each, after 2000 samples of settling each.
+    const RotorRigConfig rig = load_rotor_rig("configs/rigs/rotor.toml");
+    Stepper dense(rig, LinearSolverKind::kDense), klu(rig, LinearSolverKind::kKlu);
+    for (int k = 0; k < 2000; ++k) {
+      dense.step();
+      klu.step();
+    }
+    const amb::plant::CvodeStats d0 = dense.state.integrator()->stats(), k0 = klu.state.integrator()->stats();
+    std::vector<double> dense_us, klu_us;
+    constexpr int kBlocks = 24, kBlock = 500;
+    for (int b = 0; b < kBlocks; ++b) {
+      for (Stepper* st : {&dense, &klu}) {
+        std::vector<double>& out = st == &dense ? dense_us : klu_us;
+        for (int k = 0; k < kBlock; ++k) {
+          const double c0 = thread_cpu_us();
+          st->step();
+          out.push_back(thread_cpu_us() - c0);
+        }
+      }
+    }
+    const Percentiles pd = percentiles(dense_us), pk = percentiles(klu_us);
+    const int n = kBlocks * kBlock;
+    for (const auto& [name, st, s0, p] : {std::tuple{"dense", &dense, d0, pd}, std::tuple{"klu", &klu, k0, pk}}) {
+      const amb::plant::CvodeStats s1 = st->state.integrator()->stats();
+      std::printf(
+          "rotor sample, %-5s (%ld stored Jacobian entries): thread CPU median %.2f us, p99 %.2f us; per "
+          "sample %.3f steps, %.3f Newton iterations, %.4f linear setups, %.5f Jacobians, %.3f rhs\n",
+          name, st->state.integrator()->jacobian_nonzeros(), p.median_us, p.p99_us,
+          double(s1.steps - s0.steps) / n, double(s1.newton_iters - s0.newton_iters) / n,
+          double(s1.lin_setups - s0.lin_setups) / n, double(s1.jac_evals - s0.jac_evals) / n,
+          double(s1.rhs_evals - s0.rhs_evals) / n);
+    }
+    std::printf("ratio klu / dense, alternated in the same run (thread CPU median): %.3f (p99: %.3f)\n",
+                pk.median_us / pd.median_us, pk.p99_us / pd.p99_us);
+  }
   if (g_exact.median_us > 0.0 && g_nonlinear.median_us > 0.0) {
     std::printf(
-        "rotor sample, nonlinear CVODE: wall median %.2f us, p99 %.2f us (target p99 <= 40 us: %s); "
+        "rotor sample, nonlinear CVODE (klu): wall median %.2f us, p99 %.2f us (target p99 <= 40 us: %s); "
         "thread CPU median %.2f us, p99 %.2f us\n",
         g_nonlinear.median_us, g_nonlinear.p99_us, g_nonlinear.p99_us <= 40.0 ? "PASS" : "FAIL",
         g_nonlinear.cpu_median_us, g_nonlinear.cpu_p99_us);

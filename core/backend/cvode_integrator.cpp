@@ -4,7 +4,9 @@
 #include <cvode/cvode_ls.h>
 #include <nvector/nvector_serial.h>
 #include <sunlinsol/sunlinsol_dense.h>
+#include <sunlinsol/sunlinsol_klu.h>
 #include <sunmatrix/sunmatrix_dense.h>
+#include <sunmatrix/sunmatrix_sparse.h>
 
 #include <cmath>
 #include <cstdio>
@@ -62,7 +64,36 @@ extern "C" int jac_trampoline(sunrealtype t, N_Vector y, N_Vector /*fy*/, SUNMat
   return ok ? 0 : 1;
 }
 
+// The sparse Jacobian: CVODE zeroes the whole matrix (pattern included: SUNMatZero_Sparse) before it
+// asks for J, so the pattern is written back each time, then the model fills the values in its order.
+extern "C" int sparse_jac_trampoline(sunrealtype t, N_Vector y, N_Vector /*fy*/, SUNMatrix J, void* user,
+                                     N_Vector /*t1*/, N_Vector /*t2*/, N_Vector /*t3*/) {
+  auto* self = static_cast<CvodeIntegrator*>(user);
+  const sunindextype n = SUNSparseMatrix_NP(J);
+  const long nnz = self->jacobian_nonzeros();
+  std::memcpy(SUNSparseMatrix_IndexPointers(J), self->sparse_col_ptr(), sizeof(sunindextype) * (n + 1));
+  std::memcpy(SUNSparseMatrix_IndexValues(J), self->sparse_row_index(), sizeof(sunindextype) * nnz);
+  const bool ok = self->model().jacobian_sparse(t, N_VGetArrayPointer(y), self->held_input(),
+                                                SUNSparseMatrix_Data(J));
+  return ok ? 0 : 1;
+}
+
+// SUNLinSolInitialize_KLU, which CVODE calls at the first step after every CVodeReInit, throws away the
+// symbolic analysis and makes the next setup factor from scratch (klu_analyze and klu_factor allocate).
+// The pattern is fixed here, so after the first factorisation the solver only refactors: this replaces
+// the solver's initialize operation (SUNDIALS' ops table is public for exactly this kind of override).
+extern "C" int klu_keep_factorization_initialize(SUNLinearSolver S) {
+  auto* content = static_cast<SUNLinearSolverContent_KLU>(S->content);
+  content->first_factorize = (content->symbolic == nullptr || content->numeric == nullptr) ? 1 : 0;
+  content->last_flag = SUNLS_SUCCESS;
+  return SUNLS_SUCCESS;
+}
+
 }  // namespace
+
+const char* linear_solver_name(LinearSolver s) noexcept {
+  return s == LinearSolver::kKlu ? "klu" : "dense";
+}
 
 CvodeIntegrator::CvodeIntegrator(const ContinuousModel& model, const CvodeOptions& options)
     : model_(model), options_(options) {
@@ -82,10 +113,46 @@ CvodeIntegrator::CvodeIntegrator(const ContinuousModel& model, const CvodeOption
   } else {
     check_flag(CVodeSStolerances(mem_, options_.rel_tol, options_.abs_tol), "CVodeSStolerances");
   }
-  jac_ = check_ptr(SUNDenseMatrix(n, n, ctx_), "SUNDenseMatrix");
-  solver_ = check_ptr(SUNLinSol_Dense(y_, jac_, ctx_), "SUNLinSol_Dense");
-  check_flag(CVodeSetLinearSolver(mem_, solver_, jac_), "CVodeSetLinearSolver");
-  if (model_.has_jacobian()) check_flag(CVodeSetJacFn(mem_, jac_trampoline), "CVodeSetJacFn");
+  if (options_.linear_solver == LinearSolver::kKlu) {
+    std::vector<int> col_ptr, row_index;
+    if (!model_.jacobian_pattern(col_ptr, row_index)) {
+      throw std::invalid_argument(
+          "CvodeIntegrator: linear solver \"klu\" needs the model's sparse Jacobian (jacobian_pattern), "
+          "and this model has none: use \"dense\"");
+    }
+    if (static_cast<int>(col_ptr.size()) != n + 1 || col_ptr.front() != 0 ||
+        col_ptr.back() != static_cast<int>(row_index.size())) {
+      throw std::invalid_argument("CvodeIntegrator: the model's jacobian_pattern is not a CSC pattern of " +
+                                  std::to_string(n) + " columns");
+    }
+    for (int j = 0; j < n; ++j) {
+      bool diagonal = false;
+      for (int p = col_ptr[j]; p < col_ptr[j + 1]; ++p) {
+        if (row_index[p] < 0 || row_index[p] >= n || (p > col_ptr[j] && row_index[p] <= row_index[p - 1]))
+          throw std::invalid_argument("CvodeIntegrator: jacobian_pattern column " + std::to_string(j) +
+                                      ": rows must ascend within [0, " + std::to_string(n) + ")");
+        diagonal = diagonal || row_index[p] == j;
+      }
+      if (!diagonal) {
+        throw std::invalid_argument("CvodeIntegrator: jacobian_pattern column " + std::to_string(j) +
+                                    " has no diagonal entry (CVODE would reallocate the matrix to add it)");
+      }
+    }
+    col_ptr_.assign(col_ptr.begin(), col_ptr.end());
+    row_index_.assign(row_index.begin(), row_index.end());
+    jac_nnz_ = static_cast<long>(row_index_.size());
+    jac_ = check_ptr(SUNSparseMatrix(n, n, jac_nnz_, CSC_MAT, ctx_), "SUNSparseMatrix");
+    solver_ = check_ptr(SUNLinSol_KLU(y_, jac_, ctx_), "SUNLinSol_KLU");
+    solver_->ops->initialize = klu_keep_factorization_initialize;
+    check_flag(CVodeSetLinearSolver(mem_, solver_, jac_), "CVodeSetLinearSolver");
+    check_flag(CVodeSetJacFn(mem_, sparse_jac_trampoline), "CVodeSetJacFn");
+  } else {
+    jac_nnz_ = static_cast<long>(n) * n;
+    jac_ = check_ptr(SUNDenseMatrix(n, n, ctx_), "SUNDenseMatrix");
+    solver_ = check_ptr(SUNLinSol_Dense(y_, jac_, ctx_), "SUNLinSol_Dense");
+    check_flag(CVodeSetLinearSolver(mem_, solver_, jac_), "CVodeSetLinearSolver");
+    if (model_.has_jacobian()) check_flag(CVodeSetJacFn(mem_, jac_trampoline), "CVodeSetJacFn");
+  }
   check_flag(CVodeSetMaxNumSteps(mem_, options_.max_steps_per_sample), "CVodeSetMaxNumSteps");
   if (options_.delta_gamma_max_lsetup > 0) {
     check_flag(CVodeSetDeltaGammaMaxLSetup(mem_, options_.delta_gamma_max_lsetup),
@@ -123,14 +190,42 @@ void CvodeIntegrator::reset(double t0, const Eigen::Ref<const Eigen::VectorXd>& 
   std::memcpy(N_VGetArrayPointer(y_), x0.data(), sizeof(double) * x0.size());
   t_ = t0;
   violation_ = DomainViolation{};
+  before_reinit_ = stats();
   check_flag(CVodeReInit(mem_, t0, y_), "CVodeReInit");
+  ++reinit_count_;
+}
+
+void CvodeIntegrator::reinit() noexcept {
+  before_reinit_ = stats();
+  CVodeReInit(mem_, t_, y_);
   ++reinit_count_;
 }
 
 void CvodeIntegrator::set_state(const Eigen::Ref<const Eigen::VectorXd>& x) noexcept {
   std::memcpy(N_VGetArrayPointer(y_), x.data(), sizeof(double) * x.size());
-  CVodeReInit(mem_, t_, y_);
-  ++reinit_count_;
+  reinit();
+}
+
+CvodeStats CvodeIntegrator::stats() const noexcept {
+  CvodeStats s = before_reinit_;
+  long steps = 0;
+  CVodeGetNumSteps(mem_, &steps);
+  // CVodeReInit zeroes the integrator's counters at once, the linear solver's only at the next step:
+  // before that step the latter still hold the counts already added up.
+  if (steps == 0) return s;
+  long rhs = 0, setups = 0, iters = 0, jacs = 0, fails = 0;
+  CVodeGetNumRhsEvals(mem_, &rhs);
+  CVodeGetNumLinSolvSetups(mem_, &setups);
+  CVodeGetNumNonlinSolvIters(mem_, &iters);
+  CVodeGetNumJacEvals(mem_, &jacs);
+  CVodeGetNumErrTestFails(mem_, &fails);
+  s.steps += steps;
+  s.rhs_evals += rhs;
+  s.lin_setups += setups;
+  s.newton_iters += iters;
+  s.jac_evals += jacs;
+  s.error_test_fails += fails;
+  return s;
 }
 
 const double* CvodeIntegrator::state() const noexcept { return N_VGetArrayPointer(y_); }
@@ -152,10 +247,7 @@ bool CvodeIntegrator::advance(double t_next, const double* u) noexcept {
     changed = changed || u_[i] != u[i];
     u_[i] = u[i];
   }
-  if (changed && options_.reinit_on_input_change) {
-    CVodeReInit(mem_, t_, y_);
-    ++reinit_count_;
-  }
+  if (changed && options_.reinit_on_input_change) reinit();
   // The stop time keeps CVODE from stepping past the sample (where the held input changes).
   int flag = CVodeSetStopTime(mem_, t_next);
   if (flag < 0) {
@@ -171,8 +263,7 @@ bool CvodeIntegrator::advance(double t_next, const double* u) noexcept {
     if (flag == CV_ROOT_RETURN) {
       // A contact opened or closed: restart the multistep history at the discontinuity.
       ++root_events_;
-      CVodeReInit(mem_, t_, y_);
-      ++reinit_count_;
+      reinit();
       if (t_next - t_ <= 1e-15 * std::max(1.0, std::abs(t_next))) {
         t_ = t_next;
         return true;

@@ -1,6 +1,15 @@
 #pragma once
-// SUNDIALS CVODE (BDF, Newton with dense direct linear solver) integrating a ContinuousModel across
+// SUNDIALS CVODE (BDF, Newton with a direct linear solver) integrating a ContinuousModel across
 // samples under zero-order hold of the input.
+//
+// The Newton matrix I - gamma J is factored either dense (SUNLinSol_Dense, LAPACK-free SUNDIALS LU) or
+// sparse (SUNLinSol_KLU on a SUNSparseMatrix in CSC form, SuiteSparse's KLU), chosen by
+// CvodeOptions::linear_solver. KLU needs the model's Jacobian in sparse form (jacobian_pattern() and
+// jacobian_sparse()); its symbolic analysis runs once, at the first factorisation, and every later setup
+// is a numeric refactorisation in the memory of the first (klu_refactor: no allocation). CVODE asks the
+// linear solver to initialise again after every CVodeReInit (a contact event); for KLU that would redo
+// the symbolic analysis and allocate a new numeric factorisation on the rig's step, so the integrator's
+// KLU keeps both across a reinitialisation (the sparsity pattern never changes).
 //
 // The integrator keeps its history across samples: advance() calls CVode in CV_NORMAL mode with a
 // stop time at the next sample, so the step size and order carry over; it reinitialises (CVodeReInit)
@@ -16,12 +25,32 @@
 
 #include <Eigen/Dense>
 #include <string>
+#include <vector>
 
 #include "core/plant/continuous_model.hpp"
 
 namespace amb::plant {
 
+enum class LinearSolver {
+  kDense,  ///< SUNLinSol_Dense on a SUNDenseMatrix (any model)
+  kKlu,    ///< SUNLinSol_KLU on a SUNSparseMatrix (CSC): needs the model's jacobian_pattern()
+};
+
+/// "dense" or "klu".
+const char* linear_solver_name(LinearSolver s) noexcept;
+
+/// CVODE's own counters since construction (CVodeGetNum*): what one sample costs in solver work.
+struct CvodeStats {
+  long steps = 0;             ///< CVodeGetNumSteps (since the last reinit: CVODE restarts it there)
+  long rhs_evals = 0;         ///< CVodeGetNumRhsEvals (idem)
+  long lin_setups = 0;        ///< CVodeGetNumLinSolvSetups: factorisations of I - gamma J
+  long newton_iters = 0;      ///< CVodeGetNumNonlinSolvIters: linear solves
+  long jac_evals = 0;         ///< CVodeGetNumJacEvals
+  long error_test_fails = 0;  ///< CVodeGetNumErrTestFails
+};
+
 struct CvodeOptions {
+  LinearSolver linear_solver = LinearSolver::kDense;
   double rel_tol = 1e-8;
   double abs_tol = 1e-10;          // scalar absolute tolerance, or see abs_tol_vector
   Eigen::VectorXd abs_tol_vector;  // per-state absolute tolerances (empty: use abs_tol)
@@ -68,10 +97,18 @@ class CvodeIntegrator {
   long reinit_count() const noexcept { return reinit_count_; }
   long root_events() const noexcept { return root_events_; }
   long total_steps() const noexcept;
+  /// CVODE's counters summed over every reinitialisation since construction. Real-time safe.
+  CvodeStats stats() const noexcept;
+  LinearSolver linear_solver() const noexcept { return options_.linear_solver; }
+  /// Number of stored entries of the sparse Jacobian (KLU), or n * n (dense).
+  long jacobian_nonzeros() const noexcept { return jac_nnz_; }
   const char* last_error() const noexcept { return last_error_; }
   /// The last state the model refused since reset(), with its reason (channel -1: none, or the model
   /// names no reason). CVODE may have recovered from it with a smaller step.
   const DomainViolation& domain_violation() const noexcept { return violation_; }
+  /// The sparse Jacobian's pattern (KLU), empty for dense. Used by the trampoline.
+  const sunindextype* sparse_col_ptr() const noexcept { return col_ptr_.data(); }
+  const sunindextype* sparse_row_index() const noexcept { return row_index_.data(); }
 
   // Used by the extern "C" trampolines.
   const ContinuousModel& model() const noexcept { return model_; }
@@ -87,9 +124,13 @@ class CvodeIntegrator {
   SUNMatrix jac_ = nullptr;
   SUNLinearSolver solver_ = nullptr;
   void* mem_ = nullptr;
+  std::vector<sunindextype> col_ptr_, row_index_;  ///< KLU: the model's pattern in CSC form
+  long jac_nnz_ = 0;
+  CvodeStats before_reinit_;  ///< counters of the runs before the last reinit (CVODE zeroes its own)
   Eigen::VectorXd u_;
   Eigen::VectorXi root_info_;
   double t_ = 0.0;
+  void reinit() noexcept;  ///< CVodeReInit at (t_, y_), keeping the counters
   long reinit_count_ = 0;
   long root_events_ = 0;
   DomainViolation violation_;

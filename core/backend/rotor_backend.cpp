@@ -46,6 +46,8 @@ RotorPlantModel::RotorPlantModel(RotorRigConfig rig, RotorScenario scenario)
     Ad_ = d.Ad;
     Bd_ = d.Bd;
   } else {
+    options_.linear_solver =
+        sc.linear_solver == LinearSolverKind::kKlu ? plant::LinearSolver::kKlu : plant::LinearSolver::kDense;
     options_.rel_tol = sc.rel_tol;
     options_.abs_tol_vector = ode_.absolute_tolerances(sc.abs_tol_displacement_m);
     options_.max_step_s = Ts_;

@@ -7,6 +7,7 @@
 // whoever integrates it (core/backend/cvode_integrator.hpp), so the same object can be integrated by several
 // integrators at once, and linearised for design meanwhile.
 #include <Eigen/Dense>
+#include <vector>
 
 namespace amb::plant {
 
@@ -52,6 +53,21 @@ class ContinuousModel {
     return false;
   }
   virtual bool has_jacobian() const { return false; }
+
+  /// The structure of df/dx in compressed-sparse-column form, for a sparse linear solver (KLU): column j's
+  /// entries are row_index[col_ptr[j] .. col_ptr[j + 1]), rows ascending, with every diagonal entry
+  /// present (CVODE adds the identity in place). The pattern holds every entry jacobian_sparse() may
+  /// write, at any state; it never changes. Returns false if the model has no sparse Jacobian.
+  /// Not real-time safe (allocates): called once, when an integrator is built.
+  virtual bool jacobian_pattern(std::vector<int>& /*col_ptr*/, std::vector<int>& /*row_index*/) const {
+    return false;
+  }
+  /// df/dx at (t, x, u) in the order of jacobian_pattern(): `values` has row_index.size() entries, and
+  /// every one is written. Returns false on failure or if the model has none. Real-time safe.
+  virtual bool jacobian_sparse(double /*t*/, const double* /*x*/, const double* /*u*/,
+                               double* /*values*/) const noexcept {
+    return false;
+  }
 
   /// True if the model is linear time-invariant in (x, u) (then exact discretisation is possible).
   virtual bool is_linear() const { return false; }

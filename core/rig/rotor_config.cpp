@@ -301,6 +301,8 @@ RotorScenario parse_rotor_scenario(const toml::table* table, const RotorRigConfi
                     : ForceLaw::kNonlinear;
   s.integrator = r.string("integrator", "cvode", {"cvode", "exact"}) == "exact" ? IntegratorKind::kExact
                                                                                 : IntegratorKind::kCvode;
+  s.linear_solver = r.string("linear_solver", "klu", {"dense", "klu"}) == "dense" ? LinearSolverKind::kDense
+                                                                                  : LinearSolverKind::kKlu;
   s.gyroscopics = r.boolean("gyroscopics", true);
   s.touchdown = r.boolean("touchdown", true);
   // The rotor's weight must be within what the two support AMBs can carry together (load_capacity_N).

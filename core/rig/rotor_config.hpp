@@ -189,10 +189,15 @@ struct ExciterForce {
 
 enum class ForceLaw { kLinear, kNonlinear };
 enum class IntegratorKind { kCvode, kExact };
+/// How CVODE factors its Newton matrix: SUNDIALS' dense LU, or SuiteSparse's KLU on the sparse Jacobian.
+enum class LinearSolverKind { kDense, kKlu };
 
 struct RotorScenario {
   ForceLaw force_law = ForceLaw::kNonlinear;
   IntegratorKind integrator = IntegratorKind::kCvode;
+  /// KLU: the same trajectory within the tolerances at MEASURE_ME times the dense solver's cost per sample
+  /// (bench/rotor_bench.cpp, docs/performance.md 2026-12-17).
+  LinearSolverKind linear_solver = LinearSolverKind::kKlu;
   bool gyroscopics = true;
   bool touchdown = true;
   double gravity_m_s2 = 9.81;
@@ -212,6 +217,7 @@ struct RotorScenario {
 /// Reads a scenario table (an experiment's [plant] table; nullptr gives the defaults) for the rig `rig`.
 /// Keys and their ranges (the rig's values from its file):
 ///   force_law = "linear" | "nonlinear", integrator = "cvode" | "exact", gyroscopics, touchdown,
+///   linear_solver = "klu" | "dense" (CVODE's Newton matrix: sparse KLU, the default, or dense LU),
 ///   gravity_m_s2            [0, (f_max,NDE + f_max,DE) / rotor.mass_kg]: the support AMBs carry the rotor
 ///   rel_tol                 [1e-14, 1e-2]
 ///   abs_tol_displacement_m  (0, touchdown.clearance_m]

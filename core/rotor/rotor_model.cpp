@@ -97,6 +97,7 @@ RotorContinuousModel::RotorContinuousModel(const RotorModels& m, const RotorScen
     kappa_[c] = b.current_gain_N_A * gap_[c] * gap_[c] / (4.0 * b.bias_current_A);
   }
   current_limit_A_ = m.rig.amplifier.coil_current_limit_A;
+  build_sparse_pattern();
 }
 
 bool RotorContinuousModel::is_linear() const {
@@ -284,12 +285,15 @@ void RotorContinuousModel::roots(double /*t*/, const double* x, double* g) const
   }
 }
 
-bool RotorContinuousModel::jacobian(double t, const double* x, const double* u, double* J) const noexcept {
-  Map<MatrixXd> Jm(J, n_, n_);
-  Jm = A_base_;
+void RotorContinuousModel::modal_jacobian(double t, const double* x, const double* u,
+                                          ModalBlock& Jm) const noexcept {
+  // The modal rows and columns are the only part of df/dx that depends on (t, x, u): the gyroscopic
+  // matrix at the speed, the AMB negative stiffness of the force law at the bearing displacement and the
+  // contact stiffness. The electronics (sensor and filter chains) are linear, in A_base_.
+  Jm = A_base_.topLeftCorner(nm_, nm_);
   const Map<const VectorXd> xm(x, nm_);
   const double W = speed_rad_s(t, u);
-  if (scenario_.gyroscopics && W != 0.0) Jm.topLeftCorner(nm_, nm_) += W * models_.G_m;
+  if (scenario_.gyroscopics && W != 0.0) Jm += W * models_.G_m;
   double i_A[4];
   currents(t, u, i_A);  // the currents do not depend on the integrated states
   const double gain = amplifier_gain(t, u);
@@ -323,7 +327,51 @@ bool RotorContinuousModel::jacobian(double t, const double* x, const double* u, 
       }
     }
   }
+}
+
+bool RotorContinuousModel::jacobian(double t, const double* x, const double* u, double* J) const noexcept {
+  Map<MatrixXd> Jm(J, n_, n_);
+  Jm = A_base_;
+  ModalBlock block(nm_, nm_);
+  modal_jacobian(t, x, u, block);
+  Jm.topLeftCorner(nm_, nm_) = block;
   return true;
+}
+
+bool RotorContinuousModel::jacobian_pattern(std::vector<int>& col_ptr, std::vector<int>& row_index) const {
+  col_ptr = col_ptr_;
+  row_index = row_index_;
+  return true;
+}
+
+bool RotorContinuousModel::jacobian_sparse(double t, const double* x, const double* u,
+                                           double* values) const noexcept {
+  std::memcpy(values, base_values_.data(), sizeof(double) * base_values_.size());
+  ModalBlock block(nm_, nm_);
+  modal_jacobian(t, x, u, block);
+  for (int j = 0; j < nm_; ++j) {
+    for (int i = 0; i < nm_; ++i) values[modal_index_[static_cast<std::size_t>(i + nm_ * j)]] = block(i, j);
+  }
+  return true;
+}
+
+void RotorContinuousModel::build_sparse_pattern() {
+  // The entries that can be nonzero: A_base_'s, the whole modal block (gyroscopics, AMB and contact
+  // stiffness fill it at some state) and the diagonal (CVODE adds the identity in place).
+  col_ptr_.assign(static_cast<std::size_t>(n_) + 1, 0);
+  row_index_.clear();
+  base_values_.clear();
+  modal_index_.assign(static_cast<std::size_t>(nm_) * nm_, 0);
+  for (int j = 0; j < n_; ++j) {
+    for (int i = 0; i < n_; ++i) {
+      const bool modal = i < nm_ && j < nm_;
+      if (!(modal || i == j || A_base_(i, j) != 0.0)) continue;
+      if (modal) modal_index_[static_cast<std::size_t>(i + nm_ * j)] = static_cast<int>(row_index_.size());
+      row_index_.push_back(i);
+      base_values_.push_back(A_base_(i, j));
+    }
+    col_ptr_[static_cast<std::size_t>(j) + 1] = static_cast<int>(row_index_.size());
+  }
 }
 
 void RotorContinuousModel::sensor_output(const double* x, double* y) const noexcept {

@@ -22,6 +22,7 @@
 // commands in V to the amplifiers.
 #include <Eigen/Dense>
 #include <memory>
+#include <vector>
 
 #include "core/plant/continuous_model.hpp"
 #include "core/plant/plant.hpp"
@@ -66,6 +67,12 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   /// Analytic df/dx (contact: normal stiffness only). Real-time safe.
   bool jacobian(double t, const double* x, const double* u, double* J) const noexcept override;
   bool has_jacobian() const override { return true; }
+  /// df/dx's structure: A_base_'s nonzeros (the electronics' chains, block lower triangular below the
+  /// rotor), the full modal block and the diagonal; about 1000 of the 76 x 76 entries (bench/rotor_bench
+  /// prints the count).
+  bool jacobian_pattern(std::vector<int>& col_ptr, std::vector<int>& row_index) const override;
+  /// The same df/dx as jacobian(), in the pattern's order. Real-time safe.
+  bool jacobian_sparse(double t, const double* x, const double* u, double* values) const noexcept override;
   bool is_linear() const override;
 
   /// AMB and contact forces at (t, x) with the held input u (kInputSize). Real-time safe.
@@ -104,6 +111,10 @@ class RotorContinuousModel final : public plant::ContinuousModel {
 
  private:
   double amb_force(int c, double x_m, double i_A, double* dfdx, double* dfdi) const noexcept;
+  /// The modal block of df/dx (nm x nm, on the stack: 20 modes per plane at most).
+  using ModalBlock = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 4 * 20, 4 * 20>;
+  void modal_jacobian(double t, const double* x, const double* u, ModalBlock& Jm) const noexcept;
+  void build_sparse_pattern();
 
   const RotorModels& models_;
   RotorScenario scenario_;
@@ -124,6 +135,9 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   Eigen::VectorXd g_modal_;  ///< nm
   double kappa_[4] = {}, gap_[4] = {}, bias_[4] = {};
   double current_limit_A_ = 10.0;
+  // The sparse Jacobian (CSC): pattern, A_base_ at its entries, and where each modal (i, j) is stored.
+  std::vector<int> col_ptr_, row_index_, modal_index_;
+  std::vector<double> base_values_;
 };
 
 }  // namespace amb::rotor

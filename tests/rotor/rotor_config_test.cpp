@@ -131,5 +131,23 @@ phase_deg = 90
   EXPECT_THROW(parse_rotor_scenario(&typo, rig), ConfigError);
 }
 
+TEST(RotorConfigTest, LinearSolverIsKluByDefaultAndChecked) {
+  const RotorRigConfig rig = parse_rotor_rig(toml::parse(rig_text()));
+  EXPECT_EQ(parse_rotor_scenario(nullptr, rig).linear_solver, LinearSolverKind::kKlu);
+  const toml::table dense = toml::parse("linear_solver = \"dense\"\n");
+  EXPECT_EQ(parse_rotor_scenario(&dense, rig).linear_solver, LinearSolverKind::kDense);
+  const toml::table klu = toml::parse("linear_solver = \"klu\"\n");
+  EXPECT_EQ(parse_rotor_scenario(&klu, rig).linear_solver, LinearSolverKind::kKlu);
+  const toml::table bad = toml::parse("linear_solver = \"sparse\"\n");
+  try {
+    parse_rotor_scenario(&bad, rig);
+    FAIL() << "linear_solver = \"sparse\" accepted";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("plant.linear_solver"), std::string::npos) << what;
+    EXPECT_NE(what.find("sparse"), std::string::npos) << what;
+  }
+}
+
 }  // namespace
 }  // namespace amb::rotor
