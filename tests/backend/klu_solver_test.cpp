@@ -132,7 +132,7 @@ TEST(KluSolver, RotorSparseJacobianIsTheDenseOne) {
   off.initial_nde_x_m = 0.2e-3;
   off.initial_nde_y_m = 0.15e-3;  // radius 0.25 mm: at the clearance
   off.initial_de_x_m = -0.2e-3;
-  off.initial_de_y_m = 0.1e-3;
+  off.initial_de_y_m = 0.15e-3;
   const RotorContinuousModel ode_off(plant.models(), off);
   ode_off.initial_state(x);
   x *= 1.05;  // beyond the clearance at both bearings
@@ -144,7 +144,7 @@ TEST(KluSolver, RotorSparseJacobianIsTheDenseOne) {
   ode.make_held_input(u, xa.data(), 0.0, plant::DriveState{}, hold.data());
   RotorForces f;
   ode.forces(2e-5, x.data(), hold.data(), f);
-  ASSERT_TRUE(f.contact[0] && f.contact[1]);
+  ASSERT_TRUE(f.contact[0] && f.contact[1]) << f.bearing_displacement_m.transpose();
 
   Eigen::MatrixXd dense(n, n);
   ASSERT_TRUE(ode.jacobian(2e-5, x.data(), hold.data(), dense.data()));
@@ -169,8 +169,9 @@ TEST(KluSolver, RotorSparseJacobianIsTheDenseOne) {
   EXPECT_LT(row_index.size(), static_cast<std::size_t>(n * n / 3));  // sparse enough to be worth it
 }
 
-struct Run {
-  std::vector<double> sensor_V;  // 4 per sample
+struct Trajectory {
+  std::vector<double> sensor_V;             // 4 per sample
+  std::vector<std::uint32_t> touchdowns_at;  // touchdown events so far, per sample
   std::uint32_t touchdowns = 0;
   plant::CvodeStats stats;
   long reinits = 0;
@@ -178,7 +179,7 @@ struct Run {
 
 // `samples` samples of the full nonlinear rotor with `solver`; the PD loop closed when `levitated`, else
 // no command (the rotor falls onto the touchdown bearings).
-Run run(RotorScenario sc, LinearSolverKind solver, bool levitated, int samples) {
+Trajectory simulate(RotorScenario sc, LinearSolverKind solver, bool levitated, int samples) {
   sc.linear_solver = solver;
   const RotorPlantModel model(rig(), sc);
   RotorPlantState s = model.make_state();
@@ -188,13 +189,15 @@ Run run(RotorScenario sc, LinearSolverKind solver, bool levitated, int samples) 
   plant::Truth t;
   ChannelVector zero;
   zero.size = 4;
-  Run r;
+  Trajectory r;
   for (int k = 0; k < samples; ++k) {
     model.measure(s, m);
     const ChannelVector u = levitated ? pd.update(m, 0.1 * std::sin(2 * std::numbers::pi * 17.0 * k / 12000.0))
                                       : zero;
     EXPECT_EQ(model.step(s, u), plant::StepStatus::kOk) << model.last_error(s);
     for (int c = 0; c < 4; ++c) r.sensor_V.push_back(m.sensor_V[c]);
+    model.truth(s, t);
+    r.touchdowns_at.push_back(t.touchdown_events);
   }
   model.truth(s, t);
   r.touchdowns = t.touchdown_events;
@@ -203,25 +206,35 @@ Run run(RotorScenario sc, LinearSolverKind solver, bool levitated, int samples) 
   return r;
 }
 
-// The largest difference of the sensor signals, against what the tolerances allow: CVODE keeps each
-// step's local error within rel_tol |x| + abs_tol; over a run the global error may reach a few hundred
-// times that. `abs_tol_V` is the sensor states' absolute tolerance (8000 V per m of displacement).
-void expect_same_trajectory(const Run& a, const Run& b, const RotorScenario& sc, const char* what) {
+// The largest difference of the sensor signals over the first `samples` samples, against what the
+// tolerances allow: CVODE keeps each step's local error within rel_tol |x| + abs_tol; over a run the
+// global error may reach a few hundred times that. The sensor states' absolute tolerance is 8000 V per m
+// of displacement (RotorContinuousModel::absolute_tolerances).
+void expect_same_trajectory(const Trajectory& a, const Trajectory& b, const RotorScenario& sc, std::size_t samples,
+                            const char* what) {
   ASSERT_EQ(a.sensor_V.size(), b.sensor_V.size());
+  ASSERT_LE(4 * samples, a.sensor_V.size());
   double peak = 0.0, worst = 0.0;
-  for (std::size_t i = 0; i < a.sensor_V.size(); ++i) {
+  for (std::size_t i = 0; i < 4 * samples; ++i) {
     peak = std::max(peak, std::abs(a.sensor_V[i]));
     worst = std::max(worst, std::abs(a.sensor_V[i] - b.sensor_V[i]));
   }
   const double abs_tol_V = 8000.0 * sc.abs_tol_displacement_m;
   const double allowed = 300.0 * (sc.rel_tol * peak + abs_tol_V);
-  std::printf("%s: peak %.4g V, largest dense - klu difference %.3g V (%.2g of the peak; allowed %.3g V)\n",
-              what, peak, worst, worst / peak, allowed);
+  std::printf("%s, %zu samples: peak %.4g V, largest dense - klu difference %.3g V (%.2g of the peak; allowed %.3g V)\n",
+              what, samples, peak, worst, worst / peak, allowed);
   EXPECT_LE(worst, allowed) << what;
   EXPECT_GT(peak, 100.0 * allowed) << what << ": the run must move for the comparison to mean anything";
 }
 
-void print_stats(const char* what, const Run& r, int samples) {
+// Tolerances tight enough that the comparison sees the linear solver rather than the error control.
+RotorScenario tight(RotorScenario sc) {
+  sc.rel_tol = 1e-10;
+  sc.abs_tol_displacement_m = 1e-13;
+  return sc;
+}
+
+void print_stats(const char* what, const Trajectory& r, int samples) {
   std::printf(
       "%s per sample: %.2f steps, %.2f Newton iterations, %.3f linear setups, %.4f Jacobians, %.2f rhs; "
       "%ld reinitialisations\n",
@@ -230,33 +243,68 @@ void print_stats(const char* what, const Run& r, int samples) {
       double(r.stats.rhs_evals) / samples, r.reinits);
 }
 
+double largest_difference(const Trajectory& a, const Trajectory& b) {
+  double d = 0.0;
+  for (std::size_t i = 0; i < a.sensor_V.size(); ++i) d = std::max(d, std::abs(a.sensor_V[i] - b.sensor_V[i]));
+  return d;
+}
+
+// At the rig's own tolerances (rel_tol 1e-5, 10 nm), against a reference at tight ones: KLU's global error
+// is no larger than the dense solver's, and the two differ by no more than twice that error. (Measured:
+// dense 0.111 V, KLU 0.045 V off the reference at a peak of 0.46 V over these 600 samples: the default
+// tolerances' global error on the bending modes, whichever solver.)
 TEST(KluSolver, LevitatedRotorTrajectoryMatchesDense) {
-  RotorScenario sc;  // nonlinear force law, touchdown bearings armed, gravity
+  RotorScenario sc;  // nonlinear force law, touchdown bearings armed
   sc.speed = plant::SpeedProfile::constant(3000.0 * std::numbers::pi / 30.0);
   sc.unbalance.push_back({0.4, 2e-5, 0.0});
   sc.initial_nde_x_m = 50e-6;
+  sc.gravity_m_s2 = 0.0;  // the soft PD loop would sag onto the touchdown bearings
   const int samples = 600;
-  const Run dense = run(sc, LinearSolverKind::kDense, true, samples);
-  const Run klu = run(sc, LinearSolverKind::kKlu, true, samples);
+  RotorScenario reference_sc = sc;
+  reference_sc.rel_tol = 1e-11;
+  reference_sc.abs_tol_displacement_m = 1e-14;
+  const Trajectory reference = simulate(reference_sc, LinearSolverKind::kDense, true, samples);
+  const Trajectory dense = simulate(sc, LinearSolverKind::kDense, true, samples);
+  const Trajectory klu = simulate(sc, LinearSolverKind::kKlu, true, samples);
   print_stats("levitated, dense", dense, samples);
   print_stats("levitated, klu", klu, samples);
-  expect_same_trajectory(dense, klu, sc, "levitated");
+  const double e_dense = largest_difference(dense, reference), e_klu = largest_difference(klu, reference);
+  const double apart = largest_difference(dense, klu);
+  std::printf("levitated at rel_tol %.0e: error against the reference: dense %.3g V, klu %.3g V; dense - klu %.3g V\n",
+              sc.rel_tol, e_dense, e_klu, apart);
+  EXPECT_LE(e_klu, 1.5 * e_dense);
+  EXPECT_LE(apart, 2.0 * e_dense);
+  EXPECT_GT(e_dense, 0.0);
   EXPECT_EQ(dense.touchdowns, 0u);
   EXPECT_EQ(klu.touchdowns, 0u);
 }
 
+// The bounces on the touchdown bearings (contact stiffness, Coulomb friction) amplify any difference, as
+// they would between two runs of one solver at slightly different tolerances: the trajectories are
+// compared through the fall and the first touchdowns, and the touchdown counts over the whole drop.
 TEST(KluSolver, RotorDropOntoTouchdownBearingsMatchesDense) {
   RotorScenario sc;  // uncontrolled: falls under gravity and lands (several contact events)
   sc.speed = plant::SpeedProfile::constant(1000.0 * std::numbers::pi / 30.0);
-  const int samples = 1200;  // 0.1 s: the fall and the first bounces
-  const Run dense = run(sc, LinearSolverKind::kDense, false, samples);
-  const Run klu = run(sc, LinearSolverKind::kKlu, false, samples);
+  sc = tight(sc);
+  const int samples = 1200;  // 0.1 s
+  const Trajectory dense = simulate(sc, LinearSolverKind::kDense, false, samples);
+  const Trajectory klu = simulate(sc, LinearSolverKind::kKlu, false, samples);
   print_stats("drop, dense", dense, samples);
   print_stats("drop, klu", klu, samples);
-  EXPECT_GE(dense.touchdowns, 1u);
-  EXPECT_EQ(klu.touchdowns, dense.touchdowns);
+  std::size_t window = 0;  // up to the dense run's second touchdown
+  while (window < dense.touchdowns_at.size() && dense.touchdowns_at[window] < 2) ++window;
+  for (std::size_t k = 0; k < window; ++k) ASSERT_EQ(klu.touchdowns_at[k], dense.touchdowns_at[k]) << "sample " << k;
+  for (std::size_t k = 100; k <= 1200; k += 100) {
+    double d = 0.0;
+    for (std::size_t i = 4 * (k - 100); i < 4 * k; ++i) d = std::max(d, std::abs(dense.sensor_V[i] - klu.sensor_V[i]));
+    std::printf("  samples %4zu-%4zu: touchdowns dense %u klu %u, largest difference %.3g V\n", k - 100, k,
+                dense.touchdowns_at[k - 1], klu.touchdowns_at[k - 1], d);
+  }
+  ASSERT_GT(window, 0u);
+  ASSERT_LT(window, dense.touchdowns_at.size()) << "the drop must touch down twice";
+  expect_same_trajectory(dense, klu, sc, window, "drop to the second touchdown");
   EXPECT_GE(klu.reinits, 3);  // reset and contact events
-  expect_same_trajectory(dense, klu, sc, "drop");
+  EXPECT_NEAR(double(klu.touchdowns), double(dense.touchdowns), 0.2 * dense.touchdowns + 2.0);
 }
 
 // The rig's step with KLU once warmed up (the first factorisation, with KLU's symbolic analysis, is in
