@@ -195,7 +195,7 @@ enum class LinearSolverKind { kDense, kKlu };
 struct RotorScenario {
   ForceLaw force_law = ForceLaw::kNonlinear;
   IntegratorKind integrator = IntegratorKind::kCvode;
-  /// KLU: the same trajectory within the tolerances at MEASURE_ME times the dense solver's cost per sample
+  /// KLU: the same trajectory within the tolerances at 0.46 times the dense solver's cost per sample
   /// (bench/rotor_bench.cpp, docs/performance.md 2026-12-17).
   LinearSolverKind linear_solver = LinearSolverKind::kKlu;
   bool gyroscopics = true;

@@ -308,8 +308,9 @@ TEST(KluSolver, RotorDropOntoTouchdownBearingsMatchesDense) {
 }
 
 // The rig's step with KLU once warmed up (the first factorisation, with KLU's symbolic analysis, is in
-// the first step): no allocation across the levitation, nor across the drop's contact events, whose
-// CVodeReInit would otherwise make KLU analyse and factor anew.
+// the first step): no allocation with the PD loop closed (under gravity this soft loop touches down too)
+// nor across the uncontrolled drop's contact events, whose CVodeReInit would otherwise make KLU analyse and
+// factor anew (without the integrator's initialize override: 2720 and 2890 allocations here).
 TEST(KluSolver, StepDoesNotAllocateAcrossContactEvents) {
   for (const bool levitated : {true, false}) {
     RotorScenario sc;

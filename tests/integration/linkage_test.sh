@@ -24,6 +24,7 @@ forbid amb-shore 'comedi' "only the rig drives hardware"
 forbid amb-link 'comedi' "only the rig drives hardware"
 forbid amb-monitor 'comedi' "only the rig drives hardware"
 require amb-rig 'sundials_cvode'
+require amb-rig 'sundials_sunlinsolklu'
 require amb-rig 'comedi'
 require amb-shore 'slicot'
 require amb-monitor 'hdf5'
