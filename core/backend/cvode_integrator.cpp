@@ -91,10 +91,6 @@ extern "C" int klu_keep_factorization_initialize(SUNLinearSolver S) {
 
 }  // namespace
 
-const char* linear_solver_name(LinearSolver s) noexcept {
-  return s == LinearSolver::kKlu ? "klu" : "dense";
-}
-
 CvodeIntegrator::CvodeIntegrator(const ContinuousModel& model, const CvodeOptions& options)
     : model_(model), options_(options) {
   const int n = model_.state_size();

@@ -9,7 +9,9 @@
 // is a numeric refactorisation in the memory of the first (klu_refactor: no allocation). CVODE asks the
 // linear solver to initialise again after every CVodeReInit (a contact event); for KLU that would redo
 // the symbolic analysis and allocate a new numeric factorisation on the rig's step, so the integrator's
-// KLU keeps both across a reinitialisation (the sparsity pattern never changes).
+// KLU keeps both across a reinitialisation (the sparsity pattern never changes). One case still allocates:
+// when KLU's cheap condition estimate of a refactorisation falls below u^(2/3), SUNDIALS factors anew with
+// fresh pivots (not seen in tests/backend/klu_solver_test.cpp, whose counter watches malloc).
 //
 // The integrator keeps its history across samples: advance() calls CVode in CV_NORMAL mode with a
 // stop time at the next sample, so the step size and order carry over; it reinitialises (CVodeReInit)
@@ -35,9 +37,6 @@ enum class LinearSolver {
   kDense,  ///< SUNLinSol_Dense on a SUNDenseMatrix (any model)
   kKlu,    ///< SUNLinSol_KLU on a SUNSparseMatrix (CSC): needs the model's jacobian_pattern()
 };
-
-/// "dense" or "klu".
-const char* linear_solver_name(LinearSolver s) noexcept;
 
 /// CVODE's own counters since construction (CVodeGetNum*): what one sample costs in solver work.
 struct CvodeStats {

@@ -68,8 +68,8 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   bool jacobian(double t, const double* x, const double* u, double* J) const noexcept override;
   bool has_jacobian() const override { return true; }
   /// df/dx's structure: A_base_'s nonzeros (the electronics' chains, block lower triangular below the
-  /// rotor), the full modal block and the diagonal; about 1000 of the 76 x 76 entries (bench/rotor_bench
-  /// prints the count).
+  /// rotor), the full modal block and the diagonal: 700 of the 76 x 76 entries on the reference rig
+  /// (tests/backend/klu_solver_test.cpp prints the count).
   bool jacobian_pattern(std::vector<int>& col_ptr, std::vector<int>& row_index) const override;
   /// The same df/dx as jacobian(), in the pattern's order. Real-time safe.
   bool jacobian_sparse(double t, const double* x, const double* u, double* values) const noexcept override;
