@@ -251,8 +251,8 @@ double largest_difference(const Trajectory& a, const Trajectory& b) {
 
 // At the rig's own tolerances (rel_tol 1e-5, 10 nm), against a reference at tight ones: KLU's global error
 // is no larger than the dense solver's, and the two differ by no more than twice that error. (Measured:
-// dense 0.111 V, KLU 0.045 V off the reference at a peak of 0.46 V over these 600 samples: the default
-// tolerances' global error on the bending modes, whichever solver.)
+// dense 0.111 V, KLU 0.045 V off the reference over these 600 samples, whose sensor signals peak near
+// 0.46 V: the default tolerances' global error, whichever solver.)
 TEST(KluSolver, LevitatedRotorTrajectoryMatchesDense) {
   RotorScenario sc;  // nonlinear force law, touchdown bearings armed
   sc.speed = plant::SpeedProfile::constant(3000.0 * std::numbers::pi / 30.0);
