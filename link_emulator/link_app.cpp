@@ -137,7 +137,9 @@ int LinkApp::run_lockstep() {
 }
 
 int LinkApp::run_realtime() {
-  spdlog::info("amb-link: release thread scheduling {} (Fast DDS threads, where the receptions run: {})",
+  spdlog::info(
+      "amb-link: backstop release thread scheduling {} (Fast DDS threads, where the receptions and the "
+      "releases they carry run: {})",
                placed_            ? dds::enter_loop_priority(e_, "link")
                : fifo_requested() ? raise_realtime_priority(kLoopPriority)
                                   : std::string("SCHED_OTHER (no placement, AMB_LINK_SCHED_FIFO unset)"),
@@ -156,16 +158,25 @@ int LinkApp::run_realtime() {
       loop_->hop_reception_ns(0), loop_->hop_reception_ns(1));
   const PacingCounters& p = loop_->pacing();
   spdlog::info(
-      "amb-link: pacing: {} sleeps ({} cut short by a reception), {} messages released, {} reception "
-      "callbacks, sleeps asked {} ns early (median wake-up latency)",
-      p.waits, p.data_wakes, p.released, loop_->reception_callbacks(), loop_->wake_lead_ns());
-  const LoopTimingSummary t = summarize(loop_->timing());
-  spdlog::info(
-      "amb-link: release timing: {} passes, {} releases behind schedule (> 1 sample); wake (write - due) "
-      "p50/p99/p99.9/max {:.1f}/{:.1f}/{:.1f}/{:.1f} us; cost of a pass p50/p99/p99.9/max "
-      "{:.1f}/{:.1f}/{:.1f}/{:.1f} us",
-      t.iterations, t.behind_schedule, 1e6 * t.wake_p50_s, 1e6 * t.wake_p99_s, 1e6 * t.wake_p999_s,
-      1e6 * t.wake_max_s, 1e6 * t.cost_p50_s, 1e6 * t.cost_p99_s, 1e6 * t.cost_p999_s, 1e6 * t.cost_max_s);
+      "amb-link: pacing: {} messages released, {} on arrival (in {} passes on the reception threads), {} by "
+      "the backstop (in {} passes); {} passes handed over to the thread holding the release side; {} "
+      "reception callbacks; the backstop slept {} times ({} while arrivals carried, {} cut short by a "
+      "reception), timed sleeps asked {} ns early (median wake-up latency); carried while callbacks come "
+      "at most {} ns apart",
+      p.released, p.released_by[0], p.passes_by[0], p.released_by[1], p.passes_by[1],
+      loop_->passes_handed_over(), loop_->reception_callbacks(), p.waits, p.carried_waits, p.data_wakes,
+      loop_->wake_lead_ns(), loop_->carry_max_interval_ns());
+  auto timing_line = [](const char* what, const LoopTimingSummary& t) {
+    spdlog::info(
+        "amb-link: release timing{}: {} passes, {} releases behind schedule (> 1 sample); wake (write - due) "
+        "p50/p99/p99.9/max {:.1f}/{:.1f}/{:.1f}/{:.1f} us; cost of a pass p50/p99/p99.9/max "
+        "{:.1f}/{:.1f}/{:.1f}/{:.1f} us",
+        what, t.iterations, t.behind_schedule, 1e6 * t.wake_p50_s, 1e6 * t.wake_p99_s, 1e6 * t.wake_p999_s,
+        1e6 * t.wake_max_s, 1e6 * t.cost_p50_s, 1e6 * t.cost_p99_s, 1e6 * t.cost_p999_s, 1e6 * t.cost_max_s);
+  };
+  timing_line("", summarize(loop_->timing()));
+  timing_line(" on arrival", summarize(loop_->path_timing(0)));
+  timing_line(" by the backstop", summarize(loop_->path_timing(1)));
   return 0;
 }
 

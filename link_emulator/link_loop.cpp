@@ -15,6 +15,7 @@ namespace amb::linkemu {
 namespace {
 
 constexpr std::int64_t kStatsPeriod_ns = 100000000LL;
+static_assert(kNothingDue == link::kNever, "the backstop's plan and the delay lines mean the same by it");
 
 eprosima::fastrtps::Duration_t duration_from_ns(std::int64_t ns) noexcept {
   ns = std::max<std::int64_t>(0, ns);
@@ -66,10 +67,12 @@ LinkLoop::LinkLoop(const experiment::Experiment& e, SensorReader& sensor_in, Sen
     snapshot_.configured_delay_s = {rt_up_->direction().nominal_delay_s(),
                                     rt_dn_->direction().nominal_delay_s()};
     compensate_ = e_.link.realtime.time_base == link::TimeBase::kSourceStamp;
-    rx_up_ = std::make_unique<Reception<amb::msg::SensorSample>>(*rt_up_, wake_, compensate_, kRingCapacity);
-    rx_dn_ =
-        std::make_unique<Reception<amb::msg::ActuatorCommand>>(*rt_dn_, wake_, compensate_, kRingCapacity);
+    rx_up_ = std::make_unique<Reception<amb::msg::SensorSample>>(*rt_up_, wake_, *this, compensate_,
+                                                                 kRingCapacity);
+    rx_dn_ = std::make_unique<Reception<amb::msg::ActuatorCommand>>(*rt_dn_, wake_, *this, compensate_,
+                                                                    kRingCapacity);
     period_ns_ = std::llround(e_.sample_time_s * 1e9);
+    carry_max_interval_ns_ = std::llround(e_.link.realtime.carry_max_interval_s * 1e9);
   }
 }
 
@@ -147,9 +150,9 @@ bool LinkLoop::lockstep_done() const noexcept {
 // --- realtime: reception ------------------------------------------------------------------------------
 
 template <typename Msg>
-Reception<Msg>::Reception(link::RealtimeChannel<Msg>& channel, ReleaseWake& wake, bool compensate,
-                          std::size_t ring_capacity)
-    : channel_(channel), wake_(wake), compensate_(compensate), ring_(ring_capacity) {}
+Reception<Msg>::Reception(link::RealtimeChannel<Msg>& channel, ReleaseWake& wake, LinkLoop& loop,
+                          bool compensate, std::size_t ring_capacity)
+    : channel_(channel), wake_(wake), loop_(loop), compensate_(compensate), ring_(ring_capacity) {}
 
 template <typename Msg>
 void Reception<Msg>::attach(eprosima::fastdds::dds::DataReader* reader) {
@@ -157,7 +160,7 @@ void Reception<Msg>::attach(eprosima::fastdds::dds::DataReader* reader) {
   previous_ = const_cast<eprosima::fastdds::dds::DataReaderListener*>(reader->get_listener());
   // What arrived before is taken here, before the listener exists, so that the ring has one producer at a
   // time; a sample that arrives in between is taken by the next callback.
-  take_all(reader);
+  take_all(reader, dds::monotonic_ns());
   enabled_.store(true);
   eprosima::fastdds::dds::StatusMask mask = eprosima::fastdds::dds::StatusMask::data_available();
   mask << eprosima::fastdds::dds::StatusMask::subscription_matched();
@@ -184,7 +187,15 @@ void Reception<Msg>::on_data_available(eprosima::fastdds::dds::DataReader* reade
   in_callback_.fetch_add(1);
   if (enabled_.load(std::memory_order_relaxed)) {
     const std::size_t before = probe_ != nullptr ? probe_() : 0;
-    take_all(reader);
+    const std::int64_t now = dds::monotonic_ns();
+    take_all(reader, now);
+    if (previous_callback_ns_ != 0) {
+      callback_gap_.add(now - previous_callback_ns_);
+      callback_interval_ns_.store(callback_gap_.estimate_ns(), std::memory_order_relaxed);
+    }
+    previous_callback_ns_ = now;
+    last_callback_ns_.store(now, std::memory_order_relaxed);
+    loop_.release_on_arrival();
     if (probe_ != nullptr) allocations_.fetch_add(probe_() - before, std::memory_order_relaxed);
     callbacks_.fetch_add(1, std::memory_order_relaxed);
   }
@@ -198,10 +209,9 @@ void Reception<Msg>::on_data_available(eprosima::fastdds::dds::DataReader* reade
 // from the link to the receiver is the same kind of hop, so the delay from the sender's stamp to the
 // receiver taking the sample is the configured one.
 template <typename Msg>
-void Reception<Msg>::take_all(eprosima::fastdds::dds::DataReader* reader) noexcept {
+void Reception<Msg>::take_all(eprosima::fastdds::dds::DataReader* reader, std::int64_t now) noexcept {
   eprosima::fastdds::dds::SampleInfo info;
   const std::int64_t offset = dds::realtime_minus_monotonic_ns();
-  const std::int64_t now = dds::monotonic_ns();
   bool first = true;
   while (reader->take_next_sample(&arrival_.message, &info) ==
          eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
@@ -214,11 +224,7 @@ void Reception<Msg>::take_all(eprosima::fastdds::dds::DataReader* reader) noexce
     first = false;
     arrival_.decision = channel_.decide(arrival, compensate_ ? stamp - hop_compensation_ns() : stamp);
     if (arrival_.decision.result != link::ScheduleResult::kScheduled) continue;
-    if (!ring_.push(arrival_)) {
-      channel_.stats().on_dropped_overflow();
-      continue;
-    }
-    wake_.on_pushed(arrival_.decision.release_ns);
+    if (!ring_.push(arrival_)) channel_.stats().on_dropped_overflow();
   }
 }
 
@@ -236,6 +242,8 @@ void LinkLoop::realtime_start(std::int64_t epoch_ns) {
   rt_up_->start(epoch_ns);
   rt_dn_->start(epoch_ns);
   next_stats_ns_ = epoch_ns + kStatsPeriod_ns;
+  next_stats_at_ns_.store(next_stats_ns_);
+  finished_.store(false);
   rx_up_->attach(sensor_in_.get());
   rx_dn_->attach(command_in_.get());
   listening_ = true;
@@ -281,31 +289,38 @@ void LinkLoop::flush_events() noexcept {
   log_.flush_due(dds::monotonic_ns());
 }
 
-// Sleeps to the earliest release of either direction (or the next statistics snapshot), unless a
-// reception already left something in a ring. The release time is published before the rings are looked
-// at again, so a reception that pushes after that look sees it and posts if its message is due sooner: no
-// wake-up is lost, and at most one is spurious. A timed sleep ends late by the host's wake-up latency, so
-// it is asked to end that much early (the median of the recent timed wakes, at most half a sample): the
-// median release is then on time, without a spin.
-void LinkLoop::sleep_to_next_release() noexcept {
-  const std::int64_t release = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
-  const std::int64_t due = std::min(release, next_stats_ns_);
-  wake_.sleeping_until_ns.store(due, std::memory_order_seq_cst);
-  if (!rx_up_->empty() || !rx_dn_->empty()) {
-    wake_.sleeping_until_ns.store(ReleaseWake::kAwake, std::memory_order_seq_cst);
-    return;
+// The backstop's sleep (plan_backstop). It plans from the next due time the last pass published, then
+// publishes the threshold a pass posts below and reads that due time again: a pass publishes its due time
+// before it reads the threshold (all sequentially consistent), so either the backstop sees the new due
+// time and plans again, or the pass sees the threshold and posts if its due time is before it: no wake-up
+// is lost, and at most one is spurious. A timed sleep ends late by the host's wake-up latency, so it is
+// asked to end that much early (the median of the recent timed wakes, at most half a sample): the median
+// timed release is then on time, without a spin.
+void LinkLoop::sleep_to_backstop_deadline() noexcept {
+  BackstopPlan plan;
+  std::int64_t now = 0;
+  for (int attempt = 0;; ++attempt) {
+    now = dds::monotonic_ns();
+    const bool carried = carries(rx_up_->carrier(), now, carry_max_interval_ns_) ||
+                         carries(rx_dn_->carrier(), now, carry_max_interval_ns_);
+    const std::int64_t due = next_due_ns_.load(std::memory_order_seq_cst);
+    plan = plan_backstop(now, due, next_stats_at_ns_.load(std::memory_order_relaxed), carried,
+                         lead_ns_.load(std::memory_order_relaxed), kBackstopGrace_ns);
+    wake_.sleeping_until_ns.store(plan.post_before_ns, std::memory_order_seq_cst);
+    // A due time that moved is planned again (a few times: the passes on arrival may keep moving it).
+    if (next_due_ns_.load(std::memory_order_seq_cst) == due || attempt == 3) break;
   }
-  const std::int64_t deadline = due == release ? due - lead_ns_ : due;
-  const timespec ts = timespec_from_ns(deadline);
+  const timespec ts = timespec_from_ns(plan.deadline_ns);
   ++pacing_.waits;
+  if (plan.carried) ++pacing_.carried_waits;
   while (true) {
     if (sem_clockwait(&wake_.semaphore, CLOCK_MONOTONIC, &ts) == 0) {
       ++pacing_.data_wakes;
       break;
     }
     if (errno == ETIMEDOUT) {
-      wake_latency_.add(dds::monotonic_ns() - deadline);
-      lead_ns_ = std::min(wake_latency_.estimate_ns(), period_ns_ / 2);
+      if (plan.deadline_ns > now) wake_latency_.add(dds::monotonic_ns() - plan.deadline_ns);
+      lead_ns_.store(std::min(wake_latency_.estimate_ns(), period_ns_ / 2), std::memory_order_relaxed);
       break;
     }
     if (errno != EINTR) break;
@@ -313,26 +328,51 @@ void LinkLoop::sleep_to_next_release() noexcept {
   wake_.sleeping_until_ns.store(ReleaseWake::kAwake, std::memory_order_seq_cst);
 }
 
-// Moves what the receptions handed over into the delay lines, writes everything due (data first, both
-// directions), then logs the events and records the pass: wake = the first write minus the earliest due
-// time written (an early write counts as 0), cost = the pass from waking to the events logged.
-void LinkLoop::release_due() noexcept {
+void LinkLoop::release_on_arrival() noexcept { run_passes(kOnArrival); }
+
+// The release side's try-lock. A thread leaves its request, then tries the flag: the winner clears the
+// request, makes a pass and lets go, then looks at the request again; a loser just returns. All four are
+// sequentially consistent, so a request left while the winner worked is seen by the winner after it let
+// go (or the requester wins the flag itself): every arrival is followed by a pass that saw it. A few rounds
+// at most, so that a thread is never held long by the others' arrivals; what is left then goes with the
+// next arrival or the backstop.
+void LinkLoop::run_passes(Path path) noexcept {
+  constexpr int kMaxRounds = 4;
+  pass_requested_.store(true, std::memory_order_seq_cst);
+  for (int round = 0; round < kMaxRounds && pass_requested_.load(std::memory_order_seq_cst); ++round) {
+    if (releasing_.test_and_set(std::memory_order_seq_cst)) {
+      handed_over_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    pass_requested_.store(false, std::memory_order_seq_cst);
+    release_pass(path);
+    releasing_.clear(std::memory_order_seq_cst);
+  }
+}
+
+// One release pass, under the try-lock: moves what the receptions handed over into the delay lines,
+// writes everything due by plan_release (data first, both directions), then logs the events and records
+// the pass (wake = the first write minus the earliest due time written, an early write counting as 0;
+// cost = the pass), takes the 100 ms statistics snapshot when it is due, publishes the next due time for
+// the backstop and notes the end of the run.
+void LinkLoop::release_pass(Path path) noexcept {
   const std::int64_t woke = dds::monotonic_ns();
   while (rx_up_->pop(arrival_up_)) rt_up_->enqueue(arrival_up_.message, arrival_up_.decision);
   while (rx_dn_->pop(arrival_dn_)) rt_dn_->enqueue(arrival_dn_.message, arrival_dn_.decision);
-  // What falls due within the lead goes now: the next sleep would end late by about that much anyway.
-  const std::int64_t now = dds::monotonic_ns() + lead_ns_;
+  const std::int64_t now = dds::monotonic_ns();
+  const ReleasePlan plan = plan_release(now, {rx_up_->carrier(), rx_dn_->carrier()}, carry_max_interval_ns_,
+                                        lead_ns_.load(std::memory_order_relaxed));
   std::int64_t first_write = 0, first_due = 0;
-  LoopTimingHistograms& t = snapshot_.timing;
+  std::uint64_t late = 0, released = 0;
   auto account = [&](std::int64_t written, std::int64_t due) {
     if (first_write == 0) {
       first_write = written;
       first_due = due;
     }
-    if (written - due > period_ns_) ++t.behind_schedule;
-    ++pacing_.released;
+    if (written - due > period_ns_) ++late;
+    ++released;
   };
-  while (rt_up_->pop_due(now, rs_)) {
+  while (rt_up_->pop_due(plan.release_until_ns, rs_)) {
     const std::int64_t w = dds::monotonic_ns();
     rs_.message.link_delay_ns(rs_.delay_ns);
     rs_.message.link_release_ns(w);
@@ -341,7 +381,7 @@ void LinkLoop::release_due() noexcept {
     if ((rs_.message.status_flags() & amb::msg::kSensorFinal) != 0) final_sensor_released_ = true;
     account(w, rs_.release_ns);
   }
-  while (rt_dn_->pop_due(now, rcmd_)) {
+  while (rt_dn_->pop_due(plan.release_until_ns, rcmd_)) {
     const std::int64_t w = dds::monotonic_ns();
     rcmd_.message.link_delay_ns(rcmd_.delay_ns);
     rcmd_.message.link_release_ns(w);
@@ -351,32 +391,43 @@ void LinkLoop::release_due() noexcept {
     add_event(1, rcmd_.message.from_step(), rcmd_.delay_ns, rcmd_.duplicate);
     account(w, rcmd_.release_ns);
   }
-  if (first_write != 0) {
+  if (released != 0) {
     flush_events();
-    t.wake.record(first_write - first_due);
-    t.cost.record(dds::monotonic_ns() - woke);
-    ++t.iterations;
+    const std::int64_t cost = dds::monotonic_ns() - woke;
+    for (LoopTimingHistograms* t : {&snapshot_.timing, &path_timing_[path]}) {
+      t->wake.record(first_write - first_due);
+      t->cost.record(cost);
+      t->behind_schedule += late;
+      ++t->iterations;
+    }
+    pacing_.released += released;
+    pacing_.released_by[path] += released;
+    ++pacing_.passes_by[path];
+  }
+  const std::int64_t after = dds::monotonic_ns();
+  if (after >= next_stats_ns_) {
+    snapshot_stats();
+    next_stats_ns_ += kStatsPeriod_ns;
+    if (next_stats_ns_ <= after) next_stats_ns_ = after + kStatsPeriod_ns;
+    next_stats_at_ns_.store(next_stats_ns_, std::memory_order_relaxed);
+  }
+  const std::int64_t next_due = std::min(rt_up_->next_release_ns(), rt_dn_->next_release_ns());
+  next_due_ns_.store(next_due, std::memory_order_seq_cst);
+  if (path == kOnArrival && next_due != kNothingDue) wake_.on_due(next_due);
+  // Done when the last sample has gone through and the line has been empty for a while.
+  if (final_sensor_released_ && rt_up_->in_flight() == 0 && rt_dn_->in_flight() == 0 && rx_up_->empty() &&
+      rx_dn_->empty()) {
+    if (quiet_since_ == 0) quiet_since_ = after;
+    if (after - quiet_since_ > 200000000LL) finished_.store(true, std::memory_order_release);
+  } else {
+    quiet_since_ = 0;
   }
 }
 
 bool LinkLoop::realtime_iteration() noexcept {
-  sleep_to_next_release();
-  release_due();
-  const std::int64_t now = dds::monotonic_ns();
-  if (now >= next_stats_ns_) {
-    snapshot_stats();
-    next_stats_ns_ += kStatsPeriod_ns;
-    if (next_stats_ns_ <= now) next_stats_ns_ = now + kStatsPeriod_ns;
-  }
-  // Done when the last sample has gone through and the line has been empty for a while.
-  if (final_sensor_released_ && rt_up_->in_flight() == 0 && rt_dn_->in_flight() == 0 && rx_up_->empty() &&
-      rx_dn_->empty()) {
-    if (quiet_since_ == 0) quiet_since_ = now;
-    if (now - quiet_since_ > 200000000LL) return false;
-  } else {
-    quiet_since_ = 0;
-  }
-  return true;
+  sleep_to_backstop_deadline();
+  run_passes(kBackstop);
+  return !finished_.load(std::memory_order_acquire);
 }
 
 }  // namespace amb::linkemu

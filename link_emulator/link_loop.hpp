@@ -2,8 +2,8 @@
 // The link's per-sample body, apart from its lifecycle (link_app.hpp): what amb-link does with each sample
 // and command, as functions a test drives in-process with real DDS endpoints and an allocation counter
 // (tests/loops/link_loop_test.cpp). Nothing here allocates, takes a lock that can block, throws or formats
-// a log line once configured; the test counts allocations on both threads of the realtime path.
-// Statistics and the release thread's timing leave as snapshots through a wait-free box every 100 ms; the
+// a log line once configured; the test counts allocations on both kinds of thread of the realtime path.
+// Statistics and the release timing leave as snapshots through a wait-free box every 100 ms; the
 // housekeeping thread publishes them (LinkStats, a reliable write) apart from the sample path.
 //
 // lockstep:  lockstep_serve() after each wait on the WaitSet: link::LockstepLink (the same code as
@@ -12,13 +12,24 @@
 //   reception  a DataReaderListener on Fast DDS's receive thread of that direction's participant takes
 //              each sample as it arrives, decides its fate and release time (RealtimeChannel::decide:
 //              delay profile, jitter, loss, outages, counters) and pushes (sample, decision) into a
-//              preallocated single-producer single-consumer ring. It posts the release thread's semaphore
-//              only when the sample is due before the time that thread sleeps to.
-//   release    one thread for both directions, realtime_iteration(): sleeps to the next release with
-//              sem_clockwait(CLOCK_MONOTONIC, absolute deadline, asked early by the median wake-up latency
-//              it measures), moves the rings into the delay lines (ordered by release time), writes
-//              everything due in both directions, then logs the LinkSampleEvents and records its timing
-//              (LoopTimingHistograms). No spinning.
+//              preallocated single-producer single-consumer ring; it also measures when its callbacks come
+//              (the last one, the median gap: its CarrierState). Then it runs a release pass itself.
+//   release    a release pass (release_pass()) moves both rings into the delay lines (ordered by release
+//              time), writes everything due in both directions (realtime_pacing.hpp, plan_release: while
+//              some direction's callbacks come at most [link.realtime] carry_max_interval_s apart, what is
+//              due before the midpoint to the next expected callback; else what is due within the wake
+//              lead), logs the LinkSampleEvents and records its timing (LoopTimingHistograms, in all and
+//              per path). Passes run on the reception threads after each callback (the arrivals carry the
+//              releases, as a bare forwarder writes on its receive thread) and on one backstop thread,
+//              realtime_iteration(). Whoever takes the release side's try-lock (an atomic flag, never
+//              waited on) makes the pass; a thread that finds it taken leaves a request that the holder
+//              serves before it lets go, so no arrival is left unlooked at.
+//   backstop   realtime_iteration() sleeps with sem_clockwait(CLOCK_MONOTONIC, absolute deadline) as
+//              plan_backstop says: while arrivals carry, to the next due time plus kBackstopGrace_ns, to
+//              release only what no arrival carried (an outage, a slow stream, the end of a stream); else
+//              to each release, asked early by the median wake-up latency it measures. A reception posts
+//              its semaphore only for a message due before the threshold the backstop published. It also
+//              ends the run. No spinning.
 #include <semaphore.h>
 
 #include <array>
@@ -54,25 +65,30 @@ struct LinkSnapshot {
   std::uint64_t seq = 0;  // counts snapshots
 };
 
-/// What the realtime release thread did (reported at the end of a run).
+/// What the realtime release side did (reported at the end of a run). Path 0: passes on the reception
+/// threads (carried by an arrival), 1: the backstop thread's.
 struct PacingCounters {
-  std::uint64_t waits = 0;       // sleeps to a deadline
-  std::uint64_t data_wakes = 0;  // of which cut short by a reception with an earlier release
-  std::uint64_t released = 0;    // messages written, both directions
+  std::uint64_t waits = 0;           // the backstop's sleeps to a deadline
+  std::uint64_t carried_waits = 0;   // of which to a due time plus the grace (arrivals carried)
+  std::uint64_t data_wakes = 0;      // of which cut short by a reception with an earlier release
+  std::uint64_t released = 0;        // messages written, both directions, both paths
+  std::array<std::uint64_t, 2> released_by{};  // per path
+  std::array<std::uint64_t, 2> passes_by{};    // passes that wrote something, per path
 };
 
-/// Where a reception tells the release thread to wake earlier than it planned: the thread publishes the
-/// deadline it sleeps to (kAwake while it is awake and will look at the rings anyway), a reception posts the
-/// semaphore only for a message due before that deadline, and takes the deadline away when it does, so
-/// that one early wake costs one post.
+/// Where a pass on a reception thread tells the backstop thread to wake earlier than it planned: the
+/// thread publishes the threshold it covers from (plan_backstop's post_before; kAwake while it is awake
+/// and will plan again anyway), a pass posts the semaphore only when the earliest due time it leaves in
+/// the delay lines is before it, and takes the threshold away when it does, so that one early wake costs
+/// one post.
 struct ReleaseWake {
   static constexpr std::int64_t kAwake = std::numeric_limits<std::int64_t>::min();
   ReleaseWake() { sem_init(&semaphore, 0, 0); }
   ~ReleaseWake() { sem_destroy(&semaphore); }
   ReleaseWake(const ReleaseWake&) = delete;
   ReleaseWake& operator=(const ReleaseWake&) = delete;
-  /// Reception thread: a message due at `release_ns` is in the ring. REAL-TIME SAFE.
-  void on_pushed(std::int64_t release_ns) noexcept {
+  /// A pass left a message due at `release_ns` in the delay lines. REAL-TIME SAFE.
+  void on_due(std::int64_t release_ns) noexcept {
     std::int64_t until = sleeping_until_ns.load(std::memory_order_seq_cst);
     while (release_ns < until) {
       if (sleeping_until_ns.compare_exchange_weak(until, kAwake, std::memory_order_seq_cst)) {
@@ -88,6 +104,8 @@ struct ReleaseWake {
 /// The reception stage of one realtime direction: Fast DDS calls on_data_available() on the receive thread
 /// of the reader's participant. Everything it calls is REAL-TIME SAFE; set_allocation_probe() lets a test
 /// count allocations on that thread.
+class LinkLoop;
+
 template <typename Msg>
 class Reception : public eprosima::fastdds::dds::DataReaderListener {
  public:
@@ -95,8 +113,8 @@ class Reception : public eprosima::fastdds::dds::DataReaderListener {
     Msg message{};
     typename link::RealtimeChannel<Msg>::Decision decision{};
   };
-  /// Configure step (allocates the ring).
-  Reception(link::RealtimeChannel<Msg>& channel, ReleaseWake& wake, bool compensate,
+  /// Configure step (allocates the ring). After each callback's samples it runs `loop`'s release pass.
+  Reception(link::RealtimeChannel<Msg>& channel, ReleaseWake& wake, LinkLoop& loop, bool compensate,
             std::size_t ring_capacity);
 
   /// Installs this listener on `reader` (data_available; the reader's own listener keeps getting
@@ -109,9 +127,14 @@ class Reception : public eprosima::fastdds::dds::DataReaderListener {
   void on_subscription_matched(eprosima::fastdds::dds::DataReader* reader,
                                const eprosima::fastdds::dds::SubscriptionMatchedStatus& status) override;
 
-  /// Release thread only. REAL-TIME SAFE.
+  /// The release side only (under its try-lock). REAL-TIME SAFE.
   bool pop(Arrival& out) noexcept { return ring_.pop(out); }
   bool empty() const noexcept { return ring_.empty(); }
+  /// When this direction's callbacks come (any thread). REAL-TIME SAFE.
+  CarrierState carrier() const noexcept {
+    return CarrierState{last_callback_ns_.load(std::memory_order_relaxed),
+                        callback_interval_ns_.load(std::memory_order_relaxed)};
+  }
 
   std::int64_t hop_compensation_ns() const noexcept;
   std::int64_t hop_reception_ns() const noexcept { return hop_rx_.estimate_ns(); }
@@ -122,14 +145,18 @@ class Reception : public eprosima::fastdds::dds::DataReaderListener {
   std::uint64_t callbacks() const noexcept { return callbacks_.load(std::memory_order_relaxed); }
 
  private:
-  void take_all(eprosima::fastdds::dds::DataReader* reader) noexcept;
+  void take_all(eprosima::fastdds::dds::DataReader* reader, std::int64_t now) noexcept;
 
   link::RealtimeChannel<Msg>& channel_;
   ReleaseWake& wake_;
+  LinkLoop& loop_;
   bool compensate_;
   SpscRing<Arrival> ring_;
   Arrival arrival_;
   HopLatencyEstimator hop_rx_, hop_app_;
+  HopLatencyEstimator callback_gap_;  // the median gap between callbacks (a median, like a hop)
+  std::int64_t previous_callback_ns_ = 0;
+  std::atomic<std::int64_t> last_callback_ns_{0}, callback_interval_ns_{0};
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
   eprosima::fastdds::dds::DataReaderListener* previous_ = nullptr;
   std::atomic<bool> enabled_{false};
@@ -167,15 +194,28 @@ class LinkLoop {
   void realtime_start(std::int64_t epoch_ns);
   /// Takes the listeners off the readers (end of the run; the destructor does it too).
   void realtime_stop();
-  /// One pass of the release thread: sleep to the next release, write what is due, log it. Returns false
-  /// once the run is over (the final sample went through and the line has been empty for 200 ms).
+  /// One pass of the backstop thread: sleep as plan_backstop says, then a release pass. Returns false once
+  /// the run is over (the final sample went through and the line has been empty for 200 ms).
   /// REAL-TIME SAFE.
   bool realtime_iteration() noexcept;
+  /// The receptions call it after each callback's samples: a release pass on this thread, unless another
+  /// thread is making one (then that one makes another for us). REAL-TIME SAFE, never waits.
+  void release_on_arrival() noexcept;
+  /// How long the backstop lets a due message wait for an arrival to carry it before it releases it.
+  static constexpr std::int64_t kBackstopGrace_ns = 1000000;
   /// The events still held back, into the log (end of the run). REAL-TIME SAFE.
   void flush_events() noexcept;
+  /// After realtime_stop() (the counters belong to the release side while it runs).
   const PacingCounters& pacing() const noexcept { return pacing_; }
   const LoopTimingHistograms& timing() const noexcept { return snapshot_.timing; }
-  std::int64_t wake_lead_ns() const noexcept { return lead_ns_; }
+  /// The timing of one path's passes (0 on arrival, 1 the backstop's); timing() is both together.
+  const LoopTimingHistograms& path_timing(int path) const noexcept {
+    return path_timing_[static_cast<std::size_t>(path)];
+  }
+  /// Passes a thread left to the one that held the release side's try-lock.
+  std::uint64_t passes_handed_over() const noexcept { return handed_over_.load(std::memory_order_relaxed); }
+  std::int64_t wake_lead_ns() const noexcept { return lead_ns_.load(std::memory_order_relaxed); }
+  std::int64_t carry_max_interval_ns() const noexcept { return carry_max_interval_ns_; }
   std::int64_t hop_compensation_ns(int direction) const noexcept;
   std::int64_t hop_reception_ns(int direction) const noexcept;
   bool compensates() const noexcept { return compensate_; }
@@ -216,8 +256,10 @@ class LinkLoop {
   std::int64_t resolved_ = 0, last_forwarded_ = -1, last_command_ = -1;
   bool final_seen_ = false;
   // realtime
-  void sleep_to_next_release() noexcept;
-  void release_due() noexcept;
+  enum Path : int { kOnArrival = 0, kBackstop = 1 };
+  void sleep_to_backstop_deadline() noexcept;
+  void run_passes(Path path) noexcept;
+  void release_pass(Path path) noexcept;
   std::unique_ptr<link::RealtimeChannel<amb::msg::SensorSample>> rt_up_;
   std::unique_ptr<link::RealtimeChannel<amb::msg::ActuatorCommand>> rt_dn_;
   ReleaseWake wake_;
@@ -228,9 +270,19 @@ class LinkLoop {
   link::Released<amb::msg::SensorSample> rs_;
   link::Released<amb::msg::ActuatorCommand> rcmd_;
   std::int64_t period_ns_ = 0;
+  std::int64_t carry_max_interval_ns_ = 0;
   HopLatencyEstimator wake_latency_;  // timed wakes: how late after the asked time (a median, like a hop)
-  std::int64_t lead_ns_ = 0;
+  std::atomic<std::int64_t> lead_ns_{0};
   bool listening_ = false;
+  // The release side's try-lock, the request a thread leaves when it finds it taken, and what a pass
+  // publishes for the backstop's plan.
+  std::atomic_flag releasing_ = ATOMIC_FLAG_INIT;
+  std::atomic<bool> pass_requested_{false};
+  std::atomic<std::uint64_t> handed_over_{0};
+  std::atomic<std::int64_t> next_due_ns_{kNothingDue};
+  std::atomic<std::int64_t> next_stats_at_ns_{0};
+  std::atomic<bool> finished_{false};
+  std::array<LoopTimingHistograms, 2> path_timing_{};
   struct PendingEvent {  // a LinkSampleEvent waiting until the releases due at the same time are out
     std::uint32_t direction = 0;
     std::uint64_t step = 0;

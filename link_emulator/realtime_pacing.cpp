@@ -78,4 +78,37 @@ void HopLatencyEstimator::update() noexcept {
   estimate_ns_ = *mid;
 }
 
+bool carries(const CarrierState& c, std::int64_t now_ns, std::int64_t carry_max_interval_ns) noexcept {
+  return c.interval_ns > 0 && c.interval_ns <= carry_max_interval_ns &&
+         now_ns - c.last_ns <= kCarrierStaleIntervals * c.interval_ns;
+}
+
+ReleasePlan plan_release(std::int64_t now_ns, const std::array<CarrierState, 2>& carriers,
+                         std::int64_t carry_max_interval_ns, std::int64_t wake_lead_ns) noexcept {
+  std::int64_t next_carrier = kNothingDue;
+  for (const CarrierState& c : carriers) {
+    if (carries(c, now_ns, carry_max_interval_ns))
+      next_carrier = std::min(next_carrier, std::max(now_ns, c.last_ns + c.interval_ns));
+  }
+  if (next_carrier == kNothingDue) return ReleasePlan{false, now_ns + std::max<std::int64_t>(0, wake_lead_ns)};
+  return ReleasePlan{true, now_ns + (next_carrier - now_ns) / 2};
+}
+
+BackstopPlan plan_backstop(std::int64_t now_ns, std::int64_t next_due_ns, std::int64_t next_stats_ns,
+                           bool carried, std::int64_t wake_lead_ns, std::int64_t grace_ns) noexcept {
+  BackstopPlan p;
+  p.carried = carried;
+  if (carried) {
+    const std::int64_t from = next_due_ns == kNothingDue ? now_ns : std::max(next_due_ns, now_ns);
+    p.deadline_ns = std::min(from + grace_ns, next_stats_ns);
+    p.post_before_ns = p.deadline_ns - grace_ns;
+  } else if (next_due_ns < next_stats_ns) {
+    p.deadline_ns = next_due_ns - wake_lead_ns;
+    p.post_before_ns = next_due_ns;
+  } else {
+    p.deadline_ns = p.post_before_ns = next_stats_ns;
+  }
+  return p;
+}
+
 }  // namespace amb::linkemu

@@ -10,9 +10,12 @@
 //   hop.add(arrival_ns - sample.stamp_ns);     // on every arrival whose stamp is on this clock
 //   channel.schedule(sample, arrival_ns, sample.stamp_ns - hop.estimate_ns());
 //
+// and deciding who releases a message when (plan_release, plan_backstop): the arrivals carry the releases
+// while they come fast enough, a sleeping backstop thread releases what no arrival carried.
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 
 namespace amb::linkemu {
@@ -61,5 +64,50 @@ class HopLatencyEstimator {
   std::size_t since_update_ = 0;
   std::int64_t estimate_ns_ = 0;
 };
+
+/// "Nothing due" for the plans below (the same value as link::kNever).
+inline constexpr std::int64_t kNothingDue = std::numeric_limits<std::int64_t>::max();
+
+/// What the link knows, at a release pass, of the reception callbacks of one direction: when the last one
+/// began and the median gap between consecutive ones (0 until measured).
+struct CarrierState {
+  std::int64_t last_ns = 0;
+  std::int64_t interval_ns = 0;
+};
+
+/// A direction carries releases at `now_ns` when its callbacks come at most `carry_max_interval_ns` apart
+/// (median) and its last one began at most kCarrierStaleIntervals of its intervals ago (it has not stopped).
+/// 0 disables carrying.
+inline constexpr std::int64_t kCarrierStaleIntervals = 4;
+bool carries(const CarrierState& c, std::int64_t now_ns, std::int64_t carry_max_interval_ns) noexcept;
+
+/// A release pass (on an arrival, or the backstop's) releases every message due at or before
+/// `release_until_ns`:
+///   carried  (some direction carries): now + (N - now) / 2, N = the earliest predicted next callback of
+///            a carrying direction (last + interval, at least now). A message due before the midpoint
+///            between now and N is closer to now than to the next carrier, so it goes now: a carried
+///            release is off its due time by at most half the carriers' interval (42 us at 12 kHz);
+///   timed    otherwise: now + wake_lead_ns, as the backstop's timed sleeps are asked early by that much.
+struct ReleasePlan {
+  bool carried = false;
+  std::int64_t release_until_ns = 0;
+};
+ReleasePlan plan_release(std::int64_t now_ns, const std::array<CarrierState, 2>& carriers,
+                         std::int64_t carry_max_interval_ns, std::int64_t wake_lead_ns) noexcept;
+
+/// What the backstop (the release thread) sleeps to after a pass, and the post threshold it publishes (a
+/// reception posts its semaphore for a message due before `post_before_ns`):
+///   carried  deadline = max(next_due, now) + grace (or now + grace with nothing due), post_before =
+///            deadline - grace: the arrivals release; the backstop only looks, once per grace, for what an
+///            arrival did not carry (an outage, the end of a stream), which then waits at most a grace;
+///   timed    deadline = next_due - wake_lead, post_before = next_due: one timed wake per release.
+/// Both are capped by `next_stats_ns` (the 100 ms statistics snapshot). All REAL-TIME SAFE.
+struct BackstopPlan {
+  bool carried = false;
+  std::int64_t deadline_ns = 0;
+  std::int64_t post_before_ns = 0;
+};
+BackstopPlan plan_backstop(std::int64_t now_ns, std::int64_t next_due_ns, std::int64_t next_stats_ns,
+                           bool carried, std::int64_t wake_lead_ns, std::int64_t grace_ns) noexcept;
 
 }  // namespace amb::linkemu

@@ -381,6 +381,7 @@ RealtimeConfig parse_realtime(const toml::table* table, const std::string& path)
   c.transport_estimate_s = r.number("transport_estimate_s", 0.0, config::in_range(0.0, kMaxOneWayDelay_s));
   c.max_source_age_s = r.number("max_source_age_s", 1.0, config::in_range(0.0, kMaxRunDuration_s, true));
   c.capacity = r.integer("capacity", 0, config::in_range(0.0, 4294967295.0));
+  c.carry_max_interval_s = r.number("carry_max_interval_s", 1.25e-4, config::in_range(0.0, 0.01));
   r.finish();
   return c;
 }
@@ -531,7 +532,8 @@ toml::table link_config_to_toml(const LinkConfig& config) {
       "realtime", toml::table{{"time_base", rt.time_base == TimeBase::kArrival ? "arrival" : "source_stamp"},
                               {"transport_estimate_s", rt.transport_estimate_s},
                               {"max_source_age_s", rt.max_source_age_s},
-                              {"capacity", rt.capacity}});
+                              {"capacity", rt.capacity},
+                              {"carry_max_interval_s", rt.carry_max_interval_s}});
   t.insert_or_assign("uplink", direction_to_toml(config.uplink));
   t.insert_or_assign("downlink", direction_to_toml(config.downlink));
   return t;

@@ -16,6 +16,9 @@
 //   transport_estimate_s = 0.0       # measured upstream transport latency (>= 0), subtracted from arrival
 //   max_source_age_s = 1.0           # a stamp older than this (or in the future) is not trusted
 //   capacity = 0                     # messages in flight per direction; 0 = recommended_capacity()
+//   carry_max_interval_s = 1.25e-4   # arrivals at most this far apart (median) release what is due
+//                                    #   (amb-link: no timed wake per release, a release off by up to half
+//                                    #   that interval); 0 = every release is timed
 //
 //   [link.uplink]                    # [link.downlink] takes the same keys
 //   # Propagation: EITHER cable_length_km (+ velocity_factor, default 0.66) OR delay_s, not both.
@@ -157,6 +160,7 @@ struct RealtimeConfig {
   double transport_estimate_s = 0.0;
   double max_source_age_s = 1.0;
   std::int64_t capacity = 0;  // 0 = recommended_capacity()
+  double carry_max_interval_s = 1.25e-4;
 };
 
 struct LinkConfig {

@@ -114,6 +114,8 @@ TEST(LinkConfig, BadInputNamesKeyAndValue) {
   EXPECT_CONTAINS(error_of("[link.downlink]\ndelay_s = -1e-3"),
                   "link.downlink.delay_s = -0.001: must be in [0, 1]");
   EXPECT_CONTAINS(error_of("[link.downlink]\ndelay_s = nan"), "link.downlink.delay_s = nan: must be finite");
+  EXPECT_CONTAINS(error_of("[link.realtime]\ncarry_max_interval_s = 0.5"),
+                  "link.realtime.carry_max_interval_s = 0.5: must be in [0, 0.01]");
   EXPECT_CONTAINS(error_of("[link.uplink]\ncable_length_km = 20\ndelay_s = 1e-4"), "not both");
   EXPECT_CONTAINS(error_of("[link.uplink]\nvelocity_factor = 0.6"), "link.uplink.velocity_factor = 0.6");
   EXPECT_CONTAINS(error_of("[link.uplink]\nframe_bytes = 150"), "link.uplink.bit_rate_bps = 0: must be > 0");
@@ -228,6 +230,7 @@ size_s = -1e-5
   // Neither cable nor delay_s: written as delay_s = 0.
   EXPECT_EQ(link_config_to_toml(parse_link_config(nullptr, kTs))["uplink"]["delay_s"].value_or(-1.0), 0.0);
   EXPECT_EQ(resolved["realtime"]["max_source_age_s"].value_or(0.0), 1.0);
+  EXPECT_EQ(resolved["realtime"]["carry_max_interval_s"].value_or(0.0), 1.25e-4);
   EXPECT_EQ(resolved["uplink"]["profile"]["file"].value_or(std::string()), (dir.path() / "p.csv").string());
   // Read back (from its text, as config.resolved.toml is) and written again: a fixed point.
   std::ostringstream text;

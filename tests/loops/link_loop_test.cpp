@@ -1,9 +1,11 @@
 // The link's per-sample body (link_emulator/link_loop.hpp) allocates nothing, driven in-process with its
 // four real DDS endpoints on the default profiles against a rig and a shore played by another process:
-// realtime (the reception listeners on Fast DDS's receive threads: take, decide, hand over; the release
-// thread: sleep to the deadline, delay lines, writes, events into the log ring, statistics and timing
-// snapshots), counted on both kinds of thread, and lockstep serving (LockstepLink, one command per rig
-// step).
+// realtime (the reception listeners on Fast DDS's receive threads: take, decide, hand over, and the
+// release passes the arrivals carry: delay lines, writes, events into the log ring, statistics and timing
+// snapshots; the backstop thread: sleep to its deadline, the same pass), counted on both kinds of thread,
+// with the releases timed by the backstop (2 kHz, the default carry_max_interval_s) and carried by the
+// arrivals; and lockstep serving (LockstepLink, one command per rig step). The plans that decide who
+// releases when (realtime_pacing.hpp) are checked on synthetic clocks.
 #include "link_emulator/link_loop.hpp"
 
 #include <gtest/gtest.h>
@@ -94,11 +96,11 @@ struct LinkUnderTest {
   LinkLoop loop;
 };
 
-TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
-  if (!test::first_peer_in_process())
-    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
-  const experiment::Experiment e =
-      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 46);
+// Runs the realtime link 2.3 s against the peers and checks that neither its backstop thread nor its
+// reception callbacks (with the release passes they carry) allocate; `path` is the release path that must
+// have made most of the releases (0 on arrival, 1 the backstop).
+void expect_realtime_allocates_nothing(experiment::Experiment e, double carry_max_interval_s, int path) {
+  e.link.realtime.carry_max_interval_s = carry_max_interval_s;
   const Subprocess peers = test::start_peer([&] { play_rig_and_shore(e); });
   LinkUnderTest link(e);
   ASSERT_TRUE(link.matched());
@@ -115,31 +117,115 @@ TEST(LinkLoop, RealtimeIterationsAllocateNothing) {
   };
   std::size_t warmup = 0, allocations = 0;
   iterate(300ms, warmup);
-  const std::uint64_t released_before = link.loop.pacing().released;
+  link.loop.realtime_stop();  // the counters belong to the release side while the listeners run
+  const PacingCounters before = link.loop.pacing();
   const std::size_t rx_before = link.loop.reception_allocations();
   const std::uint64_t callbacks_before = link.loop.reception_callbacks();
+  link.loop.realtime_start(dds::monotonic_ns());
   iterate(2000ms, allocations);
-  const std::uint64_t released = link.loop.pacing().released - released_before;
+  link.loop.realtime_stop();
+  const PacingCounters& after = link.loop.pacing();
+  const std::uint64_t released = after.released - before.released;
+  const std::uint64_t on_path = after.released_by[static_cast<std::size_t>(path)] -
+                                before.released_by[static_cast<std::size_t>(path)];
   const std::size_t rx_allocations = link.loop.reception_allocations() - rx_before;
   const std::uint64_t callbacks = link.loop.reception_callbacks() - callbacks_before;
-  link.loop.realtime_stop();
   std::printf(
-      "realtime link: release thread %zu allocations while releasing %llu messages (%zu while warming up); "
-      "reception callbacks %zu allocations in %llu callbacks (%zu while warming up)\n",
-      allocations, static_cast<unsigned long long>(released), warmup, rx_allocations,
-      static_cast<unsigned long long>(callbacks), rx_before);
+      "realtime link (carry_max_interval_s %g): backstop thread %zu allocations, %zu while warming up; "
+      "reception callbacks %zu allocations in %llu callbacks, %zu while warming up; %llu messages released, "
+      "%llu on arrival, %llu by the backstop\n",
+      carry_max_interval_s, allocations, warmup, rx_allocations, static_cast<unsigned long long>(callbacks),
+      rx_before, static_cast<unsigned long long>(released),
+      static_cast<unsigned long long>(after.released_by[0] - before.released_by[0]),
+      static_cast<unsigned long long>(after.released_by[1] - before.released_by[1]));
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(rx_allocations, 0u);
   // The peer sends 4000 messages each way in 2 s when the host lets it; on a loaded 2-core host it managed
   // 3500 in all, so the bounds only ask for real traffic.
-  EXPECT_GT(callbacks, 1000u);  // the listeners, not the release thread, took the samples
+  EXPECT_GT(callbacks, 1000u);  // the listeners, not the backstop, took the samples
   EXPECT_GT(released, 1000u);   // both directions carried traffic
+  EXPECT_GT(2 * on_path, released) << "most releases on path " << path;
   LinkSnapshot s;
   link.loop.stats_box().read(s);
   EXPECT_GT(s.seq, 10u);  // the 100 ms snapshots reached the box
   EXPECT_GT(s.direction[1].forwarded, 100u);
   EXPECT_GT(s.timing.iterations, 100u);  // the release passes were timed
   EXPECT_EQ(s.timing.wake.count(), s.timing.iterations);
+  EXPECT_EQ(link.loop.path_timing(0).iterations + link.loop.path_timing(1).iterations,
+            link.loop.timing().iterations);
+}
+
+TEST(LinkLoop, RealtimeTimedReleasesAllocateNothing) {
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  // 2 kHz: the arrivals come 500 us apart, above the default carry_max_interval_s: the backstop times
+  // the releases.
+  const experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 46);
+  expect_realtime_allocates_nothing(e, e.link.realtime.carry_max_interval_s, 1);
+}
+
+TEST(LinkLoop, RealtimeReleasesOnArrivalAllocateNothing) {
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  // Arrivals up to 2 ms apart carry: the reception threads make the releases.
+  const experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 47);
+  expect_realtime_allocates_nothing(e, 2e-3, 0);
+}
+
+constexpr std::int64_t kUs = 1000;
+
+TEST(ReleasePlan, ArrivalsCarryWhatIsDueBeforeTheMidpointToTheNextOne) {
+  const std::int64_t now = 1000000 * kUs;
+  // Uplink just arrived, 83 us apart; downlink arrived 60 us ago, 83 us apart: next carrier in 23 us.
+  const std::array<CarrierState, 2> c{CarrierState{now, 83 * kUs}, CarrierState{now - 60 * kUs, 83 * kUs}};
+  ReleasePlan p = plan_release(now, c, 125 * kUs, 7 * kUs);
+  EXPECT_TRUE(p.carried);
+  EXPECT_EQ(p.release_until_ns, now + 23 * kUs / 2);
+  // Only the uplink carries (the downlink too slow): the midpoint to its next callback, 83 us away.
+  p = plan_release(now, {CarrierState{now, 83 * kUs}, CarrierState{now - 60 * kUs, 500 * kUs}}, 125 * kUs,
+                   7 * kUs);
+  EXPECT_TRUE(p.carried);
+  EXPECT_EQ(p.release_until_ns, now + 83 * kUs / 2);
+  // A carrier that is overdue (expected 10 us ago, not stale): it may come at any moment, so only what is
+  // due now goes.
+  p = plan_release(now, {CarrierState{now - 93 * kUs, 83 * kUs}, CarrierState{}}, 125 * kUs, 7 * kUs);
+  EXPECT_TRUE(p.carried);
+  EXPECT_EQ(p.release_until_ns, now);
+  // Stale (last callback more than kCarrierStaleIntervals intervals ago), too slow, unmeasured, or carrying
+  // off: the timed rule, due within the wake lead.
+  for (const auto& cs : {std::array<CarrierState, 2>{CarrierState{now - 400 * kUs, 83 * kUs}, CarrierState{}},
+                         std::array<CarrierState, 2>{CarrierState{now, 500 * kUs}, CarrierState{now, 0}}}) {
+    p = plan_release(now, cs, 125 * kUs, 7 * kUs);
+    EXPECT_FALSE(p.carried);
+    EXPECT_EQ(p.release_until_ns, now + 7 * kUs);
+  }
+  EXPECT_FALSE(plan_release(now, c, 0, 7 * kUs).carried);
+}
+
+TEST(ReleasePlan, BackstopSleepsAGraceBehindCarriedReleasesAndToEachTimedOne) {
+  const std::int64_t now = 1000000 * kUs, stats = now + 100000 * kUs, grace = 1000 * kUs;
+  // Carried: it looks once per grace after the next due time, and only a message due before that next
+  // due time (before deadline - grace) makes a reception post.
+  BackstopPlan b = plan_backstop(now, now + 40 * kUs, stats, true, 7 * kUs, grace);
+  EXPECT_EQ(b.deadline_ns, now + 40 * kUs + grace);
+  EXPECT_EQ(b.post_before_ns, now + 40 * kUs);
+  // Carried with nothing due (delay 0): a grace from now.
+  b = plan_backstop(now, kNothingDue, stats, true, 7 * kUs, grace);
+  EXPECT_EQ(b.deadline_ns, now + grace);
+  EXPECT_EQ(b.post_before_ns, now);
+  // Timed: to the release, early by the wake lead; a message due before it posts.
+  b = plan_backstop(now, now + 40 * kUs, stats, false, 7 * kUs, grace);
+  EXPECT_EQ(b.deadline_ns, now + 33 * kUs);
+  EXPECT_EQ(b.post_before_ns, now + 40 * kUs);
+  // Nothing due before the statistics snapshot: to the snapshot, either way.
+  b = plan_backstop(now, kNothingDue, stats, false, 7 * kUs, grace);
+  EXPECT_EQ(b.deadline_ns, stats);
+  EXPECT_EQ(b.post_before_ns, stats);
+  b = plan_backstop(now, stats - 10 * kUs, stats, true, 7 * kUs, grace);
+  EXPECT_EQ(b.deadline_ns, stats);
+  EXPECT_EQ(b.post_before_ns, stats - grace);
 }
 
 TEST(LinkLoop, LockstepServingAllocatesNothing) {
