@@ -124,7 +124,7 @@ struct CaseResult {
   Decomposed up_parts, down_parts;
   double hop_direct_us = NAN;  // median egress hop over both directions: one DDS hop in this run
   double link_cpu_percent = NAN;
-  double link_loop_cpu_percent = NAN;  // the link's main thread (its release loop); the rest is Fast DDS's
+  double link_loop_cpu_percent = NAN;  // the link's main thread (its backstop); the rest is Fast DDS's
   double link_hop_up_us = NAN, link_hop_down_us = NAN;  // the link's own median of its ingress hops
   std::string link_log_tail;
 };
@@ -652,7 +652,7 @@ int main(int argc, char** argv) {
   }
   for (const auto& r : results) {
     std::printf(
-        "link CPU (%s): %.1f %% of one core = release loop (main thread) %.1f %% + other threads (Fast "
+        "link CPU (%s): %.1f %% of one core = main thread (amb-link: the backstop) %.1f %% + other threads (Fast "
         "DDS) %.1f %%\n",
         r.label.c_str(), r.link_cpu_percent, r.link_loop_cpu_percent,
         r.link_cpu_percent - r.link_loop_cpu_percent);

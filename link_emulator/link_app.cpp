@@ -16,9 +16,9 @@
 namespace amb::linkemu {
 
 // Realtime mode, SCHED_FIFO priorities if the process may have them (else it stays as it is, and says so
-// once): the release thread above Fast DDS's threads (created by the main thread at the lower priority
-// before the participants exist, and inheriting it; the receptions run on them), so that a burst of
-// receptions never delays a release that is due. Both are above every SCHED_OTHER task of the host: on a
+// once): the backstop release thread above Fast DDS's threads (created by the main thread at the lower
+// priority before the participants exist, and inheriting it; the receptions and the releases they carry
+// run on them), so that a burst of receptions never delays a timed release that is due. Both are above every SCHED_OTHER task of the host: on a
 // loaded 2-core host a SCHED_OTHER reception thread wakes milliseconds late.
 // The experiment's [run.placement.link] sets CPUs and priorities (dds::place_process); without it, the
 // environment AMB_LINK_SCHED_FIFO=1 gives the priorities below (the benches use it). Opt-in: on a host
@@ -66,7 +66,7 @@ void LinkApp::publish_stats(bool final) {
   loop_->stats_box().read(s);
   if (s.seq == 0 || (!final && s.seq == published_seq_)) return;  // nothing new since the last publication
   published_seq_ = s.seq;
-  amb::msg::LoopTiming timing;  // the release thread serves both directions
+  amb::msg::LoopTiming timing;  // the release passes serve both directions
   dds::to_msg(summarize(s.timing), timing);
   for (std::uint32_t d = 0; d < 2; ++d) {
     const link::StatsSnapshot& st = s.direction[d];
@@ -144,7 +144,7 @@ int LinkApp::run_realtime() {
                : fifo_requested() ? raise_realtime_priority(kLoopPriority)
                                   : std::string("SCHED_OTHER (no placement, AMB_LINK_SCHED_FIFO unset)"),
                dds_threads_scheduling_);
-  fine_timer_slack();  // the release thread sleeps to the microsecond; SCHED_OTHER's default slack is 50 us
+  fine_timer_slack();  // the backstop sleeps to the microsecond; SCHED_OTHER's default slack is 50 us
   loop_->realtime_start(dds::monotonic_ns());
   while (!dds::stop_requested().load() && loop_->realtime_iteration()) {
   }

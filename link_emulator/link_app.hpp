@@ -7,8 +7,9 @@
 //
 // lockstep:  link::LockstepLink (the same code as amb-sim): whole-sample delays, one command per rig step.
 // realtime:  link::RealtimeChannel per direction: each sample is taken and scheduled in a listener on
-//            Fast DDS's receive thread, and one release thread for both directions sleeps to each release
-//            at its absolute deadline on CLOCK_MONOTONIC (link_loop.hpp).
+//            Fast DDS's receive thread, which then releases what is due in both directions (the arrivals
+//            carry the releases); one backstop thread releases what no arrival carried, and at slow
+//            rates sleeps to each release at its absolute deadline on CLOCK_MONOTONIC (link_loop.hpp).
 #include <memory>
 #include <string>
 

@@ -34,7 +34,7 @@ std::int64_t compensation(const HopLatencyEstimator& app, const HopLatencyEstima
   return app.estimate_ns() > 0 ? app.estimate_ns() : rx.estimate_ns();
 }
 
-// How many arrivals a ring holds between two passes of the release thread: 4096 samples is 340 ms at
+// How many arrivals a ring holds between two release passes: 4096 samples is 340 ms at
 // 12 kHz, longer than the kernel's real-time throttling (50 ms a second) keeps a thread off the CPU.
 constexpr std::size_t kRingCapacity = 4096;
 

@@ -57,7 +57,7 @@
 namespace amb::linkemu {
 
 /// Both directions' statistics as the loop last snapshot them (index 0 uplink, 1 downlink), and the
-/// realtime release thread's timing since the start of the run (wake = write - due, cost = one pass).
+/// realtime release passes' timing since the start of the run (wake = write - due, cost = one pass).
 struct LinkSnapshot {
   std::array<link::StatsSnapshot, 2> direction{};
   std::array<double, 2> configured_delay_s{};

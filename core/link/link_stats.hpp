@@ -49,8 +49,8 @@ struct StatsSnapshot : LinkCounters {
 };
 
 /// Threading: each counter has one writer thread (realtime: the reception thread counts what enters and
-/// what is lost on the way in, the release thread what leaves and the delay histograms); snapshot() may run
-/// on the release thread while the reception thread counts. The counters are atomics for that (relaxed
+/// what is lost on the way in, the release side what leaves and the delay histograms); snapshot() may run
+/// on the release side while the reception thread counts. The counters are atomics for that (relaxed
 /// increments, a few ns each); the histograms belong to the thread that calls on_forwarded() and
 /// snapshot().
 class DirectionStats {

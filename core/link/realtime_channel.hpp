@@ -24,8 +24,9 @@
 //
 // Threading: schedule() = decide() + enqueue(). decide() (model, random state, order policy) may run on
 // one thread, the reception, and enqueue(), pop_due() and stats().snapshot() (the delay line, the delay
-// histograms) on another, the release; the message and its Decision cross between them through a
-// single-producer single-consumer queue (amb-link: link_emulator/link_loop.hpp). Capacity is fixed at
+// histograms) on the release side, one thread at a time (amb-link: whichever holds the release side's
+// try-lock, a reception thread or the backstop, link_emulator/link_loop.hpp); the message and its
+// Decision cross between them through a single-producer single-consumer queue. Capacity is fixed at
 // construction; when it is full a message is dropped and counted as overflow, never allocated for.
 #include <algorithm>
 #include <cmath>
