@@ -652,8 +652,8 @@ int main(int argc, char** argv) {
   }
   for (const auto& r : results) {
     std::printf(
-        "link CPU (%s): %.1f %% of one core = main thread (amb-link: the backstop) %.1f %% + other threads (Fast "
-        "DDS) %.1f %%\n",
+        "link CPU (%s): %.1f %% of one core = main thread (amb-link: the backstop) %.1f %% + other threads "
+        "(Fast DDS) %.1f %%\n",
         r.label.c_str(), r.link_cpu_percent, r.link_loop_cpu_percent,
         r.link_cpu_percent - r.link_loop_cpu_percent);
   }

@@ -18,8 +18,9 @@ namespace amb::linkemu {
 // Realtime mode, SCHED_FIFO priorities if the process may have them (else it stays as it is, and says so
 // once): the backstop release thread above Fast DDS's threads (created by the main thread at the lower
 // priority before the participants exist, and inheriting it; the receptions and the releases they carry
-// run on them), so that a burst of receptions never delays a timed release that is due. Both are above every SCHED_OTHER task of the host: on a
-// loaded 2-core host a SCHED_OTHER reception thread wakes milliseconds late.
+// run on them), so that a burst of receptions never delays a timed release that is due. Both are above
+// every SCHED_OTHER task of the host: on a loaded 2-core host a SCHED_OTHER reception thread wakes
+// milliseconds late.
 // The experiment's [run.placement.link] sets CPUs and priorities (dds::place_process); without it, the
 // environment AMB_LINK_SCHED_FIFO=1 gives the priorities below (the benches use it). Opt-in: on a host
 // without a core to spare, FIFO threads take the CPU from the rig and the controller (a loaded 2-core host
@@ -140,10 +141,10 @@ int LinkApp::run_realtime() {
   spdlog::info(
       "amb-link: backstop release thread scheduling {} (Fast DDS threads, where the receptions and the "
       "releases they carry run: {})",
-               placed_            ? dds::enter_loop_priority(e_, "link")
-               : fifo_requested() ? raise_realtime_priority(kLoopPriority)
-                                  : std::string("SCHED_OTHER (no placement, AMB_LINK_SCHED_FIFO unset)"),
-               dds_threads_scheduling_);
+      placed_            ? dds::enter_loop_priority(e_, "link")
+      : fifo_requested() ? raise_realtime_priority(kLoopPriority)
+                         : std::string("SCHED_OTHER (no placement, AMB_LINK_SCHED_FIFO unset)"),
+      dds_threads_scheduling_);
   fine_timer_slack();  // the backstop sleeps to the microsecond; SCHED_OTHER's default slack is 50 us
   loop_->realtime_start(dds::monotonic_ns());
   while (!dds::stop_requested().load() && loop_->realtime_iteration()) {

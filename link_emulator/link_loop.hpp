@@ -27,9 +27,9 @@
 //   backstop   realtime_iteration() sleeps with sem_clockwait(CLOCK_MONOTONIC, absolute deadline) as
 //              plan_backstop says: while arrivals carry, to the next due time plus kBackstopGrace_ns, to
 //              release only what no arrival carried (an outage, a slow stream, the end of a stream); else
-//              to each release, asked early by the median wake-up latency it measures. A reception posts
-//              its semaphore only for a message due before the threshold the backstop published. It also
-//              ends the run. No spinning.
+//              to each release, asked early by the median wake-up latency it measures. A pass on a
+//              reception posts its semaphore only when it leaves a message due before the threshold the
+//              backstop published (ReleaseWake). It also ends the run. No spinning.
 #include <semaphore.h>
 
 #include <array>
@@ -68,10 +68,10 @@ struct LinkSnapshot {
 /// What the realtime release side did (reported at the end of a run). Path 0: passes on the reception
 /// threads (carried by an arrival), 1: the backstop thread's.
 struct PacingCounters {
-  std::uint64_t waits = 0;           // the backstop's sleeps to a deadline
-  std::uint64_t carried_waits = 0;   // of which to a due time plus the grace (arrivals carried)
-  std::uint64_t data_wakes = 0;      // of which cut short by a reception with an earlier release
-  std::uint64_t released = 0;        // messages written, both directions, both paths
+  std::uint64_t waits = 0;                     // the backstop's sleeps to a deadline
+  std::uint64_t carried_waits = 0;             // of which to a due time plus the grace (arrivals carried)
+  std::uint64_t data_wakes = 0;                // of which cut short by a reception with an earlier release
+  std::uint64_t released = 0;                  // messages written, both directions, both paths
   std::array<std::uint64_t, 2> released_by{};  // per path
   std::array<std::uint64_t, 2> passes_by{};    // passes that wrote something, per path
 };

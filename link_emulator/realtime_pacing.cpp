@@ -90,7 +90,8 @@ ReleasePlan plan_release(std::int64_t now_ns, const std::array<CarrierState, 2>&
     if (carries(c, now_ns, carry_max_interval_ns))
       next_carrier = std::min(next_carrier, std::max(now_ns, c.last_ns + c.interval_ns));
   }
-  if (next_carrier == kNothingDue) return ReleasePlan{false, now_ns + std::max<std::int64_t>(0, wake_lead_ns)};
+  if (next_carrier == kNothingDue)
+    return ReleasePlan{false, now_ns + std::max<std::int64_t>(0, wake_lead_ns)};
   return ReleasePlan{true, now_ns + (next_carrier - now_ns) / 2};
 }
 

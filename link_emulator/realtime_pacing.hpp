@@ -96,7 +96,7 @@ ReleasePlan plan_release(std::int64_t now_ns, const std::array<CarrierState, 2>&
                          std::int64_t carry_max_interval_ns, std::int64_t wake_lead_ns) noexcept;
 
 /// What the backstop (the release thread) sleeps to after a pass, and the post threshold it publishes (a
-/// reception posts its semaphore for a message due before `post_before_ns`):
+/// pass on a reception thread posts its semaphore when it leaves a message due before `post_before_ns`):
 ///   carried  deadline = max(next_due, now) + grace (or now + grace with nothing due), post_before =
 ///            deadline - grace: the arrivals release; the backstop only looks, once per grace, for what an
 ///            arrival did not carry (an outage, the end of a stream), which then waits at most a grace;

@@ -126,8 +126,8 @@ void expect_realtime_allocates_nothing(experiment::Experiment e, double carry_ma
   link.loop.realtime_stop();
   const PacingCounters& after = link.loop.pacing();
   const std::uint64_t released = after.released - before.released;
-  const std::uint64_t on_path = after.released_by[static_cast<std::size_t>(path)] -
-                                before.released_by[static_cast<std::size_t>(path)];
+  const std::uint64_t on_path =
+      after.released_by[static_cast<std::size_t>(path)] - before.released_by[static_cast<std::size_t>(path)];
   const std::size_t rx_allocations = link.loop.reception_allocations() - rx_before;
   const std::uint64_t callbacks = link.loop.reception_callbacks() - callbacks_before;
   std::printf(
