@@ -16,10 +16,11 @@
 namespace amb::linkemu {
 
 // Realtime mode, SCHED_FIFO priorities if the process may have them (else it stays as it is, and says so
-// once): the release thread above Fast DDS's threads (created by the main thread at the lower priority
-// before the participants exist, and inheriting it; the receptions run on them), so that a burst of
-// receptions never delays a release that is due. Both are above every SCHED_OTHER task of the host: on a
-// loaded 2-core host a SCHED_OTHER reception thread wakes milliseconds late.
+// once): the backstop release thread above Fast DDS's threads (created by the main thread at the lower
+// priority before the participants exist, and inheriting it; the receptions and the releases they carry
+// run on them), so that a burst of receptions never delays a timed release that is due. Both are above
+// every SCHED_OTHER task of the host: on a loaded 2-core host a SCHED_OTHER reception thread wakes
+// milliseconds late.
 // The experiment's [run.placement.link] sets CPUs and priorities (dds::place_process); without it, the
 // environment AMB_LINK_SCHED_FIFO=1 gives the priorities below (the benches use it). Opt-in: on a host
 // without a core to spare, FIFO threads take the CPU from the rig and the controller (a loaded 2-core host
@@ -66,7 +67,7 @@ void LinkApp::publish_stats(bool final) {
   loop_->stats_box().read(s);
   if (s.seq == 0 || (!final && s.seq == published_seq_)) return;  // nothing new since the last publication
   published_seq_ = s.seq;
-  amb::msg::LoopTiming timing;  // the release thread serves both directions
+  amb::msg::LoopTiming timing;  // the release passes serve both directions
   dds::to_msg(summarize(s.timing), timing);
   for (std::uint32_t d = 0; d < 2; ++d) {
     const link::StatsSnapshot& st = s.direction[d];
@@ -137,12 +138,14 @@ int LinkApp::run_lockstep() {
 }
 
 int LinkApp::run_realtime() {
-  spdlog::info("amb-link: release thread scheduling {} (Fast DDS threads, where the receptions run: {})",
-               placed_            ? dds::enter_loop_priority(e_, "link")
-               : fifo_requested() ? raise_realtime_priority(kLoopPriority)
-                                  : std::string("SCHED_OTHER (no placement, AMB_LINK_SCHED_FIFO unset)"),
-               dds_threads_scheduling_);
-  fine_timer_slack();  // the release thread sleeps to the microsecond; SCHED_OTHER's default slack is 50 us
+  spdlog::info(
+      "amb-link: backstop release thread scheduling {} (Fast DDS threads, where the receptions and the "
+      "releases they carry run: {})",
+      placed_            ? dds::enter_loop_priority(e_, "link")
+      : fifo_requested() ? raise_realtime_priority(kLoopPriority)
+                         : std::string("SCHED_OTHER (no placement, AMB_LINK_SCHED_FIFO unset)"),
+      dds_threads_scheduling_);
+  fine_timer_slack();  // the backstop sleeps to the microsecond; SCHED_OTHER's default slack is 50 us
   loop_->realtime_start(dds::monotonic_ns());
   while (!dds::stop_requested().load() && loop_->realtime_iteration()) {
   }
@@ -156,16 +159,25 @@ int LinkApp::run_realtime() {
       loop_->hop_reception_ns(0), loop_->hop_reception_ns(1));
   const PacingCounters& p = loop_->pacing();
   spdlog::info(
-      "amb-link: pacing: {} sleeps ({} cut short by a reception), {} messages released, {} reception "
-      "callbacks, sleeps asked {} ns early (median wake-up latency)",
-      p.waits, p.data_wakes, p.released, loop_->reception_callbacks(), loop_->wake_lead_ns());
-  const LoopTimingSummary t = summarize(loop_->timing());
-  spdlog::info(
-      "amb-link: release timing: {} passes, {} releases behind schedule (> 1 sample); wake (write - due) "
-      "p50/p99/p99.9/max {:.1f}/{:.1f}/{:.1f}/{:.1f} us; cost of a pass p50/p99/p99.9/max "
-      "{:.1f}/{:.1f}/{:.1f}/{:.1f} us",
-      t.iterations, t.behind_schedule, 1e6 * t.wake_p50_s, 1e6 * t.wake_p99_s, 1e6 * t.wake_p999_s,
-      1e6 * t.wake_max_s, 1e6 * t.cost_p50_s, 1e6 * t.cost_p99_s, 1e6 * t.cost_p999_s, 1e6 * t.cost_max_s);
+      "amb-link: pacing: {} messages released, {} on arrival (in {} passes on the reception threads), {} by "
+      "the backstop (in {} passes); {} passes handed over to the thread holding the release side; {} "
+      "reception callbacks; the backstop slept {} times ({} while arrivals carried, {} cut short by a "
+      "reception), timed sleeps asked {} ns early (median wake-up latency); carried while callbacks come "
+      "at most {} ns apart",
+      p.released, p.released_by[0], p.passes_by[0], p.released_by[1], p.passes_by[1],
+      loop_->passes_handed_over(), loop_->reception_callbacks(), p.waits, p.carried_waits, p.data_wakes,
+      loop_->wake_lead_ns(), loop_->carry_max_interval_ns());
+  auto timing_line = [](const char* what, const LoopTimingSummary& t) {
+    spdlog::info(
+        "amb-link: release timing{}: {} passes, {} releases behind schedule (> 1 sample); wake (write - due) "
+        "p50/p99/p99.9/max {:.1f}/{:.1f}/{:.1f}/{:.1f} us; cost of a pass p50/p99/p99.9/max "
+        "{:.1f}/{:.1f}/{:.1f}/{:.1f} us",
+        what, t.iterations, t.behind_schedule, 1e6 * t.wake_p50_s, 1e6 * t.wake_p99_s, 1e6 * t.wake_p999_s,
+        1e6 * t.wake_max_s, 1e6 * t.cost_p50_s, 1e6 * t.cost_p99_s, 1e6 * t.cost_p999_s, 1e6 * t.cost_max_s);
+  };
+  timing_line("", summarize(loop_->timing()));
+  timing_line(" on arrival", summarize(loop_->path_timing(0)));
+  timing_line(" by the backstop", summarize(loop_->path_timing(1)));
   return 0;
 }
 
