@@ -12,8 +12,10 @@ most 30 %). Table 2: the largest transient deviation during the sweep (t >= 1 s)
 voltage| and |AMB force| from log.h5, and the largest 1X force ratio of any sweep window. Table 3: the
 rotor at 7500 rpm, the regulator switched on at 2 s (its regulator_on over regulator_off). Table 4: the
 beam, the 1X tilt with the regulator over without (done when: at most 20 %, and no rail touched after the
-lift-off) and its largest tilt against the rail angle. 1X is fitted at the keyphasor angle of each sample
-(core/monitor/metrics.hpp), so it holds at varying speed.
+lift-off) and its largest tilt against the rail angle; and the unbalance's size (done when: without the
+regulator the largest tilt while 1200 rpm is held, beam_ramp_1200_none's hold_1200rpm, is 70-90 % of the
+rail angle, figure 6.12, with no rail touched after the lift-off). 1X is fitted at the keyphasor angle of
+each sample (core/monitor/metrics.hpp), so it holds at varying speed.
 
 Exit status 0 when every done-when figure is met, 1 otherwise, 2 for bad arguments.
 """
@@ -34,6 +36,7 @@ from amb_regulation import touchdowns_after, window, pct  # noqa: E402
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 EXPERIMENTS = os.path.join(ROOT, "configs", "experiments")
 RAIL_RAD = 0.013
+RAIL_BAND = (0.70, 0.90)  # the unregulated beam's largest tilt at 1200 rpm, of the rail angle (figure 6.12)
 
 ROTOR_SWEEP = ["rotor_sweep_none", "rotor_dre_sweep", "rotor_frozen_sweep", "rotor_lut_sweep"]
 RUNS = ROTOR_SWEEP + ["rotor_dre_7500rpm", "beam_ramp_1200_none", "beam_dre_ramp_1200", "beam_updown_685_none",
@@ -44,6 +47,12 @@ BEAM_PAIRS = [("beam_dre_ramp_1200", "beam_ramp_1200_none"), ("beam_dre_updown_6
 def ratios(run, base, label, q):
     a, b = window(run, label), window(base, label)
     return [a["channels"][ch][q] / b["channels"][ch][q] for ch in a["channels"] if b["channels"][ch][q] > 0]
+
+
+def rail_band_ok(peak_of_rail, touchdowns):
+    """The unbalance's done-when: the largest tilt without the regulator within RAIL_BAND of the rail
+    angle and no rail touched after the lift-off."""
+    return RAIL_BAND[0] <= peak_of_rail <= RAIL_BAND[1] and touchdowns == 0
 
 
 def largest_after(folder, t0_s):
@@ -162,6 +171,16 @@ def main():
                   f"{pct(window(s[run], 'regulator_on')['channels']['THETA']['vib_0pk_m'] / RAIL_RAD)} / "
                   f"{pct(window(s[run], 'regulator_off')['channels']['THETA']['vib_0pk_m'] / RAIL_RAD)} | "
                   f"{'ok' if good else 'NOT MET'} (touchdowns after lift-off {td}) |")
+    if "beam_ramp_1200_none" in s:
+        run = "beam_ramp_1200_none"
+        td = touchdowns_after(os.path.join(folders[run], "log.h5"), window(s[run], "lift_off")["t1_s"])
+        peak = window(s[run], "hold_1200rpm")["channels"]["THETA"]["vib_0pk_m"] / RAIL_RAD
+        good = rail_band_ok(peak, td)
+        ok = ok and good
+        figures.setdefault("beam", {}).setdefault(run, {})["hold_1200rpm"] = {"tilt_0pk_of_rail": peak}
+        print(f"| {run} | hold_1200rpm, no regulator | - | {pct(peak)} (done when "
+              f"{pct(RAIL_BAND[0])}-{pct(RAIL_BAND[1])}) | {'ok' if good else 'NOT MET'} "
+              f"(touchdowns after lift-off {td}) |")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(figures, f, indent=1)

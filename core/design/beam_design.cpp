@@ -16,16 +16,18 @@ numerics::StateSpace beam_design_plant(const plant::BeamParameters& p) {
   return s;
 }
 
-LqgWeights default_beam_weights() {
+LqgWeights beam_lqg_weights(const BeamLqgTuning& t) {
   LqgWeights w;
   w.state = Eigen::Vector2d(1.0 / (1e-3 * 1e-3), 1.0 / (0.1 * 0.1));
   w.buffer = 0.0;
-  w.integral = Eigen::VectorXd::Constant(1, 1.0 / (0.002 * 0.002));
+  if (t.integral_weight > 0.0) w.integral = Eigen::VectorXd::Constant(1, t.integral_weight);
   w.input = Eigen::VectorXd::Constant(1, 1.0 / (0.3 * 0.3));
-  w.process_noise = Eigen::MatrixXd::Constant(1, 1, 1e-2);
-  w.sensor_noise = Eigen::MatrixXd::Constant(1, 1, 1e-4);
+  w.process_noise = Eigen::MatrixXd::Constant(1, 1, t.process_noise);
+  w.sensor_noise = Eigen::MatrixXd::Constant(1, 1, t.sensor_noise);
   return w;
 }
+
+LqgWeights default_beam_weights() { return beam_lqg_weights(BeamLqgTuning{}); }
 
 ObserverFeedbackDesign design_beam_lqg(const plant::BeamParameters& p, int loop_delay_steps,
                                        const LqgWeights& w) {

@@ -228,7 +228,11 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
                                               info.sensor_limit_V);
   } else if (e.rig == "beam") {
     const auto params = plant::parse_beam_parameters(e.rig_table, e.rig_file.filename().string());
-    auto design = design_beam_lqg(params, design_delay, default_beam_weights());
+    BeamLqgTuning t;  // the keys of [controller] (experiment.cpp), defaults from BeamLqgTuning
+    t.integral_weight = e.controller.lqg_integral_weight;
+    t.process_noise = e.controller.process_noise;
+    t.sensor_noise = e.controller.sensor_noise;
+    auto design = design_beam_lqg(params, design_delay, beam_lqg_weights(t));
     c = std::make_unique<ObserverFeedbackController>(std::move(design), "lqg", info.command_limit_V,
                                                      info.sensor_limit_V);
   } else {

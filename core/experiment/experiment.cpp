@@ -213,6 +213,14 @@ Experiment load_experiment(const std::filesystem::path& file,
       e.controller.process_noise = c.number("process_noise", t.process_noise, process_noise);
       e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, sensor_noise);
     }
+    if (e.controller.kind == "lqg" && e.rig == "beam" && !c.has("regulator")) {
+      // The beam LQG's integrator and Kalman filter (core/control/lqg_tuning.hpp); with a regulator the
+      // beam runs the regulator's own predictor feedback and observer, which these keys do not reach.
+      const control::BeamLqgTuning t;
+      e.controller.lqg_integral_weight = c.number("integral_weight", t.integral_weight, weight_or_off);
+      e.controller.process_noise = c.number("process_noise", t.process_noise, process_noise);
+      e.controller.sensor_noise = c.number("sensor_noise", t.sensor_noise, sensor_noise);
+    }
     if (e.controller.kind == "tpf") {
       if (e.rig != "rotor") c.fail("kind", "\"tpf\"", "available for rig = \"rotor\" only");
       e.controller.tpf_file =

@@ -26,6 +26,10 @@ set_tests_properties(regulation_done_when PROPERTIES LABELS integration TIMEOUT 
 # Issue 17's rotor figure: the differential regulator on a shortened sweep in amb-sim, its design's report.
 add_test(NAME dre_done_when COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dre_test.sh ${_bin})
 set_tests_properties(dre_done_when PROPERTIES LABELS integration TIMEOUT 600)
+# Issue 17's beam figures: the unbalance that tilts the unregulated beam to 70-90 % of the rail at 1200 rpm,
+# and the differential regulator's 1X over that, on a shortened run in amb-sim.
+add_test(NAME dre_beam_done_when COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dre_beam_test.sh ${_bin})
+set_tests_properties(dre_beam_done_when PROPERTIES LABELS integration TIMEOUT 300)
 
 # Rig, link and shore in three network namespaces joined by veth pairs (skips without the privilege).
 add_test(NAME netns_three_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin)

@@ -51,6 +51,8 @@ TEST_P(ShippedRig, FallbackHoldsTheRigThroughTheComputationSample) {
 INSTANTIATE_TEST_SUITE_P(Rigs, ShippedRig,
                          ::testing::Values(RigCase{"beam", "configs/rigs/beam.toml"},
                                            RigCase{"beam", "configs/rigs/beam_12khz.toml"},
+                                           RigCase{"beam", "configs/rigs/beam_unbalanced.toml"},
+                                           RigCase{"beam", "configs/rigs/beam_12khz_unbalanced.toml"},
                                            RigCase{"rotor", "configs/rigs/rotor.toml"},
                                            RigCase{"rotor", "configs/rigs/rotor_6khz.toml"}));
 
