@@ -110,6 +110,7 @@ void ObserverFeedbackController::configure() {
   e_ = Eigen::VectorXd::Zero(p);
   u_ = Eigen::VectorXd::Zero(m);
   last_good_y_ = Eigen::VectorXd::Zero(p);
+  assumed_ = Eigen::VectorXd::Zero(m);
 }
 
 void ObserverFeedbackController::activate() {
@@ -117,6 +118,7 @@ void ObserverFeedbackController::activate() {
   b_.setZero();
   q_.setZero();
   last_good_y_.setZero();
+  assumed_.setZero();
   active_ = true;
 }
 
@@ -133,6 +135,16 @@ void ObserverFeedbackController::update(const ControllerInput& in, ControllerOut
   for (int i = 0; i < p; ++i) {
     const double v = static_cast<std::size_t>(i) < in.sensor_V.size ? in.sensor_V[static_cast<std::size_t>(i)] : kNoValue;
     y_[i] = accept_sensor_value(v, sensor_limit_V_, last_good_y_[i], out.input_rejected);
+  }
+  // What the plant really held over the last interval, when the rig reports the voltages (its fallback or
+  // a blend may have acted in place of a command lost on the cable): the prediction made with the assumed
+  // command is corrected by the difference, exact for the linear model (as TpfController does). Without
+  // it a slow observer carries the difference for long after the shore is back in control.
+  if (in.applied_command_V.size >= static_cast<std::size_t>(m)) {
+    for (int i = 0; i < m; ++i) {
+      const double v = in.applied_command_V[static_cast<std::size_t>(i)];
+      if (std::isfinite(v) && v != assumed_[i]) xp_.noalias() += d_.Gamma.col(i) * (v - assumed_[i]);
+    }
   }
   e_.noalias() = y_ - d_.C * xp_;
   xf_ = xp_;
@@ -151,6 +163,7 @@ void ObserverFeedbackController::update(const ControllerInput& in, ControllerOut
   if (q_.size() > 0 && !saturated) q_.noalias() += d_.Ts * y_;
   xp_.noalias() = d_.Phi * xf_;
   xp_.noalias() += d_.Gamma * b_.head(m);
+  assumed_ = b_.head(m);
   for (int i = 0; i + 1 < L; ++i) b_.segment(i * m, m) = b_.segment((i + 1) * m, m);
   b_.segment((L - 1) * m, m) = u_;
 }

@@ -7,6 +7,8 @@
 // b = [u[k-L], ..., u[k-1]] (known exactly: the controller sent them), and integrators q of the outputs
 // (they remove the offset of constant torques such as the beam motor's weight, (6.7)).
 //
+//   xp   += Gamma (u_applied - b0_assumed)          when the rig reports what the plant held over [k-1, k)
+//                                                   (its fallback or a blend instead of a lost command)
 //   xf    = xp + M (y[k] - C xp)                    Kalman filter update (measurement at k)
 //   u[k]  = -Kx xf - Kb b - Kq q                    LQR on the augmented state z = [x; b; q]
 //   q    += Ts y[k]
@@ -73,6 +75,7 @@ class ObserverFeedbackController final : public Controller {
   double command_limit_V_;
   double sensor_limit_V_;
   Eigen::VectorXd xp_, xf_, b_, q_, y_, e_, u_, last_good_y_;
+  Eigen::VectorXd assumed_;  // the command the last prediction took as applied over [k-1, k)
   bool active_ = false;
 };
 

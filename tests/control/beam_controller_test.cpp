@@ -193,6 +193,61 @@ TEST(BeamLqg, ControllerAndExportedStateSpaceGiveTheSameCommands) {
   }
 }
 
+// The linear loop again, noise-free, with an episode where the plant holds `other_V` in place of the
+// controller's commands (the rig's fallback after commands were lost), and the rig's report of what the plant
+// held over the interval before each sample (ControllerInput::applied_command_V) given or not.
+struct EpisodeTrace {
+  std::vector<double> u;
+  double peak_after_rad = 0.0;  // largest |theta| from the episode's end on
+};
+
+EpisodeTrace run_episode(const ObserverFeedbackDesign& d, bool report, int from, int to, double other_V) {
+  ObserverFeedbackController c(d, "beam_lqg", 1e9, 1e9);  // no clipping: the linear loop
+  c.configure();
+  c.activate();
+  Eigen::Vector2d x(2e-4, 0.0);
+  std::vector<double> in_flight(static_cast<std::size_t>(d.loop_delay_steps), 0.0);
+  double held = 0.0;  // over the interval before this sample
+  EpisodeTrace t;
+  ControllerInput in;
+  ControllerOutput out;
+  in.sensor_V.size = 1;
+  in.applied_command_V.size = report ? 1 : 0;
+  for (int k = 0; k < 4000; ++k) {
+    in.step = k;
+    in.sensor_V[0] = (d.C * x)(0);
+    in.applied_command_V[0] = held;
+    c.update(in, out);
+    t.u.push_back(out.command_V[0]);
+    const std::size_t slot = static_cast<std::size_t>(k % d.loop_delay_steps);
+    held = k >= from && k < to ? other_V : in_flight[slot];
+    in_flight[slot] = out.command_V[0];
+    x = d.Phi * x + d.Gamma * held;
+    if (k >= to) t.peak_after_rad = std::max(t.peak_after_rad, std::abs(x(0)));
+  }
+  return t;
+}
+
+TEST(BeamLqg, TheRigsReportOfTheHeldCommandCorrectsThePrediction) {
+  // The slow observer of the differential regulator's unregulated baseline (process_noise 1e-6), where an
+  // uncorrected prediction hurts most, and the default one.
+  BeamLqgTuning soft;
+  soft.integral_weight = 2500.0;
+  soft.process_noise = 1e-6;
+  for (const BeamLqgTuning& t : {BeamLqgTuning{}, soft}) {
+    const ObserverFeedbackDesign d = design_beam_lqg(beam_params(), 3, beam_lqg_weights(t));
+    // The report of the controller's own commands changes nothing, to the last bit.
+    const EpisodeTrace a = run_episode(d, false, 0, 0, 0.0), b = run_episode(d, true, 0, 0, 0.0);
+    EXPECT_EQ(a.u, b.u);
+    // 10 ms of the plant holding 0.5 V instead (20 samples at 2 kHz): with the report the controller knows
+    // what the plant got and the beam swings less afterwards.
+    const EpisodeTrace blind = run_episode(d, false, 400, 420, 0.5), told = run_episode(d, true, 400, 420, 0.5);
+    std::printf("process_noise %.0e: largest tilt after the episode %.3g mrad told, %.3g mrad not told\n",
+                t.process_noise, 1e3 * told.peak_after_rad, 1e3 * blind.peak_after_rad);
+    EXPECT_LT(told.peak_after_rad, 0.8 * blind.peak_after_rad) << "process_noise " << t.process_noise;
+  }
+}
+
 template <typename C>
 std::size_t allocations_in_updates(C& c) {
   ControllerInput in;

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/control/lqg_tuning.hpp"
 #include "core/control/tpf_controller.hpp"
 #include "core/design/controller_factory.hpp"
 #include "core/util/error.hpp"
@@ -185,6 +186,27 @@ TEST(LqgWeights, TheRotorLqgTakesItsWeightsFromTheConfig) {
   EXPECT_EQ(control::make_controller(e)->linear_model()->states(), plain + 4);
 }
 
+TEST(LqgWeights, TheBeamLqgTakesItsIntegratorAndKalmanNoiseFromTheConfig) {
+  // Without the keys: the defaults every beam experiment used before the keys (BeamLqgTuning).
+  const control::BeamLqgTuning defaults;
+  const Experiment plain = load_experiment("configs/experiments/beam_levitation.toml");
+  EXPECT_EQ(plain.controller.lqg_integral_weight, defaults.integral_weight);
+  EXPECT_EQ(plain.controller.process_noise, defaults.process_noise);
+  EXPECT_EQ(plain.controller.sensor_noise, defaults.sensor_noise);
+  // The unregulated baseline of the differential regulator sets them; integral_weight = 0 drops the
+  // integrator (one state fewer).
+  Experiment e = load_experiment("configs/experiments/beam_ramp_1200_none.toml");
+  EXPECT_EQ(e.controller.lqg_integral_weight, 2500.0);
+  EXPECT_EQ(e.controller.process_noise, 1e-6);
+  const int with_integrator = control::make_controller(e)->linear_model()->states();
+  e.controller.lqg_integral_weight = 0.0;
+  EXPECT_EQ(control::make_controller(e)->linear_model()->states(), with_integrator - 1);
+  // With a regulator the beam runs the regulator's own observer: the keys are not taken there.
+  const std::string what =
+      load_edited("beam_dre_ramp_1200.toml", "kind = \"lqg\"\n", "kind = \"lqg\"\nprocess_noise = 1e-6\n");
+  EXPECT_NE(what.find("controller.process_noise"), std::string::npos) << what;
+}
+
 TEST(ShippedConfigs, EveryExperimentFileOfTheRepositoryLoads) {
   int loaded = 0;
   for (const char* folder : {"configs/experiments", "configs/deploy", "tests/integration/configs"}) {
@@ -273,6 +295,11 @@ TEST(Ranges, ANumberOutsideItsRangeIsRefusedNamingTheKeyTheValueAndTheRange) {
        {"controller.regulator.design_speed_rpm = 1300", "must be in (0, 1200]"}},
       {"beam_regulation_685rpm.toml", "target = \"displacement\"", "target = \"force\"",
        {"controller.regulator.target = \"force\"", "tilt angle"}},
+      // The beam LQG's integrator and Kalman filter (issue 17's unregulated baselines).
+      {"beam_ramp_1200_none.toml", "process_noise = 1e-6 ", "process_noise = 5.0 ",
+       {"controller.process_noise = 5", "command range"}},
+      {"beam_ramp_1200_none.toml", "integral_weight = 2500.0", "integral_weight = -1",
+       {"controller.integral_weight = -1", "must be in [0, 1e+08]"}},
       // [link.*]: delays, loss, jitter, outages, and the loop delay they make.
       {"demo.toml", "cable_length_km = 67.0", "cable_length_km = 1e308",
        {"link.uplink.cable_length_km = 1e+308", "must be in [0, 40075]"}},
