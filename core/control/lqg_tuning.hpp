@@ -16,7 +16,7 @@ struct RotorLqgTuning {
 /// The beam LQG's integrator and Kalman filter (`[controller]` keys integral_weight, process_noise,
 /// sensor_noise on the beam without a regulator). The defaults are the stiff design every beam experiment
 /// uses; a smaller process_noise (a slower observer) and integral_weight soften the loop above its
-/// crossover, which the differential regulator's unregulated baseline uses (configs/rigs/beam_unbalanced.toml).
+/// crossover: the differential regulator's unregulated beam baselines (configs/rigs/beam_unbalanced.toml).
 struct BeamLqgTuning {
   double integral_weight = 1.0 / (0.002 * 0.002);  ///< 1/(V s)^2 on the sensor voltage's integral; 0: none
   double process_noise = 1e-2;                     ///< V^2, entering with the command

@@ -241,7 +241,8 @@ TEST(BeamLqg, TheRigsReportOfTheHeldCommandCorrectsThePrediction) {
     EXPECT_EQ(a.u, b.u);
     // 10 ms of the plant holding 0.5 V instead (20 samples at 2 kHz): with the report the controller knows
     // what the plant got and the beam swings less afterwards.
-    const EpisodeTrace blind = run_episode(d, false, 400, 420, 0.5), told = run_episode(d, true, 400, 420, 0.5);
+    const EpisodeTrace blind = run_episode(d, false, 400, 420, 0.5);
+    const EpisodeTrace told = run_episode(d, true, 400, 420, 0.5);
     std::printf("process_noise %.0e: largest tilt after the episode %.3g mrad told, %.3g mrad not told\n",
                 t.process_noise, 1e3 * told.peak_after_rad, 1e3 * blind.peak_after_rad);
     EXPECT_LT(told.peak_after_rad, 0.8 * blind.peak_after_rad) << "process_noise " << t.process_noise;
