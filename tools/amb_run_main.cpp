@@ -156,6 +156,7 @@ int main(int argc, char** argv) {
   try {
     exp = amb::experiment::load_experiment(experiment_file,
                                            std::vector<std::filesystem::path>(overlays.begin(), overlays.end()));
+    amb::experiment::refuse_state_feedback(exp, "amb-run");
   } catch (const amb::ConfigError& e) {
     spdlog::error("{}", e.what());
     return amb::kExitBadInput;

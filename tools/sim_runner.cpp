@@ -2,8 +2,13 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
+#include <vector>
 
 #include "core/backend/plant_factory.hpp"
+#include "core/backend/rotor_backend.hpp"
+#include "core/backend/rotor_design_truth.hpp"
+#include "core/control/dre_controller.hpp"
 #include "core/dds/convert.hpp"
 #include "core/design/controller_factory.hpp"
 #include "core/link/lockstep_link.hpp"
@@ -11,6 +16,7 @@
 #include "core/monitor/sample_log.hpp"
 #include "core/safety/rig_supervisor.hpp"
 #include "core/safety/shore_sync.hpp"
+#include "core/util/error.hpp"
 
 namespace amb::sim {
 
@@ -18,6 +24,53 @@ namespace {
 std::int64_t sim_stamp_ns(std::int64_t step, double ts) {
   return static_cast<std::int64_t>(std::llround(static_cast<double>(step) * ts * 1e9));
 }
+
+/// [controller.regulator] feedback = "state": the rotor's truth as the controller's design state
+/// (core/backend/rotor_design_truth.hpp), made at each step from the plant and kept in a ring by step, so
+/// that the controller gets the truth of the sample it is handed (which the uplink has delayed).
+class StateFeedbackTruth {
+ public:
+  using RotorBackend = plant::SimulatedBackend<rotor::RotorPlantModel>;
+  /// Throws ConfigError unless the plant is the simulated rotor and the controller the DRE regulator.
+  StateFeedbackTruth(const plant::PlantBackend& plant, const control::Controller& controller, int ring_steps)
+      : plant_(dynamic_cast<const RotorBackend*>(&plant)) {
+    const auto* dre = dynamic_cast<const control::DreRegulatorController*>(&controller);
+    if (plant_ == nullptr || dre == nullptr || !dre->design().state_feedback) {
+      throw ConfigError(
+          "controller.regulator.feedback = \"state\": needs the simulated rotor and a time-varying "
+          "regulator (method = \"dre\", \"frozen\" or \"table\")");
+    }
+    const rotor::RotorPlantModel& model = plant_->model();
+    const control::DreDesign& d = dre->design();
+    map_.emplace(model.models(), d.Phi, d.Gamma, model.ode().unbalance_input(), model.ode().gravity_force(),
+                 static_cast<int>(d.Pd_d.cols()));
+    forces_.assign(model.ode().unbalance_input().cols(), 0.0);
+    ring_ = Eigen::MatrixXd::Zero(map_->size(), ring_steps);
+    ring_step_.assign(static_cast<std::size_t>(ring_steps), -1);
+  }
+  /// The truth of step k (the plant at t_k, `held_V` over the interval before). Real-time safe.
+  void record(std::int64_t k, const ChannelVector& held_V) noexcept {
+    plant_->model().unbalance_forces(plant_->state(), forces_);
+    const std::span<const double> t = map_->update(plant_->model().modal_state(plant_->state()), forces_, held_V);
+    const auto slot = static_cast<long>(k % ring_.cols());
+    for (long i = 0; i < ring_.rows(); ++i) ring_(i, slot) = t[static_cast<std::size_t>(i)];
+    ring_step_[static_cast<std::size_t>(slot)] = k;
+  }
+  /// The truth of step k, or empty when it is no longer in the ring. Real-time safe.
+  std::span<const double> at(std::int64_t k) const noexcept {
+    const auto slot = static_cast<long>(k % ring_.cols());
+    if (k < 0 || ring_step_[static_cast<std::size_t>(slot)] != k) return {};
+    return {ring_.col(slot).data(), static_cast<std::size_t>(ring_.rows())};
+  }
+  const rotor::RotorDesignTruth& map() const { return *map_; }
+
+ private:
+  const RotorBackend* plant_;
+  std::optional<rotor::RotorDesignTruth> map_;
+  std::vector<double> forces_;
+  Eigen::MatrixXd ring_;  // one column per step, modulo its size
+  std::vector<std::int64_t> ring_step_;
+};
 }  // namespace
 
 SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesystem::path& log_h5,
@@ -30,10 +83,17 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
   link::LockstepLink link(e.link, e.sample_time_s, e.min_loop_steps, info.command_channels.size());
   safety::RigSupervisor supervisor(e);
   monitor::SampleLogWriter log(log_h5.string(), monitor::log_metadata(e));
+  std::optional<StateFeedbackTruth> state_truth;
+  if (e.controller.regulator.enabled && e.controller.regulator.feedback == "state")
+    state_truth.emplace(*plant, *controller, 2 * e.loop_steps + 16);
 
   // Every value takes the distributed run's path: plant -> message -> (link) -> controller -> message,
   // and each logged record is made from the message, as amb-monitor makes it (core/dds/convert.hpp).
   SimOutcome out;
+  if (state_truth) {
+    out.truth_exosystem_residual = state_truth->map().exosystem_residual();
+    out.truth_gravity_residual = state_truth->map().gravity_residual();
+  }
   plant::Measurement m;
   plant::Truth truth;
   control::ControllerInput cin;
@@ -83,6 +143,7 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
   };
   for (std::int64_t k = 0; k < e.steps; ++k) {
     plant->measure(m);
+    if (state_truth) state_truth->record(k, held.command_V);
     const std::int64_t stamp = sim_stamp_ns(k, e.sample_time_s);
     dds::to_msg(m, id, stamp, k + 1 == e.steps, held, sm);
     dds::to_record(sm, sr);
@@ -98,6 +159,7 @@ SimOutcome run_lockstep_sim(const experiment::Experiment& e, const std::filesyst
       log.append(monitor::Stream::kSensorShore, sr);
       dds::to_controller_input(sm, static_cast<std::size_t>(controller->input_size()),
                                experiment::reference_V(e, k), cin);
+      if (state_truth) cin.design_truth = state_truth->at(static_cast<std::int64_t>(sm.step()));
       if (const std::int64_t lost = sync.blind_steps(static_cast<std::int64_t>(sm.step())); lost > 0)
         safety::answer_blind(*controller, static_cast<std::int64_t>(sm.step()), lost, blind_in, cout);
       controller->update(cin, cout);

@@ -178,6 +178,16 @@ void RotorPlantModel::truth(const RotorPlantState& s, plant::Truth& out) const n
                                  std::hypot(f.contact_force_N[2], f.contact_force_N[3]));
 }
 
+std::span<const double> RotorPlantModel::modal_state(const RotorPlantState& s) const noexcept {
+  return {state_vector(s), static_cast<std::size_t>(models_->modal_states())};
+}
+
+void RotorPlantModel::unbalance_forces(const RotorPlantState& s, std::span<double> f_N) const noexcept {
+  const double t = static_cast<double>(s.k_) * Ts_;
+  const std::size_t planes = std::min(ode_.scenario().unbalance.size(), f_N.size() / 2);
+  for (std::size_t j = 0; j < planes; ++j) ode_.unbalance_force(j, t, s.hold_.data(), &f_N[2 * j]);
+}
+
 void RotorPlantModel::spin_down(RotorPlantState& s, double rate_rad_s2) const noexcept {
   if (!s.cvode_ || std::isfinite(s.drive_.spin_down_t0_s)) return;  // exact path, or braking already
   s.drive_.spin_down_t0_s = static_cast<double>(s.k_) * Ts_;

@@ -5,6 +5,7 @@
 // changes (RotorPlantState); see simulated_backend.hpp.
 #include <cstdint>
 #include <memory>
+#include <span>
 
 #include "core/backend/cvode_integrator.hpp"
 #include "core/backend/simulated_backend.hpp"
@@ -66,6 +67,12 @@ class RotorPlantModel {
   plant::StepStatus step(RotorPlantState& s, const ChannelVector& command_V) const noexcept;
   /// Ground truth at the state's current step. Real-time safe.
   void truth(const RotorPlantState& s, plant::Truth& out) const noexcept;
+  /// The modal rotor state x_m (RotorModels::modal_states() values: the first states of (3.10)) at the
+  /// state's current step, for the truth of state feedback (amb-sim). Real-time safe.
+  std::span<const double> modal_state(const RotorPlantState& s) const noexcept;
+  /// The unbalance forces at the state's current step: (x, y) per scenario().unbalance plane, N, into
+  /// f_N (2 per plane). Real-time safe.
+  void unbalance_forces(const RotorPlantState& s, std::span<double> f_N) const noexcept;
   /// The solver's message and, if a bearing reached the air gap, which one (formatted into the state's
   /// buffer; "" if nothing went wrong). Real-time safe.
   const char* last_error(const RotorPlantState& s) const noexcept;

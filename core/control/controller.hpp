@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,10 @@ struct ControllerInput {
   ChannelVector applied_command_V;
   /// amb::msg::kRigMode* of that interval (0: the shore's commands).
   std::uint32_t rig_mode = 0;
+  /// The plant's truth at this sample as the controller's design state [x; w; d], or empty. Only amb-sim
+  /// fills it ([controller.regulator] feedback = "state", tools/rotor_design_truth.hpp); it points into the
+  /// caller's buffer, valid for the update() call.
+  std::span<const double> design_truth;
 };
 
 struct ControllerOutput {

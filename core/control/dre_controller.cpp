@@ -148,6 +148,12 @@ void DreRegulatorController::update(const ControllerInput& in, ControllerOutput&
   xf_.noalias() += M_.topRows(n) * e_;
   wf_ = wp_;
   wf_.noalias() += M_.bottomRows(wf_.size()) * e_;
+  if (d_.state_feedback && static_cast<long>(in.design_truth.size()) == n + wf_.size()) {
+    // State feedback: the plant's truth in place of the estimate (the observer then predicts from it).
+    const Eigen::Map<const Eigen::VectorXd> truth(in.design_truth.data(), n + wf_.size());
+    xf_ = truth.head(n);
+    wf_ = truth.tail(wf_.size());
+  }
 
   // The DRE: Pi_beta(t_k) in the modes of F.
   const std::complex<double> iw(0.0, omega);

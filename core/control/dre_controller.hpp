@@ -46,6 +46,9 @@
 //           Pd(omega) = Pd0 + omega Pd1 + omega^2 Pd2 (the series of int e^{A(Ts-s)} P e^{S s} ds in S,
 //           third-order error (omega Ts)^3 / 6 < 5e-5 at 7500 rpm and 12 kHz), Sd(omega) = Rot(omega Ts)
 //
+// With state_feedback (amb-sim's [controller.regulator] feedback = "state", the figures 6.3-6.4), xf and wf
+// are the plant's truth of ControllerInput::design_truth instead of the observer's (the rest unchanged).
+//
 // update() allocates nothing (tests/control/dre_controller_test.cpp counts).
 #include <Eigen/Dense>
 #include <complex>
@@ -97,6 +100,8 @@ struct DreDesign {
   Biquad notch;
   std::int64_t on_step = 0, ramp_steps = 0;
   RegulatorTarget target = RegulatorTarget::kVoltage;
+  /// xf, wf from ControllerInput::design_truth (n + s values) where it is given, else the observer's.
+  bool state_feedback = false;
 };
 
 class DreRegulatorController final : public Controller {

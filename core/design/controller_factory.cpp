@@ -171,6 +171,8 @@ std::unique_ptr<Controller> make_controller(const experiment::Experiment& e) {
       if (uses_dre_regulator(e)) {
         // At time-varying speed (core/design/dre_regulator.hpp, core/control/dre_controller.hpp).
         DreRegulatorResult r = design_experiment_dre_regulator(e);
+        // feedback = "state": the truth amb-sim passes in ControllerInput::design_truth.
+        r.design.state_feedback = e.controller.regulator.feedback == "state";
         c = std::make_unique<DreRegulatorController>(std::move(r.design),
                                                      static_cast<int>(info.sensor_channels.size()),
                                                      info.command_limit_V, info.sensor_limit_V);

@@ -276,6 +276,9 @@ Experiment load_experiment(const std::filesystem::path& file,
       reg.anti_stable = g.string("anti_stable", defaults.anti_stable, {"stabilized", "bounded"});
       if (reg.anti_stable == "bounded" && reg.method == "constant")
         g.fail("anti_stable", "\"bounded\"", "applies to method = \"dre\", \"frozen\" or \"table\"");
+      reg.feedback = g.string("feedback", defaults.feedback, {"output", "state"});
+      if (reg.feedback == "state" && (reg.method == "constant" || e.rig != "rotor"))
+        g.fail("feedback", "\"state\"", "applies to the rotor with method = \"dre\", \"frozen\" or \"table\"");
       g.finish();
       c.put_table("regulator", g.resolved());
     }
@@ -455,6 +458,14 @@ Experiment load_experiment(const std::filesystem::path& file,
   resolved.insert_or_assign("windows", *e.resolved.get_as<toml::array>("windows"));
   e.resolved = std::move(resolved);
   return e;
+}
+
+void refuse_state_feedback(const Experiment& e, const std::string& process) {
+  if (e.controller.regulator.enabled && e.controller.regulator.feedback == "state") {
+    throw ConfigError(e.file.string() + ": controller.regulator.feedback = \"state\": feeds the controller the "
+                      "plant's truth, which only amb-sim has; " + process +
+                      " runs output feedback (feedback = \"output\")");
+  }
 }
 
 std::string resolved_toml(const Experiment& e) {

@@ -17,8 +17,9 @@
 //                 reduced_order_per_axis, predictor = "truncated" | "full", disturbance_noise (tpf);
 //                 [controller.regulator] target = "displacement" | "force" | "voltage", design_speed_rpm,
 //                 on_at_s, ramp_s, exosystem_noise, method = "constant" | "dre" | "frozen" | "table",
-//                 min_speed_rpm, max_speed_rpm, table_step_rpm, min_decay_rad_s, anti_stable (the unbalance
-//                 regulator: tpf on the rotor, lqg on the beam); output_weight, input_weight,
+//                 min_speed_rpm, max_speed_rpm, table_step_rpm, min_decay_rad_s, anti_stable, feedback =
+//                 "output" | "state" (the unbalance regulator: tpf on the rotor, lqg on the beam; "state": the
+//                 rotor's truth instead of the observer's estimate, amb-sim only); output_weight, input_weight,
 //                 integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host),
@@ -115,6 +116,10 @@ struct ControllerSettings {
     // The anti-stable zero dynamics: "stabilized" (K_r of (4.34): e = K_r beta, what the dissertation
     // builds) or "bounded" (no K_r: their bounded solution at the measured speed, e = 0 at constant speed).
     std::string anti_stable = "stabilized";
+    // "output": the observer's estimate of [x; w; d] (what amb-shore runs); "state": the rotor plant's truth
+    // mapped to the design model's state (tools/rotor_design_truth.hpp), which only amb-sim has (dre,
+    // frozen and table on the rotor; the comparison of the dissertation's figures 6.3-6.4).
+    std::string feedback = "output";
   } regulator;
 };
 
@@ -227,6 +232,10 @@ Experiment load_experiment(const std::filesystem::path& file,
 
 /// The resolved experiment as TOML text.
 std::string resolved_toml(const Experiment& e);
+
+/// Throws ConfigError naming controller.regulator.feedback when the experiment asks for state feedback,
+/// which needs the plant's truth: `process` (amb-run, amb-shore) has none; only amb-sim has.
+void refuse_state_feedback(const Experiment& e, const std::string& process);
 
 /// The experiment with its cable replaced by fixed delays that make a loop delay of `loop_steps` samples
 /// (uplink ceil((loop_steps - 1) / 2) samples, downlink the rest; no impairments), for delay sweeps. The

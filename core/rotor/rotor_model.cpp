@@ -252,19 +252,10 @@ bool RotorContinuousModel::derivatives_or_violation(double t, const double* x, c
   xdm += g_modal_;
   const double W = speed_rad_s(t, u);
   if (scenario_.gyroscopics && W != 0.0) xdm.noalias() += W * (models_.G_m * xv.head(nm_));
-  if (!scenario_.unbalance.empty()) {
-    // (5.8) generalised to a varying speed: F = U (W^2 [cos; sin] + W' [sin; -cos]) of the rotor angle.
-    const double h = 1e-4;
-    const double Wdot = (speed_rad_s(t + h, u) - speed_rad_s(std::max(0.0, t - h), u)) /
-                        (t + h - std::max(0.0, t - h));
-    const double angle = angle_rad(t, u);
-    for (std::size_t j = 0; j < scenario_.unbalance.size(); ++j) {
-      const auto& ub = scenario_.unbalance[j];
-      const double ph = angle + ub.phase_rad, c = std::cos(ph), s = std::sin(ph);
-      const double fx = ub.unbalance_kg_m * (W * W * c + Wdot * s);
-      const double fy = ub.unbalance_kg_m * (W * W * s - Wdot * c);
-      xdm += fx * B_unb_.col(2 * j) + fy * B_unb_.col(2 * j + 1);
-    }
+  for (std::size_t j = 0; j < scenario_.unbalance.size(); ++j) {
+    double f[2];
+    unbalance_force(j, t, u, f);
+    xdm += f[0] * B_unb_.col(2 * static_cast<long>(j)) + f[1] * B_unb_.col(2 * static_cast<long>(j) + 1);
   }
   for (std::size_t j = 0; j < scenario_.exciter_forces.size(); ++j) {
     const auto& e = scenario_.exciter_forces[j];
@@ -273,6 +264,19 @@ bool RotorContinuousModel::derivatives_or_violation(double t, const double* x, c
     xdm += fe * B_exc_.col(j);
   }
   return xd.allFinite();
+}
+
+void RotorContinuousModel::unbalance_force(std::size_t plane, double t, const double* u,
+                                           double* f_N) const noexcept {
+  // (5.8) generalised to a varying speed: F = U (W^2 [cos; sin] + W' [sin; -cos]) of the rotor angle.
+  const double h = 1e-4;
+  const double W = speed_rad_s(t, u);
+  const double Wdot =
+      (speed_rad_s(t + h, u) - speed_rad_s(std::max(0.0, t - h), u)) / (t + h - std::max(0.0, t - h));
+  const auto& ub = scenario_.unbalance[plane];
+  const double ph = angle_rad(t, u) + ub.phase_rad, c = std::cos(ph), s = std::sin(ph);
+  f_N[0] = ub.unbalance_kg_m * (W * W * c + Wdot * s);
+  f_N[1] = ub.unbalance_kg_m * (W * W * s - Wdot * c);
 }
 
 void RotorContinuousModel::roots(double /*t*/, const double* x, double* g) const noexcept {

@@ -83,6 +83,8 @@ class RotorContinuousModel final : public plant::ContinuousModel {
   double angle_rad(double t, const double* u) const noexcept;
   /// 1 while the amplifiers are on, falling linearly to 0 over the off ramp. Real-time safe.
   static double amplifier_gain(double t, const double* u) noexcept;
+  /// The force (x, y, N) of scenario().unbalance[plane] at t under the held input's drive. Real-time safe.
+  void unbalance_force(std::size_t plane, double t, const double* u, double* f_N) const noexcept;
   /// Coil perturbation currents at time t from the held input (exact amplifier response). Real-time safe.
   void currents(double t, const double* u, double* i_A) const noexcept;
   /// Exact ZOH step of one amplifier over a sample: x_a <- Phi x_a + Gamma u (4 x 4, 4 x 1).
@@ -95,6 +97,10 @@ class RotorContinuousModel final : public plant::ContinuousModel {
 
   const RotorModels& models() const { return models_; }
   const RotorScenario& scenario() const { return scenario_; }
+  /// nm x 2P: the modal input of the unbalance forces (x, y per scenario().unbalance plane).
+  const Eigen::MatrixXd& unbalance_input() const { return B_unb_; }
+  /// nm: the modal gravity force (RotorModels::gravity_modal at the scenario's gravity).
+  const Eigen::VectorXd& gravity_force() const { return g_modal_; }
   /// The full 92-state vector of (3.10) from the CVODE state and the amplifier states.
   void full_state(const double* x, const double* x_a, double* x92) const noexcept;
   /// Per-state absolute tolerances for CVODE scaled from `displacement_m`.

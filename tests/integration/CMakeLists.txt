@@ -26,6 +26,9 @@ set_tests_properties(regulation_done_when PROPERTIES LABELS integration TIMEOUT 
 # Issue 17's rotor figure: the differential regulator on a shortened sweep in amb-sim, its design's report.
 add_test(NAME dre_done_when COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dre_test.sh ${_bin})
 set_tests_properties(dre_done_when PROPERTIES LABELS integration TIMEOUT 600)
+# Issue 17's figure 6.3: the same on the plant's truth (state feedback, amb-sim only), refused by amb-run.
+add_test(NAME dre_state_feedback COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dre_state_test.sh ${_bin})
+set_tests_properties(dre_state_feedback PROPERTIES LABELS integration TIMEOUT 600)
 
 # Rig, link and shore in three network namespaces joined by veth pairs (skips without the privilege).
 add_test(NAME netns_three_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin)
