@@ -14,7 +14,11 @@ voltage| and |AMB force| from log.h5, and the largest 1X force ratio of any swee
 rotor at 7500 rpm, the regulator switched on at 2 s (its regulator_on over regulator_off). Table 4: the
 beam, the 1X tilt with the regulator over without (done when: at most 20 %, and no rail touched after the
 lift-off) and its largest tilt against the rail angle. 1X is fitted at the keyphasor angle of each sample
-(core/monitor/metrics.hpp), so it holds at varying speed.
+(core/monitor/metrics.hpp), so it holds at varying speed. Table 5: state feedback against output feedback
+(the dissertation's figures 6.3-6.4 beside 6.5-6.6): the 1X control voltage with the differential regulator
+over without, per window, worst channel, with the controller on the plant's truth (rotor_dre_sweep_state over
+rotor_sweep_none_state; rotor_dre_7500rpm_state's regulator_on over its regulator_off) and on its observer's
+estimate (rotor_dre_sweep over rotor_sweep_none; rotor_dre_7500rpm).
 
 Exit status 0 when every done-when figure is met, 1 otherwise, 2 for bad arguments.
 """
@@ -39,7 +43,8 @@ RAIL_RAD = 0.013
 ROTOR_SWEEP = ["rotor_sweep_none", "rotor_dre_sweep", "rotor_dre_sweep_stabilized", "rotor_frozen_sweep",
                "rotor_lut_sweep"]
 ROTOR_REGULATED = ROTOR_SWEEP[1:]
-RUNS = ROTOR_SWEEP + ["rotor_dre_7500rpm", "beam_ramp_1200_none", "beam_dre_ramp_1200", "beam_updown_685_none",
+ROTOR_STATE = ["rotor_sweep_none_state", "rotor_dre_sweep_state", "rotor_dre_7500rpm_state"]
+RUNS = ROTOR_SWEEP + ROTOR_STATE + ["rotor_dre_7500rpm", "beam_ramp_1200_none", "beam_dre_ramp_1200", "beam_updown_685_none",
                       "beam_dre_updown_685", "beam_dre_980rpm", "beam_dre_685rpm"]
 BEAM_PAIRS = [("beam_dre_ramp_1200", "beam_ramp_1200_none"), ("beam_dre_updown_685", "beam_updown_685_none")]
 
@@ -165,6 +170,29 @@ def main():
                   f"{pct(window(s[run], 'regulator_on')['channels']['THETA']['vib_0pk_m'] / RAIL_RAD)} / "
                   f"{pct(window(s[run], 'regulator_off')['channels']['THETA']['vib_0pk_m'] / RAIL_RAD)} | "
                   f"{'ok' if good else 'NOT MET'} (touchdowns after lift-off {td}) |")
+    pairs = {"state": ("rotor_dre_sweep_state", "rotor_sweep_none_state"), "output": ("rotor_dre_sweep", "rotor_sweep_none")}
+    if all(r in s for p in pairs.values() for r in p):
+        print("\nTable 5: state feedback (the plant's truth, figure 6.3) vs output feedback (the observer, figure 6.5): "
+              "1X control voltage with the DRE over without, worst channel\n")
+        print("| window | state feedback: with / without | output feedback: with / without | "
+              "state: without (V, worst channel) | output: without (V) |")
+        print("|---|---|---|---|---|")
+        for w in s["rotor_sweep_none_state"]["windows"]:
+            lab = w["label"]
+            if not w["judged"]:
+                continue
+            row = {k: max(ratios(s[run], s[base], lab, "ctl_1x_V")) for k, (run, base) in pairs.items()}
+            without = {k: max(c["ctl_1x_V"] for c in window(s[base], lab)["channels"].values())
+                       for k, (run, base) in pairs.items()}
+            figures.setdefault("state_vs_output", {})[lab] = {"state": row["state"], "output": row["output"]}
+            print(f"| {lab} | {pct(row['state'])} | {pct(row['output'])} | {without['state']:.4g} | "
+                  f"{without['output']:.4g} |")
+    for run in ("rotor_dre_7500rpm_state", "rotor_dre_7500rpm"):
+        if run in s and s[run]["regulation"]:
+            worst = max(c["ctl_1x_V_ratio"] for c in s[run]["regulation"]["channels"].values())
+            figures.setdefault("state_vs_output_7500rpm", {})[run] = worst
+            print(f"| 7500 rpm, {run}: regulator_on / regulator_off | "
+                  f"{pct(worst) if run.endswith('_state') else '-'} | {pct(worst) if not run.endswith('_state') else '-'} | | |")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(figures, f, indent=1)

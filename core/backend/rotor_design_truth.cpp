@@ -1,6 +1,9 @@
 #include "core/backend/rotor_design_truth.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
+#include <vector>
 #include <string>
 
 namespace amb::rotor {
@@ -28,14 +31,27 @@ RotorDesignTruth::RotorDesignTruth(const RotorModels& models, const MatrixXd& Ph
   Gamma_d_ = Gamma.bottomRows(nd_);
   C_sensor_ = models.C_sensor;
   x_d0_ = -gd.A.partialPivLu().solve(gd.B * models.C_sensor);  // nd x nm
-  // The exosystem: the bearing-plane forces nearest the unbalance's in the modal space.
-  const auto qr = models.B_bearing.colPivHouseholderQr();
-  E_ = B_unbalance.cols() > 0 ? MatrixXd(qr.solve(B_unbalance)) : MatrixXd::Zero(4, 0);
+  // The rigid-body modes: the two of least omega^2 per plane (the free-free rotor's zero frequencies), their
+  // modal force rows (eta_x', eta_y').
+  const int m = models.modes_kept;
+  std::vector<int> order(static_cast<std::size_t>(m));
+  for (int i = 0; i < m; ++i) order[static_cast<std::size_t>(i)] = i;
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return std::abs(models.modes.omega2[a]) < std::abs(models.modes.omega2[b]);
+  });
+  require(m >= 2, "the rotor needs its two rigid-body modes per plane");
+  Eigen::MatrixXd S = MatrixXd::Zero(4, nm_);  // selects the rigid-body force rows
+  for (int p = 0; p < 2; ++p)
+    for (int i = 0; i < 2; ++i) S(2 * p + i, (2 * p + 1) * m + order[static_cast<std::size_t>(i)]) = 1.0;
+  // The exosystem: the bearing-plane forces with the unbalance's force and moment (its rigid-body modal
+  // forces exactly); the bending modes' part is what they leave out.
+  const auto rigid = (S * models.B_bearing).partialPivLu();
+  E_ = B_unbalance.cols() > 0 ? MatrixXd(rigid.solve(S * B_unbalance)) : MatrixXd::Zero(4, 0);
   const double bn = B_unbalance.norm();
   exo_residual_ = bn > 0.0 ? (models.B_bearing * E_ - B_unbalance).norm() / bn : 0.0;
-  // The gravity as an input disturbance: B_m = the modal rows of the design's input, per volt.
+  // The gravity as an input disturbance on the same rigid-body rows: B_m = the design's modal input per volt.
   const MatrixXd B_m = models.B_bearing * models.k_i.asDiagonal() * models.rig.amplifier.dc_gain_A_V;
-  d_ = B_m.colPivHouseholderQr().solve(gravity_force);
+  d_ = (S * B_m).partialPivLu().solve(S * gravity_force);
   const double gn = gravity_force.norm();
   gravity_residual_ = gn > 0.0 ? (B_m * d_ - gravity_force).norm() / gn : 0.0;
   truth_ = VectorXd::Zero(n + 4 + sd_);

@@ -10,10 +10,13 @@
 //            model (3.11) of the measurement chain, driven by the true rotor (the x_d rows of the design's
 //            Phi, Gamma); at the first sample the steady state of (3.11) at the true sensor displacement:
 //            x_d[0] = -A_gd^{-1} B_gd C_sensor x_m[0]
-//   w[k]   = E f[k]            f the plant's unbalance forces (x, y per plane), E = argmin ||B_bearing E - B_unb||
-//            (least squares in the modal space): the bearing-plane forces that act on the modal rotor most
-//            nearly as the unbalance does; exact (E = I, residual 0) for unbalance at the bearing planes
-//   d      = argmin ||B_m d - g||  the gravity as an equivalent input disturbance (constant)
+//   w[k]   = E f[k]            f the plant's unbalance forces (x, y per plane), E such that B_bearing E and
+//            B_unb have the same rigid-body modal forces (the same resultant force and moment: the lever
+//            rule); the bending modes' part of the unbalance is left out (exosystem_residual()). Exact (E = I,
+//            residual 0) for unbalance at the bearing planes. A least-squares fit over all 20 modal forces
+//            was tried first: the bending modes dominate it and it kept 11 % and 8 % of a disk's force
+//            where the lever rule puts 80 % and 20 %, so it is not used.
+//   d      = the gravity as an equivalent input disturbance (constant), on the same rigid-body rows
 //
 // On the linear design model x_d[k] is exactly the model's (tests/backend/rotor_design_truth_test.cpp); on the
 // plant the unbalance and gravity act on x_m inside a sample, which the step above leaves out of x_d (of
@@ -52,8 +55,9 @@ class RotorDesignTruth {
   std::span<const double> update(std::span<const double> x_m, std::span<const double> f_N,
                                  const ChannelVector& held_V) noexcept;
 
-  /// E (4 x 2P) and how exact it is: ||B_bearing E - B_unb||_F / ||B_unb||_F (0: the unbalance is at the
-  /// bearing planes), and the same for the gravity: ||B_m d - g|| / ||g||.
+  /// E (4 x 2P) and how exact it is over all modes: ||B_bearing E - B_unb||_F / ||B_unb||_F (0: the
+  /// unbalance is at the bearing planes; else the bending modes' share), and the same for the gravity:
+  /// ||B_m d - g|| / ||g||.
   const Eigen::MatrixXd& exosystem_map() const { return E_; }
   double exosystem_residual() const { return exo_residual_; }
   double gravity_residual() const { return gravity_residual_; }

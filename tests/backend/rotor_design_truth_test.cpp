@@ -76,16 +76,25 @@ TEST(RotorDesignTruthTest, UnbalanceAtTheBearingPlanesIsTheExosystemExactly) {
   RotorDesignTruth tb(models(), dz.Ad, dz.Bd, at_bearings.unbalance_input(), at_bearings.gravity_force(), 0);
   EXPECT_LT(tb.exosystem_residual(), 1e-12);
   EXPECT_LT((tb.exosystem_map() - MatrixXd::Identity(4, 4)).norm(), 1e-9) << tb.exosystem_map();
-  // On the disks: the least-squares nearest, B_b^T (B_b E - B_unb) = 0, not exact (the bending modes).
+  // On the disks: the lever rule (the same force and moment), independent of the modal model: a force at z
+  // goes (z_DE - z) / (z_DE - z_NDE) to the NDE bearing and the rest to the DE; not exact over all modes.
   const RotorContinuousModel on_disks(models(), scenario_with_unbalance(0.4, 0.8));
   RotorDesignTruth td(models(), dz.Ad, dz.Bd, on_disks.unbalance_input(), on_disks.gravity_force(), 4);
-  const MatrixXd& Bb = models().B_bearing;
-  const MatrixXd normal = Bb.transpose() * (Bb * td.exosystem_map() - on_disks.unbalance_input());
-  EXPECT_LT(normal.norm(), 1e-9 * (Bb.transpose() * on_disks.unbalance_input()).norm());
+  const double z_nde = models().fe.node_z_m[models().nde_node], z_de = models().fe.node_z_m[models().de_node];
+  const MatrixXd& E = td.exosystem_map();
+  for (int j = 0; j < 2; ++j) {
+    const double z = j == 0 ? 0.4 : 0.8, nde = (z_de - z) / (z_de - z_nde);
+    for (int axis = 0; axis < 2; ++axis) {
+      EXPECT_NEAR(E(axis, 2 * j + axis), nde, 1e-6) << "plane " << j << " axis " << axis;
+      EXPECT_NEAR(E(2 + axis, 2 * j + axis), 1.0 - nde, 1e-6) << "plane " << j << " axis " << axis;
+      EXPECT_NEAR(E(1 - axis, 2 * j + axis), 0.0, 1e-9);
+    }
+  }
   EXPECT_GT(td.exosystem_residual(), 1e-3);
-  EXPECT_LT(td.exosystem_residual(), 1.0);
-  std::printf("unbalance on the disks as bearing-plane forces: relative residual %.3f; E =\n", td.exosystem_residual());
-  std::cout << td.exosystem_map() << "\n";
+  std::printf("unbalance on the disks as bearing-plane forces: relative residual (bending modes) %.3f, gravity %.3f; E =\n",
+              td.exosystem_residual(), td.gravity_residual());
+  std::cout << E << "\n";
+  const MatrixXd& Bb = models().B_bearing;
   // The forces map through E; the gravity's disturbance solves its normal equations.
   const std::vector<double> f{1.0, 2.0, -3.0, 0.5};
   ChannelVector u;
@@ -96,10 +105,14 @@ TEST(RotorDesignTruthTest, UnbalanceAtTheBearingPlanesIsTheExosystemExactly) {
   const VectorXd fv = Eigen::Map<const VectorXd>(f.data(), 4);
   EXPECT_LT((w - td.exosystem_map() * fv).norm(), 1e-12 * fv.norm());
   const MatrixXd Bm = Bb * models().k_i.asDiagonal() * models().rig.amplifier.dc_gain_A_V;
-  const VectorXd gres = Bm.transpose() * (Bm * d - on_disks.gravity_force());
+  // The gravity's disturbance carries the rotor's weight: the bearing forces k_i i of d sum to m g per axis.
+  const Eigen::Vector4d force = models().k_i.cwiseProduct(d) * models().rig.amplifier.dc_gain_A_V;
+  const double weight = (on_disks.gravity_force().transpose() * Bb).cwiseAbs().maxCoeff();
   EXPECT_GT(d.norm(), 0.0);
-  EXPECT_LT(gres.norm(), 1e-9 * (Bm.transpose() * on_disks.gravity_force()).norm());
-  EXPECT_LT(td.gravity_residual(), 1.0);
+  EXPECT_GT(weight, 0.0);
+  std::printf("gravity as bearing forces: %.2f %.2f %.2f %.2f N\n", force[0], force[1], force[2], force[3]);
+  EXPECT_NEAR(force[0] + force[2], force[1] + force[3], 1e-9 * std::abs(force[0] + force[2]));
+  EXPECT_GT(std::abs(force[0] + force[2]), 10.0);
 }
 
 TEST(RotorDesignTruthTest, UpdateAllocatesNothing) {

@@ -478,5 +478,49 @@ TEST(DreBounded, UpdateAllocatesNothing) {
   EXPECT_EQ(counter.count(), 0);
 }
 
+// feedback = "state" (amb-sim): with ControllerInput::design_truth the law runs on the truth [x; w] in
+// place of the observer's estimate (before the switch u = Kx x + Kw0 w, ki = 0 here), without allocating;
+// without the flag the same input gives the observer's command.
+TEST(DreBounded, StateFeedbackRunsOnTheTruthAndAllocatesNothing) {
+  DreDesign d = voltage_design(true).design;
+  d.on_step = 1000000;  // sigma = 0: the TPF part alone
+  d.ki = 0.0;
+  const long n = d.Phi.rows(), s = d.M_grid.front().rows() - n;
+  Eigen::VectorXd truth(n + s);
+  for (long i = 0; i < n + s; ++i) truth[i] = 1e-5 * std::sin(1.0 + 0.37 * static_cast<double>(i));
+  truth.tail(s) *= 1e5;  // 10 um and forces of 1 N
+  ControllerInput in;
+  ControllerOutput out;
+  in.sensor_V.size = 4;
+  in.applied_command_V.size = 4;
+  in.design_truth = {truth.data(), static_cast<std::size_t>(truth.size())};
+  const Eigen::VectorXd want = d.Kx * truth.head(n) + d.Kw0_grid.front() * truth.tail(s);
+  ASSERT_GT(want.norm(), 1e-3);
+  for (bool state : {true, false}) {
+    DreDesign ds = d;
+    ds.state_feedback = state;
+    DreRegulatorController c(ds, 4, 10.0, 10.0);
+    c.configure();
+    c.activate();
+    c.update(in, out);  // speed 0: the first grid speed's gains
+    double err = 0.0;
+    for (int i = 0; i < 4; ++i) err = std::max(err, std::abs(out.command_V[static_cast<std::size_t>(i)] - want[i]));
+    if (state) {
+      EXPECT_LT(err, 1e-12 * want.norm()) << "state feedback: " << err;
+      test::AllocationCounter counter;
+      for (std::int64_t k = 1; k < 200; ++k) {
+        in.step = k;
+        in.speed_rad_s = (2000.0 + 10.0 * static_cast<double>(k)) * kRpm;
+        c.update(in, out);
+      }
+      EXPECT_EQ(counter.count(), 0);
+      in.step = 0;
+      in.speed_rad_s = 0.0;
+    } else {
+      EXPECT_GT(err, 1e-3 * want.norm()) << "output feedback must not see the truth";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace amb::control
