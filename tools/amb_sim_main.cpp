@@ -51,9 +51,10 @@ nlohmann::json run_one(const amb::experiment::Experiment& exp, const std::filesy
     extras.summary_extra["state_feedback"] = {{"exosystem_residual", outcome.truth_exosystem_residual},
                                               {"gravity_residual", outcome.truth_gravity_residual}};
     if (progress) {
-      spdlog::info("state feedback on the plant's truth: unbalance as bearing-plane forces to {:.2e}, gravity "
-                   "as an input disturbance to {:.2e} (relative residuals)",
-                   outcome.truth_exosystem_residual, outcome.truth_gravity_residual);
+      spdlog::info(
+          "state feedback on the plant's truth: unbalance as bearing-plane forces to {:.2e}, gravity "
+          "as an input disturbance to {:.2e} (relative residuals)",
+          outcome.truth_exosystem_residual, outcome.truth_gravity_residual);
     }
   }
   return amb::monitor::write_run_folder((out / "log.h5").string(), out.string(), extras);

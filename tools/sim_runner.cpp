@@ -51,7 +51,8 @@ class StateFeedbackTruth {
   /// The truth of step k (the plant at t_k, `held_V` over the interval before). Real-time safe.
   void record(std::int64_t k, const ChannelVector& held_V) noexcept {
     plant_->model().unbalance_forces(plant_->state(), forces_);
-    const std::span<const double> t = map_->update(plant_->model().modal_state(plant_->state()), forces_, held_V);
+    const std::span<const double> t =
+        map_->update(plant_->model().modal_state(plant_->state()), forces_, held_V);
     const auto slot = static_cast<long>(k % ring_.cols());
     for (long i = 0; i < ring_.rows(); ++i) ring_(i, slot) = t[static_cast<std::size_t>(i)];
     ring_step_[static_cast<std::size_t>(slot)] = k;

@@ -17,8 +17,8 @@ struct SimOutcome {
   double wall_s = 0.0;
   bool landed = false;             // the rig's landing finished ([landing] enabled)
   std::string landing_reason = "none";
-  /// feedback = "state" (core/backend/rotor_design_truth.hpp): how exactly the unbalance maps to bearing-plane
-  /// forces and the gravity to an input disturbance (relative residuals); -1: output feedback.
+  /// feedback = "state" (core/backend/rotor_design_truth.hpp): how exactly the unbalance maps to
+  /// bearing-plane forces and the gravity to an input disturbance (relative residuals); -1: output feedback.
   double truth_exosystem_residual = -1.0;
   double truth_gravity_residual = -1.0;
 };

@@ -12,14 +12,14 @@
 //            x_d[0] = -A_gd^{-1} B_gd C_sensor x_m[0]
 //   w[k]   = E f[k]            f the plant's unbalance forces (x, y per plane), E such that B_bearing E and
 //            B_unb have the same rigid-body modal forces (the same resultant force and moment: the lever
-//            rule); the bending modes' part of the unbalance is left out (exosystem_residual()). Exact (E = I,
-//            residual 0) for unbalance at the bearing planes. A least-squares fit over all 20 modal forces
+//            rule); the bending modes' part of the unbalance is left out (exosystem_residual()). Exact (E =
+//            I, residual 0) for unbalance at the bearing planes. A least-squares fit over all 20 modal forces
 //            was tried first: the bending modes dominate it and it kept 11 % and 8 % of a disk's force
 //            where the lever rule puts 80 % and 20 %, so it is not used.
 //   d      = the gravity as an equivalent input disturbance (constant), on the same rigid-body rows
 //
-// On the linear design model x_d[k] is exactly the model's (tests/backend/rotor_design_truth_test.cpp); on the
-// plant the unbalance and gravity act on x_m inside a sample, which the step above leaves out of x_d (of
+// On the linear design model x_d[k] is exactly the model's (tests/backend/rotor_design_truth_test.cpp); on
+// the plant the unbalance and gravity act on x_m inside a sample, which the step above leaves out of x_d (of
 // order Ts^2 of the forces' displacement).
 //
 //   | matrix        | rows | cols |

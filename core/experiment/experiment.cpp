@@ -278,7 +278,8 @@ Experiment load_experiment(const std::filesystem::path& file,
         g.fail("anti_stable", "\"bounded\"", "applies to method = \"dre\", \"frozen\" or \"table\"");
       reg.feedback = g.string("feedback", defaults.feedback, {"output", "state"});
       if (reg.feedback == "state" && (reg.method == "constant" || e.rig != "rotor"))
-        g.fail("feedback", "\"state\"", "applies to the rotor with method = \"dre\", \"frozen\" or \"table\"");
+        g.fail("feedback", "\"state\"",
+               "applies to the rotor with method = \"dre\", \"frozen\" or \"table\"");
       g.finish();
       c.put_table("regulator", g.resolved());
     }
@@ -462,9 +463,10 @@ Experiment load_experiment(const std::filesystem::path& file,
 
 void refuse_state_feedback(const Experiment& e, const std::string& process) {
   if (e.controller.regulator.enabled && e.controller.regulator.feedback == "state") {
-    throw ConfigError(e.file.string() + ": controller.regulator.feedback = \"state\": feeds the controller the "
-                      "plant's truth, which only amb-sim has; " + process +
-                      " runs output feedback (feedback = \"output\")");
+    throw ConfigError(e.file.string() +
+                      ": controller.regulator.feedback = \"state\": feeds the controller the "
+                      "plant's truth, which only amb-sim has; " +
+                      process + " runs output feedback (feedback = \"output\")");
   }
 }
 

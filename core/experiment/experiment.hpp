@@ -18,9 +18,9 @@
 //                 [controller.regulator] target = "displacement" | "force" | "voltage", design_speed_rpm,
 //                 on_at_s, ramp_s, exosystem_noise, method = "constant" | "dre" | "frozen" | "table",
 //                 min_speed_rpm, max_speed_rpm, table_step_rpm, min_decay_rad_s, anti_stable, feedback =
-//                 "output" | "state" (the unbalance regulator: tpf on the rotor, lqg on the beam; "state": the
-//                 rotor's truth instead of the observer's estimate, amb-sim only); output_weight, input_weight,
-//                 integral_weight, process_noise, sensor_noise (rotor lqg)
+//                 "output" | "state" (the unbalance regulator: tpf on the rotor, lqg on the beam; "state":
+//                 the rotor's truth instead of the observer's estimate, amb-sim only); output_weight,
+//                 input_weight, integral_weight, process_noise, sensor_noise (rotor lqg)
 //   [link]        the cable (core/link/link_config.hpp)
 //   [dds]         shore_domain, subsea_domain, qos_file, partition, discovery (multi-host),
 //                 security_dir (DDS Security)

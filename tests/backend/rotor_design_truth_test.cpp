@@ -91,8 +91,10 @@ TEST(RotorDesignTruthTest, UnbalanceAtTheBearingPlanesIsTheExosystemExactly) {
     }
   }
   EXPECT_GT(td.exosystem_residual(), 1e-3);
-  std::printf("unbalance on the disks as bearing-plane forces: relative residual (bending modes) %.3f, gravity %.3f; E =\n",
-              td.exosystem_residual(), td.gravity_residual());
+  std::printf(
+      "unbalance on the disks as bearing-plane forces: relative residual (bending modes) %.3f, gravity %.3f; "
+      "E =\n",
+      td.exosystem_residual(), td.gravity_residual());
   std::cout << E << "\n";
   const MatrixXd& Bb = models().B_bearing;
   // The forces map through E; the gravity's disturbance solves its normal equations.
@@ -127,15 +129,16 @@ TEST(RotorDesignTruthTest, UpdateAllocatesNothing) {
   truth.update({xm.data(), static_cast<std::size_t>(xm.size())}, f, u);
   test::AllocationCounter counter;
   double sum = 0.0;
-  for (int k = 0; k < 100; ++k) sum += truth.update({xm.data(), static_cast<std::size_t>(xm.size())}, f, u)[0];
+  for (int k = 0; k < 100; ++k)
+    sum += truth.update({xm.data(), static_cast<std::size_t>(xm.size())}, f, u)[0];
   EXPECT_EQ(counter.count(), 0u);
   EXPECT_NE(sum, 0.0);
 }
 
 TEST(RotorDesignTruthTest, WrongShapesAreRefused) {
   const RotorContinuousModel ode(models(), scenario_with_unbalance(0.4, 0.8));
-  EXPECT_THROW(RotorDesignTruth(models(), MatrixXd::Identity(20, 20), MatrixXd::Zero(20, 4), ode.unbalance_input(),
-                                ode.gravity_force(), 4),
+  EXPECT_THROW(RotorDesignTruth(models(), MatrixXd::Identity(20, 20), MatrixXd::Zero(20, 4),
+                                ode.unbalance_input(), ode.gravity_force(), 4),
                std::invalid_argument);
 }
 

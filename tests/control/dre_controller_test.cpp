@@ -504,7 +504,8 @@ TEST(DreBounded, StateFeedbackRunsOnTheTruthAndAllocatesNothing) {
     c.activate();
     c.update(in, out);  // speed 0: the first grid speed's gains
     double err = 0.0;
-    for (int i = 0; i < 4; ++i) err = std::max(err, std::abs(out.command_V[static_cast<std::size_t>(i)] - want[i]));
+    for (int i = 0; i < 4; ++i)
+      err = std::max(err, std::abs(out.command_V[static_cast<std::size_t>(i)] - want[i]));
     if (state) {
       EXPECT_LT(err, 1e-12 * want.norm()) << "state feedback: " << err;
       test::AllocationCounter counter;
