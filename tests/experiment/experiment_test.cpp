@@ -85,6 +85,24 @@ TEST(Regulator, TheDemoSwitchesTheForceRegulatorOnAtItsSpeed) {
   EXPECT_NE(resolved_toml(f).find("exosystem_noise"), std::string::npos);
 }
 
+// Only amb-sim has the plant's truth: amb-run and amb-shore refuse feedback = "state", naming the key, the
+// value and themselves; output feedback passes.
+TEST(Regulator, StateFeedbackIsRefusedWhereThereIsNoTruth) {
+  const Experiment e = load_experiment("configs/experiments/rotor_dre_sweep_state.toml");
+  EXPECT_EQ(e.controller.regulator.feedback, "state");
+  try {
+    refuse_state_feedback(e, "amb-shore");
+    ADD_FAILURE() << "expected a ConfigError";
+  } catch (const ConfigError& x) {
+    const std::string what = x.what();
+    EXPECT_NE(what.find("controller.regulator.feedback = \"state\""), std::string::npos) << what;
+    EXPECT_NE(what.find("amb-shore"), std::string::npos) << what;
+  }
+  const Experiment o = load_experiment("configs/experiments/rotor_dre_sweep.toml");
+  EXPECT_EQ(o.controller.regulator.feedback, "output");
+  EXPECT_NO_THROW(refuse_state_feedback(o, "amb-shore"));
+}
+
 TEST(Predictor, TheFullPredictorExperimentLoadsAndABadPredictorNamesTheKey) {
   const Experiment e = load_experiment("configs/experiments/rotor_levitation_tpf_full_20ts.toml");
   EXPECT_EQ(e.loop_steps, 20);
@@ -271,6 +289,11 @@ TEST(Ranges, ANumberOutsideItsRangeIsRefusedNamingTheKeyTheValueAndTheRange) {
        {"controller.regulator.anti_stable = \"ignored\"", "stabilized"}},
       {"rotor_dre_sweep.toml", "method = \"dre\"", "method = \"constant\"",
        {"controller.regulator.anti_stable", "applies to method = \"dre\""}},
+      // State feedback on the plant's truth: the rotor's time-varying regulators only.
+      {"rotor_dre_sweep_state.toml", "\nfeedback = \"state\"", "\nfeedback = \"truth\"",
+       {"controller.regulator.feedback = \"truth\"", "output"}},
+      {"beam_dre_980rpm.toml", "method = \"dre\"", "method = \"dre\"\nfeedback = \"state\"",
+       {"controller.regulator.feedback = \"state\"", "applies to the rotor"}},
       {"rotor_lut_sweep.toml", "table_step_rpm = 500.0", "table_step_rpm = 1e308",
        {"controller.regulator.table_step_rpm = 1e+308", "max_speed_rpm"}},
       {"beam_regulation_685rpm.toml", "design_speed_rpm = 685.0", "design_speed_rpm = 1300",

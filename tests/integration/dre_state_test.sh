@@ -5,7 +5,8 @@
 # never switched on, regulator_never_on_short.toml): the controller on the plant's truth
 # ([controller.regulator] feedback = "state"), the 1X control voltage with the regulator at most 30 % of
 # without it per window and channel, both runs stable without touchdown. Then the state feedback refused
-# where there is no truth: amb-run (exit 2, naming the key and the value), and with method = "constant".
+# where there is no truth: amb-run and amb-shore (exit 2, naming the key and the value), and with method =
+# "constant".
 source "$(dirname "$0")/lib.sh"
 BIN=$1
 OUT=$(mktemp -d /tmp/amb_it_dre_state.XXXXXX)
@@ -39,6 +40,11 @@ PYEOF
 rc=$?
 [ $rc -eq 2 ] && grep -q 'controller.regulator.feedback = "state"' "$OUT/run.log" && grep -q "amb-run" "$OUT/run.log" \
   || { cat "$OUT/run.log"; fail "amb-run with feedback = \"state\": exit $rc"; }
+# Nor amb-shore, given the file directly.
+"$BIN/amb-shore" --config "$ROOT/configs/experiments/rotor_dre_sweep_state.toml" > "$OUT/shore.log" 2>&1
+rc=$?
+[ $rc -eq 2 ] && grep -q 'controller.regulator.feedback = "state"' "$OUT/shore.log" && grep -q "amb-shore" "$OUT/shore.log" \
+  || { cat "$OUT/shore.log"; fail "amb-shore with feedback = \"state\": exit $rc"; }
 # Nor with the constant-speed regulator (a method without the truth path).
 sed 's/^method = "dre"/method = "constant"/; s/^anti_stable = "bounded".*//' \
   "$ROOT/configs/experiments/rotor_dre_sweep_state.toml" > "$OUT/bad.toml"
