@@ -16,7 +16,11 @@ beam, the 1X tilt with the regulator over without (done when: at most 20 %, and 
 lift-off) and its largest tilt against the rail angle; and the unbalance's size (done when: without the
 regulator the largest tilt while 1200 rpm is held, beam_ramp_1200_none's hold_1200rpm, is 70-90 % of the
 rail angle, figure 6.12, with no rail touched after the lift-off). 1X is fitted at the keyphasor angle of
-each sample (core/monitor/metrics.hpp), so it holds at varying speed.
+each sample (core/monitor/metrics.hpp), so it holds at varying speed. Table 5: state feedback against output feedback
+(the dissertation's figures 6.3-6.4 beside 6.5-6.6): the 1X control voltage with the differential regulator
+over without, per window, worst channel, with the controller on the plant's truth (rotor_dre_sweep_state over
+rotor_sweep_none_state; rotor_dre_7500rpm_state's regulator_on over its regulator_off) and on its observer's
+estimate (rotor_dre_sweep over rotor_sweep_none; rotor_dre_7500rpm).
 
 Exit status 0 when every done-when figure is met, 1 otherwise, 2 for bad arguments.
 """
@@ -42,7 +46,8 @@ RAIL_BAND = (0.70, 0.90)  # the unregulated beam's largest tilt at 1200 rpm, of 
 ROTOR_SWEEP = ["rotor_sweep_none", "rotor_dre_sweep", "rotor_dre_sweep_stabilized", "rotor_frozen_sweep",
                "rotor_lut_sweep"]
 ROTOR_REGULATED = ROTOR_SWEEP[1:]
-RUNS = ROTOR_SWEEP + ["rotor_dre_7500rpm", "beam_ramp_1200_none", "beam_dre_ramp_1200", "beam_updown_685_none",
+ROTOR_STATE = ["rotor_sweep_none_state", "rotor_dre_sweep_state", "rotor_dre_7500rpm_state"]
+RUNS = ROTOR_SWEEP + ROTOR_STATE + ["rotor_dre_7500rpm", "beam_ramp_1200_none", "beam_dre_ramp_1200", "beam_updown_685_none",
                       "beam_dre_updown_685", "beam_dre_980rpm", "beam_dre_685rpm"]
 BEAM_PAIRS = [("beam_dre_ramp_1200", "beam_ramp_1200_none"), ("beam_dre_updown_685", "beam_updown_685_none")]
 
@@ -184,6 +189,29 @@ def main():
         print(f"| {run} | hold_1200rpm, no regulator | - | {pct(peak)} (done when "
               f"{pct(RAIL_BAND[0])}-{pct(RAIL_BAND[1])}) | {'ok' if good else 'NOT MET'} "
               f"(touchdowns after lift-off {td}) |")
+    pairs = {"state": ("rotor_dre_sweep_state", "rotor_sweep_none_state"), "output": ("rotor_dre_sweep", "rotor_sweep_none")}
+    if all(r in s for p in pairs.values() for r in p):
+        print("\nTable 5: state feedback (the plant's truth, figure 6.3) vs output feedback (the observer, figure 6.5): "
+              "1X control voltage with the DRE over without, worst channel\n")
+        print("| window | state feedback: with / without | output feedback: with / without | "
+              "state: without (V, worst channel) | output: without (V) |")
+        print("|---|---|---|---|---|")
+        for w in s["rotor_sweep_none_state"]["windows"]:
+            lab = w["label"]
+            if not w["judged"]:
+                continue
+            row = {k: max(ratios(s[run], s[base], lab, "ctl_1x_V")) for k, (run, base) in pairs.items()}
+            without = {k: max(c["ctl_1x_V"] for c in window(s[base], lab)["channels"].values())
+                       for k, (run, base) in pairs.items()}
+            figures.setdefault("state_vs_output", {})[lab] = {"state": row["state"], "output": row["output"]}
+            print(f"| {lab} | {pct(row['state'])} | {pct(row['output'])} | {without['state']:.4g} | "
+                  f"{without['output']:.4g} |")
+    for run in ("rotor_dre_7500rpm_state", "rotor_dre_7500rpm"):
+        if run in s and s[run]["regulation"]:
+            worst = max(c["ctl_1x_V_ratio"] for c in s[run]["regulation"]["channels"].values())
+            figures.setdefault("state_vs_output_7500rpm", {})[run] = worst
+            print(f"| 7500 rpm, {run}: regulator_on / regulator_off | "
+                  f"{pct(worst) if run.endswith('_state') else '-'} | {pct(worst) if not run.endswith('_state') else '-'} | | |")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(figures, f, indent=1)
