@@ -38,7 +38,7 @@ struct ControllerInput {
   /// amb::msg::kRigMode* of that interval (0: the shore's commands).
   std::uint32_t rig_mode = 0;
   /// The plant's truth at this sample as the controller's design state [x; w; d], or empty. Only amb-sim
-  /// fills it ([controller.regulator] feedback = "state", tools/rotor_design_truth.hpp); it points into the
+  /// fills it ([controller.regulator] feedback = "state", core/backend/rotor_design_truth.hpp); it points into the
   /// caller's buffer, valid for the update() call.
   std::span<const double> design_truth;
 };

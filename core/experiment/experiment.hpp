@@ -117,7 +117,7 @@ struct ControllerSettings {
     // builds) or "bounded" (no K_r: their bounded solution at the measured speed, e = 0 at constant speed).
     std::string anti_stable = "stabilized";
     // "output": the observer's estimate of [x; w; d] (what amb-shore runs); "state": the rotor plant's truth
-    // mapped to the design model's state (tools/rotor_design_truth.hpp), which only amb-sim has (dre,
+    // mapped to the design model's state (core/backend/rotor_design_truth.hpp), which only amb-sim has (dre,
     // frozen and table on the rotor; the comparison of the dissertation's figures 6.3-6.4).
     std::string feedback = "output";
   } regulator;
