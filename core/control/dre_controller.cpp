@@ -140,19 +140,21 @@ void DreRegulatorController::update(const ControllerInput& in, ControllerOutput&
   bool rejected = false;
   const std::uint32_t missing = io_.read_sensors(in, d_.notch, sensor_limit_V_, y_, rejected);
   out.input_rejected = rejected;
-  e_ = y_;
-  e_.noalias() -= d_.C * xp_;
-  for (int i = 0; i < p; ++i)
-    if ((missing >> i) & 1u) e_[i] = 0.0;
-  xf_ = xp_;
-  xf_.noalias() += M_.topRows(n) * e_;
-  wf_ = wp_;
-  wf_.noalias() += M_.bottomRows(wf_.size()) * e_;
   if (d_.state_feedback && static_cast<long>(in.design_truth.size()) == n + wf_.size()) {
-    // State feedback: the plant's truth in place of the estimate (the observer then predicts from it).
+    // State feedback: the plant's truth in place of the estimate (the observer then predicts from it), so
+    // the observer's correction is not computed at all.
     const Eigen::Map<const Eigen::VectorXd> truth(in.design_truth.data(), n + wf_.size());
     xf_ = truth.head(n);
     wf_ = truth.tail(wf_.size());
+  } else {
+    e_ = y_;
+    e_.noalias() -= d_.C * xp_;
+    for (int i = 0; i < p; ++i)
+      if ((missing >> i) & 1u) e_[i] = 0.0;
+    xf_ = xp_;
+    xf_.noalias() += M_.topRows(n) * e_;
+    wf_ = wp_;
+    wf_.noalias() += M_.bottomRows(wf_.size()) * e_;
   }
 
   // The DRE: Pi_beta(t_k) in the modes of F.
