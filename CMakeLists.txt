@@ -47,6 +47,7 @@ find_library(SLICOT_LIB slicot REQUIRED)
 find_library(SDPA_LIB sdpa REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
 find_package(ZLIB REQUIRED)  # crc32 of the UDP hardware frames (core/hardware/udp_frame.cpp)
+find_package(NLopt REQUIRED)  # Nelder-Mead for `amb-design fallback` (tools/design_fallback.cpp)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(COMEDI REQUIRED IMPORTED_TARGET comedilib)  # the DAQ backend (core/hardware/comedi_*)
 

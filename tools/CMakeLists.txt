@@ -17,9 +17,9 @@ add_executable(amb-discovery-server amb_discovery_server_main.cpp)
 target_link_libraries(amb-discovery-server PRIVATE amb_dds CLI11::CLI11 spdlog::spdlog amb_warnings)
 
 add_executable(amb-design amb_design_main.cpp design_model.cpp design_tpf.cpp design_margin.cpp
-  design_regulator.cpp)
-target_link_libraries(amb-design PRIVATE amb_rotor amb_design amb_tpf amb_monitor amb_tools_common CLI11::CLI11
-                      spdlog::spdlog)
+  design_regulator.cpp design_fallback.cpp)
+target_link_libraries(amb-design PRIVATE amb_rotor amb_design amb_tpf amb_monitor amb_safety amb_tools_common
+                      CLI11::CLI11 spdlog::spdlog NLopt::nlopt)
 
 # The UDP I/O board emulator for [hardware] kind = "udp_io" (core/hardware/io_board.hpp).
 add_executable(amb-io-sim amb_io_sim_main.cpp)

@@ -3,11 +3,14 @@
 //   amb-design tpf --model design.mat --out tpf.mat       TPF by LMI path-following (dissertation 5.1.1)
 //   amb-design margin --experiment X.toml | --tpf tpf.mat  exact delay margins (tools/design_margin.hpp)
 //   amb-design regulator --experiment X.toml --out r.mat  the unbalance regulator (tools/design_regulator.hpp)
+//   amb-design fallback --rig-file R.toml [--from R0.toml]  the rig's fallback gains at its rate
+//                                                            (tools/design_fallback.hpp)
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 
 #include "core/util/error.hpp"
+#include "tools/design_fallback.hpp"
 #include "tools/design_margin.hpp"
 #include "tools/design_model.hpp"
 #include "tools/design_regulator.hpp"
@@ -55,6 +58,12 @@ int main(int argc, char** argv) {
       "regulator", "unbalance regulator of an experiment's [controller.regulator] (sections 4.2, 5.2)");
   regulator_cmd->add_option("--experiment", regulator_experiment, "experiment file")->required();
   regulator_cmd->add_option("--out", regulator_out, "output .mat (Pi, Gam, M, Kx, Kw, ...)")->required();
+  amb::tools::FallbackDesignOptions fallback;
+  auto* fallback_cmd = app.add_subcommand("fallback", "the rig's local fallback gains at its rig file's sample rate");
+  fallback_cmd->add_option("--rig-file", fallback.rig_file, "the rig file (its sample_rate_hz)")->required();
+  fallback_cmd->add_option("--from", fallback.start_from, "start from this rig file's [fallback] (default: its own)");
+  fallback_cmd->add_option("--max-evaluations", fallback.max_evaluations, "closed-loop evaluations at most")
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -66,6 +75,7 @@ int main(int argc, char** argv) {
     if (*tpf_cmd) return amb::tools::design_tpf(model, out_mat, tpf);
     if (*margin_cmd) return amb::tools::design_margin(margin);
     if (*regulator_cmd) return amb::tools::design_regulator(regulator_experiment, regulator_out);
+    if (*fallback_cmd) return amb::tools::design_fallback(fallback);
   } catch (const amb::ConfigError& e) {
     spdlog::error("{}", e.what());
     return amb::kExitBadInput;

@@ -84,6 +84,8 @@ nlohmann::json check_host(const amb::experiment::Experiment& exp, const fs::path
   o.rate_hz = 1.0 / exp.sample_time_s;
   if (const auto it = exp.run.placement.find("rig"); it != exp.run.placement.end() && it->second.priority > 0)
     o.priority = it->second.priority;
+  if (const auto it = exp.run.placement.find("rig"); it != exp.run.placement.end())
+    o.idle_latency_us = it->second.idle_latency_us;  // the probe sees the host as the rig will
   spdlog::info("host check: probing this host for {:.1f} s at {:.0f} Hz before the run", o.seconds, o.rate_hz);
   const amb::HostProbe p = amb::probe_host(o);
   for (std::istringstream lines(amb::tools::describe_host_probe(p)); !lines.eof();) {

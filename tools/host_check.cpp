@@ -34,6 +34,8 @@ nlohmann::json host_probe_json(const HostProbe& p) {
           {"preemption", p.preemption},
           {"preemption_source", p.preemption_source},
           {"steal_s", p.steal_s},
+          {"idle", p.idle},
+          {"idle_latency_limit_us", p.idle_latency_limit_us},
           {"cpus", cpus},
           {"worst_behind_schedule_fraction", p.worst_behind_fraction()},
           {"needed_jitter_budget_steps", p.needed_jitter_budget_steps()},
@@ -46,6 +48,11 @@ std::string describe_host_probe(const HostProbe& p) {
   std::snprintf(line, sizeof line, "host check: a bare periodic thread per CPU at %.0f Hz for %.1f s (kernel preemption: %s, from %s; steal %.3f s)\n",
                 p.options.rate_hz, p.options.seconds, p.preemption.c_str(), p.preemption_source.c_str(), p.steal_s);
   o << line;
+  o << "  idle CPUs: " << p.idle << "; the kernel's CPU latency limit "
+    << (p.idle_latency_limit_us < 0 ? std::string("not readable")
+        : p.idle_latency_limit_us >= 2000000000L ? std::string("none (idle CPUs may halt)")
+                                                  : std::to_string(p.idle_latency_limit_us) + " us")
+    << "\n";
   for (const HostProbeCpu& c : p.cpus) {
     const double n = static_cast<double>(c.wake.count());
     std::snprintf(line, sizeof line,
@@ -70,6 +77,50 @@ std::string describe_host_probe(const HostProbe& p) {
     o << "  the kernel does not preempt a task inside a system call (preemption \"" << p.preemption
       << "\"): a real-time thread waits for it, whatever its priority; boot with preempt=full (or a PREEMPT_RT "
          "kernel) for real time\n";
+  return o.str();
+}
+
+nlohmann::json interruption_probe_json(const InterruptionProbe& p) {
+  nlohmann::json cpus = nlohmann::json::array();
+  for (const InterruptionProbeCpu& c : p.cpus) {
+    const bool any = c.gaps.count() > 0;
+    cpus.push_back({{"cpu", c.cpu},
+                    {"seconds", c.seconds},
+                    {"gaps", c.gaps.count()},
+                    {"gaps_per_s", static_cast<double>(c.gaps.count()) / c.seconds},
+                    {"lost_fraction", s(c.lost_ns) / c.seconds},
+                    {"gap_p50_s", any ? s(c.gaps.quantile_ns(0.5)) : 0.0},
+                    {"gap_p99_s", any ? s(c.gaps.quantile_ns(0.99)) : 0.0},
+                    {"gap_max_s", any ? s(c.gaps.max_ns()) : 0.0},
+                    {"over_100us", c.over_100us},
+                    {"over_100us_recurrence_s", s(c.recurrence_ns)}});
+  }
+  return {{"threshold_s", s(p.threshold_ns)}, {"cpus", cpus}};
+}
+
+std::string describe_interruption_probe(const InterruptionProbe& p) {
+  std::ostringstream o;
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "interruptions: a busy thread per CPU (SCHED_OTHER) reading the clock; a gap over %.0f us is "
+                "time the CPU was taken from it (interrupts, kernel threads, other tasks, the hypervisor)\n",
+                1e6 * s(p.threshold_ns));
+  o << line;
+  for (const InterruptionProbeCpu& c : p.cpus) {
+    const bool any = c.gaps.count() > 0;
+    std::snprintf(line, sizeof line,
+                  "  cpu %d: %.0f gaps per s, %.2f %% of the time lost; gap p50 %.1f us, p99 %.1f us, max %.2f ms; "
+                  "%llu over 100 us",
+                  c.cpu, static_cast<double>(c.gaps.count()) / c.seconds, 100.0 * s(c.lost_ns) / c.seconds,
+                  any ? 1e6 * s(c.gaps.quantile_ns(0.5)) : 0.0, any ? 1e6 * s(c.gaps.quantile_ns(0.99)) : 0.0,
+                  any ? 1e3 * s(c.gaps.max_ns()) : 0.0, static_cast<unsigned long long>(c.over_100us));
+    o << line;
+    if (c.recurrence_ns > 0) {
+      std::snprintf(line, sizeof line, ", recurring every %.2f ms (median)", 1e3 * s(c.recurrence_ns));
+      o << line;
+    }
+    o << "\n";
+  }
   return o.str();
 }
 

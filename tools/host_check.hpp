@@ -8,12 +8,20 @@
 
 namespace amb::tools {
 
-/// {rate_hz, seconds, priority, kernel, preemption, preemption_source, steal_s, cpus: [{cpu, fifo, wakes,
+/// {rate_hz, seconds, priority, kernel, preemption, preemption_source, steal_s, idle, idle_latency_limit_us,
+/// cpus: [{cpu, fifo, wakes,
 /// wake_p50_s, wake_p99_s, wake_p999_s, wake_max_s, behind_schedule, behind_schedule_fraction, over_1ms,
 /// over_3ms, over_10ms}], worst_behind_schedule_fraction, needed_jitter_budget_steps, sustains_999}.
 nlohmann::json host_probe_json(const HostProbe& p);
 
 /// A few lines: per CPU the wake-up latency and the misses, then the verdict and the budget.
 std::string describe_host_probe(const HostProbe& p);
+
+/// {threshold_s, cpus: [{cpu, seconds, gaps, gaps_per_s, lost_fraction, gap_p50_s, gap_p99_s, gap_max_s,
+/// over_100us, over_100us_recurrence_s}]}.
+nlohmann::json interruption_probe_json(const InterruptionProbe& p);
+
+/// Per CPU: how often and how long a busy thread lost its CPU, and how often the long losses recur.
+std::string describe_interruption_probe(const InterruptionProbe& p);
 
 }  // namespace amb::tools

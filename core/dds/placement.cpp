@@ -6,6 +6,9 @@
 #include <sys/prctl.h>
 
 #include <cstring>
+#include <memory>
+
+#include "core/util/cpu_idle_latency.hpp"
 
 namespace amb::dds {
 
@@ -54,6 +57,12 @@ std::string place_process(const experiment::Experiment& e, const std::string& pr
       what = "every CPU";
     }
     prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+    if (p->idle_latency_us >= 0) {
+      // Held for the process's life: the kernel drops the request when the process exits or dies.
+      static std::unique_ptr<CpuIdleLatencyRequest> idle;
+      idle = std::make_unique<CpuIdleLatencyRequest>(p->idle_latency_us);
+      what += "; " + idle->describe();
+    }
     what += "; Fast DDS and service threads " + set_policy(*p, p->dds_priority);
     if (p->policy != "other") {
       what += mlockall(MCL_CURRENT) == 0 ? "; memory locked"

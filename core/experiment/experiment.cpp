@@ -429,6 +429,9 @@ Experiment load_experiment(const std::filesystem::path& file,
                "policy = \"" + pc.policy + "\" needs priorities in 1..98");
       if (!rt && (pc.priority != 0 || pc.dds_priority != 0))
         p.fail("priority", std::to_string(pc.priority), "policy = \"other\" takes no priority");
+      if (p.has("idle_latency_us"))
+        pc.idle_latency_us =
+            static_cast<int>(p.integer("idle_latency_us", std::nullopt, config::in_range(0, 1'000'000)));
       p.finish();
       placement_resolved.insert_or_assign(process, p.resolved());
       e.run.placement[process] = pc;

@@ -35,7 +35,7 @@
 //   [run] host_check_s = 5: realtime only, amb-run probes the host at the rig's rate first (host_check.json)
 //   [hardware]    kind = "simulated" | "udp_io" | "comedi": what amb-rig drives (hardware_settings.hpp)
 //   [run.placement.<rig|shore|link|monitor>]  cpus = [1], policy = "other" | "fifo" | "rr", priority,
-//                 dds_priority: where amb-run's processes run and at which scheduling
+//                 dds_priority, idle_latency_us: where amb-run's processes run and at which scheduling
 #include <toml++/toml.h>
 
 #include <cmath>
@@ -132,6 +132,9 @@ struct Placement {
   std::string policy = "other";  // "other" | "fifo" | "rr"
   int priority = 0;              // the loop thread, 1..98 for fifo / rr
   int dds_priority = 0;          // Fast DDS's threads, the log publisher and housekeeping; below priority
+  // The longest wake-up from a CPU idle state the process accepts while it runs, in us (PM QoS,
+  // core/util/cpu_idle_latency.hpp); 0: idle CPUs poll. -1 (absent): no request.
+  int idle_latency_us = -1;
 };
 
 /// [safety]: what the rig does when the shore's commands stop being valid (core/safety/rig_supervisor.hpp).

@@ -1,5 +1,7 @@
 #include "core/util/host_probe.hpp"
 
+#include "core/util/cpu_idle_latency.hpp"
+
 #include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
@@ -69,7 +71,70 @@ void run_cpu(HostProbeCpu& out, const HostProbeOptions& o) {
   }
 }
 
+void run_busy(InterruptionProbeCpu& out, std::int64_t threshold_ns) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(out.cpu, &set);
+  pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+  std::vector<std::int64_t> big;  // when each gap over 100 us began
+  big.reserve(65536);
+  const std::int64_t start = monotonic_ns();
+  const std::int64_t end = start + static_cast<std::int64_t>(std::llround(out.seconds * 1e9));
+  for (std::int64_t prev = start; prev < end;) {
+    const std::int64_t now = monotonic_ns();
+    const std::int64_t gap = now - prev;
+    if (gap > threshold_ns) {
+      out.gaps.record(gap);
+      out.lost_ns += gap;
+      if (gap > 100'000) {
+        ++out.over_100us;
+        if (big.size() < big.capacity()) big.push_back(prev);
+      }
+    }
+    prev = now;
+  }
+  if (big.size() >= 3) {
+    std::vector<std::int64_t> between(big.size() - 1);
+    for (std::size_t i = 1; i < big.size(); ++i) between[i - 1] = big[i] - big[i - 1];
+    std::nth_element(between.begin(), between.begin() + static_cast<std::ptrdiff_t>(between.size() / 2),
+                     between.end());
+    out.recurrence_ns = between[between.size() / 2];
+  }
+}
+
+std::vector<int> cpus_or_all(const std::vector<int>& cpus) {
+  if (!cpus.empty()) return cpus;
+  std::vector<int> all;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  sched_getaffinity(0, sizeof set, &set);
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &set)) all.push_back(c);
+  return all;
+}
+
 }  // namespace
+
+InterruptionProbe probe_interruptions(double seconds, const std::vector<int>& cpus, std::int64_t threshold_ns) {
+  if (!(seconds >= 0.05 && seconds <= 60.0))
+    throw std::invalid_argument("interruption seconds = " + std::to_string(seconds) + ": must be in [0.05, 60]");
+  if (threshold_ns < 1'000 || threshold_ns > 1'000'000)
+    throw std::invalid_argument("interruption threshold = " + std::to_string(threshold_ns) +
+                                " ns: must be in [1000, 1000000]");
+  InterruptionProbe out;
+  out.threshold_ns = threshold_ns;
+  for (int c : cpus_or_all(cpus)) {
+    InterruptionProbeCpu cpu;
+    cpu.cpu = c;
+    cpu.seconds = seconds;
+    out.cpus.push_back(cpu);
+  }
+  std::vector<std::thread> threads;
+  threads.reserve(out.cpus.size());
+  for (InterruptionProbeCpu& c : out.cpus) threads.emplace_back(run_busy, std::ref(c), threshold_ns);
+  for (std::thread& t : threads) t.join();
+  return out;
+}
 
 void read_preemption_model(std::string& model, std::string& source) {
   const std::string version = first_line("/proc/sys/kernel/version");
@@ -142,18 +207,14 @@ HostProbe probe_host(const HostProbeOptions& options) {
     throw std::invalid_argument("priority = " + std::to_string(options.priority) + ": must be in [1, 98]");
   HostProbe out;
   out.options = options;
-  std::vector<int> cpus = options.cpus;
-  if (cpus.empty()) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    sched_getaffinity(0, sizeof set, &set);
-    for (int c = 0; c < CPU_SETSIZE; ++c)
-      if (CPU_ISSET(c, &set)) cpus.push_back(c);
-  }
+  const std::vector<int> cpus = cpus_or_all(options.cpus);
   out.cpus.resize(cpus.size());
   for (std::size_t i = 0; i < cpus.size(); ++i) out.cpus[i].cpu = cpus[i];
   out.kernel = first_line("/proc/sys/kernel/osrelease") + " " + first_line("/proc/sys/kernel/version");
   read_preemption_model(out.preemption, out.preemption_source);
+  const CpuIdleLatencyRequest idle(options.idle_latency_us);
+  out.idle = idle.describe();
+  out.idle_latency_limit_us = current_cpu_idle_latency_us();
   const double steal0 = steal_s();
   std::vector<std::thread> threads;
   threads.reserve(out.cpus.size());

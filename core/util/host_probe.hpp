@@ -8,7 +8,8 @@
 //   p.cpus[0].wake.quantile_ns(0.999);   // the host's p99.9 wake-up latency on CPU 0
 //   p.needed_jitter_budget_steps();      // samples of playout buffer that cover it
 //
-// Also read: the hypervisor's steal time over the probe (/proc/stat) and the kernel's preemption model
+// With options.idle_latency_us the probe holds that PM QoS request while it runs, so it measures the host
+// as a run with the same placement key sees it. Also read: the hypervisor's steal time over the probe (/proc/stat) and the kernel's preemption model
 // (PREEMPT_RT, or PREEMPT_DYNAMIC's mode from debugfs or the kernel log). A kernel that does not preempt
 // a task inside a system call ("none") makes a real-time thread wait for it: stalls of milliseconds under
 // load, whatever the thread's priority. Used by amb-hostcheck and by amb-run (`[run] host_check_s`).
@@ -26,6 +27,9 @@ struct HostProbeOptions {
   double rate_hz = 6000.0;
   int priority = 60;       // SCHED_FIFO priority of the probe threads (1..98)
   std::vector<int> cpus;   // empty: every CPU this process may run on
+  // Held during the probe (core/util/cpu_idle_latency.hpp), as a placement's idle_latency_us holds it
+  // during a run: 0 keeps idle CPUs polling. -1: no request of the probe's own.
+  int idle_latency_us = -1;
 };
 
 struct HostProbeCpu {
@@ -43,12 +47,39 @@ struct HostProbe {
   std::string kernel;               // /proc/sys/kernel/osrelease and version
   std::string preemption;           // "full", "voluntary", "none", "lazy", "rt" or "unknown"
   std::string preemption_source;    // where that came from
+  std::string idle;                 // the probe's idle latency request, as done (or why not)
+  long idle_latency_limit_us = -1;  // the kernel's CPU latency limit during the probe (-1: not readable)
 
   /// The largest fraction of wake-ups behind schedule over the CPUs.
   double worst_behind_fraction() const;
   /// ceil(worst p99.9 wake-up latency / period) + 1: the playout buffer that covers this host's own stalls.
   std::int64_t needed_jitter_budget_steps() const;
 };
+
+/// What takes a CPU away from a running thread: a busy thread per CPU (SCHED_OTHER, so the real-time throttle
+/// does not cut into it) reads the clock back to back, and every gap longer than `threshold_ns` between
+/// two readings is an interruption: an interrupt, a kernel thread, another task, or (in a VM) the
+/// hypervisor running something else on the physical core. A loop whose period is shorter than the longest
+/// recurring gap cannot keep its schedule, whatever its priority.
+struct InterruptionProbeCpu {
+  int cpu = 0;
+  double seconds = 0.0;
+  LatencyHistogram gaps;               // every gap longer than the threshold
+  std::int64_t lost_ns = 0;            // their sum
+  std::int64_t recurrence_ns = 0;      // the median time between two gaps over 100 us (0: fewer than 3)
+  std::uint64_t over_100us = 0;
+};
+
+struct InterruptionProbe {
+  std::int64_t threshold_ns = 0;
+  std::vector<InterruptionProbeCpu> cpus;
+};
+
+/// Busy for `seconds` on each CPU (every CPU of this process when `cpus` is empty), in parallel. Throws
+/// std::invalid_argument naming the option for seconds outside [0.05, 60] or a threshold outside
+/// [1 us, 1 ms].
+InterruptionProbe probe_interruptions(double seconds, const std::vector<int>& cpus,
+                                      std::int64_t threshold_ns = 5'000);
 
 /// Runs the probe (blocks for options.seconds). Throws std::invalid_argument naming the option for a rate or
 /// duration out of range (rate 1 Hz .. 100 kHz, 0.1 .. 3600 s).

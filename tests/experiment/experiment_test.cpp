@@ -174,6 +174,8 @@ TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
   EXPECT_EQ(e.run.placement.at("rig").policy, "fifo");
   EXPECT_EQ(e.run.placement.at("rig").priority, 50);
   EXPECT_EQ(e.run.placement.at("monitor").policy, "other");
+  EXPECT_EQ(e.run.placement.at("rig").idle_latency_us, 0);      // idle CPUs poll while the rig runs
+  EXPECT_EQ(e.run.placement.at("monitor").idle_latency_us, -1);  // absent: no request
 
   auto refused = [](const std::string& what, const std::string& key, const std::string& value) {
     EXPECT_NE(what.find(key), std::string::npos) << what;
@@ -192,6 +194,11 @@ TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
   refused(load_edited_demo_realtime("[run.placement.monitor]\npolicy = \"other\"",
                                     "[run.placement.monitor]\npolicy = \"other\"\npriority = 3"),
           "run.placement.monitor.priority", "3");
+  const std::string rig_idle = "priority = 50\ndds_priority = 55\nidle_latency_us = 0";
+  refused(load_edited_demo_realtime(rig_idle, "priority = 50\ndds_priority = 55\nidle_latency_us = -1"),
+          "run.placement.rig.idle_latency_us", "-1");
+  refused(load_edited_demo_realtime(rig_idle, "priority = 50\ndds_priority = 55\nidle_latency_us = 2000000"),
+          "run.placement.rig.idle_latency_us", "2000000");
 }
 
 TEST(LqgWeights, TheRotorLqgTakesItsWeightsFromTheConfig) {

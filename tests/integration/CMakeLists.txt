@@ -34,6 +34,10 @@ set_tests_properties(dre_beam_done_when PROPERTIES LABELS integration TIMEOUT 30
 add_test(NAME dre_state_feedback COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dre_state_test.sh ${_bin})
 set_tests_properties(dre_state_feedback PROPERTIES LABELS integration TIMEOUT 600)
 
+# `amb-design fallback`: the rig's fallback gains at another rate (NLopt's Nelder-Mead).
+add_test(NAME design_fallback COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/design_fallback_test.sh ${_bin})
+set_tests_properties(design_fallback PROPERTIES LABELS integration TIMEOUT 120)
+
 # Rig, link and shore in three network namespaces joined by veth pairs (skips without the privilege).
 add_test(NAME netns_three_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns_test.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(netns_three_hosts PROPERTIES SKIP_RETURN_CODE 77 LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)

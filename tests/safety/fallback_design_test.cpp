@@ -54,7 +54,8 @@ INSTANTIATE_TEST_SUITE_P(Rigs, ShippedRig,
                                            RigCase{"beam", "configs/rigs/beam_unbalanced.toml"},
                                            RigCase{"beam", "configs/rigs/beam_12khz_unbalanced.toml"},
                                            RigCase{"rotor", "configs/rigs/rotor.toml"},
-                                           RigCase{"rotor", "configs/rigs/rotor_6khz.toml"}));
+                                           RigCase{"rotor", "configs/rigs/rotor_6khz.toml"},
+                                           RigCase{"rotor", "configs/rigs/rotor_8khz.toml"}));
 
 TEST(FallbackDesign, GainsForAnotherRateDoNotHold) {
   // The 12 kHz rotor gains on the 6 kHz rig: the check above can fail.

@@ -3,7 +3,13 @@
 
 #include <gtest/gtest.h>
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <atomic>
+#include <chrono>
 #include <stdexcept>
+#include <thread>
 #include <string>
 
 namespace amb {
@@ -28,6 +34,46 @@ TEST(HostProbe, CountsEveryWakeUpOfEachCpuAskedFor) {
   EXPECT_FALSE(p.preemption.empty());
   EXPECT_FALSE(p.preemption_source.empty());
   EXPECT_GE(p.steal_s, 0.0);
+}
+
+TEST(InterruptionProbe, SeesTheCpuTakenByAnotherThread) {
+  // A second busy thread on the same CPU: the scheduler shares the CPU between the two, so the probe's
+  // thread loses about half of the time, in slices of milliseconds.
+  std::atomic<bool> stop{false};
+  std::thread rival([&stop] {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(0, &set);
+    pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+    while (!stop.load(std::memory_order_relaxed)) {
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const InterruptionProbe shared = probe_interruptions(0.5, {0});
+  stop = true;
+  rival.join();
+  ASSERT_EQ(shared.cpus.size(), 1u);
+  const InterruptionProbeCpu& c = shared.cpus[0];
+  EXPECT_EQ(c.cpu, 0);
+  EXPECT_GT(static_cast<double>(c.lost_ns), 0.2 * 0.5e9) << "the rival's share was not seen";
+  EXPECT_LE(static_cast<double>(c.lost_ns), 0.5e9 * 1.05);
+  EXPECT_GE(c.over_100us, 3u);
+  EXPECT_GT(c.recurrence_ns, 100'000);
+  EXPECT_GE(c.gaps.max_ns(), 100'000);
+  EXPECT_LE(c.over_100us, c.gaps.count());
+
+  try {
+    probe_interruptions(0.0, {0});
+    FAIL() << "0 s accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("interruption seconds = 0"), std::string::npos) << e.what();
+  }
+  try {
+    probe_interruptions(0.1, {0}, 10);
+    FAIL() << "a 10 ns threshold accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("interruption threshold = 10 ns"), std::string::npos) << e.what();
+  }
 }
 
 TEST(HostProbe, RefusesOptionsOutOfRangeByName) {
