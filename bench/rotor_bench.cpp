@@ -58,6 +58,18 @@ RotorScenario nonlinear_scenario(LinearSolverKind solver) {
   return sc;
 }
 
+// The PD loop every case closes around the plant: proportional and derivative on each sensor voltage.
+ChannelVector pd_command(const amb::plant::Measurement& m, double (&prev)[4]) {
+  ChannelVector u;
+  u.size = 4;
+  for (int c = 0; c < 4; ++c) {
+    const double y = m.sensor_V[c];
+    u[c] = -0.8 * y - 6e-4 * 12000.0 * (y - prev[c]);
+    prev[c] = y;
+  }
+  return u;
+}
+
 // One plant with its PD loop, stepped by the alternating comparison in main().
 struct Stepper {
   explicit Stepper(const RotorRigConfig& rig, LinearSolverKind solver)
@@ -66,14 +78,7 @@ struct Stepper {
   }
   void step() {
     model.measure(state, m);
-    ChannelVector u;
-    u.size = 4;
-    for (int c = 0; c < 4; ++c) {
-      const double y = m.sensor_V[c];
-      u[c] = -0.8 * y - 6e-4 * 12000.0 * (y - prev[c]);
-      prev[c] = y;
-    }
-    benchmark::DoNotOptimize(model.step(state, u));
+    benchmark::DoNotOptimize(model.step(state, pd_command(m, prev)));
   }
   RotorPlantModel model;
   RotorPlantState state;
@@ -96,16 +101,7 @@ void run_samples(benchmark::State& state, RotorScenario sc, Percentiles& out) {
   plant->configure();
   amb::plant::Measurement m;
   double prev[4] = {0, 0, 0, 0};
-  auto control = [&]() {
-    ChannelVector u;
-    u.size = 4;
-    for (int c = 0; c < 4; ++c) {
-      const double y = m.sensor_V[c];
-      u[c] = -0.8 * y - 6e-4 * 12000.0 * (y - prev[c]);
-      prev[c] = y;
-    }
-    return u;
-  };
+  auto control = [&]() { return pd_command(m, prev); };
   // Settle (levitation transient) before timing.
   for (int k = 0; k < 2000; ++k) {
     plant->measure(m);
