@@ -43,11 +43,15 @@ std::string first_line(const char* path) {
   return line;
 }
 
-void run_cpu(HostProbeCpu& out, const HostProbeOptions& o) {
+void pin_to(int cpu) {
   cpu_set_t set;
   CPU_ZERO(&set);
-  CPU_SET(out.cpu, &set);
+  CPU_SET(cpu, &set);
   pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+}
+
+void run_cpu(HostProbeCpu& out, const HostProbeOptions& o) {
+  pin_to(out.cpu);
   sched_param p{};
   p.sched_priority = o.priority;
   out.fifo = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) == 0;
@@ -72,10 +76,7 @@ void run_cpu(HostProbeCpu& out, const HostProbeOptions& o) {
 }
 
 void run_busy(InterruptionProbeCpu& out, std::int64_t threshold_ns) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(out.cpu, &set);
-  pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+  pin_to(out.cpu);
   std::vector<std::int64_t> big;  // when each gap over 100 us began
   big.reserve(65536);
   const std::int64_t start = monotonic_ns();
