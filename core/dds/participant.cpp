@@ -5,6 +5,7 @@
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
 #include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 
 #include <cstdlib>
 #include <mutex>
@@ -25,6 +26,24 @@ void load_qos_profiles(const std::string& qos_file) {
     throw std::runtime_error("cannot load the DDS QoS profile file " + qos_file);
   }
   loaded.insert(qos_file);
+}
+
+void keep_builtin_traffic_between_processes() {
+  // Two participants of one process that discover each other match their builtin endpoints too. With
+  // intraprocess delivery, Fast DDS 2.9.1 delivers one participant's liveliness (WLP) message into the
+  // other's reader on its event thread while holding its own discovery (PDP) mutex; when both event threads
+  // do so at once, each waits for the other's mutex for ever (an ABBA deadlock, eProsima/Fast-DDS pull
+  // request 3115 "Fixing deadlock in WLP"). It happens with [dds] discovery_server: the server ignores
+  // domains, so amb-link's, amb-monitor's and amb-run's subsea and shore participants discover each other
+  // (tests/integration/netns_test.sh discovery_server hung 2 runs in 12 that way; tests/dds/
+  // builtin_intraprocess_test.cpp deadlocks every time without this). Builtin traffic over the transport has
+  // no such path; user data keeps its intraprocess delivery.
+  using eprosima::fastrtps::xmlparser::XMLProfileManager;
+  auto settings = XMLProfileManager::library_settings();
+  if (settings.intraprocess_delivery == eprosima::fastrtps::INTRAPROCESS_FULL) {
+    settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_USER_DATA_ONLY;
+    XMLProfileManager::library_settings(settings);
+  }
 }
 
 eprosima::fastdds::rtps::RemoteServerList_t discovery_server_list(const std::string& ip_port) {
@@ -63,6 +82,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   if (std::getenv("AMB_FASTDDS_VERBOSE") != nullptr)
     eprosima::fastdds::dds::Log::SetVerbosity(eprosima::fastdds::dds::Log::Kind::Info);
   load_qos_profiles(options_.qos_file);
+  keep_builtin_traffic_between_processes();
   auto* factory = DomainParticipantFactory::get_instance();
   eprosima::fastdds::dds::DomainParticipantQos qos;
   if (options_.qos_file.empty() ||

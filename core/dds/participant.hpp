@@ -73,6 +73,10 @@ std::string effective_partition(const ParticipantOptions& options);
 
 /// Loads the XML profile file once per process (later calls with the same file do nothing).
 void load_qos_profiles(const std::string& qos_file);
+/// Builtin (discovery, liveliness) traffic between two participants of one process goes over the transport,
+/// not Fast DDS's intraprocess path, which can deadlock in Fast DDS 2.9.1 (participant.cpp). User data keeps
+/// its intraprocess delivery. Every Participant calls it before it is created.
+void keep_builtin_traffic_between_processes();
 
 class Participant {
  public:
