@@ -167,8 +167,8 @@ TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
   Experiment e;
   ASSERT_EQ(load_edited_demo_realtime("", "", &e), "");
   EXPECT_EQ(e.cable_loop_steps, 4);  // the demo's 117 km at 6 kHz
-  EXPECT_EQ(e.jitter_budget_steps, 10);
-  EXPECT_EQ(e.loop_steps, 14);  // what the controller is designed for and the rig's playout applies
+  EXPECT_EQ(e.jitter_budget_steps, 12);
+  EXPECT_EQ(e.loop_steps, 16);  // what the controller is designed for and the rig's playout applies
   ASSERT_EQ(e.run.placement.count("rig"), 1u);
   EXPECT_EQ(e.run.placement.at("rig").cpus, std::vector<int>{1});
   EXPECT_EQ(e.run.placement.at("rig").policy, "fifo");
@@ -182,10 +182,10 @@ TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
     EXPECT_NE(what.find(value), std::string::npos) << what;
   };
   refused(load_edited_demo_realtime("mode = \"realtime\"", "mode = \"lockstep\""),
-          "realtime.jitter_budget_steps", "10");
-  refused(load_edited_demo_realtime("jitter_budget_steps = 10", "jitter_budget_steps = 253"), "loop delay",
+          "realtime.jitter_budget_steps", "12");
+  refused(load_edited_demo_realtime("jitter_budget_steps = 12", "jitter_budget_steps = 253"), "loop delay",
           "256");
-  refused(load_edited_demo_realtime("jitter_budget_steps = 10", "jitter_budget_steps = -1"),
+  refused(load_edited_demo_realtime("jitter_budget_steps = 12", "jitter_budget_steps = -1"),
           "realtime.jitter_budget_steps", "-1");
   refused(load_edited_demo_realtime("cpus = [1]", "cpus = [-1]"), "run.placement.rig.cpus", "-1");
   refused(load_edited_demo_realtime("policy = \"fifo\"", "policy = \"deadline\""), "run.placement.rig.policy",
@@ -353,7 +353,7 @@ TEST(Ranges, ANumberOutsideItsRangeIsRefusedNamingTheKeyTheValueAndTheRange) {
       {"demo.toml", "[[windows]]", "[dds]\nshore_domain = 1000\n[[windows]]",
        {"dds.shore_domain = 1000", "must be in [0, 232]"}},
       // [realtime] and [run.placement]
-      {"demo_realtime.toml", "jitter_budget_steps = 10", "jitter_budget_steps = 1000000",
+      {"demo_realtime.toml", "jitter_budget_steps = 12", "jitter_budget_steps = 1000000",
        {"realtime.jitter_budget_steps = 1000000", "must be in [0, 255]"}},
       {"demo_realtime.toml", "cpus = [1]", "cpus = [1e308]", {"run.placement.rig.cpus[0] = 1e+308", "[0, 1023]"}},
       // The beam: its rails (0.013 rad), its ADC range, its motor's 1,200 rpm.
