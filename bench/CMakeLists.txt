@@ -32,7 +32,7 @@ target_link_libraries(dds_hop_bench PRIVATE amb_idl amb_util amb_dds fastrtps fa
 
 # The CPU a Deadline QoS would add to the control topics, against the profile as it is, in the same run.
 add_executable(dds_deadline_bench dds_deadline_bench.cpp)
-target_link_libraries(dds_deadline_bench PRIVATE amb_idl fastrtps fastcdr CLI11::CLI11 Threads::Threads amb_warnings)
+target_link_libraries(dds_deadline_bench PRIVATE amb_idl amb_dds fastrtps fastcdr CLI11::CLI11 Threads::Threads amb_warnings)
 
 # Link: realtime delay accuracy (|experienced - configured| p50/p99/max, 0.2/0.5/1 ms) and CPU use at
 # 12 kHz each way, against the real amb-link process (a plain command; see the file's header).

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "amb/idl/amb_typesPubSubTypes.h"
+#include "core/dds/participant.hpp"
 
 namespace fdds = eprosima::fastdds::dds;
 using eprosima::fastrtps::types::ReturnCode_t;
@@ -49,6 +50,7 @@ struct Result {
 /// One case: a writer participant and a reader participant of their own (domain `domain`), the profile's
 /// QoS with the deadline set when deadline_ms > 0; writes paced at rate_hz for `seconds`, each taken at once.
 Result run_case(int domain, double deadline_ms, double rate_hz, double seconds) {
+  amb::dds::keep_builtin_traffic_between_processes();  // the two participants of this process find each other
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos pq;
   if (factory->get_participant_qos_from_profile("amb_participant", pq) != ReturnCode_t::RETCODE_OK)

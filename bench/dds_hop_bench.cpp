@@ -62,6 +62,7 @@
 
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
+#include "core/dds/participant.hpp"
 #include "core/dds/security.hpp"
 #include "core/util/subprocess.hpp"
 
@@ -129,6 +130,7 @@ class DdsPeer {
   /// `security`: the identity of a kUdpSecure peer; `partition` overrides o.partition when not empty.
   DdsPeer(const Options& o, Transport transport, const std::string& name,
           const amb::dds::SecurityFiles& security = {}, const std::string& partition = "") {
+    amb::dds::keep_builtin_traffic_between_processes();  // as every amb::dds::Participant
     auto* factory = fdds::DomainParticipantFactory::get_instance();
     fdds::DomainParticipantQos qos;
     if (factory->get_participant_qos_from_profile("amb_participant", qos) != ReturnCode_t::RETCODE_OK) {
