@@ -4,6 +4,7 @@
 
 #include "core/dds/app.hpp"
 #include "core/dds/convert.hpp"
+#include "core/util/error.hpp"
 
 namespace amb::shore {
 
@@ -15,7 +16,12 @@ ShoreLoop::ShoreLoop(const experiment::Experiment& e, control::Controller& contr
       command_(command),
       log_(log),
       lockstep_(e.mode == "lockstep"),
-      sync_(e) {}
+      sync_(e) {
+  if (e.forecast_steps > controller.max_forecast_steps())
+    throw ConfigError("realtime.forecast_steps = " + std::to_string(e.forecast_steps) + ": controller \"" +
+                      controller.name() + "\" forecasts at most " +
+                      std::to_string(controller.max_forecast_steps()) + " steps");
+}
 
 int ShoreLoop::serve() noexcept {
   int n = 0;
@@ -56,6 +62,11 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm, std::int64_t received_n
   if (out_.saturated) ++counters_.saturated_updates;
   dds::to_msg(out_, e_.rig_id, sm.step(), sm.step() + static_cast<std::uint64_t>(e_.loop_steps),
               lockstep_ ? sm.stamp_ns() : dds::monotonic_ns(), cm_);
+  // The controller's forecast of its next commands travels with this one (packetized predictive control):
+  // the rig plays it if the commands after this one do not reach it in time (and checks it as it checks
+  // the command: a command with an invalid voltage is dropped with its forecast).
+  if (e_.forecast_steps > 0)
+    cm_.forecast_steps(static_cast<std::uint32_t>(controller_.forecast(e_.forecast_steps, cm_.forecast_V())));
   counters_.synchronized = sync_.on_sample(static_cast<std::int64_t>(sm.step()));
   if (counters_.synchronized) cm_.status_flags(cm_.status_flags() | amb::msg::kCommandSynchronized);
   if (sm.rig_mode() != amb::msg::kRigModeShore) ++counters_.samples_on_fallback;

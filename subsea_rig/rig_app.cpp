@@ -58,6 +58,7 @@ void RigApp::publish_status(std::uint32_t state) {
   status_msg_.fallback_steps(c.safety.fallback_steps);
   status_msg_.handovers(c.safety.handovers);
   status_msg_.invalid_commands(c.invalid_commands);
+  status_msg_.forecast_steps(c.forecast_steps);
   status_msg_.landing_phase(c.landing_phase);
   status_msg_.landing_reason(c.landing_reason);
   status_msg_.landing_steps(c.safety.landing_steps);

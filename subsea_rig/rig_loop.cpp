@@ -10,11 +10,19 @@ namespace amb::rig {
 
 RigLoop::RigLoop(const experiment::Experiment& e, plant::PlantBackend& plant, SensorWriter& sensor,
                  CommandReader& commands, Log& log)
-    : e_(e), plant_(plant), sensor_(sensor), commands_(commands), log_(log), sup_(e) {
+    : e_(e),
+      plant_(plant),
+      sensor_(sensor),
+      commands_(commands),
+      log_(log),
+      sup_(e),
+      playout_(static_cast<std::size_t>(experiment::kMaxPlayoutSteps)) {
+  static_assert(kMaxForecastValues == amb::msg::kMaxForecastValues);
   rc_.command_V.size = plant_.info().command_channels.size();
   held_.command_V.size = rc_.command_V.size;
   period_ns_ = std::llround(e_.sample_time_s * 1e9);
   realtime_ = e_.mode == "realtime";
+  forecast_grace_steps_ = std::max(0, experiment::watchdog_threshold_steps(e_) - e_.loop_steps);
 }
 
 void RigLoop::log_command(std::int64_t now_ns) noexcept {
@@ -23,9 +31,39 @@ void RigLoop::log_command(std::int64_t now_ns) noexcept {
 
 bool RigLoop::accept_command() noexcept {
   dds::to_rig_command(cm_, incoming_);
-  if (safety::command_is_valid(incoming_.command_V, e_.rig_info.command_limit_V)) return true;
+  const double limit = e_.rig_info.command_limit_V;
+  bool valid = safety::command_is_valid(incoming_.command_V, limit);
+  const std::size_t channels = incoming_.command_V.size;
+  Forecast& f = incoming_forecast_;
+  f.from_step = incoming_.from_step;
+  f.apply_step = incoming_.apply_step;
+  f.flags = incoming_.flags;
+  f.steps = channels == 0 ? 0
+                          : static_cast<int>(std::min<std::size_t>(cm_.forecast_steps(),
+                                                                   kMaxForecastValues / channels));
+  const std::size_t n = static_cast<std::size_t>(f.steps) * channels;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v = cm_.forecast_V()[i];
+    valid = valid && std::isfinite(v) && std::abs(v) <= limit;
+    f.values[i] = v;
+  }
+  if (valid) return true;
   ++counters_.invalid_commands;
   return false;
+}
+
+void RigLoop::play_forecast(std::int64_t k) noexcept {
+  const Forecast& f = forecast_;
+  const std::int64_t i = k - f.apply_step;  // entry i - 1 is for step apply_step + i
+  if (f.steps == 0 || i < 1 || i > f.steps || f.from_step < rc_.from_step) return;  // held
+  const std::size_t channels = rc_.command_V.size;
+  for (std::size_t c = 0; c < channels; ++c)
+    rc_.command_V[c] = f.values[static_cast<std::size_t>(i - 1) * channels + c];
+  rc_.from_step = f.from_step;
+  rc_.apply_step = f.apply_step;
+  rc_.flags = f.flags | amb::msg::kCommandForecast;
+  rc_.forecast_index = static_cast<std::uint32_t>(i);
+  ++counters_.forecast_steps;
 }
 
 bool RigLoop::publish_sample(std::int64_t k) noexcept {
@@ -61,7 +99,11 @@ RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   // The supervisor decides what the coils get over [t_k, t_k+1): the shore's command, the fallback's, or
   // a blend.
   const bool was_landing = sup_.landing();
-  const ChannelVector& u = sup_.step(k, m_, rc_, newest_from_);
+  // The forecast defers the watchdog only for a stall: once the rig has gone without its designed command
+  // for longer than the forecast (and the watchdog's own margin), a forecast refreshed by late commands
+  // would close a loop slower than the one designed; then the threshold counts as without a forecast.
+  const int cover = off_design_steps_ <= newest_forecast_steps_ + forecast_grace_steps_ ? newest_forecast_steps_ : 0;
+  const ChannelVector& u = sup_.step(k, m_, rc_, newest_from_, cover);
   const auto mode = static_cast<std::uint32_t>(sup_.mode());
   sup_.act_on(plant_);  // the landing's drive and amplifier requests, from this step on
   plant_.truth(truth_);
@@ -124,27 +166,36 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
     if (!accept_command()) continue;  // counted: never applied, and it does not feed the watchdog
     const auto from = static_cast<std::int64_t>(cm_.from_step());
     const auto apply = static_cast<std::int64_t>(cm_.apply_step());
-    newest_from_ = std::max(newest_from_, from);
+    if (from > newest_from_) {
+      newest_from_ = from;
+      newest_forecast_steps_ = incoming_forecast_.steps;
+    }
     if (apply <= from || apply - k >= kSlots) {  // not a step after its sample, or beyond the buffer
       ++counters_.rejected_commands;
       continue;
     }
-    if (apply < k) {  // its step has passed: the newest on-time command stays held
+    if (apply < k) {  // its step has passed: the newest on-time command stays held, or its forecast plays
       ++counters_.late_commands;
+      if (from > forecast_.from_step) forecast_ = incoming_forecast_;
       continue;
     }
     PlayoutSlot& slot = playout_[static_cast<std::size_t>(apply % kSlots)];
     slot.apply_step = apply;
     slot.command = incoming_;
+    slot.forecast = incoming_forecast_;
   }
   // The sample reports what acted before it (held_); then this step's command, or the last one held.
   PlayoutSlot& due = playout_[static_cast<std::size_t>(k % kSlots)];
   if (due.apply_step == k) {
     rc_ = due.command;
+    if (due.command.from_step >= forecast_.from_step) forecast_ = due.forecast;
     due.apply_step = -1;
     ++counters_.on_time_steps;
-  } else if (k >= e_.loop_steps) {
-    ++counters_.missing_commands;
+    off_design_steps_ = 0;
+  } else {
+    if (k >= e_.loop_steps) ++counters_.missing_commands;
+    ++off_design_steps_;
+    play_forecast(k);
   }
   plant_.measure(m_);
   dds::to_msg(m_, e_.rig_id, dds::monotonic_ns(), k + 1 == e_.steps, held_, sm_);

@@ -11,14 +11,19 @@
 // realtime, step k:  the caller sleeps to the step's deadline, then realtime_step(k, deadline): every
 //                    command that arrived goes into the playout buffer at the step it is designed for (its
 //                    apply_step = from_step + the design loop delay, stamped by the shore); the command of
-//                    step k is applied if it is there, else the last one is held (zero-order hold); then
-//                    the sample, the log, the plant step. Host jitter below the jitter budget thus becomes
-//                    the constant loop delay the controller was designed for.
+//                    step k is applied if it is there; else the forecast that came with the newest
+//                    command whose step has passed ([realtime] forecast_steps: the shore's prediction of
+//                    the commands after it) gives step k's, while it lasts; else the last one is held
+//                    (zero-order hold); then the sample, the log, the plant step. Host jitter below the
+//                    jitter budget thus becomes the constant loop delay the controller was designed for,
+//                    and a stall of the host or the cable up to the forecast's length plays the
+//                    controller's own prediction instead of one frozen command.
 // Both modes: the shore's command of the step goes through the safety supervisor
 // (core/safety/rig_supervisor.hpp: watchdog, local fallback, handover) before it reaches the plant, and
 // only commands whose every voltage is finite and in range count (the others are counted and dropped).
 #include <array>
 #include <cstdint>
+#include <vector>
 
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
@@ -45,6 +50,7 @@ struct RigCounters {
   std::uint64_t rejected_commands = 0;  // realtime: apply_step not after from_step, or beyond the buffer
   std::uint64_t held_commands = 0;  // lockstep: steps holding the last command (the link lost the new one)
   std::uint64_t invalid_commands = 0;  // a NaN, Inf or out-of-range voltage: never applied, never fresh
+  std::uint64_t forecast_steps = 0;    // realtime: steps whose command was not there, played from a forecast
   std::uint32_t touchdown_events = 0;
   double max_step_compute_s = 0.0;  // the plant step alone
   safety::SupervisorCounters safety;  // watchdog trips, handovers, steps on the fallback
@@ -102,6 +108,9 @@ class RigLoop {
   const LoopTimingHistograms& timing() const noexcept { return timing_; }
 
   const RigCounters& counters() const noexcept { return counters_; }
+  /// The shore's command of the last step, as it went to the supervisor: the one designed for it, a
+  /// forecast entry (forecast_index > 0), or the last one held.
+  const link::RigCommand& shore_command() const noexcept { return rc_; }
   const safety::RigSupervisor& supervisor() const noexcept { return sup_; }
   /// The counters as the loop last published them, for another thread.
   TripleBuffer<RigCounters>& counters_box() noexcept { return box_; }
@@ -109,8 +118,11 @@ class RigLoop {
 
  private:
   void log_command(std::int64_t now_ns) noexcept;
-  /// cm_ into incoming_; false (counted) when a voltage is not finite or out of range.
+  /// cm_ into incoming_ and its forecast into incoming_forecast_; false (counted) when a voltage of
+  /// either is not finite or out of range.
   bool accept_command() noexcept;
+  /// Step k has no command of its own: its entry of forecast_, if that covers k, becomes rc_.
+  void play_forecast(std::int64_t k) noexcept;
 
   const experiment::Experiment& e_;
   plant::PlantBackend& plant_;
@@ -131,12 +143,26 @@ class RigLoop {
   std::uint64_t out_of_order_step_ = 0;
   std::int64_t period_ns_ = 0;
   // realtime
+  /// The forecast one command carried: values[i * channels + c] is channel c of the command the shore
+  /// expected to send for step apply_step + 1 + i.
+  struct Forecast {
+    std::int64_t from_step = -1, apply_step = -1;
+    int steps = 0;
+    std::uint32_t flags = 0;  // the command's own (kCommandSynchronized stays with its forecast)
+    std::array<double, kMaxForecastValues> values{};
+  };
   struct PlayoutSlot {
     std::int64_t apply_step = -1;  // the step this slot's command is for (-1: empty)
     link::RigCommand command;
+    Forecast forecast;
   };
-  std::array<PlayoutSlot, experiment::kMaxPlayoutSteps> playout_{};
+  std::vector<PlayoutSlot> playout_;  // experiment::kMaxPlayoutSteps slots, made by the constructor
+  Forecast incoming_forecast_;        // the forecast of the command just taken
+  Forecast forecast_;                 // that of the newest command whose step has come (applied or late)
   std::int64_t newest_from_ = -1;  // the newest from_step of a valid command received (-1: none)
+  int newest_forecast_steps_ = 0;  // the forecast that newest command carries
+  int off_design_steps_ = 0;       // consecutive steps without the command designed for them
+  int forecast_grace_steps_ = 0;   // the watchdog's margin beyond the loop delay (threshold - L)
   std::int64_t wake_late_ns_ = 0;
   bool realtime_ = false;
   LoopTimingHistograms timing_;

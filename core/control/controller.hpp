@@ -91,6 +91,19 @@ class Controller {
   /// REAL-TIME SAFE. Computes the command from sample `in`; the command is applied loop_delay_steps()
   /// samples after in.step (uplink + downlink + one computation sample).
   virtual void update(const ControllerInput& in, ControllerOutput& out) noexcept = 0;
+  /// REAL-TIME SAFE. After update(): the commands the controller expects to compute from the next
+  /// `steps` samples if none of them came, its model's own prediction in place of the measurements
+  /// (packetized predictive control: the rig plays them when the commands after this one do not reach
+  /// it). out[i * output_size() + c] is channel c of the command from sample in.step + 1 + i, bounded as
+  /// update()'s are; out holds at least steps * output_size() values. Returns the steps written: at most
+  /// max_forecast_steps(), 0 for a controller that does not forecast.
+  virtual int forecast(int steps, std::span<double> out) noexcept {
+    (void)steps;
+    (void)out;
+    return 0;
+  }
+  /// The most steps forecast() gives (0: none). Not real-time.
+  virtual int max_forecast_steps() const { return 0; }
   /// REAL-TIME SAFE. Leaves the controller in its safe state.
   virtual void deactivate() noexcept = 0;
   /// The loop delay, in samples, that the controller was designed for.

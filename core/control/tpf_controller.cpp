@@ -201,6 +201,30 @@ numerics::StateSpace to_state_space(const TpfAxisDesign& d) {
   return s;
 }
 
+Eigen::MatrixXd forecast_map(const TpfAxisDesign& d, int steps) {
+  const auto n = d.Phi.rows(), m = d.Gamma.cols(), p = d.C.rows();
+  const auto L = static_cast<Eigen::Index>(d.L);
+  const Eigen::Index nq = d.ki > 0.0 ? p : 0;
+  const Eigen::Index nz = n + L * m + nq;
+  Eigen::MatrixXd F = Eigen::MatrixXd::Zero(steps * m, nz);
+  for (Eigen::Index j = 0; j < nz; ++j) {
+    Eigen::VectorXd z = Eigen::VectorXd::Unit(nz, j);
+    Eigen::VectorXd xp = z.head(n);
+    Eigen::MatrixXd flight = z.segment(n, L * m).reshaped(m, L);  // column 0: the oldest
+    const Eigen::VectorXd q = z.tail(nq);
+    for (int i = 0; i < steps; ++i) {
+      Eigen::VectorXd u = d.Kp * xp;  // xf = xp: no innovation
+      if (d.Kb.size() > 0) u += d.Kb * flight.reshaped();
+      if (nq > 0) u -= d.ki * q;
+      F.block(i * m, j, m, 1) = u;
+      xp = d.Phi * xp + d.Gamma * flight.col(0);  // the plant gets the oldest command in flight
+      for (Eigen::Index c = 0; c + 1 < L; ++c) flight.col(c) = flight.col(c + 1);
+      flight.col(L - 1) = u;
+    }
+  }
+  return F;
+}
+
 TpfController::TpfController(TpfAxisDesign design, std::vector<std::vector<int>> axes, int channels,
                              double command_limit_V, double sensor_limit_V)
     : d_(std::move(design)),
@@ -244,6 +268,12 @@ void TpfController::configure() {
   }
   buffer_step_.assign(static_cast<std::size_t>(d_.L), -1);
   history_step_.assign(static_cast<std::size_t>(kHistory), -1);
+  max_forecast_ = static_cast<int>(kMaxForecastValues) / channels_;
+  forecast_map_ = forecast_map(d_, max_forecast_);
+  for (auto& s : state_) {
+    s.z = Eigen::VectorXd::Zero(forecast_map_.cols());
+    s.f = Eigen::VectorXd::Zero(forecast_map_.rows());
+  }
 }
 
 void TpfController::activate() {
@@ -342,6 +372,27 @@ void TpfController::update(const ControllerInput& in, ControllerOutput& out) noe
     }
     s.head = (s.head + 1) % d_.L;
   }
+}
+
+int TpfController::forecast(int steps, std::span<double> out) noexcept {
+  if (!active_ || steps <= 0) return 0;
+  steps = std::min({steps, max_forecast_, static_cast<int>(out.size()) / channels_});
+  const auto n = d_.Phi.rows(), m = d_.Gamma.cols();
+  const auto rows = static_cast<Eigen::Index>(steps) * m;
+  for (std::size_t a = 0; a < axes_.size(); ++a) {
+    Axis& s = state_[a];
+    s.z.head(n) = s.xp;
+    for (int j = 0; j < d_.L; ++j) s.z.segment(n + j * m, m) = s.buffer.col((s.head + j) % d_.L);
+    if (d_.ki > 0.0) s.z.tail(s.q.size()) = s.q;
+    s.f.head(rows).noalias() = forecast_map_.topRows(rows) * s.z;
+    const auto& ch = axes_[a];
+    bool saturated = false;
+    for (int i = 0; i < steps; ++i)
+      for (Eigen::Index j = 0; j < m; ++j)
+        out[static_cast<std::size_t>(i * channels_ + ch[static_cast<std::size_t>(j)])] =
+            bounded_command(s.f[i * m + j], command_limit_V_, saturated);
+  }
+  return steps;
 }
 
 void TpfController::deactivate() noexcept { active_ = false; }

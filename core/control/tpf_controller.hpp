@@ -100,6 +100,12 @@ struct TpfAxisDesign {
 TpfAxisDesign design_tpf_axis(const numerics::StateSpace& axis_model, const Eigen::MatrixXd& K,
                               const TpfOptions& options);
 
+/// The map from one axis controller's state after an update, z = [xp (n); the L commands in flight, oldest
+/// first (L m); q (p, if ki > 0)], to its next `steps` commands when no sample brings a value (the
+/// observer's innovation zero, no saturation): rows i m .. i m + m - 1 give u[k+1+i]. Built by running
+/// that recursion on each unit state. Not real-time.
+Eigen::MatrixXd forecast_map(const TpfAxisDesign& d, int steps);
+
 /// The axis controller as one discrete LTI system y -> u (no saturation). States: [xp (n); commands in
 /// flight, oldest first (L m); q (p, if ki > 0); notch states (2 p, if on)].
 numerics::StateSpace to_state_space(const TpfAxisDesign& d);
@@ -115,6 +121,11 @@ class TpfController final : public Controller {
   void configure() override;
   void activate() override;
   void update(const ControllerInput& in, ControllerOutput& out) noexcept override;
+  /// The steps of zero innovation that update() takes when a sample carries no value, from the state
+  /// update() left: u[k+i] = F_i [xp; the commands in flight, oldest first; q] with F of
+  /// forecast_map(), one product per axis. The notch and the integrator hold.
+  int forecast(int steps, std::span<double> out) noexcept override;
+  int max_forecast_steps() const override { return max_forecast_; }
   void deactivate() noexcept override;
   int loop_delay_steps() const override { return d_.L; }
   int input_size() const override { return channels_; }
@@ -131,7 +142,10 @@ class TpfController final : public Controller {
     int head = 0;
     Eigen::MatrixXd history;  ///< m x kHistory ring of the commands sent, column step % kHistory
     Eigen::VectorXd assumed;  ///< the command the last prediction assumed the plant held
+    Eigen::VectorXd z, f;     ///< forecast(): the state as forecast_map() orders it, and its commands
   };
+  Eigen::MatrixXd forecast_map_;  ///< forecast_map(d_, max_forecast_)
+  int max_forecast_ = 0;
   static constexpr std::int64_t kHistory = 512;
   /// The from_step of each buffer column (-1: the zero command) and of each history column.
   std::vector<std::int64_t> buffer_step_, history_step_;

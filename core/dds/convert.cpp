@@ -55,6 +55,7 @@ void to_msg(const plant::Truth& t, const plant::Measurement& m, const link::RigC
   copy_channels(out.applied_command_V(), applied_V);
   out.applied_from_step(wire_step(applied.from_step));
   out.applied_apply_step(wire_step(applied.apply_step));
+  out.applied_forecast_index(applied.forecast_index);
   out.newest_from_step(kNoCommand);  // the rig fills these two
   out.wake_late_ns(0);
   out.rig_mode(rig_mode);
@@ -114,6 +115,7 @@ void to_msg(const control::ControllerOutput& out, std::uint32_t rig_id, std::uin
   m.status_flags(out.saturated ? amb::msg::kCommandSaturated : 0u);
   m.link_delay_ns(0);
   m.link_release_ns(0);
+  m.forecast_steps(0);  // the shore loop adds the controller's forecast (realtime)
 }
 
 // --- the link (lockstep) ------------------------------------------------------------------------------
@@ -126,6 +128,7 @@ void to_rig_command(const amb::msg::ActuatorCommand& m, link::RigCommand& rc) no
   rc.flags = m.status_flags();
   rc.held = false;
   rc.link_delay_ns = m.link_delay_ns();
+  rc.forecast_index = 0;
 }
 
 void to_msg(const link::RigCommand& rc, std::uint32_t rig_id, std::int64_t stamp_ns,
@@ -140,6 +143,7 @@ void to_msg(const link::RigCommand& rc, std::uint32_t rig_id, std::int64_t stamp
   m.status_flags(rc.flags);
   m.link_delay_ns(rc.link_delay_ns);
   m.link_release_ns(0);
+  m.forecast_steps(0);  // lockstep resolves one command per step: no forecast
 }
 
 void to_msg(std::uint32_t rig_id, std::uint32_t direction, std::uint64_t step, const link::HopFate& fate,
@@ -169,7 +173,7 @@ void to_record(const amb::msg::SensorSample& m, monitor::SensorRecord& r) noexce
   r.rig_mode = m.rig_mode();
 }
 
-void to_record(const amb::msg::ActuatorCommand& m, monitor::CommandRecord& r) noexcept {
+void to_record(const amb::msg::LoggedCommand& m, monitor::CommandRecord& r) noexcept {
   r.rig_id = m.rig_id();
   r.from_step = m.from_step();
   r.apply_step = m.apply_step();
@@ -180,6 +184,7 @@ void to_record(const amb::msg::ActuatorCommand& m, monitor::CommandRecord& r) no
   r.status_flags = m.status_flags();
   r.link_delay_ns = m.link_delay_ns();
   r.link_release_ns = m.link_release_ns();
+  r.forecast_steps = m.forecast_steps();
 }
 
 void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept {
@@ -199,6 +204,7 @@ void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept {
   std::copy(m.applied_command_V().begin(), m.applied_command_V().end(), r.applied_command_V.begin());
   r.applied_from_step = m.applied_from_step();
   r.applied_apply_step = m.applied_apply_step();
+  r.applied_forecast_index = m.applied_forecast_index();
   r.newest_from_step = m.newest_from_step();
   r.wake_late_ns = m.wake_late_ns();
   r.rig_mode = m.rig_mode();
@@ -241,6 +247,7 @@ void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexce
   r.fallback_steps = m.fallback_steps();
   r.handovers = m.handovers();
   r.invalid_commands = m.invalid_commands();
+  r.forecast_steps = m.forecast_steps();
   r.landing_phase = m.landing_phase();
   r.landing_reason = m.landing_reason();
   r.landing_steps = m.landing_steps();

@@ -60,7 +60,7 @@ void to_msg(std::uint32_t rig_id, std::uint32_t direction, std::uint64_t step, c
 
 // The monitor's log.
 void to_record(const amb::msg::SensorSample& m, monitor::SensorRecord& r) noexcept;
-void to_record(const amb::msg::ActuatorCommand& m, monitor::CommandRecord& r) noexcept;
+void to_record(const amb::msg::LoggedCommand& m, monitor::CommandRecord& r) noexcept;
 void to_record(const amb::msg::RigTruth& m, monitor::TruthRecord& r) noexcept;
 void to_record(const amb::msg::LoopTiming& m, monitor::LoopTimingRecord& r) noexcept;
 void to_record(const amb::msg::RigStatus& m, monitor::RigStatusRecord& r) noexcept;

@@ -310,6 +310,23 @@ Experiment load_experiment(const std::filesystem::path& file,
     if (e.jitter_budget_steps > 0 && e.mode != "realtime")
       r.fail("jitter_budget_steps", std::to_string(e.jitter_budget_steps),
              "applies to mode = \"realtime\" only (lockstep applies every command at its step already)");
+    // Packetized predictive control: every command carries the controller's forecast of its next
+    // commands, which the rig plays when the commands after it do not come.
+    const std::int64_t channels = std::max<std::int64_t>(
+        1, static_cast<std::int64_t>(e.rig_info.command_channels.size()));
+    const std::int64_t most = static_cast<std::int64_t>(kMaxForecastValues) / channels;
+    e.forecast_steps = static_cast<int>(r.integer(
+        "forecast_steps", 0, config::in_range(0, most)));
+    if (e.forecast_steps > 0) {
+      const auto& c = e.controller;
+      if (e.mode != "realtime")
+        r.fail("forecast_steps", std::to_string(e.forecast_steps),
+               "applies to mode = \"realtime\" only (lockstep resolves one command for every step)");
+      if (c.kind != "tpf" || c.regulator.enabled || c.reduced_order_per_axis > 0)
+        r.fail("forecast_steps", std::to_string(e.forecast_steps),
+               "needs a controller that forecasts its commands: controller.kind = \"tpf\" without "
+               "[controller.regulator] and without reduced_order_per_axis (here kind = \"" + c.kind + "\")");
+    }
     r.finish();
     root.put_table("realtime", r.resolved());
   }

@@ -27,7 +27,8 @@
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
 //   [monitor]     status_period_s
 //   [realtime]    jitter_budget_steps (realtime only; default 2 ms of samples): the rig's playout buffer
-//                 beyond the cable
+//                 beyond the cable; forecast_steps (default 0): the controller's forecast each command
+//                 carries, which the rig plays when the commands after it do not come (tpf only)
 //   [safety]      fallback, watchdog_steps, takeover_s, handover_s, sync_s: the rig's watchdog, its local
 //                 fallback controller (gains in the rig file's [fallback]) and the handover back to shore
 //   [fault.command] kind = "nan" | "inf" | "out_of_range", start_s, end_s: a broken shore controller
@@ -212,6 +213,9 @@ struct Experiment {
                                 // buffer beyond the cable, so that host jitter below it becomes a constant
                                 // loop delay the controller is designed for
   int min_loop_steps = 1;       // the smallest loop delay any command can see (lockstep pipelining)
+  int forecast_steps = 0;       // realtime ([realtime] forecast_steps): the commands after each one that
+                                // the shore forecasts and sends with it, for the rig to play when they
+                                // do not come (0: none, the rig holds the last command)
 
   toml::table resolved;  // every default filled in (written as config.resolved.toml)
 };
@@ -247,7 +251,8 @@ void refuse_state_feedback(const Experiment& e, const std::string& process);
 Experiment with_loop_delay(const Experiment& e, int loop_steps);
 
 /// The age of the newest valid command beyond which the rig's watchdog trips ([safety] watchdog_steps,
-/// by default the design loop delay plus 3 samples: the jitter budget is part of loop_steps in realtime).
+/// by default the design loop delay plus 3 samples: the jitter budget is part of loop_steps in realtime),
+/// counted from the end of the forecast that command carries (RigSupervisor::step's forecast_steps).
 inline int watchdog_threshold_steps(const Experiment& e) noexcept {
   return e.safety.watchdog_steps > 0 ? e.safety.watchdog_steps : e.loop_steps + 3;
 }

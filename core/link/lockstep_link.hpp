@@ -31,6 +31,8 @@ struct RigCommand {
   std::uint32_t flags = 0;         // amb::msg::kCommand* bits of the applied command
   bool held = false;               // no new command was due at this step
   std::int64_t link_delay_ns = 0;  // downlink delay the applied command experienced
+  std::uint32_t forecast_index = 0;  // realtime: 0, the command itself; i > 0: the i-th entry of the
+                                     // forecast of command from_step (command_V holds that entry)
 };
 
 struct HopFate {

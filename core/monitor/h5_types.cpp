@@ -125,6 +125,7 @@ H5Handle command_type() {
   AMB_H5_MEMBER(t, CommandRecord, status_flags);
   AMB_H5_MEMBER(t, CommandRecord, link_delay_ns);
   AMB_H5_MEMBER(t, CommandRecord, link_release_ns);
+  AMB_H5_MEMBER(t, CommandRecord, forecast_steps);
   return t;
 }
 
@@ -144,6 +145,7 @@ H5Handle truth_type() {
   AMB_H5_MEMBER(t, TruthRecord, applied_command_V);
   AMB_H5_MEMBER(t, TruthRecord, applied_from_step);
   AMB_H5_MEMBER(t, TruthRecord, applied_apply_step);
+  AMB_H5_MEMBER(t, TruthRecord, applied_forecast_index);
   AMB_H5_MEMBER(t, TruthRecord, newest_from_step);
   AMB_H5_MEMBER(t, TruthRecord, wake_late_ns);
   AMB_H5_MEMBER(t, TruthRecord, rig_mode);
@@ -175,6 +177,7 @@ H5Handle rig_status_type() {
   AMB_H5_MEMBER(t, RigStatusRecord, fallback_steps);
   AMB_H5_MEMBER(t, RigStatusRecord, handovers);
   AMB_H5_MEMBER(t, RigStatusRecord, invalid_commands);
+  AMB_H5_MEMBER(t, RigStatusRecord, forecast_steps);
   AMB_H5_MEMBER(t, RigStatusRecord, landing_phase);
   AMB_H5_MEMBER(t, RigStatusRecord, landing_reason);
   AMB_H5_MEMBER(t, RigStatusRecord, landing_steps);

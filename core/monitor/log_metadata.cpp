@@ -14,6 +14,7 @@ LogMetadata log_metadata(const experiment::Experiment& e) {
   m.cable_loop_steps = e.cable_loop_steps;
   m.jitter_budget_steps = e.jitter_budget_steps;
   m.watchdog_steps = experiment::watchdog_threshold_steps(e);
+  m.forecast_steps = e.forecast_steps;
   m.fallback = e.safety.fallback;
   m.expected_steps = static_cast<std::uint64_t>(e.steps);
   m.channel_names = e.rig_info.sensor_channels;

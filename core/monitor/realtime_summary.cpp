@@ -144,6 +144,7 @@ RealtimeSummary summarize_realtime(const SampleLogReader& reader, const LogMetad
                   {"fraction", on_time_fraction}};
   j["rig"] = has_rig ? json{{"late_commands", rig.late_commands},
                             {"missing_commands", rig.missing_commands},
+                            {"forecast_steps", rig.forecast_steps},
                             {"rejected_commands", rig.rejected_commands},
                             {"on_time_steps", rig.on_time_steps}}
                      : json(nullptr);

@@ -60,6 +60,7 @@ struct CommandRecord {
   std::uint32_t status_flags = 0;  // amb::msg::kCommand* bits
   std::int64_t link_delay_ns = 0;  // downlink delay experienced (0 before the link)
   std::int64_t link_release_ns = 0;
+  std::uint32_t forecast_steps = 0;  // realtime: forecast commands it carried (amb::msg::ActuatorCommand)
 };
 
 /// amb::msg::RigTruth: ground truth of the simulated plant at step `step` (Stream::kTruth).
@@ -80,6 +81,9 @@ struct TruthRecord {
   // The step that command was designed for (== step: on time). UINT64_MAX: none yet, and what a log
   // written before the field existed reads as, so that such a log claims no step on time.
   std::uint64_t applied_apply_step = UINT64_MAX;
+  // realtime: 0, that command itself; i > 0: the i-th entry of its forecast (the command of this step was
+  // not there).
+  std::uint32_t applied_forecast_index = 0;
   std::uint64_t newest_from_step = UINT64_MAX;  // realtime: newest from_step received (UINT64_MAX: none)
   std::int64_t wake_late_ns = 0;                // realtime: how late step k began against its deadline
   std::uint32_t rig_mode = 0;  // amb::msg::kRigMode* over [t_k, t_k+1): who computed applied_command_V
@@ -125,6 +129,7 @@ struct RigStatusRecord {
   std::uint64_t fallback_steps = 0;     // steps on the fallback or in a handover blend
   std::uint64_t handovers = 0;          // blends back to the shore completed
   std::uint64_t invalid_commands = 0;   // NaN, Inf or out-of-range voltages: never applied
+  std::uint64_t forecast_steps = 0;     // realtime: steps played from the newest command's forecast
   std::uint32_t landing_phase = 0;      // amb::msg::kLandingPhase* now
   std::uint32_t landing_reason = 0;
   std::uint64_t landing_steps = 0;

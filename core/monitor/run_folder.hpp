@@ -25,7 +25,7 @@
 //     wake_p99_s, wake_p999_s, wake_max_s, cost_p50_s, cost_p99_s, cost_p999_s, cost_max_s} or null},
 //     steps, applied_age_steps and arrival_age_steps {steps, p50, p99, p999, max, histogram{age: steps}}
 //     or null, on_time{counted_from_step, steps, on_time_steps, missing_steps, fraction},
-//     rig{late_commands, missing_commands, rejected_commands, on_time_steps} or null,
+//     rig{late_commands, missing_commands, forecast_steps, rejected_commands, on_time_steps} or null,
 //     shore{measured_loop_delay_steps, delay_departures} or null, loop_steps, cable_loop_steps,
 //     jitter_budget_steps, needed_jitter_budget_steps (null without arrival ages), lost_log_batches (null
 //     when RunExtras::summary_extra has no log_batches, as in a replay), sustained (null: the log holds no

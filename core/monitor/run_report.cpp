@@ -17,7 +17,9 @@ void format_safety(std::ostringstream& r, const SafetySummary& sf) {
   const json& j = sf.section;
   r << "\n## Safety\n\n";
   r << "- Fallback " << (j["fallback_enabled"].get<bool>() ? "on" : "off") << ", watchdog threshold "
-    << j["watchdog_steps"] << " samples; " << sf.watchdog_trips << " trips, " << sf.handovers
+    << j["watchdog_steps"] << " samples";
+  if (j.value("forecast_steps", 0) > 0) r << " after a forecast of " << j["forecast_steps"] << " samples";
+  r << "; " << sf.watchdog_trips << " trips, " << sf.handovers
     << " handovers back to the shore, " << format_g(sf.fallback_s, 4) << " s on the fallback or blending; "
     << "largest command age " << j["max_command_age_steps"] << " samples; the run ended with the "
     << j["final_mode"].get<std::string>() << " in control; DDS declared amb-link's command writer not alive "
@@ -79,10 +81,15 @@ void format_realtime(std::ostringstream& r, const RealtimeSummary& rt, const Plo
   const json& ot = j["on_time"];
   r << "\n- Steps on time (applied the command designed for them, from step " << ot["counted_from_step"]
     << " on): **" << format_g(ot["fraction"].get<double>() * 100.0, 4) << " %** (" << ot["on_time_steps"]
-    << " of " << ot["steps"] << "; " << ot["missing_steps"] << " held an older command)\n";
-  if (!j["rig"].is_null())
+    << " of " << ot["steps"] << "; " << ot["missing_steps"]
+    << " without it played a forecast or held an older command)\n";
+  if (!j["rig"].is_null()) {
     r << "- Rig: " << j["rig"]["late_commands"] << " late, " << j["rig"]["rejected_commands"]
-      << " rejected commands\n";
+      << " rejected commands";
+    if (j["rig"].contains("forecast_steps"))
+      r << "; " << j["rig"]["forecast_steps"] << " steps played from the shore's forecast";
+    r << "\n";
+  }
   if (!j["shore"].is_null())
     r << "- Shore: measured loop delay " << j["shore"]["measured_loop_delay_steps"] << " samples, "
       << j["shore"]["delay_departures"] << " departures from the design\n";

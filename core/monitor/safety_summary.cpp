@@ -32,7 +32,8 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
   if (!reader.has_member(Stream::kTruth, "rig_mode")) return std::nullopt;
   SafetySummary out;
   const double ts = meta.sample_rate_hz > 0.0 ? 1.0 / meta.sample_rate_hz : 0.0;
-  const std::int64_t threshold = meta.watchdog_steps;
+  // The rig trips past its threshold counted from the end of the newest command's forecast.
+  const std::int64_t threshold = meta.watchdog_steps >= 0 ? meta.watchdog_steps + meta.forecast_steps : -1;
   const std::int64_t loop = meta.loop_steps;
   json events = json::array();
   std::uint32_t mode = 0;
@@ -89,7 +90,8 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
   }
   if (reader.count(Stream::kRigStatus) > 0) out.command_liveliness_lost = reader.rig_status().back().command_liveliness_lost;
   out.section = {{"fallback_enabled", meta.fallback},
-                 {"watchdog_steps", threshold >= 0 ? json(threshold) : json(nullptr)},
+                 {"watchdog_steps", meta.watchdog_steps >= 0 ? json(meta.watchdog_steps) : json(nullptr)},
+                 {"forecast_steps", meta.forecast_steps},
                  {"watchdog_trips", out.watchdog_trips},
                  {"handovers", out.handovers},
                  {"time_on_fallback_s", out.fallback_s},

@@ -228,6 +228,7 @@ void write_metadata(hid_t file, const LogMetadata& m) {
                                   m.cable_loop_steps >= 0 ? m.cable_loop_steps : m.loop_steps);
   write_scalar_attr<std::int64_t>(g, "jitter_budget_steps", m.jitter_budget_steps);
   write_scalar_attr<std::int64_t>(g, "watchdog_steps", m.watchdog_steps);
+  write_scalar_attr<std::int64_t>(g, "forecast_steps", m.forecast_steps);
   write_scalar_attr<std::int64_t>(g, "fallback", m.fallback ? 1 : 0);
   write_scalar_attr<std::uint64_t>(g, "expected_steps", m.expected_steps);
   write_string_array_attr(g, "channel_names", m.channel_names);
@@ -274,6 +275,7 @@ LogMetadata read_metadata(hid_t file) {
   m.cable_loop_steps = read_scalar_attr<std::int64_t>(g, "cable_loop_steps", m.loop_steps);
   m.jitter_budget_steps = read_scalar_attr<std::int64_t>(g, "jitter_budget_steps", 0);
   m.watchdog_steps = read_scalar_attr<std::int64_t>(g, "watchdog_steps", -1);
+  m.forecast_steps = read_scalar_attr<std::int64_t>(g, "forecast_steps", 0);
   m.fallback = read_scalar_attr<std::int64_t>(g, "fallback", 0) != 0;
   m.expected_steps = read_scalar_attr<std::uint64_t>(g, "expected_steps", 0);
   m.channel_names = read_string_array_attr(g, "channel_names");

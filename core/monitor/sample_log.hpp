@@ -20,6 +20,8 @@
 //                           jitter_budget_steps; absent in older logs: read as loop_steps and 0)
 //     @watchdog_steps @fallback (int64 both: the rig's watchdog threshold and whether its fallback was
 //                           on; absent in older logs: -1 and 0)
+//     @forecast_steps       (int64: realtime, the forecast each command carried, which the watchdog
+//                           waits out before its threshold counts; absent: 0)
 //     @displacement_unit    "m" (rotor) or "rad" (beam)
 //     @channel_names        fixed-length strings, one per channel (e.g. NDEX NDEY DEX DEY)
 //   /windows                compound {label: char[64], t0_s: f64, t1_s: f64}, one row per phase window
@@ -107,6 +109,7 @@ struct LogMetadata {
   /// The age of the newest valid command beyond which the rig's watchdog trips ([safety]); -1: not
   /// known (a log written before the watchdog), then the safety section reports modes but no delays.
   std::int64_t watchdog_steps = -1;
+  std::int64_t forecast_steps = 0;  // [realtime] forecast_steps: the watchdog trips past watchdog_steps + this
   bool fallback = false;  // [safety] fallback: the rig's local controller was on
   /// Number of sampling steps the experiment was meant to run (steps 0 .. expected_steps - 1);
   /// 0 = unknown, then completeness counts up to the highest step seen.

@@ -324,9 +324,10 @@ void RigSupervisor::step_modes(bool over, bool fresh, bool synchronized, const l
 }
 
 const ChannelVector& RigSupervisor::step(std::int64_t k, const plant::Measurement& m,
-                                         const link::RigCommand& shore, std::int64_t newest_from) noexcept {
+                                         const link::RigCommand& shore, std::int64_t newest_from,
+                                         int forecast_cover_steps) noexcept {
   age_ = k - newest_from;  // newest_from = -1 before any command: k + 1
-  const bool over = age_ > threshold_;
+  const bool over = age_ > threshold_ + forecast_cover_steps;
   const bool fresh = age_ <= fresh_steps_;
   const bool synchronized = (shore.flags & kCommandSynchronized) != 0;
   // The fallback's input: the reading against the reference, in the sense its gains were designed for.

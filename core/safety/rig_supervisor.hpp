@@ -4,7 +4,11 @@
 // commands, the rig's local fallback controller, and the handover back to the shore.
 //
 //   age(k)   = k - the newest from_step of a valid command received by step k (k + 1 before any)
-//   trip     : age(k) > watchdog_threshold_steps(e)   (default: the design loop delay + 3 samples)
+//   trip     : age(k) > watchdog_threshold_steps(e) + F   (default: the design loop delay + 3 samples;
+//              F the forecast steps that newest command carries, [realtime] forecast_steps: the rig
+//              plays the shore's forecast before it holds a command; F = 0 once the rig has gone
+//              without its designed commands for more than F + threshold - L steps in a row, so that
+//              late commands' forecasts never stand in for the designed loop for long)
 //
 //   shore ──trip──> fallback ──fresh and synchronized──> handover ──blend done──> shore
 //                      ^                                    |
@@ -100,9 +104,12 @@ class RigSupervisor {
 
   /// REAL-TIME SAFE. Step k: `m` is the measurement at t_k, `shore` the shore's command for step k (the
   /// one due, or the last one held), `newest_from` the newest from_step of a valid command received by
-  /// now (-1: none). Returns the voltages to hold over [t_k, t_k+1); mode() says who computed them.
+  /// now (-1: none), `forecast_cover_steps` the steps a forecast covers beyond it (realtime: the
+  /// forecast that command carries, while the rig plays forecasts no longer than that; 0: none): the
+  /// watchdog counts its threshold from the end of that cover. Returns the voltages to hold over
+  /// [t_k, t_k+1); mode() says who computed them.
   const ChannelVector& step(std::int64_t k, const plant::Measurement& m, const link::RigCommand& shore,
-                            std::int64_t newest_from) noexcept;
+                            std::int64_t newest_from, int forecast_cover_steps = 0) noexcept;
 
   RigMode mode() const noexcept { return mode_; }
 

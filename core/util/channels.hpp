@@ -8,6 +8,8 @@
 namespace amb {
 
 inline constexpr std::size_t kMaxChannels = 8;
+/// The forecast an actuator command carries: steps times channels at most (amb::msg::kMaxForecastValues).
+inline constexpr std::size_t kMaxForecastValues = 128;
 
 /// A small vector of doubles with fixed capacity; `size` entries are in use. NaN means "no value".
 struct ChannelVector {

@@ -162,7 +162,7 @@ void TpfControllerTest::expect_linear_model_reproduces_update(const TpfOptions& 
   EXPECT_LT(worst, 1e-10 * scale);
 }
 
-TEST_P(TpfPredictorTest, UpdateDoesNotAllocate) {
+TEST_P(TpfPredictorTest, UpdateAndForecastDoNotAllocate) {
   TpfOptions o;
   o.loop_delay_steps = 8;
   o.predictor = GetParam();
@@ -170,14 +170,83 @@ TEST_P(TpfPredictorTest, UpdateDoesNotAllocate) {
   ControllerInput in;
   in.sensor_V.size = 4;
   ControllerOutput out;
+  std::array<double, kMaxForecastValues> forecast{};
   test::AllocationCounter counter;
   for (int k = 0; k < 1000; ++k) {
     in.step = k;
     for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = 0.01 * std::sin(0.01 * k + static_cast<double>(i));
     c->update(in, out);
+    ASSERT_EQ(c->forecast(c->max_forecast_steps(), forecast), c->max_forecast_steps());
   }
   c->deactivate();
   EXPECT_EQ(counter.count(), 0u);
+}
+
+// The forecast a command carries is exactly what the controller computes when the next samples bring no
+// value (the observer runs on its model alone), step by step; it is not the last command held.
+TEST_P(TpfPredictorTest, ForecastIsWhatUpdateGivesWhenNoSampleComes) {
+  for (double disturbance_noise : {0.0, 1e-5}) {
+    SCOPED_TRACE("disturbance_noise = " + std::to_string(disturbance_noise));
+    TpfOptions o = plain(6, GetParam());
+    o.disturbance_noise = disturbance_noise;
+    auto c = running(o);
+    const int H = c->max_forecast_steps();
+    ASSERT_EQ(H, static_cast<int>(kMaxForecastValues) / 4);
+    std::mt19937 rng(11);
+    std::normal_distribution<double> noise(0.0, 0.01);
+    ControllerInput in;
+    in.sensor_V.size = 4;
+    ControllerOutput out;
+    std::int64_t k = 0;
+    for (; k < 300; ++k) {
+      in.step = k;
+      for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = noise(rng);
+      c->update(in, out);
+    }
+    std::array<double, kMaxForecastValues> forecast{};
+    ASSERT_EQ(c->forecast(H + 5, forecast), H) << "at most max_forecast_steps()";
+    const ChannelVector last = out.command_V;
+    double worst = 0.0, scale = 0.0, from_hold = 0.0;
+    for (int i = 0; i < H; ++i, ++k) {
+      in.step = k;
+      for (std::size_t j = 0; j < 4; ++j) in.sensor_V[j] = std::numeric_limits<double>::quiet_NaN();
+      c->update(in, out);
+      for (std::size_t j = 0; j < 4; ++j) {
+        const double f = forecast[static_cast<std::size_t>(i) * 4 + j];
+        worst = std::max(worst, std::abs(f - out.command_V[j]));
+        scale = std::max(scale, std::abs(out.command_V[j]));
+        from_hold = std::max(from_hold, std::abs(f - last[j]));
+      }
+    }
+    EXPECT_GT(scale, 1e-4);
+    EXPECT_LT(worst, 1e-10 * scale);
+    EXPECT_GT(from_hold, 0.1 * scale) << "the forecast should move, not hold the last command";
+  }
+}
+
+TEST_F(TpfControllerTest, ForecastStartsWithTheNextUpdateWithNotchAndIntegrator) {
+  TpfOptions o;  // notch and integrator on: they hold through the forecast, so its first step is exact
+  o.loop_delay_steps = 8;
+  auto c = running(o);
+  ControllerInput in;
+  in.sensor_V.size = 4;
+  ControllerOutput out;
+  for (std::int64_t k = 0; k < 200; ++k) {
+    in.step = k;
+    for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = 0.01 * std::sin(0.05 * k + static_cast<double>(i));
+    c->update(in, out);
+  }
+  std::array<double, kMaxForecastValues> forecast{};
+  ASSERT_EQ(c->forecast(3, forecast), 3);
+  in.step = 200;
+  for (std::size_t i = 0; i < 4; ++i) in.sensor_V[i] = std::numeric_limits<double>::quiet_NaN();
+  c->update(in, out);
+  for (std::size_t j = 0; j < 4; ++j) EXPECT_NEAR(forecast[j], out.command_V[j], 1e-12);
+  // Before activate() and for no steps there is nothing to forecast.
+  TpfController idle = make(o);
+  idle.configure();
+  EXPECT_EQ(idle.forecast(3, forecast), 0);
+  EXPECT_EQ(c->forecast(0, forecast), 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(BothPredictors, TpfPredictorTest,

@@ -201,6 +201,30 @@ TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
           "run.placement.rig.idle_latency_us", "2000000");
 }
 
+TEST(Realtime, TheForecastIsReadAndRefusedWhereNoControllerGivesIt) {
+  // The rotor has 4 command channels: at most 128 / 4 = 32 forecast steps per command.
+  const std::string budget = "jitter_budget_steps = 12";
+  auto with = [&](const std::string& forecast) { return budget + "\nforecast_steps = " + forecast; };
+  Experiment e;
+  ASSERT_EQ(load_edited_demo_realtime(budget, with("32"), &e), "");
+  EXPECT_EQ(e.forecast_steps, 32);
+  ASSERT_EQ(load_edited_demo_realtime(budget, budget, &e), "");
+  EXPECT_EQ(e.forecast_steps, 0) << "off unless asked for";
+  auto refused = [](const std::string& what, const std::string& value, const std::string& why) {
+    EXPECT_NE(what.find("realtime.forecast_steps = " + value), std::string::npos) << what;
+    EXPECT_NE(what.find(why), std::string::npos) << what;
+  };
+  refused(load_edited_demo_realtime(budget, with("33")), "33", "[0, 32]");
+  refused(load_edited_demo_realtime(budget, with("-1")), "-1", "[0, 32]");
+  refused(load_edited_demo_realtime(budget, with("2.5")), "2.5", "");
+  refused(load_edited_demo_realtime(budget, with("16") + "\n[controller.regulator]\ntarget = \"force\""
+                                    "\ndesign_speed_rpm = 4000.0"),
+          "16", "needs a controller that forecasts");
+  // Lockstep resolves one command per step: no forecast there.
+  refused(load_edited("rotor_levitation_tpf_8ts.toml", "[controller]", "[realtime]\nforecast_steps = 8\n[controller]"),
+          "8", "mode = \"realtime\" only");
+}
+
 TEST(LqgWeights, TheRotorLqgTakesItsWeightsFromTheConfig) {
   // integral_weight > 0 adds one integrator per channel to the delay-unaware LQG (4 more states).
   Experiment e = load_experiment("configs/experiments/rotor_levitation_lqg_3ts.toml");

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <limits>
 #include <thread>
 
 #include "core/backend/plant_factory.hpp"
@@ -179,6 +180,128 @@ TEST(RigLoop, PlayoutAppliesEachCommandAtItsStep) {
   EXPECT_GE(late + n / 100, n / 10);
   EXPECT_LE(late, n / 10 + n / 100);
   EXPECT_EQ(rig.loop.timing().iterations, static_cast<std::uint64_t>(k));
+}
+
+// The link's side for the forecast test: every command carries a forecast of 4 steps, entry i worth
+// 0.5 + 0.01 i; the commands of samples 10-15 mod 20 are not sent (a stall of six samples), and in every
+// other block of 20 the forecast of sample 9 has a NaN in its last entry (the rig must drop that command).
+// From sample kLateFrom on every command is late: sample k's says it is from k - L - 42, for step k - 42,
+// as a shore and link that lag the rig by a few samples would send them. Every command says the shore
+// is synchronized, so that a trip while discovery settles is handed back.
+constexpr std::uint64_t kLateFrom = 2800;
+constexpr int kForecastSteps = 4;
+void play_forecasting_link(const experiment::Experiment& e) {
+  dds::Participant p(dds::participant_options(e, e.dds.subsea_domain, "link-peer", ""));
+  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, "control_realtime");
+  dds::Writer<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, "control_realtime");
+  amb::msg::SensorSample s;
+  amb::msg::ActuatorCommand c;
+  c.rig_id(e.rig_id);
+  c.channel_count(1);
+  c.forecast_steps(kForecastSteps);
+  c.status_flags(amb::msg::kCommandSynchronized);
+  for (int i = 0; i < kForecastSteps; ++i) c.forecast_V()[static_cast<std::size_t>(i)] = 0.5 + 0.01 * (i + 1);
+  for (;;) {
+    sensor.wait(50ms);
+    while (sensor.take(s)) {
+      const std::uint64_t k = s.step();
+      const auto L = static_cast<std::uint64_t>(e.loop_steps);
+      if (k >= kLateFrom) {
+        c.from_step(k - L - 42);
+        c.apply_step(k - 42);
+        command.write(c);
+        continue;
+      }
+      if (k % 20 >= 10 && k % 20 <= 15) continue;
+      c.from_step(k);
+      c.apply_step(k + L);
+      c.command_V()[0] = 1e-4 * static_cast<double>(k % 100);
+      const bool poisoned = k % 40 == 29;
+      if (poisoned) c.forecast_V()[kForecastSteps - 1] = std::numeric_limits<double>::quiet_NaN();
+      command.write(c);
+      if (poisoned) c.forecast_V()[kForecastSteps - 1] = 0.5 + 0.01 * kForecastSteps;
+    }
+  }
+}
+
+TEST(RigLoop, AStallPlaysTheForecastOfTheLastCommandThenHolds) {
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 52);
+  e.steps = 100000;
+  e.loop_steps = 40;
+  e.safety.watchdog_steps = e.loop_steps + 40;  // a margin of 40 steps (20 ms): a host stall beside the
+                                                // test suite does not stretch a stall past it
+  const int grace = experiment::watchdog_threshold_steps(e) - e.loop_steps;
+  const Subprocess link = test::start_peer([&] { play_forecasting_link(e); });
+  RigUnderTest rig(e);
+  ASSERT_TRUE(rig.sensor.wait_matched(1, 20s));
+  ASSERT_TRUE(rig.command.wait_matched(1, 20s));
+  const std::int64_t period_ns = 500000;
+  std::int64_t deadline = dds::monotonic_ns();
+  std::int64_t k = 0;
+  std::uint64_t right = 0, wrong = 0, steps = 0;
+  auto run = [&](int n, bool check) {
+    for (int i = 0; i < n; ++i, ++k) {
+      deadline += period_ns;
+      while (dds::monotonic_ns() < deadline) std::this_thread::sleep_for(50us);
+      ASSERT_EQ(rig.loop.realtime_step(k, deadline), RigStep::kOk);
+      if (!check) continue;
+      // Step k was designed for sample k - L: sent (its own command), the first four of a stall (the
+      // entries of the forecast of the last valid command: sample 9's, or 8's where 9's was poisoned) or
+      // the rest (entry 4 held).
+      const link::RigCommand& rc = rig.loop.shore_command();
+      const std::int64_t s = k - e.loop_steps, phase = s % 20;
+      const std::int64_t base = s % 40 >= 20 ? 8 : 9;  // the phase of the last valid command
+      const bool stalled = phase > base && phase <= 15;
+      const std::int64_t idx = stalled ? std::min<std::int64_t>(phase - base, kForecastSteps) : 0;
+      const double want = idx == 0 ? 1e-4 * static_cast<double>(s % 100) : 0.5 + 0.01 * static_cast<double>(idx);
+      const bool ok = rc.forecast_index == static_cast<std::uint32_t>(idx) && rc.command_V[0] == want &&
+                      rc.from_step == (idx == 0 ? s : s - phase + base);
+      (ok ? right : wrong) += 1;
+      ++steps;
+    }
+  };
+  run(400, false);
+  const RigCounters before = rig.loop.counters();
+  run(2000, true);
+  const RigCounters& c = rig.loop.counters();
+  const std::uint64_t forecast = c.forecast_steps - before.forecast_steps;
+  const std::uint64_t missing = c.missing_commands - before.missing_commands;
+  std::printf("forecast playout: %llu steps as scripted, %llu not; %llu from a forecast, %llu missing\n",
+              static_cast<unsigned long long>(right), static_cast<unsigned long long>(wrong),
+              static_cast<unsigned long long>(forecast), static_cast<unsigned long long>(missing));
+  // Six steps in twenty had no command (seven where sample 9's was dropped): four of them played the
+  // forecast, the others held its last entry. Up to 2.5 % of the steps may differ on a host loaded by the
+  // test suite (a command late). No NaN reached the plant.
+  const std::uint64_t slack = steps / 40;
+  EXPECT_GE(missing, steps / 40 * 13);
+  EXPECT_LE(missing, steps / 40 * 13 + slack);
+  EXPECT_GE(c.invalid_commands - before.invalid_commands + 1, steps / 40);
+  EXPECT_GE(forecast + slack, steps / 20 * 4);
+  EXPECT_LE(forecast, steps / 20 * 4 + slack);
+  EXPECT_LE(wrong, slack);
+  EXPECT_EQ(c.safety.watchdog_trips, before.safety.watchdog_trips);
+  EXPECT_EQ(rig.loop.supervisor().mode(), safety::RigMode::kShore);
+
+  // Then only late commands: their ages (L + 42) stay within threshold + forecast (L + 40 + 4), but the
+  // rig goes without its designed commands for good, so the forecast stops deferring the watchdog after
+  // F + grace such steps.
+  run(static_cast<int>(kLateFrom) - static_cast<int>(k), false);
+  const std::uint64_t trips = rig.loop.counters().safety.watchdog_trips;
+  ASSERT_EQ(rig.loop.supervisor().mode(), safety::RigMode::kShore);
+  int tripped_after = -1;
+  for (int i = 0; i < 400 && tripped_after < 0; ++i) {
+    run(1, false);
+    if (rig.loop.counters().safety.watchdog_trips > trips) tripped_after = i;
+  }
+  std::printf("late commands only: the watchdog tripped %d steps after the first of them was due\n",
+              tripped_after - e.loop_steps);
+  ASSERT_GE(tripped_after, 0) << "late commands kept the forecast standing in for the designed loop";
+  EXPECT_GE(tripped_after, e.loop_steps + kForecastSteps + grace - 5);
+  EXPECT_LE(tripped_after, e.loop_steps + kForecastSteps + grace + 20);
+  EXPECT_EQ(rig.loop.supervisor().mode(), safety::RigMode::kFallback);
 }
 
 TEST(RigLoop, LockstepStepsAllocateNothing) {

@@ -82,6 +82,26 @@ TEST(RigSupervisor, TripsTheStepTheAgePassesTheThresholdAndNotBefore) {
   EXPECT_EQ(out[0], 0.1) << "over the tripping step the held command still acts";
 }
 
+TEST(RigSupervisor, AForecastDefersTheTripByItsLength) {
+  // The newest command carried F forecast steps ([realtime] forecast_steps): the rig plays them before it
+  // holds anything, so the threshold counts from the end of the forecast.
+  const auto e = beam();
+  const int threshold = experiment::watchdog_threshold_steps(e);
+  constexpr int F = 24;
+  Driver d(e);
+  std::int64_t k = 0;
+  for (; k < 1000; ++k) d.sup.step(k, d.m, d.shore, k - e.loop_steps, F);
+  const std::int64_t newest = k - 1 - e.loop_steps;
+  for (; k - newest <= threshold + F; ++k) {
+    d.sup.step(k, d.m, d.shore, newest, F);
+    ASSERT_EQ(d.sup.mode(), RigMode::kShore) << "age " << k - newest;
+  }
+  d.sup.step(k, d.m, d.shore, newest, F);
+  EXPECT_EQ(d.sup.mode(), RigMode::kFallback);
+  EXPECT_EQ(d.sup.age_steps(), threshold + F + 1);
+  EXPECT_EQ(d.sup.counters().watchdog_trips, 1u);
+}
+
 TEST(RigSupervisor, TakesOverWithoutAStepInTheCommand) {
   // The shore held the beam with a bias of 0.4 V and a 1X ripple; at the trip the fallback starts from
   // the average and the coils are ramped from the last command to it: no sample-to-sample jump larger

@@ -212,8 +212,10 @@ TEST(TpfDesignBeam, WritesEveryVariableWithItsShape) {
 
   // SciPy reads the same file and, with numpy's own eigenvalues, finds (4.9) met
   // (tests/tpf/golden/tpf_conditions_check.py). Its margins are committed, so that without SciPy they are
-  // still compared with the same margins computed here from what our reader gives back.
-  const std::vector<double> q = test::committed_golden("tests/tpf/golden/tpf_conditions_check", 1e-9, 1e-12,
+  // still compared with the same margins computed here from what our reader gives back. The design is
+  // solved here, by iterations whose last digits follow the CPU's BLAS kernels: on an AMD EPYC host its
+  // third margin came out 2.6e-9 (relative) from the committed one, hence 1e-7, as for ours below.
+  const std::vector<double> q = test::committed_golden("tests/tpf/golden/tpf_conditions_check", 1e-7, 1e-12,
                                                        file + " " + std::to_string(d.accepted));
   ASSERT_EQ(q.size(), 5u);
   const MatrixXd A = in.matrix("A"), B = in.matrix("B"), W = in.matrix("W"), K = in.matrix("K");
