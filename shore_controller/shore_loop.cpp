@@ -17,7 +17,16 @@ ShoreLoop::ShoreLoop(const experiment::Experiment& e, control::Controller& contr
       log_(log),
       lockstep_(e.mode == "lockstep"),
       sync_(e) {
-  if (e.forecast_steps > controller.max_forecast_steps())
+  const int channels = std::max(1, controller.output_size());
+  if (e.forecast_steps > 0 && e.forecast == "periodic") {
+    if (e.forecast_steps * channels > static_cast<int>(kMaxForecastValues))
+      throw ConfigError("realtime.forecast_steps = " + std::to_string(e.forecast_steps) + ": at most " +
+                        std::to_string(kMaxForecastValues / static_cast<std::size_t>(channels)) +
+                        " steps of " + std::to_string(channels) + " channels");
+    periodic_ = std::make_unique<control::PeriodicForecast>(static_cast<std::size_t>(channels),
+                                                            kPeriodicHistory, e.sample_time_s,
+                                                            e.rig_info.command_limit_V);
+  } else if (e.forecast_steps > controller.max_forecast_steps())
     throw ConfigError("realtime.forecast_steps = " + std::to_string(e.forecast_steps) + ": controller \"" +
                       controller.name() + "\" forecasts at most " +
                       std::to_string(controller.max_forecast_steps()) + " steps");
@@ -65,8 +74,18 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm, std::int64_t received_n
   // The controller's forecast of its next commands travels with this one (packetized predictive control):
   // the rig plays it if the commands after this one do not reach it in time (and checks it as it checks
   // the command: a command with an invalid voltage is dropped with its forecast).
-  if (e_.forecast_steps > 0)
-    cm_.forecast_steps(static_cast<std::uint32_t>(controller_.forecast(e_.forecast_steps, cm_.forecast_V())));
+  // At speed the periodic forecast repeats the revolution before; below that speed (or without its
+  // history) the controller's own, if it gives one.
+  if (e_.forecast_steps > 0) {
+    int given = 0;
+    if (periodic_) {
+      periodic_->record(static_cast<std::int64_t>(sm.step()), out_.command_V);
+      given = periodic_->forecast(static_cast<std::int64_t>(sm.step()), sm.speed_rad_s(), e_.forecast_steps,
+                                  cm_.forecast_V());
+    }
+    if (given == 0) given = controller_.forecast(e_.forecast_steps, cm_.forecast_V());
+    cm_.forecast_steps(static_cast<std::uint32_t>(given));
+  }
   counters_.synchronized = sync_.on_sample(static_cast<std::int64_t>(sm.step()));
   if (counters_.synchronized) cm_.status_flags(cm_.status_flags() | amb::msg::kCommandSynchronized);
   if (sm.rig_mode() != amb::msg::kRigModeShore) ++counters_.samples_on_fallback;

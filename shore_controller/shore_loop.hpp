@@ -6,10 +6,12 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <memory>
 
 #include "amb/idl/amb_types.h"
 #include "amb/idl/amb_typesPubSubTypes.h"
 #include "core/control/controller.hpp"
+#include "core/control/periodic_forecast.hpp"
 #include "core/dds/control_writer.hpp"
 #include "core/dds/log_batcher.hpp"
 #include "core/dds/participant.hpp"
@@ -41,6 +43,8 @@ class ShoreLoop {
   using CommandWriter = dds::ControlWriter<amb::msg::ActuatorCommandPubSubType>;
   using Log = dds::LogBatcher<amb::msg::ShoreLogBatch>;
   static constexpr std::size_t kUpdateWindow = 1024;
+  /// The longest revolution the periodic forecast covers, in samples (4096: down to 88 rpm at 6 kHz).
+  static constexpr std::size_t kPeriodicHistory = 4096;
 
   /// Not real-time safe (configure step). The controller must be active before serve() is called.
   ShoreLoop(const experiment::Experiment& e, control::Controller& controller, SensorReader& sensor,
@@ -75,6 +79,7 @@ class ShoreLoop {
   control::ControllerOutput out_;
   control::ControllerInput blind_in_;  // the samples the uplink lost (safety::answer_blind)
   safety::ShoreSync sync_;
+  std::unique_ptr<control::PeriodicForecast> periodic_;  // [realtime] forecast = "periodic"
   ShoreCounters counters_;
   TripleBuffer<ShoreCounters> box_;
   LoopTimingHistograms timing_;

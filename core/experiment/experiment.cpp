@@ -317,15 +317,19 @@ Experiment load_experiment(const std::filesystem::path& file,
     const std::int64_t most = static_cast<std::int64_t>(kMaxForecastValues) / channels;
     e.forecast_steps = static_cast<int>(r.integer(
         "forecast_steps", 0, config::in_range(0, most)));
+    e.forecast = r.string("forecast", "model", {"model", "periodic"});
     if (e.forecast_steps > 0) {
       const auto& c = e.controller;
       if (e.mode != "realtime")
         r.fail("forecast_steps", std::to_string(e.forecast_steps),
                "applies to mode = \"realtime\" only (lockstep resolves one command for every step)");
-      if (c.kind != "tpf" || c.regulator.enabled || c.reduced_order_per_axis > 0)
+      if (e.forecast == "model" && (c.kind != "tpf" || c.regulator.enabled || c.reduced_order_per_axis > 0))
         r.fail("forecast_steps", std::to_string(e.forecast_steps),
-               "needs a controller that forecasts its commands: controller.kind = \"tpf\" without "
-               "[controller.regulator] and without reduced_order_per_axis (here kind = \"" + c.kind + "\")");
+               "with forecast = \"model\" needs a controller that forecasts its commands: controller.kind = "
+               "\"tpf\" without [controller.regulator] and without reduced_order_per_axis (here kind = \"" +
+                   c.kind + "\"); forecast = \"periodic\" works with any");
+      if (e.forecast == "periodic" && e.rig != "rotor")
+        r.fail("forecast", "\"periodic\"", "repeats the revolution before: for rig = \"rotor\" only");
     }
     r.finish();
     root.put_table("realtime", r.resolved());

@@ -27,8 +27,9 @@
 //   [[windows]]   label, t0_s, t1_s: phases reported separately in summary.json
 //   [monitor]     status_period_s
 //   [realtime]    jitter_budget_steps (realtime only; default 2 ms of samples): the rig's playout buffer
-//                 beyond the cable; forecast_steps (default 0): the controller's forecast each command
-//                 carries, which the rig plays when the commands after it do not come (tpf only)
+//                 beyond the cable; forecast_steps (default 0): the forecast each command carries, which
+//                 the rig plays when the commands after it do not come; forecast = "model" (the
+//                 controller's own, tpf only) | "periodic" (the revolution before, rotor)
 //   [safety]      fallback, watchdog_steps, takeover_s, handover_s, sync_s: the rig's watchdog, its local
 //                 fallback controller (gains in the rig file's [fallback]) and the handover back to shore
 //   [fault.command] kind = "nan" | "inf" | "out_of_range", start_s, end_s: a broken shore controller
@@ -216,6 +217,9 @@ struct Experiment {
   int forecast_steps = 0;       // realtime ([realtime] forecast_steps): the commands after each one that
                                 // the shore forecasts and sends with it, for the rig to play when they
                                 // do not come (0: none, the rig holds the last command)
+  std::string forecast = "model";  // [realtime] forecast: "model" (the controller's, Controller::forecast)
+                                   // or "periodic" (the revolution before, at speed; core/control/
+                                   // periodic_forecast.hpp; the controller's own below that speed)
 
   toml::table resolved;  // every default filled in (written as config.resolved.toml)
 };

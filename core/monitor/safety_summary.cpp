@@ -32,8 +32,13 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
   if (!reader.has_member(Stream::kTruth, "rig_mode")) return std::nullopt;
   SafetySummary out;
   const double ts = meta.sample_rate_hz > 0.0 ? 1.0 / meta.sample_rate_hz : 0.0;
-  // The rig trips past its threshold counted from the end of the newest command's forecast.
-  const std::int64_t threshold = meta.watchdog_steps >= 0 ? meta.watchdog_steps + meta.forecast_steps : -1;
+  // The rig trips past its threshold counted from the end of the newest command's forecast, while it has
+  // gone no longer than the forecast plus the threshold's margin without its designed command in a row
+  // (subsea_rig/rig_loop.cpp); the same rule here, from the truth's applied_apply_step.
+  const std::int64_t threshold = meta.watchdog_steps;
+  const std::int64_t forecast = meta.forecast_steps;
+  const std::int64_t grace = std::max<std::int64_t>(0, meta.watchdog_steps - meta.loop_steps);
+  std::int64_t off_design = 0;
   const std::int64_t loop = meta.loop_steps;
   json events = json::array();
   std::uint32_t mode = 0;
@@ -45,7 +50,11 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
     const std::int64_t age =
         r.newest_from_step == kNone ? k + 1 : k - static_cast<std::int64_t>(r.newest_from_step);
     max_age = std::max(max_age, age);
-    if (threshold > 0 && age > threshold) {
+    off_design = r.applied_apply_step == r.step ? 0 : off_design + 1;
+    const std::int64_t cover = forecast > 0 && off_design <= forecast + grace ? forecast : 0;
+    // A trip the ages alone do not show (a command that carried a shorter forecast) opens its episode too.
+    const bool tripped = mode != 1 && r.rig_mode == 1 && open == nullptr;
+    if ((threshold > 0 && age > threshold + cover) || tripped) {
       if (open == nullptr) {
         out.episodes.push_back(SafetyEpisode{});
         open = &out.episodes.back();

@@ -203,26 +203,37 @@ TEST(Realtime, TheJitterBudgetJoinsTheLoopDelayAndThePlacementIsRead) {
 
 TEST(Realtime, TheForecastIsReadAndRefusedWhereNoControllerGivesIt) {
   // The rotor has 4 command channels: at most 128 / 4 = 32 forecast steps per command.
-  const std::string budget = "jitter_budget_steps = 12";
-  auto with = [&](const std::string& forecast) { return budget + "\nforecast_steps = " + forecast; };
+  const std::string keys = "forecast_steps = 32             # 32 x 4 channels: the most a command carries\n"
+                           "forecast = \"periodic\"";
+  auto with = [](const std::string& steps, const std::string& kind) {
+    return "forecast_steps = " + steps + "\nforecast = \"" + kind + "\"";
+  };
   Experiment e;
-  ASSERT_EQ(load_edited_demo_realtime(budget, with("32"), &e), "");
+  ASSERT_EQ(load_edited_demo_realtime("", "", &e), "");
   EXPECT_EQ(e.forecast_steps, 32);
-  ASSERT_EQ(load_edited_demo_realtime(budget, budget, &e), "");
+  EXPECT_EQ(e.forecast, "periodic");
+  ASSERT_EQ(load_edited_demo_realtime(keys, with("8", "model"), &e), "");
+  EXPECT_EQ(e.forecast_steps, 8);
+  EXPECT_EQ(e.forecast, "model");
+  ASSERT_EQ(load_edited("rotor_levitation_tpf_8ts.toml", "", "", &e), "");
   EXPECT_EQ(e.forecast_steps, 0) << "off unless asked for";
-  auto refused = [](const std::string& what, const std::string& value, const std::string& why) {
-    EXPECT_NE(what.find("realtime.forecast_steps = " + value), std::string::npos) << what;
+  auto refused = [](const std::string& what, const std::string& key_value, const std::string& why) {
+    EXPECT_NE(what.find(key_value), std::string::npos) << what;
     EXPECT_NE(what.find(why), std::string::npos) << what;
   };
-  refused(load_edited_demo_realtime(budget, with("33")), "33", "[0, 32]");
-  refused(load_edited_demo_realtime(budget, with("-1")), "-1", "[0, 32]");
-  refused(load_edited_demo_realtime(budget, with("2.5")), "2.5", "");
-  refused(load_edited_demo_realtime(budget, with("16") + "\n[controller.regulator]\ntarget = \"force\""
-                                    "\ndesign_speed_rpm = 4000.0"),
-          "16", "needs a controller that forecasts");
+  refused(load_edited_demo_realtime(keys, with("33", "periodic")), "realtime.forecast_steps = 33", "[0, 32]");
+  refused(load_edited_demo_realtime(keys, with("-1", "periodic")), "realtime.forecast_steps = -1", "[0, 32]");
+  refused(load_edited_demo_realtime(keys, with("2.5", "periodic")), "realtime.forecast_steps = 2.5", "");
+  refused(load_edited_demo_realtime(keys, with("16", "spline")), "realtime.forecast", "spline");
+  // The model's forecast is the plain TPF's; the periodic one needs no controller of its own.
+  const std::string regulator = "\n[controller.regulator]\ntarget = \"force\"\ndesign_speed_rpm = 4000.0";
+  refused(load_edited_demo_realtime(keys, with("16", "model") + regulator), "realtime.forecast_steps = 16",
+          "needs a controller that forecasts");
+  ASSERT_EQ(load_edited_demo_realtime(keys, with("16", "periodic") + regulator, &e), "");
+  EXPECT_TRUE(e.controller.regulator.enabled);
   // Lockstep resolves one command per step: no forecast there.
   refused(load_edited("rotor_levitation_tpf_8ts.toml", "[controller]", "[realtime]\nforecast_steps = 8\n[controller]"),
-          "8", "mode = \"realtime\" only");
+          "realtime.forecast_steps = 8", "mode = \"realtime\" only");
 }
 
 TEST(LqgWeights, TheRotorLqgTakesItsWeightsFromTheConfig) {
