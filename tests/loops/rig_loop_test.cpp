@@ -102,14 +102,25 @@ TEST(RigLoop, RealtimeStepsAllocateNothing) {
 //   5: a command that claims to apply at its own sample (refused: not after its from_step),
 //   7: the right command, and a stale one (sample s - 6 for step s - 5, long past: late),
 //   otherwise: the command for step s + L, which arrives well before its step.
-void play_scripted_link(const experiment::Experiment& e) {
-  dds::Participant p(dds::participant_options(e, e.dds.subsea_domain, "link-peer", ""));
-  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, "control_realtime");
-  dds::Writer<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, "control_realtime");
+// A realtime link peer's endpoints, and the one-channel command it sends.
+struct RealtimePeer {
+  explicit RealtimePeer(const experiment::Experiment& e)
+      : p(dds::participant_options(e, e.dds.subsea_domain, "link-peer", "")),
+        sensor(p, dds::kSensorTopic, "control_realtime"),
+        command(p, dds::kCommandTopic, "control_realtime") {
+    c.rig_id(e.rig_id);
+    c.channel_count(1);
+  }
+  dds::Participant p;
+  dds::Reader<amb::msg::SensorSamplePubSubType> sensor;
+  dds::Writer<amb::msg::ActuatorCommandPubSubType> command;
   amb::msg::SensorSample s;
   amb::msg::ActuatorCommand c;
-  c.rig_id(e.rig_id);
-  c.channel_count(1);
+};
+
+void play_scripted_link(const experiment::Experiment& e) {
+  RealtimePeer peer(e);
+  auto& [p, sensor, command, s, c] = peer;
   const auto L = static_cast<std::uint64_t>(e.loop_steps);
   for (;;) {
     sensor.wait(50ms);
@@ -191,13 +202,8 @@ TEST(RigLoop, PlayoutAppliesEachCommandAtItsStep) {
 constexpr std::uint64_t kLateFrom = 2800;
 constexpr int kForecastSteps = 4;
 void play_forecasting_link(const experiment::Experiment& e) {
-  dds::Participant p(dds::participant_options(e, e.dds.subsea_domain, "link-peer", ""));
-  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, "control_realtime");
-  dds::Writer<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, "control_realtime");
-  amb::msg::SensorSample s;
-  amb::msg::ActuatorCommand c;
-  c.rig_id(e.rig_id);
-  c.channel_count(1);
+  RealtimePeer peer(e);
+  auto& [p, sensor, command, s, c] = peer;
   c.forecast_steps(kForecastSteps);
   c.status_flags(amb::msg::kCommandSynchronized);
   for (int i = 0; i < kForecastSteps; ++i) c.forecast_V()[static_cast<std::size_t>(i)] = 0.5 + 0.01 * (i + 1);
