@@ -82,8 +82,10 @@ void ShoreLoop::answer(const amb::msg::SensorSample& sm, std::int64_t received_n
       periodic_->record(static_cast<std::int64_t>(sm.step()), out_.command_V);
       given = periodic_->forecast(static_cast<std::int64_t>(sm.step()), sm.speed_rad_s(), e_.forecast_steps,
                                   cm_.forecast_V());
+      if (given > 0) ++counters_.periodic_forecasts;
     }
     if (given == 0) given = controller_.forecast(e_.forecast_steps, cm_.forecast_V());
+    if (given > 0) ++counters_.forecast_commands;
     cm_.forecast_steps(static_cast<std::uint32_t>(given));
   }
   counters_.synchronized = sync_.on_sample(static_cast<std::int64_t>(sm.step()));

@@ -35,6 +35,8 @@ struct ShoreCounters {
   bool final_answered = false;                  // the experiment's last sample has been answered
   bool synchronized = false;                    // the commands say kCommandSynchronized (safety/shore_sync)
   std::uint64_t samples_on_fallback = 0;        // samples that say the rig's fallback acted before them
+  std::uint64_t forecast_commands = 0;          // commands that carried a forecast ([realtime] forecast_steps)
+  std::uint64_t periodic_forecasts = 0;         // of them, forecast as the revolution before
 };
 
 class ShoreLoop {

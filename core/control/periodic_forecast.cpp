@@ -30,7 +30,7 @@ bool PeriodicForecast::at(double t, std::size_t c, double& v) const noexcept {
   const auto r0 = static_cast<std::size_t>(lo) % size_, r1 = static_cast<std::size_t>(lo + 1) % size_;
   if (step_[r0] != lo || (w > 0.0 && step_[r1] != lo + 1)) return false;
   v = (1.0 - w) * values_[r0 * channels_ + c] + (w > 0.0 ? w * values_[r1 * channels_ + c] : 0.0);
-  return true;
+  return std::isfinite(v);  // a command of a broken controller ([fault.command]) forecasts nothing
 }
 
 int PeriodicForecast::forecast(std::int64_t step, double speed_rad_s, int steps,
@@ -46,6 +46,7 @@ int PeriodicForecast::forecast(std::int64_t step, double speed_rad_s, int steps,
     double then = 0.0;
     if (!at(back, c, then)) return 0;
     const double present = values_[now * channels_ + c];
+    if (!std::isfinite(present)) return 0;
     for (int i = 1; i <= steps; ++i) {
       double later = 0.0;
       if (!at(back + i, c, later)) return 0;

@@ -35,7 +35,7 @@ class PeriodicForecast {
 
   /// After record(step, ...): the next `steps` commands at `speed_rad_s`, into out[i * channels + c] for
   /// the command of sample step + 1 + i, each bounded to +-limit_V. Returns steps, or 0 when the speed is
-  /// too low or too high for the history and the horizon, or a sample it needs is unknown.
+  /// too low or too high for the history and the horizon, or a sample it needs is unknown or not finite.
   int forecast(std::int64_t step, double speed_rad_s, int steps, std::span<double> out) const noexcept;
 
  private:

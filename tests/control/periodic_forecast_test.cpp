@@ -62,6 +62,12 @@ TEST(PeriodicForecast, GivesNothingWithoutTheRevolutionItNeeds) {
   for (std::int64_t k = 300; k < 345; ++k) f.record(k, command_at(k, w));
   EXPECT_EQ(f.forecast(330, w, kSteps, out), 0) << "the revolution before has a gap (sample 250)";
   EXPECT_EQ(f.forecast(344, w, kSteps, out), kSteps) << "samples 254-286 are all there";
+  ChannelVector broken = command_at(345, w);
+  broken[1] = std::nan("");  // a broken controller's command ([fault.command])
+  f.record(345, broken);
+  for (std::int64_t k = 346; k < 440; ++k) f.record(k, command_at(k, w));
+  EXPECT_EQ(f.forecast(345, w, kSteps, out), 0) << "the present command is not finite";
+  EXPECT_EQ(f.forecast(420, w, kSteps, out), 0) << "the revolution before holds a NaN (sample 345)";
   EXPECT_EQ(f.forecast(299, 0.0, kSteps, out), 0) << "standing still";
   EXPECT_EQ(f.forecast(299, 2 * std::numbers::pi * 2000.0 / kTs / kSteps / 1000.0, kSteps, out), 0)
       << "a revolution shorter than the horizon";

@@ -271,7 +271,13 @@ TEST(RigLoop, AStallPlaysTheForecastOfTheLastCommandThenHolds) {
   };
   run(400, false);
   const RigCounters before = rig.loop.counters();
-  run(2000, true);
+  std::size_t allocations = 0;
+  {
+    test::AllocationCounter counter;  // the forecast's path allocates nothing either
+    run(2000, true);
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
   const RigCounters& c = rig.loop.counters();
   const std::uint64_t forecast = c.forecast_steps - before.forecast_steps;
   const std::uint64_t missing = c.missing_commands - before.missing_commands;

@@ -78,5 +78,75 @@ TEST(ShoreLoop, ServingSamplesAllocatesNothing) {
   EXPECT_GT(loop.median_update_s(), 0.0);
 }
 
+// The link's side for the rotor: four channels at 4000 rpm (90 samples a revolution at 6 kHz), a 1X orbit.
+void play_rotor_link(const experiment::Experiment& e) {
+  dds::Participant p(dds::participant_options(e, e.dds.shore_domain, "link-peer", ""));
+  const std::string profile = dds::control_profile(e.mode);
+  dds::Writer<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, profile);
+  dds::Reader<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, profile);
+  amb::msg::SensorSample s;
+  amb::msg::ActuatorCommand c;
+  s.rig_id(e.rig_id);
+  s.channel_count(4);
+  const double w = 4000.0 * 2.0 * M_PI / 60.0;
+  for (std::uint64_t k = 0;; ++k) {
+    const double th = w * e.sample_time_s * static_cast<double>(k);
+    s.step(k);
+    s.stamp_ns(dds::monotonic_ns());
+    s.speed_rad_s(w);
+    s.rotor_angle_rad(std::fmod(th, 2.0 * M_PI));
+    for (int i = 0; i < 4; ++i) s.sensor_V()[static_cast<std::size_t>(i)] = 1e-3 * std::cos(th + 0.5 * i);
+    sensor.write(s);
+    while (command.take(c)) {
+    }
+    std::this_thread::sleep_for(500us);
+  }
+}
+
+TEST(ShoreLoop, ForecastingAllocatesNothingAndTheCommandsCarryIt) {
+  if (!test::first_peer_in_process())
+    GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
+  // demo_realtime: the TPF, a periodic forecast of 32 steps, the model's below its speed.
+  const experiment::Experiment e =
+      test::loop_test_experiment("configs/experiments/demo_realtime.toml", "realtime", 54);
+  ASSERT_EQ(e.forecast_steps, 32);
+  ASSERT_EQ(e.forecast, "periodic");
+  const Subprocess link = test::start_peer([&] { play_rotor_link(e); });
+  auto controller = control::make_controller(e);
+  dds::Participant dp(dds::participant_options(e, e.dds.shore_domain, "shore-under-test", ""));
+  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode));
+  dds::ControlWriter<amb::msg::ActuatorCommandPubSubType> command(dp, dds::kCommandTopic, e.mode);
+  dds::LogPath<amb::msg::ShoreLogBatchPubSubType> log(dp, dds::kShoreLogTopic, e.rig_id, e.mode);
+  ShoreLoop loop(e, *controller, sensor, command, log.batcher());
+  ASSERT_TRUE(sensor.wait_matched(1, 20s));
+  ASSERT_TRUE(command.wait_matched(1, 20s));
+  controller->activate();
+  std::size_t allocations = 0;
+  const auto give_up = std::chrono::steady_clock::now() + 60s;
+  while (loop.counters().updates < 200) {  // warm-up, more than a revolution of history
+    ASSERT_LT(std::chrono::steady_clock::now(), give_up) << "the peer's samples stopped coming";
+    sensor.wait(20ms);
+    loop.serve();
+  }
+  const ShoreCounters before = loop.counters();
+  while (loop.counters().updates < before.updates + 2000) {
+    ASSERT_LT(std::chrono::steady_clock::now(), give_up) << "the peer's samples stopped coming";
+    test::AllocationCounter counter;
+    sensor.wait(20ms);
+    loop.serve();
+    allocations += counter.count();
+  }
+  const ShoreCounters& c = loop.counters();
+  const std::uint64_t updates = c.updates - before.updates;
+  const std::uint64_t forecast = c.forecast_commands - before.forecast_commands;
+  const std::uint64_t periodic = c.periodic_forecasts - before.periodic_forecasts;
+  std::printf("shore loop with forecasts: %zu allocations in %llu updates; %llu forecasts, %llu periodic\n",
+              allocations, static_cast<unsigned long long>(updates), static_cast<unsigned long long>(forecast),
+              static_cast<unsigned long long>(periodic));
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(forecast, updates) << "every command carries a forecast";
+  EXPECT_GE(periodic + updates / 100, updates) << "at 4000 rpm, the revolution before (a lost sample aside)";
+}
+
 }  // namespace
 }  // namespace amb::shore
