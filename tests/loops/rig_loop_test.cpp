@@ -53,6 +53,14 @@ struct RigUnderTest {
         command(dp, dds::kCommandTopic, dds::control_profile(e.mode)),
         log(dp, dds::kRigLogTopic, e.rig_id, e.mode),
         loop(exp, *plant, sensor, command, log.batcher()) {}
+  /// The next realtime step (k), paced at 2 kHz on its absolute deadline: the peer keeps up on a loaded host.
+  RigStep paced_step() {
+    if (deadline == 0) deadline = dds::monotonic_ns();
+    deadline += 500000;
+    while (dds::monotonic_ns() < deadline) std::this_thread::sleep_for(50us);
+    return loop.realtime_step(k++, deadline);
+  }
+  std::int64_t k = 0, deadline = 0;
   experiment::Experiment exp;
   std::unique_ptr<plant::PlantBackend> plant;
   dds::Participant dp;
@@ -158,15 +166,8 @@ TEST(RigLoop, PlayoutAppliesEachCommandAtItsStep) {
   RigUnderTest rig(e);
   ASSERT_TRUE(rig.sensor.wait_matched(1, 20s));
   ASSERT_TRUE(rig.command.wait_matched(1, 20s));
-  const std::int64_t period_ns = 500000;
-  std::int64_t deadline = dds::monotonic_ns();
-  std::int64_t k = 0;
   auto run = [&](int steps) {
-    for (int i = 0; i < steps; ++i, ++k) {
-      deadline += period_ns;
-      while (dds::monotonic_ns() < deadline) std::this_thread::sleep_for(50us);
-      ASSERT_EQ(rig.loop.realtime_step(k, deadline), RigStep::kOk);
-    }
+    for (int i = 0; i < steps; ++i) ASSERT_EQ(rig.paced_step(), RigStep::kOk);
   };
   run(400);  // discovery settles both ways; every later step has a designed command
   const RigCounters before = rig.loop.counters();
@@ -190,7 +191,7 @@ TEST(RigLoop, PlayoutAppliesEachCommandAtItsStep) {
   EXPECT_LE(rejected, n / 10 + 1);
   EXPECT_GE(late + n / 100, n / 10);
   EXPECT_LE(late, n / 10 + n / 100);
-  EXPECT_EQ(rig.loop.timing().iterations, static_cast<std::uint64_t>(k));
+  EXPECT_EQ(rig.loop.timing().iterations, static_cast<std::uint64_t>(rig.k));
 }
 
 // The link's side for the forecast test: every command carries a forecast of 4 steps, entry i worth
@@ -244,16 +245,12 @@ TEST(RigLoop, AStallPlaysTheForecastOfTheLastCommandThenHolds) {
   RigUnderTest rig(e);
   ASSERT_TRUE(rig.sensor.wait_matched(1, 20s));
   ASSERT_TRUE(rig.command.wait_matched(1, 20s));
-  const std::int64_t period_ns = 500000;
-  std::int64_t deadline = dds::monotonic_ns();
-  std::int64_t k = 0;
   std::uint64_t right = 0, wrong = 0, steps = 0;
   auto run = [&](int n, bool check) {
-    for (int i = 0; i < n; ++i, ++k) {
-      deadline += period_ns;
-      while (dds::monotonic_ns() < deadline) std::this_thread::sleep_for(50us);
-      ASSERT_EQ(rig.loop.realtime_step(k, deadline), RigStep::kOk);
+    for (int i = 0; i < n; ++i) {
+      ASSERT_EQ(rig.paced_step(), RigStep::kOk);
       if (!check) continue;
+      const std::int64_t k = rig.k - 1;
       // Step k was designed for sample k - L: sent (its own command), the first four of a stall (the
       // entries of the forecast of the last valid command: sample 9's, or 8's where 9's was poisoned) or
       // the rest (entry 4 held).
@@ -300,7 +297,7 @@ TEST(RigLoop, AStallPlaysTheForecastOfTheLastCommandThenHolds) {
   // Then only late commands: their ages (L + 42) stay within threshold + forecast (L + 40 + 4), but the
   // rig goes without its designed commands for good, so the forecast stops deferring the watchdog after
   // F + grace such steps.
-  run(static_cast<int>(kLateFrom) - static_cast<int>(k), false);
+  run(static_cast<int>(kLateFrom) - static_cast<int>(rig.k), false);
   const std::uint64_t trips = rig.loop.counters().safety.watchdog_trips;
   ASSERT_EQ(rig.loop.supervisor().mode(), safety::RigMode::kShore);
   int tripped_after = -1;

@@ -20,8 +20,9 @@ namespace {
 
 using namespace std::chrono_literals;
 
-// The link's side in the shore domain: a sample every 500 us (the beam hanging still), commands taken.
-void play_link(const experiment::Experiment& e) {
+// The link's side in the shore domain: a sample every 500 us, commands taken. rotor_rpm = 0: the beam
+// hanging still (one channel); else four channels of a 1X orbit at that speed, with its speed and angle.
+void play_link(const experiment::Experiment& e, double rotor_rpm = 0.0) {
   dds::Participant p(dds::participant_options(e, e.dds.shore_domain, "link-peer", ""));
   const std::string profile = dds::control_profile(e.mode);
   dds::Writer<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, profile);
@@ -29,11 +30,19 @@ void play_link(const experiment::Experiment& e) {
   amb::msg::SensorSample s;
   amb::msg::ActuatorCommand c;
   s.rig_id(e.rig_id);
-  s.channel_count(1);
+  s.channel_count(rotor_rpm > 0.0 ? 4 : 1);
+  const double w = rotor_rpm * 2.0 * M_PI / 60.0;
   for (std::uint64_t k = 0;; ++k) {
+    const double th = w * e.sample_time_s * static_cast<double>(k);
     s.step(k);
     s.stamp_ns(dds::monotonic_ns());
-    s.sensor_V()[0] = 1e-3 * std::sin(1e-2 * static_cast<double>(k));
+    if (rotor_rpm > 0.0) {
+      s.speed_rad_s(w);
+      s.rotor_angle_rad(std::fmod(th, 2.0 * M_PI));
+      for (int i = 0; i < 4; ++i) s.sensor_V()[static_cast<std::size_t>(i)] = 1e-3 * std::cos(th + 0.5 * i);
+    } else {
+      s.sensor_V()[0] = 1e-3 * std::sin(1e-2 * static_cast<double>(k));
+    }
     sensor.write(s);
     while (command.take(c)) {
     }
@@ -41,18 +50,31 @@ void play_link(const experiment::Experiment& e) {
   }
 }
 
+// The shore under test: its controller, endpoints and loop, matched with the peer and active.
+struct ShoreUnderTest {
+  explicit ShoreUnderTest(const experiment::Experiment& e)
+      : controller(control::make_controller(e)),
+        dp(dds::participant_options(e, e.dds.shore_domain, "shore-under-test", "")),
+        sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode)),
+        command(dp, dds::kCommandTopic, e.mode),
+        log(dp, dds::kShoreLogTopic, e.rig_id, e.mode),
+        loop(e, *controller, sensor, command, log.batcher()) {}
+  std::unique_ptr<control::Controller> controller;
+  dds::Participant dp;
+  dds::Reader<amb::msg::SensorSamplePubSubType> sensor;
+  dds::ControlWriter<amb::msg::ActuatorCommandPubSubType> command;
+  dds::LogPath<amb::msg::ShoreLogBatchPubSubType> log;
+  ShoreLoop loop;
+};
+
 TEST(ShoreLoop, ServingSamplesAllocatesNothing) {
   if (!test::first_peer_in_process())
     GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
   const experiment::Experiment e =
       test::loop_test_experiment("configs/experiments/beam_levitation.toml", "realtime", 44);
   const Subprocess link = test::start_peer([&] { play_link(e); });
-  auto controller = control::make_controller(e);
-  dds::Participant dp(dds::participant_options(e, e.dds.shore_domain, "shore-under-test", ""));
-  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode));
-  dds::ControlWriter<amb::msg::ActuatorCommandPubSubType> command(dp, dds::kCommandTopic, e.mode);
-  dds::LogPath<amb::msg::ShoreLogBatchPubSubType> log(dp, dds::kShoreLogTopic, e.rig_id, e.mode);
-  ShoreLoop loop(e, *controller, sensor, command, log.batcher());
+  ShoreUnderTest shore(e);
+  auto& [controller, dp, sensor, command, log, loop] = shore;
   ASSERT_TRUE(sensor.wait_matched(1, 20s));
   ASSERT_TRUE(command.wait_matched(1, 20s));
   controller->activate();
@@ -78,31 +100,6 @@ TEST(ShoreLoop, ServingSamplesAllocatesNothing) {
   EXPECT_GT(loop.median_update_s(), 0.0);
 }
 
-// The link's side for the rotor: four channels at 4000 rpm (90 samples a revolution at 6 kHz), a 1X orbit.
-void play_rotor_link(const experiment::Experiment& e) {
-  dds::Participant p(dds::participant_options(e, e.dds.shore_domain, "link-peer", ""));
-  const std::string profile = dds::control_profile(e.mode);
-  dds::Writer<amb::msg::SensorSamplePubSubType> sensor(p, dds::kSensorTopic, profile);
-  dds::Reader<amb::msg::ActuatorCommandPubSubType> command(p, dds::kCommandTopic, profile);
-  amb::msg::SensorSample s;
-  amb::msg::ActuatorCommand c;
-  s.rig_id(e.rig_id);
-  s.channel_count(4);
-  const double w = 4000.0 * 2.0 * M_PI / 60.0;
-  for (std::uint64_t k = 0;; ++k) {
-    const double th = w * e.sample_time_s * static_cast<double>(k);
-    s.step(k);
-    s.stamp_ns(dds::monotonic_ns());
-    s.speed_rad_s(w);
-    s.rotor_angle_rad(std::fmod(th, 2.0 * M_PI));
-    for (int i = 0; i < 4; ++i) s.sensor_V()[static_cast<std::size_t>(i)] = 1e-3 * std::cos(th + 0.5 * i);
-    sensor.write(s);
-    while (command.take(c)) {
-    }
-    std::this_thread::sleep_for(500us);
-  }
-}
-
 TEST(ShoreLoop, ForecastingAllocatesNothingAndTheCommandsCarryIt) {
   if (!test::first_peer_in_process())
     GTEST_SKIP() << "forks a peer: one such test per process (ctest runs each alone)";
@@ -111,13 +108,9 @@ TEST(ShoreLoop, ForecastingAllocatesNothingAndTheCommandsCarryIt) {
       test::loop_test_experiment("configs/experiments/demo_realtime.toml", "realtime", 54);
   ASSERT_EQ(e.forecast_steps, 32);
   ASSERT_EQ(e.forecast, "periodic");
-  const Subprocess link = test::start_peer([&] { play_rotor_link(e); });
-  auto controller = control::make_controller(e);
-  dds::Participant dp(dds::participant_options(e, e.dds.shore_domain, "shore-under-test", ""));
-  dds::Reader<amb::msg::SensorSamplePubSubType> sensor(dp, dds::kSensorTopic, dds::control_profile(e.mode));
-  dds::ControlWriter<amb::msg::ActuatorCommandPubSubType> command(dp, dds::kCommandTopic, e.mode);
-  dds::LogPath<amb::msg::ShoreLogBatchPubSubType> log(dp, dds::kShoreLogTopic, e.rig_id, e.mode);
-  ShoreLoop loop(e, *controller, sensor, command, log.batcher());
+  const Subprocess link = test::start_peer([&] { play_link(e, 4000.0); });  // 90 samples a revolution
+  ShoreUnderTest shore(e);
+  auto& [controller, dp, sensor, command, log, loop] = shore;
   ASSERT_TRUE(sensor.wait_matched(1, 20s));
   ASSERT_TRUE(command.wait_matched(1, 20s));
   controller->activate();
