@@ -1,7 +1,8 @@
 // The rig's per-sample body (subsea_rig/rig_loop.hpp) allocates nothing, driven in-process with its real
 // DDS endpoints on the default profiles (configs/dds/qos.xml) against a link played by another process:
-// realtime steps (best-effort writes, newest-command hold, the log ring) and lockstep steps (the reliable
-// control path, waiting for each step's command).
+// realtime steps (best-effort writes, newest-command hold, the log ring), the playout buffer, the forecast a
+// command carries played through a stall (and the watchdog it defers only for a stall), and lockstep steps
+// (the reliable control path, waiting for each step's command).
 #include "subsea_rig/rig_loop.hpp"
 
 #include <gtest/gtest.h>

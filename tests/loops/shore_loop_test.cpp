@@ -1,6 +1,7 @@
 // The shore's per-sample body (shore_controller/shore_loop.hpp) allocates nothing, driven in-process with
 // its real DDS endpoints on the default profiles against a link played by another process that sends
-// sensor samples and takes the commands.
+// sensor samples and takes the commands: the beam's plain loop, and the rotor's with a forecast in every
+// command.
 #include "shore_controller/shore_loop.hpp"
 
 #include <gtest/gtest.h>
