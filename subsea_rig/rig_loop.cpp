@@ -22,7 +22,6 @@ RigLoop::RigLoop(const experiment::Experiment& e, plant::PlantBackend& plant, Se
   held_.command_V.size = rc_.command_V.size;
   period_ns_ = std::llround(e_.sample_time_s * 1e9);
   realtime_ = e_.mode == "realtime";
-  forecast_grace_steps_ = std::max(0, experiment::watchdog_threshold_steps(e_) - e_.loop_steps);
 }
 
 void RigLoop::log_command(std::int64_t now_ns) noexcept {
@@ -41,8 +40,8 @@ bool RigLoop::accept_command() noexcept {
   f.steps = channels == 0 ? 0
                           : static_cast<int>(std::min<std::size_t>(cm_.forecast_steps(),
                                                                    kMaxForecastValues / channels));
-  const std::size_t n = static_cast<std::size_t>(f.steps) * channels;
-  for (std::size_t i = 0; i < n; ++i) {
+  f.count = static_cast<std::size_t>(f.steps) * channels;
+  for (std::size_t i = 0; i < f.count; ++i) {
     const double v = cm_.forecast_V()[i];
     valid = valid && std::isfinite(v) && std::abs(v) <= limit;
     f.values[i] = v;
@@ -99,11 +98,7 @@ RigStep RigLoop::apply_and_step(std::int64_t k) noexcept {
   // The supervisor decides what the coils get over [t_k, t_k+1): the shore's command, the fallback's, or
   // a blend.
   const bool was_landing = sup_.landing();
-  // The forecast defers the watchdog only for a stall: once the rig has gone without its designed command
-  // for longer than the forecast (and the watchdog's own margin), a forecast refreshed by late commands
-  // would close a loop slower than the one designed; then the threshold counts as without a forecast.
-  const int cover = off_design_steps_ <= newest_forecast_steps_ + forecast_grace_steps_ ? newest_forecast_steps_ : 0;
-  const ChannelVector& u = sup_.step(k, m_, rc_, newest_from_, cover);
+  const ChannelVector& u = sup_.step(k, m_, rc_, newest_from_, newest_forecast_steps_);
   const auto mode = static_cast<std::uint32_t>(sup_.mode());
   sup_.act_on(plant_);  // the landing's drive and amplifier requests, from this step on
   plant_.truth(truth_);
@@ -176,25 +171,23 @@ RigStep RigLoop::realtime_step(std::int64_t k, std::int64_t deadline_ns) noexcep
     }
     if (apply < k) {  // its step has passed: the newest on-time command stays held, or its forecast plays
       ++counters_.late_commands;
-      if (from > forecast_.from_step) forecast_ = incoming_forecast_;
+      if (from > forecast_.from_step) forecast_.assign(incoming_forecast_);
       continue;
     }
     PlayoutSlot& slot = playout_[static_cast<std::size_t>(apply % kSlots)];
     slot.apply_step = apply;
     slot.command = incoming_;
-    slot.forecast = incoming_forecast_;
+    slot.forecast.assign(incoming_forecast_);
   }
   // The sample reports what acted before it (held_); then this step's command, or the last one held.
   PlayoutSlot& due = playout_[static_cast<std::size_t>(k % kSlots)];
   if (due.apply_step == k) {
     rc_ = due.command;
-    if (due.command.from_step >= forecast_.from_step) forecast_ = due.forecast;
+    if (due.command.from_step >= forecast_.from_step) forecast_.assign(due.forecast);
     due.apply_step = -1;
     ++counters_.on_time_steps;
-    off_design_steps_ = 0;
   } else {
     if (k >= e_.loop_steps) ++counters_.missing_commands;
-    ++off_design_steps_;
     play_forecast(k);
   }
   plant_.measure(m_);

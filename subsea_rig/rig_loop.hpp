@@ -21,6 +21,7 @@
 // Both modes: the shore's command of the step goes through the safety supervisor
 // (core/safety/rig_supervisor.hpp: watchdog, local fallback, handover) before it reaches the plant, and
 // only commands whose every voltage is finite and in range count (the others are counted and dropped).
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <vector>
@@ -148,8 +149,18 @@ class RigLoop {
   struct Forecast {
     std::int64_t from_step = -1, apply_step = -1;
     int steps = 0;
+    std::size_t count = 0;    // values in use: steps times the command's channels
     std::uint32_t flags = 0;  // the command's own (kCommandSynchronized stays with its forecast)
     std::array<double, kMaxForecastValues> values{};
+    /// f's header and the values in use, not the rest of the array (none when commands carry no forecast).
+    void assign(const Forecast& f) noexcept {
+      from_step = f.from_step;
+      apply_step = f.apply_step;
+      steps = f.steps;
+      count = f.count;
+      flags = f.flags;
+      std::copy_n(f.values.begin(), f.count, values.begin());
+    }
   };
   struct PlayoutSlot {
     std::int64_t apply_step = -1;  // the step this slot's command is for (-1: empty)
@@ -161,8 +172,6 @@ class RigLoop {
   Forecast forecast_;                 // that of the newest command whose step has come (applied or late)
   std::int64_t newest_from_ = -1;  // the newest from_step of a valid command received (-1: none)
   int newest_forecast_steps_ = 0;  // the forecast that newest command carries
-  int off_design_steps_ = 0;       // consecutive steps without the command designed for them
-  int forecast_grace_steps_ = 0;   // the watchdog's margin beyond the loop delay (threshold - L)
   std::int64_t wake_late_ns_ = 0;
   bool realtime_ = false;
   LoopTimingHistograms timing_;

@@ -261,6 +261,16 @@ inline int watchdog_threshold_steps(const Experiment& e) noexcept {
   return e.safety.watchdog_steps > 0 ? e.safety.watchdog_steps : e.loop_steps + 3;
 }
 
+/// The steps a forecast defers the watchdog by: the newest command's `forecast_steps`, while the rig has
+/// gone at most that many plus the threshold's margin (threshold - loop delay) steps in a row without the
+/// command designed for them; none after that, since forecasts refreshed by commands that keep coming late
+/// would close a loop slower than the one designed. The rig's supervisor and the run summary both use it.
+inline std::int64_t watchdog_cover_steps(std::int64_t forecast_steps, std::int64_t off_design_steps,
+                                         std::int64_t threshold_steps, std::int64_t loop_steps) noexcept {
+  const std::int64_t grace = threshold_steps > loop_steps ? threshold_steps - loop_steps : 0;
+  return forecast_steps > 0 && off_design_steps <= forecast_steps + grace ? forecast_steps : 0;
+}
+
 /// [fault.command] on the shore's command of sample `step` (its voltages replaced while the fault lasts).
 /// REAL-TIME SAFE.
 inline void apply_command_fault(const Experiment& e, std::int64_t step, ChannelVector& command_V) noexcept {

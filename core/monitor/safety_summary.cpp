@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <limits>
 
+#include "core/experiment/experiment.hpp"
+
 namespace amb::monitor {
 
 namespace {
@@ -36,8 +38,6 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
   // gone no longer than the forecast plus the threshold's margin without its designed command in a row
   // (subsea_rig/rig_loop.cpp); the same rule here, from the truth's applied_apply_step.
   const std::int64_t threshold = meta.watchdog_steps;
-  const std::int64_t forecast = meta.forecast_steps;
-  const std::int64_t grace = std::max<std::int64_t>(0, meta.watchdog_steps - meta.loop_steps);
   std::int64_t off_design = 0;
   const std::int64_t loop = meta.loop_steps;
   json events = json::array();
@@ -51,7 +51,7 @@ std::optional<SafetySummary> summarize_safety(const SampleLogReader& reader, con
         r.newest_from_step == kNone ? k + 1 : k - static_cast<std::int64_t>(r.newest_from_step);
     max_age = std::max(max_age, age);
     off_design = r.applied_apply_step == r.step ? 0 : off_design + 1;
-    const std::int64_t cover = forecast > 0 && off_design <= forecast + grace ? forecast : 0;
+    const std::int64_t cover = experiment::watchdog_cover_steps(meta.forecast_steps, off_design, threshold, loop);
     // A trip the ages alone do not show (a command that carried a shorter forecast) opens its episode too.
     const bool tripped = mode != 1 && r.rig_mode == 1 && open == nullptr;
     if ((threshold > 0 && age > threshold + cover) || tripped) {

@@ -325,9 +325,12 @@ void RigSupervisor::step_modes(bool over, bool fresh, bool synchronized, const l
 
 const ChannelVector& RigSupervisor::step(std::int64_t k, const plant::Measurement& m,
                                          const link::RigCommand& shore, std::int64_t newest_from,
-                                         int forecast_cover_steps) noexcept {
+                                         int newest_forecast_steps) noexcept {
   age_ = k - newest_from;  // newest_from = -1 before any command: k + 1
-  const bool over = age_ > threshold_ + forecast_cover_steps;
+  // A step whose command was designed for it: applied at its apply_step, not a forecast entry or held.
+  off_design_ = shore.apply_step == k && shore.forecast_index == 0 ? 0 : off_design_ + 1;
+  const bool over = age_ > threshold_ + experiment::watchdog_cover_steps(newest_forecast_steps, off_design_,
+                                                                          threshold_, fresh_steps_);
   const bool fresh = age_ <= fresh_steps_;
   const bool synchronized = (shore.flags & kCommandSynchronized) != 0;
   // The fallback's input: the reading against the reference, in the sense its gains were designed for.

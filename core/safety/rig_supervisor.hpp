@@ -104,12 +104,12 @@ class RigSupervisor {
 
   /// REAL-TIME SAFE. Step k: `m` is the measurement at t_k, `shore` the shore's command for step k (the
   /// one due, or the last one held), `newest_from` the newest from_step of a valid command received by
-  /// now (-1: none), `forecast_cover_steps` the steps a forecast covers beyond it (realtime: the
-  /// forecast that command carries, while the rig plays forecasts no longer than that; 0: none): the
-  /// watchdog counts its threshold from the end of that cover. Returns the voltages to hold over
-  /// [t_k, t_k+1); mode() says who computed them.
+  /// now (-1: none), `newest_forecast_steps` the forecast that command carries (realtime; 0: none): the
+  /// watchdog counts its threshold from the end of it, while `shore` has not been off its design (not
+  /// applied at its apply_step) for longer (experiment::watchdog_cover_steps). Returns the voltages to
+  /// hold over [t_k, t_k+1); mode() says who computed them.
   const ChannelVector& step(std::int64_t k, const plant::Measurement& m, const link::RigCommand& shore,
-                            std::int64_t newest_from, int forecast_cover_steps = 0) noexcept;
+                            std::int64_t newest_from, int newest_forecast_steps = 0) noexcept;
 
   RigMode mode() const noexcept { return mode_; }
 
@@ -147,6 +147,7 @@ class RigSupervisor {
   RigMode mode_ = RigMode::kShore;
   bool tripped_ = false;
   std::int64_t age_ = 0;
+  std::int64_t off_design_ = 0;  // steps in a row whose shore command was not the one designed for them
   int ramp_ = 0;                 // samples into the takeover ramp or the handover blend
   ChannelVector out_;            // the command of this step
   ChannelVector from_V_;         // the takeover ramp starts here (the last command applied)

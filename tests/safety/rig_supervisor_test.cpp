@@ -90,8 +90,11 @@ TEST(RigSupervisor, AForecastDefersTheTripByItsLength) {
   constexpr int F = 24;
   Driver d(e);
   std::int64_t k = 0;
-  for (; k < 1000; ++k) d.sup.step(k, d.m, d.shore, k - e.loop_steps, F);
-  const std::int64_t newest = k - 1 - e.loop_steps;
+  for (; k < 1000; ++k) {
+    d.shore.apply_step = k;  // each step applies the command designed for it
+    d.sup.step(k, d.m, d.shore, k - e.loop_steps, F);
+  }
+  const std::int64_t newest = k - 1 - e.loop_steps;  // then the commands stop: the last one held
   for (; k - newest <= threshold + F; ++k) {
     d.sup.step(k, d.m, d.shore, newest, F);
     ASSERT_EQ(d.sup.mode(), RigMode::kShore) << "age " << k - newest;
@@ -100,6 +103,26 @@ TEST(RigSupervisor, AForecastDefersTheTripByItsLength) {
   EXPECT_EQ(d.sup.mode(), RigMode::kFallback);
   EXPECT_EQ(d.sup.age_steps(), threshold + F + 1);
   EXPECT_EQ(d.sup.counters().watchdog_trips, 1u);
+}
+
+TEST(RigSupervisor, CommandsThatKeepComingLateGetNoDeferral) {
+  // Ages of L + 10, within threshold + F, but no step applies the command designed for it: after F plus
+  // the threshold's margin (3) such steps the forecast no longer defers the trip.
+  const auto e = beam();
+  constexpr int F = 24;
+  Driver d(e);
+  std::int64_t k = 0;
+  for (; k < 1000; ++k) {
+    d.shore.apply_step = k;
+    d.sup.step(k, d.m, d.shore, k - e.loop_steps, F);
+  }
+  const std::int64_t first_late = k;
+  for (; k < first_late + 200 && d.sup.mode() == RigMode::kShore; ++k) {
+    d.shore.apply_step = k - 10;  // the newest command's step has passed: late, its forecast plays
+    d.sup.step(k, d.m, d.shore, k - e.loop_steps - 10, F);
+  }
+  EXPECT_EQ(d.sup.mode(), RigMode::kFallback);
+  EXPECT_EQ(k - first_late, F + 3 + 1) << "the trip comes at the first step past F + 3 off design";
 }
 
 TEST(RigSupervisor, TakesOverWithoutAStepInTheCommand) {
