@@ -4,6 +4,8 @@ target_include_directories(amb_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(amb_test_support PUBLIC GTest::gtest)
 
 amb_add_tests(util LIBS amb_util)
+# The host probe's test also reads what amb-hostcheck says of it (tools/host_check.cpp).
+target_link_libraries(host_probe_test PRIVATE amb_tools_common)
 amb_add_tests(numerics LIBS amb_numerics)
 amb_add_tests(config LIBS amb_config)
 amb_add_tests(rig LIBS amb_rig)

@@ -91,7 +91,12 @@ nlohmann::json check_host(const amb::experiment::Experiment& exp, const fs::path
   for (std::istringstream lines(amb::tools::describe_host_probe(p)); !lines.eof();) {
     std::string line;
     std::getline(lines, line);
-    if (!line.empty()) spdlog::info("{}", line);
+    if (line.empty()) continue;
+    // A kernel memory monitor on is a cause the user can remove: said as a warning.
+    if (line.find("DAMON is on") != std::string::npos)
+      spdlog::warn("{}", line);
+    else
+      spdlog::info("{}", line);
   }
   nlohmann::json j = amb::tools::host_probe_json(p);
   std::ofstream(out / "host_check.json") << j.dump(2) << "\n";

@@ -27,6 +27,15 @@ nlohmann::json host_probe_json(const HostProbe& p) {
                     {"over_3ms", c.over_3ms},
                     {"over_10ms", c.over_10ms}});
   }
+  nlohmann::json damon = nlohmann::json::array();
+  for (const KernelMemoryMonitor& m : p.damon)
+    damon.push_back({{"name", m.name},
+                     {"pid", m.pid},
+                     {"operations", m.operations},
+                     {"aggregation_s", m.aggregation_s},
+                     {"actions", m.actions},
+                     {"stop", "echo " + m.stop_value + " > " + m.stop_path},
+                     {"start", "echo " + m.start_value + " > " + m.stop_path}});
   return {{"rate_hz", p.options.rate_hz},
           {"seconds", p.options.seconds},
           {"priority", p.options.priority},
@@ -37,6 +46,7 @@ nlohmann::json host_probe_json(const HostProbe& p) {
           {"idle", p.idle},
           {"idle_latency_limit_us", p.idle_latency_limit_us},
           {"cpus", cpus},
+          {"damon", damon},
           {"worst_behind_schedule_fraction", p.worst_behind_fraction()},
           {"needed_jitter_budget_steps", p.needed_jitter_budget_steps()},
           {"sustains_999", p.worst_behind_fraction() <= kOnScheduleTarget}};
@@ -77,6 +87,20 @@ std::string describe_host_probe(const HostProbe& p) {
     o << "  the kernel does not preempt a task inside a system call (preemption \"" << p.preemption
       << "\"): a real-time thread waits for it, whatever its priority; boot with preempt=full (or a PREEMPT_RT "
          "kernel) for real time\n";
+  for (const KernelMemoryMonitor& m : p.damon) {
+    std::string actions;
+    for (const std::string& a : m.actions) actions += (actions.empty() ? "" : ", ") + a;
+    o << "  DAMON is on (" << m.name << (m.pid > 0 ? ", kernel thread " + std::to_string(m.pid) : std::string())
+      << (m.operations.empty() ? std::string() : ", " + m.operations)
+      << (actions.empty() ? std::string(", no scheme") : ", schemes: " + actions);
+    if (m.aggregation_s > 0) {
+      std::snprintf(line, sizeof line, ", aggregation every %.3g s", m.aggregation_s);
+      o << line;
+    }
+    o << "): its kernel thread can hold a CPU for milliseconds at every aggregation, and a loop on that CPU "
+         "waits for it; for a real-time run stop it (as root): echo "
+      << m.stop_value << " > " << m.stop_path << " (echo " << m.start_value << " starts it again)\n";
+  }
   return o.str();
 }
 

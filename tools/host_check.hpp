@@ -11,10 +11,12 @@ namespace amb::tools {
 /// {rate_hz, seconds, priority, kernel, preemption, preemption_source, steal_s, idle, idle_latency_limit_us,
 /// cpus: [{cpu, fifo, wakes,
 /// wake_p50_s, wake_p99_s, wake_p999_s, wake_max_s, behind_schedule, behind_schedule_fraction, over_1ms,
-/// over_3ms, over_10ms}], worst_behind_schedule_fraction, needed_jitter_budget_steps, sustains_999}.
+/// over_3ms, over_10ms}], damon: [{name, pid, operations, aggregation_s, actions, stop, start}],
+/// worst_behind_schedule_fraction, needed_jitter_budget_steps, sustains_999}.
 nlohmann::json host_probe_json(const HostProbe& p);
 
-/// A few lines: per CPU the wake-up latency and the misses, then the verdict and the budget.
+/// A few lines: per CPU the wake-up latency and the misses, then the verdict and the budget, then what the
+/// kernel does that a loop waits for (its preemption model, DAMON) and how to change it.
 std::string describe_host_probe(const HostProbe& p);
 
 /// {threshold_s, cpus: [{cpu, seconds, gaps, gaps_per_s, lost_fraction, gap_p50_s, gap_p99_s, gap_max_s,

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <cerrno>
 #include <cmath>
 #include <ctime>
@@ -42,6 +43,8 @@ std::string first_line(const char* path) {
   std::getline(f, line);
   return line;
 }
+
+std::string first_line(const std::filesystem::path& path) { return first_line(path.c_str()); }
 
 void pin_to(int cpu) {
   cpu_set_t set;
@@ -184,6 +187,63 @@ void read_preemption_model(std::string& model, std::string& source) {
   }
 }
 
+std::vector<KernelMemoryMonitor> read_damon_monitors(const std::string& kdamonds_dir,
+                                                     const std::string& modules_dir) {
+  namespace fs = std::filesystem;
+  std::vector<KernelMemoryMonitor> out;
+  std::error_code ec;
+  // kdamonds/0, kdamonds/1, ... (nr_kdamonds beside them), each with state, pid and contexts/N.
+  std::vector<fs::path> kdamonds;
+  for (fs::directory_iterator it(kdamonds_dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string n = it->path().filename().string();
+    if (!n.empty() && n.find_first_not_of("0123456789") == std::string::npos) kdamonds.push_back(it->path());
+  }
+  std::sort(kdamonds.begin(), kdamonds.end());
+  for (const fs::path& k : kdamonds) {
+    if (first_line(k / "state") != "on") continue;
+    KernelMemoryMonitor m;
+    m.name = "kdamond " + k.filename().string();
+    const std::string pid = first_line(k / "pid");
+    m.pid = !pid.empty() && pid.find_first_not_of("0123456789") == std::string::npos ? std::stol(pid) : -1;
+    const fs::path ctx = k / "contexts" / "0";
+    m.operations = first_line(ctx / "operations");
+    const std::string aggr = first_line(ctx / "monitoring_attrs" / "intervals" / "aggr_us");
+    m.aggregation_s = !aggr.empty() && aggr.find_first_not_of("0123456789") == std::string::npos
+                          ? 1e-6 * std::stod(aggr)
+                          : 0.0;
+    std::vector<fs::path> schemes;
+    for (fs::directory_iterator it(ctx / "schemes", ec), end; !ec && it != end; it.increment(ec))
+      if (fs::exists(it->path() / "action")) schemes.push_back(it->path());
+    ec.clear();
+    std::sort(schemes.begin(), schemes.end());
+    for (const fs::path& s : schemes) m.actions.push_back(first_line(s / "action"));
+    m.stop_path = (k / "state").string();
+    m.stop_value = "off";
+    m.start_value = "on";
+    out.push_back(std::move(m));
+  }
+  // The modules: their thread is a kdamond too, and their parameters say what they do.
+  for (const char* module : {"damon_reclaim", "damon_lru_sort"}) {
+    const fs::path params = fs::path(modules_dir) / module / "parameters";
+    if (first_line(params / "enabled") != "Y") continue;
+    KernelMemoryMonitor m;
+    m.name = module;
+    const std::string pid = first_line(params / "kdamond_pid");
+    m.pid = !pid.empty() && pid.find_first_not_of("-0123456789") == std::string::npos ? std::stol(pid) : -1;
+    m.operations = "paddr";
+    const std::string aggr = first_line(params / "aggr_interval");
+    m.aggregation_s = !aggr.empty() && aggr.find_first_not_of("0123456789") == std::string::npos
+                          ? 1e-6 * std::stod(aggr)
+                          : 0.0;
+    m.actions.push_back(std::string(module) == "damon_reclaim" ? "pageout" : "lru_prio");
+    m.stop_path = (params / "enabled").string();
+    m.stop_value = "N";
+    m.start_value = "Y";
+    out.push_back(std::move(m));
+  }
+  return out;
+}
+
 double HostProbe::worst_behind_fraction() const {
   double worst = 0.0;
   for (const HostProbeCpu& c : cpus)
@@ -216,6 +276,7 @@ HostProbe probe_host(const HostProbeOptions& options) {
   const CpuIdleLatencyRequest idle(options.idle_latency_us);
   out.idle = idle.describe();
   out.idle_latency_limit_us = current_cpu_idle_latency_us();
+  out.damon = read_damon_monitors();
   const double steal0 = steal_s();
   std::vector<std::thread> threads;
   threads.reserve(out.cpus.size());

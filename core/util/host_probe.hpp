@@ -10,7 +10,8 @@
 //
 // With options.idle_latency_us the probe holds that PM QoS request while it runs, so it measures the host
 // as a run with the same placement key sees it. Also read: the hypervisor's steal time over the probe (/proc/stat) and the kernel's preemption model
-// (PREEMPT_RT, or PREEMPT_DYNAMIC's mode from debugfs or the kernel log). A kernel that does not preempt
+// (PREEMPT_RT, or PREEMPT_DYNAMIC's mode from debugfs or the kernel log),
+// and the DAMON memory monitors that are on (read_damon_monitors). A kernel that does not preempt
 // a task inside a system call ("none") makes a real-time thread wait for it: stalls of milliseconds under
 // load, whatever the thread's priority. Used by amb-hostcheck and by amb-run (`[run] host_check_s`).
 // Not real-time code itself: it creates threads and reads files.
@@ -40,6 +41,31 @@ struct HostProbeCpu {
   std::uint64_t over_1ms = 0, over_3ms = 0, over_10ms = 0;
 };
 
+/// A kernel memory monitor that runs beside the loops: DAMON (Data Access MONitor), as a kdamond thread
+/// started through the sysfs admin interface (kdamonds/N/state "on") or as the damon_reclaim and
+/// damon_lru_sort modules (parameters/enabled "Y"). At every aggregation interval its kernel thread walks the
+/// monitored memory and applies its schemes (a pageout of the pages it found cold, say). On a kernel that does
+/// not preempt (preemption "none") that work keeps its CPU until it yields, and a real-time thread that wants
+/// the CPU waits for it, whatever its priority (docs/performance.md, 2026-12-25: up to 20 ms at a stretch
+/// on the development VM once a build's page cache had gone cold).
+struct KernelMemoryMonitor {
+  std::string name;                  // "kdamond 0", "damon_reclaim"
+  long pid = -1;                     // its kernel thread (-1: not readable)
+  std::string operations;            // "paddr", "vaddr", "fvaddr" ("": not readable)
+  double aggregation_s = 0.0;        // 0: not readable
+  std::vector<std::string> actions;  // its schemes' actions
+  std::string stop_path;             // writing stop_value there stops it (as root); start_value starts it again
+  std::string stop_value;
+  std::string start_value;
+};
+
+/// The DAMON monitors that are on, read from `kdamonds_dir` (the admin interface's kdamonds directory) and
+/// `modules_dir` (damon_reclaim, damon_lru_sort). Empty when DAMON is off or not in the kernel. Reads files
+/// only; a directory that does not exist is no monitor.
+std::vector<KernelMemoryMonitor> read_damon_monitors(
+    const std::string& kdamonds_dir = "/sys/kernel/mm/damon/admin/kdamonds",
+    const std::string& modules_dir = "/sys/module");
+
 struct HostProbe {
   HostProbeOptions options;
   std::vector<HostProbeCpu> cpus;
@@ -49,6 +75,7 @@ struct HostProbe {
   std::string preemption_source;    // where that came from
   std::string idle;                 // the probe's idle latency request, as done (or why not)
   long idle_latency_limit_us = -1;  // the kernel's CPU latency limit during the probe (-1: not readable)
+  std::vector<KernelMemoryMonitor> damon;  // DAMON monitors on during the probe
 
   /// The largest fraction of wake-ups behind schedule over the CPUs.
   double worst_behind_fraction() const;

@@ -1,12 +1,16 @@
 // The host probe: one periodic thread per CPU asked for, each wake-up counted, bad options refused by name.
 #include "core/util/host_probe.hpp"
+#include "tools/host_check.hpp"
 
 #include <gtest/gtest.h>
 
 #include <pthread.h>
 #include <sched.h>
+#include <unistd.h>
 
 #include <atomic>
+#include <filesystem>
+#include <fstream>
 #include <chrono>
 #include <stdexcept>
 #include <thread>
@@ -74,6 +78,89 @@ TEST(InterruptionProbe, SeesTheCpuTakenByAnotherThread) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("interruption threshold = 10 ns"), std::string::npos) << e.what();
   }
+}
+
+// A sysfs tree as the kernel lays it out: the admin interface's kdamonds and the DAMON modules.
+class DamonTree : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = std::filesystem::temp_directory_path() /
+            ("amb_damon_" + std::to_string(::getpid()) + "_" +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(root_);
+  }
+  void TearDown() override { std::filesystem::remove_all(root_); }
+  void put(const std::string& rel, const std::string& text) {
+    const std::filesystem::path p = root_ / rel;
+    std::filesystem::create_directories(p.parent_path());
+    std::ofstream(p) << text << "\n";
+  }
+  std::string kdamonds() const { return (root_ / "kdamonds").string(); }
+  std::string modules() const { return (root_ / "module").string(); }
+  std::filesystem::path root_;
+};
+
+TEST_F(DamonTree, ReadsTheMonitorsThatAreOnAndHowToStopThem) {
+  put("kdamonds/nr_kdamonds", "2");
+  put("kdamonds/0/state", "on");
+  put("kdamonds/0/pid", "351");
+  put("kdamonds/0/contexts/nr_contexts", "1");
+  put("kdamonds/0/contexts/0/operations", "paddr");
+  put("kdamonds/0/contexts/0/monitoring_attrs/intervals/aggr_us", "5000000");
+  put("kdamonds/0/contexts/0/schemes/nr_schemes", "2");
+  put("kdamonds/0/contexts/0/schemes/0/action", "pageout");
+  put("kdamonds/0/contexts/0/schemes/1/action", "stat");
+  put("kdamonds/1/state", "off");
+  put("kdamonds/1/pid", "-1");
+  put("module/damon_reclaim/parameters/enabled", "Y");
+  put("module/damon_reclaim/parameters/kdamond_pid", "77");
+  put("module/damon_reclaim/parameters/aggr_interval", "100000");
+  put("module/damon_lru_sort/parameters/enabled", "N");
+
+  const std::vector<KernelMemoryMonitor> m = read_damon_monitors(kdamonds(), modules());
+  ASSERT_EQ(m.size(), 2u) << "kdamond 1 is off and damon_lru_sort is not enabled";
+  EXPECT_EQ(m[0].name, "kdamond 0");
+  EXPECT_EQ(m[0].pid, 351);
+  EXPECT_EQ(m[0].operations, "paddr");
+  EXPECT_DOUBLE_EQ(m[0].aggregation_s, 5.0);
+  EXPECT_EQ(m[0].actions, (std::vector<std::string>{"pageout", "stat"}));
+  EXPECT_EQ(m[0].stop_path, kdamonds() + "/0/state");
+  EXPECT_EQ(m[0].stop_value, "off");
+  EXPECT_EQ(m[0].start_value, "on");
+  EXPECT_EQ(m[1].name, "damon_reclaim");
+  EXPECT_EQ(m[1].pid, 77);
+  EXPECT_DOUBLE_EQ(m[1].aggregation_s, 0.1);
+  EXPECT_EQ(m[1].actions, (std::vector<std::string>{"pageout"}));
+  EXPECT_EQ(m[1].stop_path, modules() + "/damon_reclaim/parameters/enabled");
+  EXPECT_EQ(m[1].stop_value, "N");
+
+  // What amb-hostcheck and a run's host check say of it, and write into host_check.json.
+  HostProbe p;
+  p.options.rate_hz = 6000.0;
+  p.damon = m;
+  const std::string text = tools::describe_host_probe(p);
+  EXPECT_NE(text.find("DAMON is on (kdamond 0, kernel thread 351, paddr, schemes: pageout, stat, aggregation every "
+                      "5 s)"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("echo off > " + kdamonds() + "/0/state"), std::string::npos) << text;
+  EXPECT_NE(text.find("echo N > " + modules() + "/damon_reclaim/parameters/enabled"), std::string::npos) << text;
+  const nlohmann::json j = tools::host_probe_json(p);
+  ASSERT_EQ(j.at("damon").size(), 2u);
+  EXPECT_EQ(j.at("damon")[0].at("pid"), 351);
+  EXPECT_EQ(j.at("damon")[0].at("stop"), "echo off > " + kdamonds() + "/0/state");
+  EXPECT_EQ(j.at("damon")[1].at("actions")[0], "pageout");
+}
+
+TEST_F(DamonTree, NoDamonIsNoMonitor) {
+  EXPECT_TRUE(read_damon_monitors(kdamonds(), modules()).empty()) << "directories that do not exist";
+  put("kdamonds/0/state", "off");
+  put("module/damon_reclaim/parameters/enabled", "N");
+  EXPECT_TRUE(read_damon_monitors(kdamonds(), modules()).empty());
+  HostProbe p;
+  p.options.rate_hz = 6000.0;
+  EXPECT_EQ(tools::describe_host_probe(p).find("DAMON"), std::string::npos);
+  EXPECT_TRUE(tools::host_probe_json(p).at("damon").empty());
 }
 
 TEST(HostProbe, RefusesOptionsOutOfRangeByName) {
