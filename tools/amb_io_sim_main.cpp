@@ -89,7 +89,8 @@ int main(int argc, char** argv) {
                               {"corrupted", c.corrupted},
                               {"silent", c.silent},
                               {"watchdog_trips", c.watchdog_trips},
-                              {"zero_output_steps", c.zero_output_steps}};
+                              {"zero_output_steps", c.zero_output_steps},
+                              {"max_command_gap_s", 1e-9 * static_cast<double>(c.max_command_gap_ns)}};
     spdlog::info("counters {}", j.dump());
     if (!out.empty()) {
       std::filesystem::create_directories(out);

@@ -93,6 +93,7 @@ void IoBoard::handle(const CommandFrame& f, const sockaddr_in& from, std::int64_
     ++c_.stale_frames;
     return;
   }
+  if (armed_) c_.max_command_gap_ns = std::max(c_.max_command_gap_ns, now - last_frame_ns_);
   armed_ = true;
   last_frame_ns_ = now;
   const bool enable = (f.flags & kEnable) != 0;

@@ -39,6 +39,9 @@ struct IoBoardCounters {
   std::uint64_t silent = 0;  // not answered: silent_after_s had passed
   std::uint64_t watchdog_trips = 0;
   std::uint64_t zero_output_steps = 0;  // plant steps with the outputs zeroed (watchdog, disabled amplifier)
+  // The longest time between two command frames once armed: a rig that stopped sending, or this emulator
+  // left without the CPU while the frames waited (the host's stall either way; a board does not stall).
+  std::int64_t max_command_gap_ns = 0;
 };
 
 class IoBoard {

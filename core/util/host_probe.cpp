@@ -8,10 +8,11 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <filesystem>
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -45,6 +46,15 @@ std::string first_line(const char* path) {
 }
 
 std::string first_line(const std::filesystem::path& path) { return first_line(path.c_str()); }
+
+/// A whole line of decimal digits (with an optional leading '-') as a number; `otherwise` for anything else.
+long whole_number_or(const std::string& s, long otherwise) {
+  if (s.empty()) return otherwise;
+  errno = 0;
+  char* end = nullptr;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  return errno == 0 && end != s.c_str() && *end == '\0' ? v : otherwise;
+}
 
 void pin_to(int cpu) {
   cpu_set_t set;
@@ -203,14 +213,11 @@ std::vector<KernelMemoryMonitor> read_damon_monitors(const std::string& kdamonds
     if (first_line(k / "state") != "on") continue;
     KernelMemoryMonitor m;
     m.name = "kdamond " + k.filename().string();
-    const std::string pid = first_line(k / "pid");
-    m.pid = !pid.empty() && pid.find_first_not_of("0123456789") == std::string::npos ? std::stol(pid) : -1;
+    m.pid = std::max(-1L, whole_number_or(first_line(k / "pid"), -1));
     const fs::path ctx = k / "contexts" / "0";
     m.operations = first_line(ctx / "operations");
-    const std::string aggr = first_line(ctx / "monitoring_attrs" / "intervals" / "aggr_us");
-    m.aggregation_s = !aggr.empty() && aggr.find_first_not_of("0123456789") == std::string::npos
-                          ? 1e-6 * std::stod(aggr)
-                          : 0.0;
+    const long aggr_us = whole_number_or(first_line(ctx / "monitoring_attrs" / "intervals" / "aggr_us"), 0);
+    m.aggregation_s = 1e-6 * static_cast<double>(std::max(0L, aggr_us));
     std::vector<fs::path> schemes;
     for (fs::directory_iterator it(ctx / "schemes", ec), end; !ec && it != end; it.increment(ec))
       if (fs::exists(it->path() / "action")) schemes.push_back(it->path());
@@ -228,13 +235,10 @@ std::vector<KernelMemoryMonitor> read_damon_monitors(const std::string& kdamonds
     if (first_line(params / "enabled") != "Y") continue;
     KernelMemoryMonitor m;
     m.name = module;
-    const std::string pid = first_line(params / "kdamond_pid");
-    m.pid = !pid.empty() && pid.find_first_not_of("-0123456789") == std::string::npos ? std::stol(pid) : -1;
+    m.pid = std::max(-1L, whole_number_or(first_line(params / "kdamond_pid"), -1));
     m.operations = "paddr";
-    const std::string aggr = first_line(params / "aggr_interval");
-    m.aggregation_s = !aggr.empty() && aggr.find_first_not_of("0123456789") == std::string::npos
-                          ? 1e-6 * std::stod(aggr)
-                          : 0.0;
+    const long aggr_us = whole_number_or(first_line(params / "aggr_interval"), 0);
+    m.aggregation_s = 1e-6 * static_cast<double>(std::max(0L, aggr_us));
     m.actions.push_back(std::string(module) == "damon_reclaim" ? "pageout" : "lru_prio");
     m.stop_path = (params / "enabled").string();
     m.stop_value = "N";

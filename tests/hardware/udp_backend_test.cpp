@@ -91,6 +91,7 @@ TEST(UdpBackend, AnswersSampleForSampleAsTheSimulatedPlant) {
   EXPECT_EQ(c.finals, 1u);
   EXPECT_EQ(c.steps, 400u);
   EXPECT_EQ(c.gap_steps, 0u);
+  EXPECT_GT(c.max_command_gap_ns, 0);  // measured between the frames of the exchange
 }
 
 TEST(UdpBackend, NoAllocationPerSample) {
@@ -244,6 +245,9 @@ TEST(UdpBackend, TheBoardsWatchdogZeroesItsOutputsAndTheRigSeesIt) {
   const IoBoardCounters& c = b.halt();
   EXPECT_EQ(c.watchdog_trips, 1u);
   EXPECT_EQ(c.zero_output_steps, 1u);  // the step after the trip drove zero volts, not 0.5 V
+  // The pause is the longest gap between two command frames the board saw.
+  EXPECT_GE(c.max_command_gap_ns, 600'000'000);
+  EXPECT_LT(c.max_command_gap_ns, 10'000'000'000);
 }
 
 /// A bare socket as the board: what goes on the wire.

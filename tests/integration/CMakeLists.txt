@@ -60,8 +60,9 @@ add_test(NAME security_rogue COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/security_r
 set_tests_properties(security_rogue PROPERTIES LABELS "integration;security" TIMEOUT 400 RUN_SERIAL TRUE)
 
 # [hardware] kind = "udp_io" against amb-io-sim (hardware_test.sh): clean, injected faults, a degraded link, a silent board,
-# no board; a Comedi card that is not there; and the board in its own network namespace (hardware_netns_test.sh; skips without the privilege).
-foreach(_c clean faults degraded silent sigterm absent comedi)
+# a stalled board (its emulator stopped for 30 ms), no board; a Comedi card that is not there; and the board in its own
+# network namespace (hardware_netns_test.sh; skips without the privilege).
+foreach(_c clean faults degraded silent sigterm stall absent comedi)
   add_test(NAME hardware_udp_${_c} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hardware_test.sh ${_bin} ${_c})
   set_tests_properties(hardware_udp_${_c} PROPERTIES LABELS "hardware;integration" TIMEOUT 300 RUN_SERIAL TRUE)
 endforeach()

@@ -3,7 +3,9 @@
 # beside amb-rig, amb-link, amb-shore and amb-monitor; the beam in realtime through the board, the link and
 # the shore.
 #   clean:   levitated (summary ok and stable, or exit 3 when this host did not sustain 2 kHz, as
-#            run_realtime_test.sh allows), judged from the sensors (no plant truth on hardware);
+#            run_realtime_test.sh allows, or a safe landing after a host stall of the exchange long enough
+#            to leave the degraded-link window's allowance of samples without a frame), judged from the
+#            sensors (no plant truth on hardware);
 #   faults:  amb-io-sim loses, delays, duplicates and corrupts 1 % of its sensor frames each: the rig counts
 #            each as what it is (CRC failures exactly; every sample without its frame explained by a lost,
 #            corrupted or late answer, up to the last few on their way), the beam stays levitated;
@@ -14,10 +16,13 @@
 #   silent:  the board stops answering at 1 s: the rig's fault after fault_after_bad_frames samples, outputs
 #            zeroed and the run stopped (amb-run exit 1), the board's outputs at zero too;
 #   sigterm: amb-rig gets SIGTERM mid-run: the run stops, and its last frame zeroes the board's outputs;
+#   stall:   amb-io-sim stopped (SIGSTOP) for 30 ms at 1 s, as a host stall would: 60 samples without their
+#            frame, the rig lands the beam on its fallback (landing reason "hardware"), and the board's
+#            longest gap between command frames says it was the host (the case clean accepts so);
 #   absent:  no board at the address: amb-rig exits 2 naming hardware.board before anything moves;
 #   comedi:  the same experiment on a DAQ card that is not there (kind = "comedi", a device path that does not
 #            exist): amb-rig exits 2 naming hardware.device, through comedilib itself, before anything moves.
-# Usage: hardware_test.sh BIN_DIR [clean|faults|degraded|silent|sigterm|absent|comedi]
+# Usage: hardware_test.sh BIN_DIR [clean|faults|degraded|silent|sigterm|stall|absent|comedi]
 source "$(dirname "$0")/lib.sh"
 BIN=$1
 CASE=${2:-clean}
@@ -46,7 +51,7 @@ PYEOF
   exit 0
 fi
 case "$CASE" in
-  clean | sigterm) ;;
+  clean | sigterm | stall) ;;
   faults)
     printf '[hardware.io_sim]\nlost_fraction = 0.01\nlate_fraction = 0.01\nlate_s = 0.002\nduplicated_fraction = 0.01\ncorrupted_fraction = 0.01\nseed = 5\n' >"$OUT/faults.toml"
     OVERLAY=(--overlay "$OUT/faults.toml") ;;
@@ -73,6 +78,16 @@ if [ "$CASE" = sigterm ]; then
   RIG_PID=$(sed -n 's/.*started amb-rig (pid \([0-9]*\)).*/\1/p' "$OUT/run.log")
   [ -n "$RIG_PID" ] || { kill "$RUN_PID"; wait "$RUN_PID"; cat "$OUT/run.log"; fail "no amb-rig pid in amb-run's log"; }
   kill -TERM "$RIG_PID"
+fi
+if [ "$CASE" = stall ]; then
+  # One second into the run, amb-io-sim stopped for 30 ms (its pid from amb-run's log).
+  for _ in $(seq 1 300); do grep -q "all processes ready" "$OUT/run.log" && break; sleep 0.1; done
+  sleep 1
+  SIM_PID=$(sed -n 's/.*started amb-io-sim (pid \([0-9]*\)).*/\1/p' "$OUT/run.log")
+  [ -n "$SIM_PID" ] || { kill "$RUN_PID"; wait "$RUN_PID"; cat "$OUT/run.log"; fail "no amb-io-sim pid in amb-run's log"; }
+  kill -STOP "$SIM_PID"
+  sleep 0.03
+  kill -CONT "$SIM_PID"
 fi
 wait "$RUN_PID"
 RC=$?
@@ -143,7 +158,25 @@ PYEOF
   exit 0
 fi
 
-[ "$RC" = 0 ] || [ "$RC" = 3 ] || { show; fail "amb-run exited $RC"; }
+# A host stall as long as the degraded-link window's allowance (hardware.land_after_bad_fraction of
+# land_window_s: 10 % of 0.1 s, 10 ms) leaves that many samples without their frame, whether it stops the
+# rig or the board's emulator, and the rig rightly lands on its fallback (exit 1, "landed early"). That is
+# this host not keeping 2 kHz, as exit 3 is: accepted when the board saw such a gap between two command
+# frames (io_sim.json's max_command_gap_s, at least 10 ms), and the counts below must still agree.
+HOST_STALL=""
+if [ "$RC" = 1 ] && grep -q "amb-rig: landed (hardware)" "$RUN/amb-rig.log"; then
+  GAP_S=$(json_get "$RUN/io_sim.json" "['max_command_gap_s']")
+  if $PY -c "import sys; sys.exit(0 if float('$GAP_S') >= 0.010 else 1)"; then
+    HOST_STALL=$GAP_S
+    echo "this host stalled the exchange for $GAP_S s (the window's allowance is 10 ms): the rig landed"
+  fi
+fi
+[ "$RC" = 0 ] || [ "$RC" = 3 ] || [ -n "$HOST_STALL" ] || { show; fail "amb-run exited $RC"; }
+if [ "$CASE" = stall ]; then
+  [ -n "$HOST_STALL" ] || { show; fail "stall: amb-run exited $RC without a landing for the board's 30 ms stall"; }
+  $PY -c "import sys; sys.exit(0 if 0.025 <= float('$HOST_STALL') < 1.0 else 1)" ||
+    { show; fail "stall: the board's longest gap between command frames is $HOST_STALL s, not the 30 ms it was stopped"; }
+fi
 S=$RUN/summary.json
 [ "$(json_get "$S" "['stable']")" = True ] || { show; fail "beam not stable through udp_io"; }
 [ "$(json_get "$S" "['hardware']")" = udp_io ] || fail "summary.json does not name the hardware"
@@ -153,6 +186,15 @@ S=$RUN/summary.json
 [ "$(json_get "$S" "['hardware_counts']['board']['steps']")" -ge 3999 ] || fail "summary.json has no board counts"
 if [ "$RC" = 0 ]; then
   [ "$(json_get "$S" "['ok']")" = True ] || fail "exit 0 but summary ok is not true"
+elif [ -n "$HOST_STALL" ]; then
+  $PY - "$S" <<'PYEOF' || { show; fail "landed after a host stall, but not for the hardware link alone"; }
+import json, sys
+s = json.load(open(sys.argv[1]))
+l = s["landing"]
+assert l["reason"] == "hardware" and l["landed"], l
+assert s["touchdown_events"] == 0, s["touchdown_events"]   # none before the landing
+print("landed from", l["start_s"], "s after the host's stall")
+PYEOF
 else
   echo "this host did not sustain 2 kHz under the suite's load: $(json_get "$S" "['realtime']['reasons']")"
 fi
@@ -176,7 +218,7 @@ dups_late = b["duplicated"] - h["duplicated"]
 unexplained = h["missing"] - (b["lost"] + b["corrupted"] + h["late"] - dups_late)
 assert 0 <= dups_late, (h, b)
 assert 0 <= unexplained <= 4, (h, b)     # at 2 kHz a 2 ms late answer is 4 samples on its way
-if case == "clean":
+if case in ("clean", "stall"):
     assert injected + b["duplicated"] == 0, b
     assert h["duplicated"] == 0 and h["crc_failed"] == 0, h
 else:

@@ -152,6 +152,27 @@ TEST_F(DamonTree, ReadsTheMonitorsThatAreOnAndHowToStopThem) {
   EXPECT_EQ(j.at("damon")[1].at("actions")[0], "pageout");
 }
 
+TEST_F(DamonTree, WhatIsNotANumberIsNotReadAsOne) {
+  put("kdamonds/0/state", "on");
+  put("kdamonds/0/pid", "35x");
+  put("kdamonds/0/contexts/0/monitoring_attrs/intervals/aggr_us", "--");
+  put("module/damon_reclaim/parameters/enabled", "Y");
+  put("module/damon_reclaim/parameters/kdamond_pid", "-1");
+  put("module/damon_reclaim/parameters/aggr_interval", "99999999999999999999999");
+  const std::vector<KernelMemoryMonitor> m = read_damon_monitors(kdamonds(), modules());
+  ASSERT_EQ(m.size(), 2u);
+  EXPECT_EQ(m[0].pid, -1);
+  EXPECT_EQ(m[0].aggregation_s, 0.0);
+  EXPECT_TRUE(m[0].actions.empty()) << "no schemes directory";
+  EXPECT_EQ(m[1].pid, -1);
+  EXPECT_EQ(m[1].aggregation_s, 0.0) << "out of range";
+  HostProbe p;
+  p.options.rate_hz = 6000.0;
+  p.damon = m;
+  const std::string text = tools::describe_host_probe(p);
+  EXPECT_NE(text.find("DAMON is on (kdamond 0, no scheme):"), std::string::npos) << text;
+}
+
 TEST_F(DamonTree, NoDamonIsNoMonitor) {
   EXPECT_TRUE(read_damon_monitors(kdamonds(), modules()).empty()) << "directories that do not exist";
   put("kdamonds/0/state", "off");
