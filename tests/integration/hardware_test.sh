@@ -71,21 +71,23 @@ ONLY=()
 "$BIN/amb-run" "$OUT/hil.toml" "${OVERLAY[@]}" "${ONLY[@]}" --out "$OUT/run" >"$OUT/run.log" 2>&1 &
 RUN_PID=$!
 RUN=$OUT/run
-if [ "$CASE" = sigterm ]; then
-  # One second into the run, SIGTERM to amb-rig alone (its pid from amb-run's log).
+# One second into the run, the pid amb-run logged for process $1 (the run stopped and the test failed
+# without one).
+pid_one_second_in() {
   for _ in $(seq 1 300); do grep -q "all processes ready" "$OUT/run.log" && break; sleep 0.1; done
   sleep 1
-  RIG_PID=$(sed -n 's/.*started amb-rig (pid \([0-9]*\)).*/\1/p' "$OUT/run.log")
-  [ -n "$RIG_PID" ] || { kill "$RUN_PID"; wait "$RUN_PID"; cat "$OUT/run.log"; fail "no amb-rig pid in amb-run's log"; }
-  kill -TERM "$RIG_PID"
+  local pid
+  pid=$(sed -n "s/.*started $1 (pid \([0-9]*\)).*/\1/p" "$OUT/run.log")
+  [ -n "$pid" ] || { kill "$RUN_PID"; wait "$RUN_PID"; cat "$OUT/run.log" >&2; fail "no $1 pid in amb-run's log"; }
+  echo "$pid"
+}
+if [ "$CASE" = sigterm ]; then
+  RIG_PID=$(pid_one_second_in amb-rig) || exit 1
+  kill -TERM "$RIG_PID"   # amb-rig alone
 fi
 if [ "$CASE" = stall ]; then
-  # One second into the run, amb-io-sim stopped for 30 ms (its pid from amb-run's log).
-  for _ in $(seq 1 300); do grep -q "all processes ready" "$OUT/run.log" && break; sleep 0.1; done
-  sleep 1
-  SIM_PID=$(sed -n 's/.*started amb-io-sim (pid \([0-9]*\)).*/\1/p' "$OUT/run.log")
-  [ -n "$SIM_PID" ] || { kill "$RUN_PID"; wait "$RUN_PID"; cat "$OUT/run.log"; fail "no amb-io-sim pid in amb-run's log"; }
-  kill -STOP "$SIM_PID"
+  SIM_PID=$(pid_one_second_in amb-io-sim) || exit 1
+  kill -STOP "$SIM_PID"   # 30 ms, as a host stall would
   sleep 0.03
   kill -CONT "$SIM_PID"
 fi

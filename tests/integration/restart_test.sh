@@ -35,9 +35,10 @@ assert len(ev) == 1 and ev[0]["step"] == r["resumed_at_step"], ev
 t = s["streams"]["truth"]
 assert t["explained"] >= r["resumed_at_step"], t  # the gap is the restart's, not a loss
 sf = s["safety"]
-# Not disturbed: no long silence of the commands (a shore kill shows hundreds of samples), the shore in
-# control at the end, no touchdown.
-assert sf["max_command_age_steps"] < 50, sf["max_command_age_steps"]
+# Not disturbed: no long silence of the commands (a shore kill shows hundreds of samples, more than 100
+# below), the shore in control at the end, no touchdown. A host stall of 30 ms (61 samples at 2 kHz, seen
+# in a fresh clone's run right after its build) is not a silence of the shore's.
+assert sf["max_command_age_steps"] < 100, sf["max_command_age_steps"]
 # The shore in control at the end, unless a host stall tripped the watchdog in the run's last 0.1 s.
 assert sf["final_mode"] == "shore" or sf["episodes"][-1]["start_time_s"] >= s["duration_s"] - 0.1, \
     (sf["final_mode"], sf["episodes"][-1:])
