@@ -88,15 +88,18 @@ nlohmann::json check_host(const amb::experiment::Experiment& exp, const fs::path
     o.idle_latency_us = it->second.idle_latency_us;  // the probe sees the host as the rig will
   spdlog::info("host check: probing this host for {:.1f} s at {:.0f} Hz before the run", o.seconds, o.rate_hz);
   const amb::HostProbe p = amb::probe_host(o);
-  for (std::istringstream lines(amb::tools::describe_host_probe(p)); !lines.eof();) {
-    std::string line;
-    std::getline(lines, line);
-    if (line.empty()) continue;
-    // A kernel memory monitor on is a cause the user can remove: said as a warning.
-    if (line.find("DAMON is on") != std::string::npos)
-      spdlog::warn("{}", line);
-    else
-      spdlog::info("{}", line);
+  // A kernel memory monitor that is on is a cause the user can remove: said as a warning.
+  for (const bool warn : {false, true}) {
+    const std::string text = warn ? amb::tools::describe_damon(p) : amb::tools::describe_host_probe(p, false);
+    for (std::istringstream lines(text); !lines.eof();) {
+      std::string line;
+      std::getline(lines, line);
+      if (line.empty()) continue;
+      if (warn)
+        spdlog::warn("{}", line);
+      else
+        spdlog::info("{}", line);
+    }
   }
   nlohmann::json j = amb::tools::host_probe_json(p);
   std::ofstream(out / "host_check.json") << j.dump(2) << "\n";

@@ -52,7 +52,7 @@ nlohmann::json host_probe_json(const HostProbe& p) {
           {"sustains_999", p.worst_behind_fraction() <= kOnScheduleTarget}};
 }
 
-std::string describe_host_probe(const HostProbe& p) {
+std::string describe_host_probe(const HostProbe& p, bool with_damon) {
   std::ostringstream o;
   char line[512];
   std::snprintf(line, sizeof line, "host check: a bare periodic thread per CPU at %.0f Hz for %.1f s (kernel preemption: %s, from %s; steal %.3f s)\n",
@@ -87,6 +87,13 @@ std::string describe_host_probe(const HostProbe& p) {
     o << "  the kernel does not preempt a task inside a system call (preemption \"" << p.preemption
       << "\"): a real-time thread waits for it, whatever its priority; boot with preempt=full (or a PREEMPT_RT "
          "kernel) for real time\n";
+  if (with_damon) o << describe_damon(p);
+  return o.str();
+}
+
+std::string describe_damon(const HostProbe& p) {
+  std::ostringstream o;
+  char line[128];
   for (const KernelMemoryMonitor& m : p.damon) {
     std::string actions;
     for (const std::string& a : m.actions) actions += (actions.empty() ? "" : ", ") + a;

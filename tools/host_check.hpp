@@ -17,7 +17,11 @@ nlohmann::json host_probe_json(const HostProbe& p);
 
 /// A few lines: per CPU the wake-up latency and the misses, then the verdict and the budget, then what the
 /// kernel does that a loop waits for (its preemption model, DAMON) and how to change it.
-std::string describe_host_probe(const HostProbe& p);
+/// Without `with_damon`, the lines of describe_damon are left out (amb-run logs them as warnings).
+std::string describe_host_probe(const HostProbe& p, bool with_damon = true);
+
+/// A line per DAMON monitor that is on: what it is and the command that stops it (empty when none is).
+std::string describe_damon(const HostProbe& p);
 
 /// {threshold_s, cpus: [{cpu, seconds, gaps, gaps_per_s, lost_fraction, gap_p50_s, gap_p99_s, gap_max_s,
 /// over_100us, over_100us_recurrence_s}]}.

@@ -145,6 +145,9 @@ TEST_F(DamonTree, ReadsTheMonitorsThatAreOnAndHowToStopThem) {
       << text;
   EXPECT_NE(text.find("echo off > " + kdamonds() + "/0/state"), std::string::npos) << text;
   EXPECT_NE(text.find("echo N > " + modules() + "/damon_reclaim/parameters/enabled"), std::string::npos) << text;
+  // amb-run logs the monitors apart (as warnings): the rest of the text without them, they alone.
+  EXPECT_EQ(tools::describe_host_probe(p, false).find("DAMON"), std::string::npos);
+  EXPECT_EQ(tools::describe_host_probe(p, false) + tools::describe_damon(p), text);
   const nlohmann::json j = tools::host_probe_json(p);
   ASSERT_EQ(j.at("damon").size(), 2u);
   EXPECT_EQ(j.at("damon")[0].at("pid"), 351);
